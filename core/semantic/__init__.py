@@ -1,0 +1,126 @@
+"""The semantic level: event sequences, PSMs (thesis 2.1.2), SECs (2.1.1), subsequence scoring.
+
+Notation is fixed once in :mod:`core.semantic.events` (E, phi, N_s, O_i), the PSM and its
+cross-validation in :mod:`core.semantic.psm`, the SEC conventions in :mod:`core.semantic.sec`.
+"""
+
+from core.semantic.events import (
+    EventSequence,
+    arc_length_phase,
+    check_events,
+    check_n_states,
+    check_phase,
+    min_sequence_length,
+    observations,
+    state_index,
+    uniform_phase,
+    uniform_state_index,
+)
+from core.semantic.kde_psm import DEFAULT_FLOOR, KDEPSM, event_phases, train_kde_psm
+from core.semantic.plots import confusion_figure, psm_bar_figure, save_png
+from core.semantic.psm import (
+    DEFAULT_EPS,
+    PSM,
+    Classification,
+    CrossTaskResult,
+    SemanticModel,
+    check_eps,
+    classify,
+    cross_task_likelihoods,
+    expected_log_likelihood,
+    expected_log_likelihood_enumerated,
+    log_likelihood,
+    log_likelihood_observations,
+    sample_events,
+    train_psm,
+    train_psm_from_observations,
+    unknown_threshold,
+)
+from core.semantic.sec import (
+    ABSENT,
+    NOT_TOUCHING,
+    RELATION_CODES,
+    TOUCHING,
+    SECClassifier,
+    SECSimilarity,
+    SemanticEventChain,
+    check_codes,
+    check_relations,
+    denoise_relations,
+    drop_static_rows,
+    enforce_single_contact,
+    event_chain,
+    events_from_relations,
+    remove_flicker,
+    row_similarity,
+    sec_similarity,
+)
+from core.semantic.subsequence import (
+    SubsequenceScores,
+    score_subsequences,
+    score_subsequences_naive,
+    window_bin_bounds,
+)
+
+__all__ = [
+    # events
+    "EventSequence",
+    "arc_length_phase",
+    "check_events",
+    "check_n_states",
+    "check_phase",
+    "min_sequence_length",
+    "observations",
+    "state_index",
+    "uniform_phase",
+    "uniform_state_index",
+    # psm
+    "DEFAULT_EPS",
+    "PSM",
+    "Classification",
+    "CrossTaskResult",
+    "SemanticModel",
+    "check_eps",
+    "classify",
+    "cross_task_likelihoods",
+    "expected_log_likelihood",
+    "expected_log_likelihood_enumerated",
+    "log_likelihood",
+    "log_likelihood_observations",
+    "sample_events",
+    "train_psm",
+    "train_psm_from_observations",
+    "unknown_threshold",
+    # kde_psm
+    "DEFAULT_FLOOR",
+    "KDEPSM",
+    "event_phases",
+    "train_kde_psm",
+    # subsequence
+    "SubsequenceScores",
+    "score_subsequences",
+    "score_subsequences_naive",
+    "window_bin_bounds",
+    # sec
+    "ABSENT",
+    "NOT_TOUCHING",
+    "RELATION_CODES",
+    "TOUCHING",
+    "SECClassifier",
+    "SECSimilarity",
+    "SemanticEventChain",
+    "check_codes",
+    "check_relations",
+    "denoise_relations",
+    "drop_static_rows",
+    "enforce_single_contact",
+    "event_chain",
+    "events_from_relations",
+    "remove_flicker",
+    "row_similarity",
+    "sec_similarity",
+    # plots
+    "confusion_figure",
+    "psm_bar_figure",
+    "save_png",
+]

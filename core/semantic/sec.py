@@ -1,0 +1,387 @@
+"""Semantic event chains (SEC), thesis 2.1.1, after Aksoy et al. (2011): the symbolic baseline.
+
+Notation:
+
+- ``relations``: (T, P) relation codes per frame and segment pair: 1 touching, 2 not touching,
+  9 absent (either segment missing), as in DESIGN.md's ``events.npz``.
+- ``pairs``: (P, 2) the segment ids of each row.
+- a chain's ``table``: (P, C) the relations at the C frames where some relation changes (the
+  first frame is always a column); ``frames``: (C,) those frame indices.
+
+De-noising (2.1.1.1) works on relation tables, where durations are in frames: flicker shorter
+than ``min_frames`` is merged into its neighbour, one hand touches at most one object, and rows
+that never change are dropped.
+
+Similarity, after Aksoy et al. (2011) with two choices of ours (stated here once):
+
+- spatial: each row is compressed to the string of its distinct successive values; two rows
+  are compared by sub-string search (slide the shorter string along the longer, count equal
+  entries, divide by the longer length, keep the best shift). Aksoy et al. match each row of one
+  chain to its best row of the other; we take the best one-to-one row assignment (Hungarian
+  method) and divide its total by the larger row count, so the measure is symmetric and rows
+  without a partner count as 0. Ties between equally good assignments go to the one whose
+  uncompressed rows agree best.
+- temporal: with the rows put in correspondence, each chain's derivative (the transition
+  ``before -> after`` of every row between successive columns) is compared column by column
+  (share of matched rows with the same transition); the longest similar subsequence (the
+  monotone column alignment with the largest total similarity) divided by the larger column
+  count is the temporal similarity.
+
+Both lie in [0, 1], are 1 for a chain and itself or a row-permuted copy of it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.optimize import linear_sum_assignment
+
+from core.errors import InvalidData, InvalidParameter, ShapeMismatch
+
+__all__ = [
+    "ABSENT",
+    "NOT_TOUCHING",
+    "RELATION_CODES",
+    "TOUCHING",
+    "SECClassifier",
+    "SECSimilarity",
+    "SemanticEventChain",
+    "check_codes",
+    "check_relations",
+    "denoise_relations",
+    "drop_static_rows",
+    "enforce_single_contact",
+    "event_chain",
+    "events_from_relations",
+    "remove_flicker",
+    "row_similarity",
+    "sec_similarity",
+]
+
+TOUCHING = 1
+NOT_TOUCHING = 2
+ABSENT = 9
+RELATION_CODES = (TOUCHING, NOT_TOUCHING, ABSENT)
+_TIE_BREAK = 1e-6
+
+
+def check_codes(relations: ArrayLike) -> NDArray[np.int8]:
+    """Validate a relation table: (T, P), T >= 1, codes in {1, 2, 9}; returned as int8.
+
+    Raises:
+        ShapeMismatch: on a wrong shape; InvalidData: on a code other than 1, 2, 9.
+    """
+    r = np.asarray(relations)
+    if r.ndim != 2 or r.shape[0] < 1:
+        raise ShapeMismatch(f"relations must have shape (T, P) with T >= 1, got {r.shape}")
+    bad = ~np.isin(r, RELATION_CODES)
+    if np.any(bad):
+        t, j = (int(v[0]) for v in np.nonzero(bad))
+        raise InvalidData(
+            f"relation code {r[t, j]!r} at frame {t}, pair {j} is not one of {RELATION_CODES} "
+            "(1 touching, 2 not touching, 9 absent)"
+        )
+    return r.astype(np.int8)
+
+
+def check_relations(relations: ArrayLike, pairs: ArrayLike) -> tuple[NDArray, NDArray]:
+    """Validate a relation table and its pairs.
+
+    Args:
+        relations: (T, P) codes in {1, 2, 9}, T >= 1.
+        pairs: (P, 2) integer segment ids.
+
+    Returns:
+        (relations as int8, pairs as int64).
+
+    Raises:
+        ShapeMismatch: on wrong shapes; InvalidData: on a code other than 1, 2, 9.
+    """
+    r = check_codes(relations)
+    p = np.asarray(pairs)
+    if p.shape != (r.shape[1], 2):
+        raise ShapeMismatch(f"pairs must have shape ({r.shape[1]}, 2), got {p.shape}")
+    if p.dtype.kind not in "iu":
+        raise InvalidData(f"pairs must be integer segment ids, got dtype {p.dtype}")
+    return r, p.astype(np.int64)
+
+
+def events_from_relations(relations: ArrayLike) -> NDArray[np.uint8]:
+    """E(t) = 1 at the frames where any relation changes from the previous frame, Eq. (1).
+
+    Args:
+        relations: (T, P) codes in {1, 2, 9}.
+
+    Returns:
+        (T,) uint8; frame 0 is 0.
+    """
+    r = check_codes(relations)
+    change = np.any(r[1:] != r[:-1], axis=1)
+    return np.concatenate([[0], change]).astype(np.uint8)
+
+
+@dataclass(frozen=True)
+class SemanticEventChain:
+    """A semantic event chain: relations at the frames where they change (2.1.1, Fig. 2g).
+
+    Attributes:
+        table: (P, C) int8 relation codes, one column per semantic event (first frame included).
+        frames: (C,) frame index of each column.
+        pairs: (P, 2) segment ids of each row.
+    """
+
+    table: NDArray[np.int8]
+    frames: NDArray[np.int64]
+    pairs: NDArray[np.int64]
+
+    @property
+    def n_rows(self) -> int:
+        """P, the number of segment pairs."""
+        return int(self.table.shape[0])
+
+    @property
+    def n_columns(self) -> int:
+        """C, the number of columns."""
+        return int(self.table.shape[1])
+
+    def compressed_rows(self) -> list[NDArray[np.int8]]:
+        """Each row with successive repeats merged (the strings of the spatial analysis)."""
+        return [_compress_row(row) for row in self.table]
+
+    def derivative(self) -> NDArray[np.int16]:
+        """(P, C - 1) transitions before -> after between successive columns, coded 10 a + b."""
+        t = self.table.astype(np.int16)
+        return t[:, :-1] * 10 + t[:, 1:]
+
+
+def _compress_row(row: NDArray) -> NDArray:
+    keep = np.concatenate([[True], row[1:] != row[:-1]])
+    return row[keep]
+
+
+def event_chain(relations: ArrayLike, pairs: ArrayLike) -> SemanticEventChain:
+    """Build the SEC of a relation table: keep the first frame and every frame with a change.
+
+    Args:
+        relations: (T, P) codes in {1, 2, 9}.
+        pairs: (P, 2) segment ids.
+    """
+    r, p = check_relations(relations, pairs)
+    cols = np.flatnonzero(np.concatenate([[True], np.any(r[1:] != r[:-1], axis=1)]))
+    return SemanticEventChain(np.ascontiguousarray(r[cols].T), cols.astype(np.int64), p)
+
+
+def _runs(row: NDArray) -> list[tuple[int, int]]:
+    """(start, stop) of every run of equal values in a 1-D array."""
+    edges = np.flatnonzero(row[1:] != row[:-1]) + 1
+    bounds = np.concatenate([[0], edges, [row.shape[0]]])
+    return [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+
+
+def _remove_row_flicker(row: NDArray, min_frames: int) -> NDArray:
+    out = row.copy()
+    while True:
+        runs = _runs(out)
+        short = [n for n, (a, b) in enumerate(runs) if b - a < min_frames]
+        if len(runs) == 1 or not short:
+            return out
+        n = short[0]
+        a, b = runs[n]
+        out[a:b] = out[a - 1] if n > 0 else out[b]
+
+
+def remove_flicker(relations: ArrayLike, pairs: ArrayLike, min_frames: int) -> NDArray[np.int8]:
+    """Merge every run of a relation shorter than ``min_frames`` into its neighbour (2.1.1.1).
+
+    Runs are handled earliest first; a short run takes the value of the run before it (the run
+    after it when it is the first). A row that is one single run is left as it is.
+
+    Args:
+        relations: (T, P) codes in {1, 2, 9}.
+        pairs: (P, 2) segment ids.
+        min_frames: shortest run kept [frames], >= 1 (1 changes nothing).
+
+    Returns:
+        (T, P) de-flickered codes.
+    """
+    r, _ = check_relations(relations, pairs)
+    if isinstance(min_frames, bool) or not isinstance(min_frames, int) or min_frames < 1:
+        raise InvalidParameter(f"min_frames must be an integer >= 1, got {min_frames!r}")
+    return np.stack([_remove_row_flicker(r[:, j], min_frames) for j in range(r.shape[1])], 1)
+
+
+def enforce_single_contact(
+    relations: ArrayLike, pairs: ArrayLike, hand: int
+) -> NDArray[np.int8]:
+    """One hand touches at most one object at a time (2.1.1.1).
+
+    Where the hand touches several segments in a frame, the contact that began earliest (and
+    has lasted without a break) is kept, ties to the lower row; the others become 2.
+
+    Args:
+        relations: (T, P) codes in {1, 2, 9}.
+        pairs: (P, 2) segment ids.
+        hand: the hand's segment id; it must occur in ``pairs``.
+
+    Raises:
+        InvalidParameter: if ``hand`` is in no pair.
+    """
+    r, p = check_relations(relations, pairs)
+    rows = np.flatnonzero(np.any(p == hand, axis=1))
+    if rows.size == 0:
+        raise InvalidParameter(
+            f"hand segment {hand!r} is in no pair; segments present: {sorted(set(p.ravel()))}"
+        )
+    out = r.copy()
+    onset = np.full(rows.size, -1)
+    for t in range(r.shape[0]):
+        touching = r[t, rows] == TOUCHING
+        onset = np.where(touching, np.where(onset < 0, t, onset), -1)
+        if touching.sum() > 1:
+            keep = np.flatnonzero(touching)[np.argmin(onset[touching])]
+            drop = rows[touching & (np.arange(rows.size) != keep)]
+            out[t, drop] = NOT_TOUCHING
+    return out
+
+
+def drop_static_rows(relations: ArrayLike, pairs: ArrayLike) -> tuple[NDArray, NDArray]:
+    """Drop the rows whose relation never changes (2.1.1.1).
+
+    Returns:
+        (relations (T, P'), pairs (P', 2)) with only the rows that change.
+    """
+    r, p = check_relations(relations, pairs)
+    keep = np.any(r != r[:1], axis=0)
+    return r[:, keep], p[keep]
+
+
+def denoise_relations(
+    relations: ArrayLike, pairs: ArrayLike, min_frames: int, hand: int | None = None
+) -> tuple[NDArray, NDArray]:
+    """SEC de-noising (2.1.1.1): flicker, then the single-contact rule, then static rows.
+
+    Args:
+        relations: (T, P) codes in {1, 2, 9}.
+        pairs: (P, 2) segment ids.
+        min_frames: shortest relation run kept [frames].
+        hand: the hand's segment id, or None to skip the single-contact rule.
+
+    Returns:
+        (relations (T, P'), pairs (P', 2)).
+    """
+    r = remove_flicker(relations, pairs, min_frames)
+    if hand is not None:
+        r = enforce_single_contact(r, pairs, hand)
+    return drop_static_rows(r, pairs)
+
+
+def row_similarity(a: ArrayLike, b: ArrayLike) -> float:
+    """Sub-string similarity of two code strings (Aksoy et al. 2011), in [0, 1].
+
+    The shorter string slides along the longer; the best count of equal entries is divided by
+    the longer length. Two empty strings have similarity 1.
+    """
+    x, y = np.asarray(a), np.asarray(b)
+    if x.shape[0] > y.shape[0]:
+        x, y = y, x
+    if y.shape[0] == 0:
+        return 1.0
+    shifts = y.shape[0] - x.shape[0] + 1
+    best = max(int(np.sum(x == y[s : s + x.shape[0]])) for s in range(shifts))
+    return best / y.shape[0]
+
+
+@dataclass(frozen=True)
+class SECSimilarity:
+    """Similarity of two chains.
+
+    Attributes:
+        spatial: row-based similarity in [0, 1].
+        temporal: column-based similarity in [0, 1].
+        row_pairs: (K, 2) matched row indices (row of a, row of b).
+    """
+
+    spatial: float
+    temporal: float
+    row_pairs: NDArray[np.int64]
+
+    @property
+    def total(self) -> float:
+        """The mean of spatial and temporal similarity."""
+        return 0.5 * (self.spatial + self.temporal)
+
+
+def _similarity_matrix(rows_a: Sequence[NDArray], rows_b: Sequence[NDArray]) -> NDArray:
+    return np.array([[row_similarity(x, y) for y in rows_b] for x in rows_a]).reshape(
+        len(rows_a), len(rows_b)
+    )
+
+
+def _longest_similar_subsequence(sim: NDArray) -> float:
+    """Largest total similarity of a monotone one-to-one alignment of columns."""
+    m, n = sim.shape
+    d = np.zeros((m + 1, n + 1))
+    for i in range(1, m + 1):
+        for j in range(1, n + 1):
+            d[i, j] = max(d[i - 1, j], d[i, j - 1], d[i - 1, j - 1] + sim[i - 1, j - 1])
+    return float(d[m, n])
+
+
+def _temporal(a: SemanticEventChain, b: SemanticEventChain, rp: NDArray) -> float:
+    da, db = a.derivative()[rp[:, 0]], b.derivative()[rp[:, 1]]
+    if da.shape[1] == 0 or db.shape[1] == 0:
+        return 1.0 if da.shape[1] == db.shape[1] else 0.0
+    sim = _similarity_matrix(list(da.T), list(db.T))
+    return _longest_similar_subsequence(sim) / max(da.shape[1], db.shape[1])
+
+
+def sec_similarity(a: SemanticEventChain, b: SemanticEventChain) -> SECSimilarity:
+    """Spatial and temporal similarity of two chains (module docstring; Aksoy et al. 2011).
+
+    Raises:
+        InvalidData: if either chain has no rows.
+    """
+    if a.n_rows == 0 or b.n_rows == 0:
+        raise InvalidData(f"chains need rows to compare, got {a.n_rows} and {b.n_rows}")
+    spatial = _similarity_matrix(a.compressed_rows(), b.compressed_rows())
+    full = _similarity_matrix(list(a.table), list(b.table))
+    ia, ib = linear_sum_assignment(-(spatial + _TIE_BREAK * full))
+    rp = np.column_stack([ia, ib]).astype(np.int64)
+    s = float(spatial[ia, ib].sum()) / max(a.n_rows, b.n_rows)
+    return SECSimilarity(s, _temporal(a, b, rp), rp)
+
+
+@dataclass(frozen=True)
+class SECClassifier:
+    """Nearest-class SEC classifier, the baseline the PSM is compared against (2.1.1).
+
+    A chain gets the action whose training chains have the highest mean total similarity.
+
+    Attributes:
+        examples: per action, its training chains (at least one each).
+    """
+
+    examples: Mapping[str, Sequence[SemanticEventChain]]
+
+    def __post_init__(self) -> None:
+        """Check that there is at least one action and each has a chain."""
+        if len(self.examples) == 0:
+            raise InvalidData("SECClassifier needs at least one action")
+        empty = [a for a, c in self.examples.items() if len(c) == 0]
+        if empty:
+            raise InvalidData(f"actions without training chains: {empty}")
+
+    def scores(self, chain: SemanticEventChain) -> dict[str, float]:
+        """Mean total similarity of ``chain`` to each action's training chains."""
+        return {
+            a: float(np.mean([sec_similarity(chain, c).total for c in cs]))
+            for a, cs in self.examples.items()
+        }
+
+    def classify(self, chain: SemanticEventChain) -> str:
+        """The best-scoring action's name (ties to the first action in ``examples``)."""
+        s = self.scores(chain)
+        return max(s, key=s.__getitem__)
