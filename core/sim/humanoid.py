@@ -117,7 +117,7 @@ def _replace_motors_by_servos(spec: mujoco.MjSpec) -> None:
         joint.armature = _ARMATURE[group]
 
 
-def build_scene_spec(timestep: float = 0.002) -> mujoco.MjSpec:
+def build_scene_spec(timestep: float = 1.0 / 480.0) -> mujoco.MjSpec:
     """The G1 standing scene: floor, sole touch sensors, position servos.
 
     Args:
@@ -166,7 +166,7 @@ class StanceParams:
 class Humanoid:
     """The G1 in MuJoCo (``model``) and pinocchio (``pin_model``), joints mapped by name."""
 
-    def __init__(self, timestep: float = 0.002) -> None:
+    def __init__(self, timestep: float = 1.0 / 480.0) -> None:
         """Compile the scene and build the pinocchio model from the same MJCF file.
 
         Args:

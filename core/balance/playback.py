@@ -1,0 +1,109 @@
+"""Play joint references on the simulated G1 (MuJoCo) and measure balance.
+
+The servos receive references sampled at ``rate`` [Hz] (linearly interpolated between samples);
+each sample records the CoG, its mean acceleration over the sample period (from the CoG velocity,
+so the inverted-pendulum ZMP of Eqs. (55)-(57) is exact for the period's mean), the sole sensor
+forces and positions (for the CoP, Eq. (67)), and the measured joints.
+
+The robot has fallen when any geom other than the sole spheres touches the floor, or when the
+pelvis drops below ``FALL_HEIGHT``; the rollout stops there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from core.errors import InvalidParameter, ShapeMismatch
+from core.sim.humanoid import Humanoid
+
+__all__ = ["FALL_HEIGHT", "Rollout", "play_references"]
+
+FALL_HEIGHT = 0.45  # [m] pelvis height below which the robot has fallen
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """What the simulated robot did, one row per reference sample (until a fall).
+
+    Attributes:
+        t: sample times (T,) [s].
+        q: measured joints (T, 23) [rad].
+        com: CoG (T, 3) [m].
+        com_acc: mean CoG acceleration over each sample period (T, 3) [m / s^2].
+        sole_forces: sensor forces (T, 2, 4) [N].
+        sole_points: sensor contact points (T, 2, 4, 3) [m].
+        fell: whether the robot fell.
+        fall_time: time of the fall [s], or None.
+        planned: number of samples requested (T == planned unless it fell).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    com: np.ndarray
+    com_acc: np.ndarray
+    sole_forces: np.ndarray
+    sole_points: np.ndarray
+    fell: bool
+    fall_time: float | None
+    planned: int
+
+
+def _fallen(h: Humanoid, data: mujoco.MjData, floor: int, soles: set[int], pelvis: int) -> bool:
+    if data.xpos[pelvis][2] < FALL_HEIGHT:
+        return True
+    for c in data.contact[: data.ncon]:
+        other = c.geom2 if c.geom1 == floor else c.geom1 if c.geom2 == floor else -1
+        if other >= 0 and other not in soles:
+            return True
+    return False
+
+
+def play_references(h: Humanoid, qpos0: np.ndarray, q_ref: np.ndarray, rate: float
+                    ) -> Rollout:
+    """Send joint references (T, 23) at ``rate`` [Hz] to the servos, starting at rest at qpos0.
+
+    Raises:
+        ShapeMismatch: q_ref is not (T, 23).
+        InvalidParameter: the rate does not divide into whole physics steps.
+    """
+    if q_ref.ndim != 2 or q_ref.shape[1] != h.njoints:
+        raise ShapeMismatch(f"q_ref has shape {q_ref.shape}; expected (T, {h.njoints})")
+    substeps = round(1.0 / (rate * h.model.opt.timestep))
+    if substeps < 1 or abs(substeps * rate * h.model.opt.timestep - 1.0) > 1e-6:
+        raise InvalidParameter(f"rate {rate} Hz is not a whole fraction of the physics rate "
+                               f"{1 / h.model.opt.timestep:.0f} Hz")
+    m, data = h.model, mujoco.MjData(h.model)
+    data.qpos[:] = qpos0
+    data.ctrl[:] = q_ref[0]
+    mujoco.mj_forward(m, data)
+    floor = m.geom("floor").id
+    feet = {m.body(f"{s}_ankle_roll_link").id for s in ("l", "r")}
+    soles = {g for g in range(m.ngeom) if m.geom_bodyid[g] in feet and m.geom_type[g] == 2}
+    pelvis = m.body("pelvis").id
+    rows: dict[str, list[np.ndarray]] = {k: [] for k in ("q", "com", "acc", "f", "p")}
+    fell, fall_time, previous = False, None, q_ref[0]
+    for k, target in enumerate(q_ref):
+        mujoco.mj_subtreeVel(m, data)
+        v0 = data.subtree_linvel[h.base_body].copy()
+        for s in range(substeps):
+            data.ctrl[:] = previous + (target - previous) * (s + 1) / substeps
+            mujoco.mj_step(m, data)
+        previous = target
+        mujoco.mj_forward(m, data)
+        mujoco.mj_subtreeVel(m, data)
+        if _fallen(h, data, floor, soles, pelvis):
+            fell, fall_time = True, k / rate
+            break
+        rows["q"].append(data.qpos[h.qpos_index].copy())
+        rows["com"].append(data.subtree_com[h.base_body].copy())
+        rows["acc"].append((data.subtree_linvel[h.base_body] - v0) * rate)
+        rows["f"].append(h.sole_forces(data))
+        rows["p"].append(h.sole_points(data))
+    n = len(rows["q"])
+    stack = {k: np.array(v) if v else np.zeros((0,)) for k, v in rows.items()}
+    return Rollout(t=np.arange(n) / rate, q=stack["q"], com=stack["com"], com_acc=stack["acc"],
+                   sole_forces=stack["f"], sole_points=stack["p"], fell=fell,
+                   fall_time=fall_time, planned=len(q_ref))
