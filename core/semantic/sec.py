@@ -181,23 +181,41 @@ def _runs(row: NDArray) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
 
 
+def _flicker_priority(runs: list[tuple[int, int]], values: list[int], n: int) -> tuple:
+    """Sort key of a short run: shortest first, blips (A B A) first, best-supported first."""
+    a, b = runs[n]
+    sandwiched = 0 < n < len(runs) - 1 and values[n - 1] == values[n + 1]
+    support = sum(runs[m][1] - runs[m][0] for m in (n - 1, n + 1) if 0 <= m < len(runs))
+    return (b - a, not sandwiched, -support, a)
+
+
+def _merge_value(runs: list[tuple[int, int]], values: list[int], n: int) -> int:
+    """The value a short run takes: the longer neighbour's (the earlier one on a tie)."""
+    neighbours = [m for m in (n - 1, n + 1) if 0 <= m < len(runs)]
+    m = max(neighbours, key=lambda m: (runs[m][1] - runs[m][0], -m))
+    return values[m]
+
+
 def _remove_row_flicker(row: NDArray, min_frames: int) -> NDArray:
     out = row.copy()
     while True:
         runs = _runs(out)
+        values = [int(out[a]) for a, _ in runs]
         short = [n for n, (a, b) in enumerate(runs) if b - a < min_frames]
         if len(runs) == 1 or not short:
             return out
-        n = short[0]
+        n = min(short, key=lambda n: _flicker_priority(runs, values, n))
         a, b = runs[n]
-        out[a:b] = out[a - 1] if n > 0 else out[b]
+        out[a:b] = _merge_value(runs, values, n)
 
 
 def remove_flicker(relations: ArrayLike, pairs: ArrayLike, min_frames: int) -> NDArray[np.int8]:
-    """Merge every run of a relation shorter than ``min_frames`` into its neighbour (2.1.1.1).
+    """Merge every run of a relation shorter than ``min_frames`` into its neighbours (2.1.1.1).
 
-    Runs are handled earliest first; a short run takes the value of the run before it (the run
-    after it when it is the first). A row that is one single run is left as it is.
+    Repeatedly, one short run is merged: the shortest; among equals a blip (A B A) before a
+    step (A B C), then the one with the longest neighbours, then the earliest. It takes the
+    value of its longer neighbour (for a blip, the value on both sides). A row that is one
+    single run is left as it is.
 
     Args:
         relations: (T, P) codes in {1, 2, 9}.
