@@ -17,6 +17,7 @@ exactly, with the clamp applied per training set as in the enumeration: no enume
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Mapping, Sequence
@@ -45,6 +46,7 @@ __all__ = [
     "cross_task_likelihoods",
     "expected_log_likelihood",
     "expected_log_likelihood_enumerated",
+    "leave_one_out_log_likelihood",
     "log_likelihood",
     "log_likelihood_observations",
     "sample_events",
@@ -356,10 +358,14 @@ def _check_pool(pool: ArrayLike, k: int) -> NDArray[np.uint8]:
     return p
 
 
+@functools.lru_cache(maxsize=256)
 def _hypergeometric_log_tables(
     m: int, k: int, eps: float
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """E[log clamp(X/k)] and E[log(1 - clamp(X/k))] for X ~ Hyp(m, c, k), for c = 0..m.
+
+    The pmf C(c, x) C(m - c, k - x) / C(m, k) is formed from exact integers. Cached (the
+    tables depend on m, k, eps only) and returned read-only.
 
     Returns:
         Two (m + 1,) tables indexed by the pool count c.
@@ -371,7 +377,10 @@ def _hypergeometric_log_tables(
     pmf = np.array(
         [[math.comb(c, j) * math.comb(m - c, k - j) / total for j in x] for c in range(m + 1)]
     )
-    return pmf @ log_p1, pmf @ log_p0
+    a1, a0 = pmf @ log_p1, pmf @ log_p0
+    a1.flags.writeable = False
+    a0.flags.writeable = False
+    return a1, a0
 
 
 def expected_log_likelihood(
@@ -486,11 +495,33 @@ def _model_column(
     action: str,
 ) -> NDArray[np.float64]:
     """One column of Fig. 16: every recording under the model of ``action``."""
-    n = own.shape[0]
     out = expected_log_likelihood(own, k, rows, eps)
-    a1, a0 = _hypergeometric_log_tables(n - 1, k, eps)
-    own_rows = np.flatnonzero(np.array(row_actions) == action)
-    counts = own.sum(axis=0)[None, :] - own  # leave-one-out pool counts, (n, N_s)
-    e1, e0 = a1[counts], a0[counts]
-    out[own_rows] = np.sum(own * e1 + (1 - own) * e0, axis=1)
+    out[np.flatnonzero(np.array(row_actions) == action)] = leave_one_out_log_likelihood(
+        own, k, eps
+    )
     return out
+
+
+def leave_one_out_log_likelihood(
+    obs: ArrayLike, k: int, eps: float = DEFAULT_EPS
+) -> NDArray[np.float64]:
+    """Each example's mean L* over every k-subset of the other n - 1 examples (4.1.2), exactly.
+
+    The diagonal blocks of Fig. 16: example r is scored by every PSM trained on k of the
+    others; the pool counts are the column sums minus r's own row (module docstring).
+
+    Args:
+        obs: (n, N_s) observations of one action's n >= 2 examples.
+        k: training set size, 1 <= k <= n - 1.
+        eps: clamp of B.
+
+    Returns:
+        (n,) expected log-likelihoods [nats].
+    """
+    o = _check_observation_matrix(obs, "obs")
+    if o.shape[0] < 2:
+        raise InvalidData(f"leave-one-out needs at least 2 examples, got {o.shape[0]}")
+    _check_pool(o[1:], k)
+    a1, a0 = _hypergeometric_log_tables(o.shape[0] - 1, int(k), check_eps(eps))
+    counts = o.sum(axis=0, dtype=np.int64)[None, :] - o  # pool counts without r, (n, N_s)
+    return np.sum(np.where(o == 1, a1[counts], a0[counts]), axis=1)

@@ -9,6 +9,7 @@ from core.semantic import (
     cross_task_likelihoods,
     expected_log_likelihood,
     expected_log_likelihood_enumerated,
+    leave_one_out_log_likelihood,
     log_likelihood,
     train_psm,
 )
@@ -22,6 +23,16 @@ def test_closed_form_equals_enumeration(m, k, eps):
     exact = expected_log_likelihood(pool, k, test, eps)
     brute = expected_log_likelihood_enumerated(pool, k, test, eps)
     np.testing.assert_allclose(exact, brute, rtol=0, atol=1e-9)
+
+
+def test_leave_one_out_equals_enumeration_over_the_others():
+    rng = np.random.default_rng(8)
+    obs = (rng.random((9, 6)) < 0.4).astype(np.uint8)
+    loo = leave_one_out_log_likelihood(obs, 5, 0.02)
+    for r in range(9):
+        others = np.delete(obs, r, axis=0)
+        ref = expected_log_likelihood_enumerated(others, 5, obs[r : r + 1], 0.02)
+        np.testing.assert_allclose(loo[r], ref[0], rtol=0, atol=1e-9)
 
 
 def _brute_force_matrix(examples, n_states, eps, fraction):

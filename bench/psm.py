@@ -1,0 +1,242 @@
+"""Benchmark of the semantic level: exact cross-validation, subsequence scoring, KDE vs binned PSM.
+
+Run: python bench/psm.py [--quick] [--plots DIR]
+
+1. Cross-task averaging (4.1.2) at n = 20 other examples, k = 15 (C(20, 15) = 15504 training
+   sets), for the 21 recordings of one action (each scored against the other 20): the closed
+   form (hypergeometric expectation; ``cv_exact_ms`` is the leave-one-out batch call, cold:
+   the cached pmf tables are cleared before every timed call; one call per recording is also
+   shown) against enumeration. Enumeration is timed two ways:
+   "thesis-style" trains all 15504 PSMs with the library's functions and scores each
+   (``expected_log_likelihood_enumerated``), and "vectorised" builds all 15504 count vectors
+   with one numpy gather. The full run enumerates all 21 recordings; --quick enumerates 2 and
+   extrapolates linearly to 21 (stated in the table). The JSON's cv_enumeration_ms and
+   cv_speedup use the thesis-style enumeration; the vectorised figures are printed beside it.
+2. Scoring every subsequence of T = 600 samples with lengths 10..300 (129,786 windows) under a
+   10-state PSM: vectorised against the naive loop (full in the full run; a measured share of
+   the lengths, extrapolated by window count, with --quick).
+3. KDE PSM against the binned PSM on the same synthetic data: five tasks x three actions with
+   the thesis's counts (20, 23, 21, 20, 12), events from jittered "real" events plus uniform
+   noise, random durations; accuracy of nearest-model classification on random 3/4 - 1/4 splits.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ["OMP_NUM_THREADS"] = "1"
+os.environ["OPENBLAS_NUM_THREADS"] = "1"
+
+import argparse  # noqa: E402
+import itertools  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from core.semantic import (  # noqa: E402
+    PSM,
+    classify,
+    confusion_figure,
+    cross_task_likelihoods,
+    expected_log_likelihood,
+    expected_log_likelihood_enumerated,
+    leave_one_out_log_likelihood,
+    psm_bar_figure,
+    save_png,
+    score_subsequences,
+    score_subsequences_naive,
+    train_kde_psm,
+    train_psm,
+)
+from core.semantic.psm import _hypergeometric_log_tables  # noqa: E402
+
+SEED = 20240601
+N_STATES = 10
+EPS = 0.01
+
+
+def _best_ms(fn, repeats: int) -> tuple[float, object]:
+    best, out = math.inf, None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best * 1e3, out
+
+
+def _vectorised_enumeration(pool: np.ndarray, k: int, test: np.ndarray) -> np.ndarray:
+    combos = np.array(list(itertools.combinations(range(pool.shape[0]), k)))
+    counts = pool[combos].sum(axis=1)  # (C, N_s)
+    p = np.clip(counts / k, EPS, 1 - EPS)
+    l1, l0 = np.log(p), np.log1p(-p)
+    return (test @ (l1 - l0).T + l0.sum(axis=1)).mean(axis=1)
+
+
+def bench_cross_validation(rng: np.random.Generator, quick: bool) -> dict[str, float]:
+    n_rec, k = 21, 15
+    p_true = rng.uniform(0.05, 0.9, N_STATES)
+    obs = (rng.random((n_rec, N_STATES)) < p_true).astype(np.uint8)
+    pools = [np.delete(obs, r, axis=0) for r in range(n_rec)]
+
+    def closed():
+        _hypergeometric_log_tables.cache_clear()  # time the table build too: a cold start
+        return leave_one_out_log_likelihood(obs, k, EPS)
+
+    def closed_per_recording():
+        _hypergeometric_log_tables.cache_clear()
+        return np.concatenate(
+            [expected_log_likelihood(pools[r], k, obs[r : r + 1], EPS) for r in range(n_rec)]
+        )
+
+    exact_ms, exact = _best_ms(closed, 20)
+    per_rec_ms, per_rec = _best_ms(closed_per_recording, 20)
+    n_enum = 2 if quick else n_rec
+    t0 = time.perf_counter()
+    enum = np.concatenate([
+        expected_log_likelihood_enumerated(pools[r], k, obs[r : r + 1], EPS) for r in range(n_enum)
+    ])
+    enum_ms = (time.perf_counter() - t0) * 1e3 * n_rec / n_enum
+
+    def vectorised():
+        return np.concatenate(
+            [_vectorised_enumeration(pools[r], k, obs[r : r + 1]) for r in range(n_rec)]
+        )
+
+    vec_ms, vec = _best_ms(vectorised, 1 if quick else 3)
+    diff = max(float(np.max(np.abs(exact[:n_enum] - enum))), float(np.max(np.abs(exact - vec))),
+               float(np.max(np.abs(exact - per_rec))))
+    print(f"\nCross-task averaging, n = 20, k = 15, {math.comb(20, 15)} training sets per "
+          f"recording, {n_rec} recordings")
+    print(f"  {'method':<34}{'time [ms]':>12}{'speed-up':>10}")
+    print(f"  {'closed form, leave-one-out batch':<34}{exact_ms:>12.3f}{'1':>10}")
+    print(f"  {'closed form, one call per record':<34}{per_rec_ms:>12.3f}"
+          f"{per_rec_ms / exact_ms:>10.2f}")
+    how = "full" if n_enum == n_rec else f"{n_enum}/{n_rec} measured, extrapolated"
+    print(f"  {'enumeration, train all PSMs':<34}{enum_ms:>12.1f}{enum_ms / exact_ms:>10.0f}"
+          f"  ({how})")
+    print(f"  {'enumeration, vectorised numpy':<34}{vec_ms:>12.1f}{vec_ms / exact_ms:>10.0f}"
+          "  (full)")
+    print(f"  max |closed form - enumeration| = {diff:.2e} nats")
+    return {
+        "cv_exact_ms": exact_ms,
+        "cv_enumeration_ms": enum_ms,
+        "cv_max_abs_diff": diff,
+        "cv_speedup": enum_ms / exact_ms,
+        "cv_exact_per_recording_ms": per_rec_ms,
+        "cv_enumeration_vectorised_ms": vec_ms,
+        "cv_speedup_vs_vectorised": vec_ms / exact_ms,
+        "cv_enumeration_measured_fraction": n_enum / n_rec,
+    }
+
+
+def bench_subsequences(rng: np.random.Generator, quick: bool) -> dict[str, float]:
+    psm = PSM(rng.integers(0, 16, N_STATES), 15, EPS)
+    events = (rng.random(600) < 0.06).astype(np.uint8)
+    fast_ms, fast = _best_ms(lambda: score_subsequences(psm, events, 10, 300), 7)
+    hi = 40 if quick else 300
+    t0 = time.perf_counter()
+    slow = score_subsequences_naive(psm, events, 10, hi)
+    measured = (time.perf_counter() - t0) * 1e3
+    naive_ms = measured * len(fast) / len(slow)
+    m = len(slow)
+    diff = float(np.max(np.abs(fast.scores[:m] - slow.scores)))
+    same = bool(np.array_equal(fast.starts[:m], slow.starts) and np.array_equal(fast.ends[:m],
+                                                                                slow.ends))
+    print(f"\nAll subsequences of T = 600, lengths 10..300: {len(fast)} windows, N_s = {N_STATES}")
+    print(f"  vectorised  {fast_ms:10.2f} ms")
+    how = "full" if m == len(fast) else f"{m} windows measured, extrapolated"
+    print(f"  naive loop  {naive_ms:10.1f} ms  ({how}); equal windows: {same}, "
+          f"max |diff| = {diff:.1e}")
+    return {"subseq_T600_ms": fast_ms, "subseq_naive_ms": naive_ms, "subseq_max_abs_diff": diff}
+
+
+TASKS = {"milk": 20, "cereal": 23, "box": 21, "bottle": 20, "peg": 12}
+PHASES = ("grasp", "main", "withdraw")
+
+
+def _action_profiles(rng: np.random.Generator) -> dict[str, dict]:
+    """Per action: phases of its 'real' events, detection probability, noise rate."""
+    out = {}
+    for task in TASKS:
+        for a in PHASES:
+            n_real = int(rng.integers(1, 4)) if a != "main" else int(rng.integers(3, 7))
+            out[f"{task}/{a}"] = {
+                "centres": np.sort(rng.uniform(0.05, 0.95, n_real)),
+                "noise": float(rng.uniform(0.5, 3.0)) * (2.0 if task == "peg" else 1.0),
+            }
+    return out
+
+
+def _demo(profile: dict, rng: np.random.Generator) -> np.ndarray:
+    n = int(rng.integers(40, 200))
+    phases = [c + rng.normal(0, 0.03) for c in profile["centres"] if rng.random() < 0.85]
+    phases += list(rng.uniform(0, 1, rng.poisson(profile["noise"])))
+    events = np.zeros(n, dtype=np.uint8)
+    idx = np.clip(np.round(np.clip(phases, 0, 1) * (n - 1)).astype(int), 0, n - 1)
+    events[idx] = 1
+    return events
+
+
+def bench_kde(rng: np.random.Generator, quick: bool, plots: Path | None) -> dict[str, float]:
+    profiles = _action_profiles(rng)
+    data = {a: [_demo(p, rng) for _ in range(TASKS[a.split("/")[0]])] for a, p in
+            profiles.items()}
+    splits = 3 if quick else 10
+    acc = {"binned": [], "kde": []}
+    for _ in range(splits):
+        train, test = {}, []
+        for a, seqs in data.items():
+            order = rng.permutation(len(seqs))
+            cut = round(0.75 * len(seqs))
+            train[a] = [seqs[i] for i in order[:cut]]
+            test += [(a, seqs[i]) for i in order[cut:]]
+        models = {
+            "binned": {a: train_psm(s, N_STATES, EPS) for a, s in train.items()},
+            "kde": {a: train_kde_psm(s, bandwidth=0.04) for a, s in train.items()},
+        }
+        for kind, ms in models.items():
+            acc[kind].append(np.mean([classify(ms, seq).label == a for a, seq in test]))
+    print(f"\nKDE PSM vs binned PSM: 15 actions, {sum(TASKS.values()) * 3} recordings, "
+          f"{splits} random 3/4-1/4 splits (chance {1 / 15:.3f})")
+    for kind in acc:
+        print(f"  {kind:<8} accuracy {np.mean(acc[kind]):.3f} +- {np.std(acc[kind]):.3f}")
+    if plots is not None:
+        plots.mkdir(parents=True, exist_ok=True)
+        result = cross_task_likelihoods(data, N_STATES, EPS)
+        save_png(confusion_figure(result, "mean log-likelihood (Fig. 16 layout)"),
+                 plots / "confusion.png")
+        for task in TASKS:
+            ms = {a: train_psm(data[f"{task}/{a}"], N_STATES, EPS) for a in PHASES}
+            save_png(psm_bar_figure(ms, title=task), plots / f"psm_{task}.png")
+        print(f"  plots written to {plots}")
+    return {"kde_accuracy": float(np.mean(acc["kde"])),
+            "binned_accuracy": float(np.mean(acc["binned"]))}
+
+
+def main() -> None:
+    """Run the three parts and print the JSON line last."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="short run, extrapolated timings")
+    parser.add_argument("--plots", type=Path, default=None, help="write PNG figures here")
+    args = parser.parse_args()
+    rng = np.random.default_rng(SEED)
+    print(f"bench/psm.py  seed {SEED}  quick={args.quick}  OMP/OPENBLAS threads = 1")
+    out = {"bench": "psm"}
+    out.update(bench_cross_validation(rng, args.quick))
+    out.update(bench_subsequences(rng, args.quick))
+    out.update(bench_kde(rng, args.quick, args.plots))
+    print(f"\ntargets: |diff| <= 1e-9: {out['cv_max_abs_diff'] <= 1e-9}; "
+          f"speed-up >= 1000: {out['cv_speedup'] >= 1000}; "
+          f"subsequences <= 50 ms: {out['subseq_T600_ms'] <= 50}")
+    print(json.dumps({k: (float(f"{v:.6g}") if isinstance(v, float) else v)
+                      for k, v in out.items()}))
+
+
+if __name__ == "__main__":
+    main()
