@@ -48,7 +48,8 @@ def psm_bar_figure(models: Mapping[str, PSM], title: str | None = None) -> Figur
 def confusion_figure(result: CrossTaskResult, title: str | None = None) -> Figure:
     """Heat map of mean L* (rows: recordings grouped by action; columns: models), Fig. 16.
 
-    Warmer colours are higher likelihoods; row ticks sit at the middle of each action's group.
+    Warmer colours are higher likelihoods; row ticks sit at the middle of each action's group,
+    and thin white lines separate the groups.
     """
     m = result.matrix
     fig = Figure(figsize=(1.0 + 0.45 * m.shape[1] + 2.0, 1.5 + 0.03 * m.shape[0] + 3.0),
@@ -61,6 +62,8 @@ def confusion_figure(result: CrossTaskResult, title: str | None = None) -> Figur
     centres = [float(np.flatnonzero(rows == a).mean()) for a in result.actions if np.any(rows == a)]
     names = [a for a in result.actions if np.any(rows == a)]
     ax.set_yticks(centres, names)
+    for edge in np.flatnonzero(rows[1:] != rows[:-1]):
+        ax.axhline(edge + 0.5, color="white", linewidth=0.8)
     ax.set_xlabel("model")
     ax.set_ylabel("recording")
     if title is not None:
