@@ -1,0 +1,143 @@
+"""The experiments Apprentice can run, by name, for the CLI, the server and the benchmarks.
+
+Each experiment module follows one contract: a frozen ``<Name>Config`` dataclass whose fields
+all have JSON-safe defaults, ``run_<name>(config, on_progress=None) -> <Name>Result`` (a frozen
+dataclass with ``to_dict()``), and ``plot_<name>(result, out_dir) -> list[Path]``. The registry
+imports a module only when its experiment is asked for.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import typing
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from core.errors import InvalidParameter, NotFound
+
+__all__ = ["ExperimentSpec", "EXPERIMENTS", "experiment_names", "load_experiment", "make_config",
+           "config_fields"]
+
+ProgressFn = Callable[[int, dict[str, float]], None]
+
+
+@dataclass(frozen=True)
+class ExperimentSpec:
+    """Where an experiment lives and what its three entry points are called."""
+
+    name: str
+    module: str
+    config: str
+    run: str
+    plot: str
+    summary: str
+
+
+EXPERIMENTS: dict[str, ExperimentSpec] = {
+    spec.name: spec
+    for spec in (
+        ExperimentSpec("via-point", "core.experiments.via_point", "ViaPointConfig",
+                       "run_via_point", "plot_via_point",
+                       "10-link planar arm through a via point: PI2 vs directed exploration"),
+        ExperimentSpec("liquid", "core.experiments.liquid_transfer", "LiquidConfig",
+                       "run_liquid", "plot_liquid",
+                       "carry a full cup: learn the fastest speed profile that spills nothing"),
+        ExperimentSpec("humanoid", "core.experiments.humanoid_imitation", "HumanoidConfig",
+                       "run_humanoid", "plot_humanoid",
+                       "balanced whole-body imitation on a humanoid, then PoWER"),
+        ExperimentSpec("kitchen", "core.experiments.kitchen_tasks", "KitchenConfig",
+                       "run_kitchen", "plot_kitchen",
+                       "extract known actions from kitchen recordings: PSM -> PHMM"),
+    )
+}
+
+
+@dataclass(frozen=True)
+class LoadedExperiment:
+    """The three entry points of one experiment."""
+
+    spec: ExperimentSpec
+    config_type: type
+    run: Callable[..., Any]
+    plot: Callable[..., Any]
+
+
+def experiment_names() -> list[str]:
+    """The names of all experiments."""
+    return list(EXPERIMENTS)
+
+
+def load_experiment(name: str) -> LoadedExperiment:
+    """Import an experiment's module and return its entry points.
+
+    Raises:
+        NotFound: the name is unknown, or the experiment is not built yet.
+    """
+    if name not in EXPERIMENTS:
+        raise NotFound(f"experiment {name!r} is unknown; known: {experiment_names()}")
+    spec = EXPERIMENTS[name]
+    try:
+        module = importlib.import_module(spec.module)
+    except ModuleNotFoundError as exc:
+        if exc.name != spec.module:
+            raise
+        raise NotFound(
+            f"experiment {name!r} is not available in this build ({spec.module})"
+        ) from exc
+    return LoadedExperiment(spec, getattr(module, spec.config), getattr(module, spec.run),
+                            getattr(module, spec.plot))
+
+
+def config_fields(config_type: type) -> dict[str, tuple[type, Any]]:
+    """Field name -> (type, default) of a config dataclass."""
+    hints = typing.get_type_hints(config_type)
+    return {f.name: (hints[f.name], f.default) for f in dataclasses.fields(config_type)}
+
+
+def make_config(config_type: type, values: Mapping[str, Any]) -> Any:
+    """Build a config from plain values, checking names and types.
+
+    Strings are converted to the field's type (so the CLI can pass ``--set key=value``).
+
+    Raises:
+        InvalidParameter: an unknown field, or a value that does not fit the field's type.
+    """
+    fields = config_fields(config_type)
+    unknown = sorted(set(values) - set(fields))
+    if unknown:
+        raise InvalidParameter(
+            f"unknown config fields {unknown} for {config_type.__name__}; known: {sorted(fields)}"
+        )
+    kwargs = {k: _coerce(k, v, fields[k][0], fields[k][1]) for k, v in values.items()}
+    try:
+        return config_type(**kwargs)
+    except (TypeError, ValueError) as exc:
+        raise InvalidParameter(f"bad config for {config_type.__name__}: {exc}") from exc
+
+
+def _coerce(name: str, value: Any, hint: Any, default: Any) -> Any:
+    target = type(default) if default is not None and not isinstance(default, tuple) else hint
+    if isinstance(default, tuple):
+        items = value.split(",") if isinstance(value, str) else value
+        if not isinstance(items, list | tuple):
+            raise InvalidParameter(f"{name}={value!r} must be a list")
+        inner = type(default[0]) if default else str
+        return tuple(_coerce(name, v, inner, inner()) for v in items)
+    if target is bool:
+        if isinstance(value, bool):
+            return value
+        if isinstance(value, str) and value.lower() in ("1", "0", "true", "false", "yes", "no"):
+            return value.lower() in ("1", "true", "yes")
+        raise InvalidParameter(f"{name}={value!r} must be true or false")
+    if target in (int, float, str):
+        if target is int and isinstance(value, float) and not value.is_integer():
+            raise InvalidParameter(f"{name}={value!r} must be an integer")
+        if isinstance(value, bool) and target is not str:
+            raise InvalidParameter(f"{name}={value!r} must be a number")
+        try:
+            return target(value)
+        except (TypeError, ValueError):
+            raise InvalidParameter(f"{name}={value!r} must be of type {target.__name__}") from None
+    return value

@@ -1,0 +1,89 @@
+"""The FastAPI application: REST under /api, the landing page at /, the studio beside it.
+
+``create_app(settings)`` builds the app; its lifespan opens the store, starts the viser studio
+(its own thread and port) and stops both on shutdown. Run it with one uvicorn worker only: each
+worker would start its own studio with its own state.
+"""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from pathlib import Path
+
+from fastapi import FastAPI, Request
+from fastapi.responses import FileResponse, JSONResponse, RedirectResponse
+from fastapi.staticfiles import StaticFiles
+
+import core
+from core.errors import ApprenticeError, NotFound, StoreError
+from server.config import Settings
+from server.routes import health
+from server.store import Store
+from server.studio import Studio
+
+__all__ = ["create_app", "STATIC_DIR"]
+
+STATIC_DIR = Path(__file__).resolve().parent.parent / "static"
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """Build the Apprentice application.
+
+    Args:
+        settings: server settings; ``Settings()`` (loopback, default ports) when omitted.
+
+    Returns:
+        The FastAPI app. Its lifespan starts the store and the studio.
+    """
+    settings = settings or Settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        store = Store(settings.db_path)
+        store.mark_interrupted()
+        studio = Studio(settings.studio_bind, settings.studio_port) if settings.studio else None
+        app.state.settings, app.state.store, app.state.studio = settings, store, studio
+        if studio is not None:
+            studio.start()
+        try:
+            yield
+        finally:
+            if studio is not None:
+                studio.stop()
+            store.close()
+
+    app = FastAPI(title="Apprentice", version=core.__version__, lifespan=lifespan,
+                  description="A teaching studio for robots: learning by demonstration.")
+    app.include_router(health.router, prefix="/api")
+    _add_error_handlers(app)
+    app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+
+    @app.get("/", include_in_schema=False)
+    def index() -> FileResponse:
+        return FileResponse(STATIC_DIR / "index.html")
+
+    @app.get("/studio", include_in_schema=False, response_model=None)
+    def studio_redirect(request: Request) -> RedirectResponse | JSONResponse:
+        studio = request.app.state.studio
+        if studio is None or studio.server is None:
+            return JSONResponse({"detail": "the studio is switched off"}, status_code=404)
+        return RedirectResponse(studio.url)
+
+    return app
+
+
+def _add_error_handlers(app: FastAPI) -> None:
+    """Map project errors to 4xx answers whose detail is the error's message."""
+
+    @app.exception_handler(NotFound)
+    async def not_found(_: Request, exc: NotFound) -> JSONResponse:
+        return JSONResponse({"detail": str(exc)}, status_code=404)
+
+    @app.exception_handler(StoreError)
+    async def store_error(_: Request, exc: StoreError) -> JSONResponse:
+        return JSONResponse({"detail": str(exc)}, status_code=503)
+
+    @app.exception_handler(ApprenticeError)
+    async def bad_input(_: Request, exc: ApprenticeError) -> JSONResponse:
+        return JSONResponse({"detail": str(exc)}, status_code=422)

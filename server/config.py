@@ -1,0 +1,134 @@
+"""Typed settings of the Apprentice server.
+
+Defaults bind everything to the loopback interface. Values come from the CLI or from
+environment variables named ``APPRENTICE_<FIELD>`` (for example ``APPRENTICE_PORT=9000``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import ipaddress
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from core.errors import InvalidParameter
+
+__all__ = ["Settings", "EXECUTORS", "is_loopback"]
+
+EXECUTORS = ("local", "ray")
+
+
+def is_loopback(host: str) -> bool:
+    """Tell whether ``host`` names only the loopback interface (127.0.0.0/8, ::1, localhost)."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Everything the server needs to start.
+
+    Attributes:
+        host: interface of the REST API (and of the studio unless ``studio_host`` is set).
+        port: TCP port of the REST API; 0 picks a free one.
+        studio_host: interface of the viser studio; ``None`` means the same as ``host``.
+        studio_port: first port viser tries; viser moves to the next free one if it is taken.
+        data_dir: where the SQLite store, uploads and run outputs live.
+        recordings_dir: the embedded default data set; ``None`` means ``<repo>/recordings``.
+        max_upload_bytes: largest accepted upload [bytes]; larger ones get HTTP 413.
+        max_concurrent_runs: learning runs executing at once; more wait in the queue.
+        max_queued_runs: runs allowed to wait; more get HTTP 429.
+        executor: ``"local"`` (process pool) or ``"ray"``.
+        token: access token; required whenever ``host`` is not a loopback address.
+        build_data: build the embedded demonstration data on start when it is missing.
+        studio: start the viser studio (tests of the REST API alone may switch it off).
+    """
+
+    host: str = "127.0.0.1"
+    port: int = 8000
+    studio_host: str | None = None
+    studio_port: int = 8080
+    data_dir: Path = Path("data")
+    recordings_dir: Path | None = None
+    max_upload_bytes: int = 512 * 1024 * 1024
+    max_concurrent_runs: int = 2
+    max_queued_runs: int = 32
+    executor: str = "local"
+    token: str | None = field(default=None, repr=False)
+    build_data: bool = False
+    studio: bool = True
+
+    def __post_init__(self) -> None:
+        """Check the values and normalise the paths."""
+        for name in ("port", "studio_port"):
+            value = getattr(self, name)
+            if not 0 <= value <= 65535:
+                raise InvalidParameter(f"{name}={value} is not a TCP port; use 0..65535")
+        if self.executor not in EXECUTORS:
+            raise InvalidParameter(f"executor={self.executor!r} is unknown; use one of {EXECUTORS}")
+        for name in ("max_upload_bytes", "max_concurrent_runs", "max_queued_runs"):
+            if getattr(self, name) < 1:
+                raise InvalidParameter(f"{name}={getattr(self, name)} must be >= 1")
+        if not is_loopback(self.host) and not self.token:
+            raise InvalidParameter(
+                f"host={self.host!r} is not a loopback address: set APPRENTICE_TOKEN "
+                "(an access token) to serve beyond this machine"
+            )
+        object.__setattr__(self, "data_dir", Path(self.data_dir).expanduser().resolve())
+        if self.recordings_dir is not None:
+            object.__setattr__(self, "recordings_dir", Path(self.recordings_dir).resolve())
+
+    @property
+    def studio_bind(self) -> str:
+        """The interface the studio binds to."""
+        return self.studio_host or self.host
+
+    @property
+    def recordings_path(self) -> Path:
+        """The folder of the embedded data set."""
+        if self.recordings_dir is not None:
+            return self.recordings_dir
+        return Path(__file__).resolve().parent.parent / "recordings"
+
+    @property
+    def db_path(self) -> Path:
+        """The SQLite file."""
+        return self.data_dir / "apprentice.sqlite3"
+
+    def replace(self, **changes: object) -> Settings:
+        """Return a copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def from_env(cls, **overrides: object) -> Settings:
+        """Build settings from ``APPRENTICE_*`` variables, then apply ``overrides``."""
+        values: dict[str, object] = {}
+        for f in dataclasses.fields(cls):
+            raw = os.environ.get(f"APPRENTICE_{f.name.upper()}")
+            if raw is not None:
+                values[f.name] = _parse(f.name, raw, cls.__dataclass_fields__[f.name].default)
+        values.update({k: v for k, v in overrides.items() if v is not None})
+        unknown = set(values) - {f.name for f in dataclasses.fields(cls)}
+        if unknown:
+            raise InvalidParameter(f"unknown settings {sorted(unknown)}")
+        return cls(**values)  # type: ignore[arg-type]
+
+
+def _parse(name: str, raw: str, default: object) -> object:
+    if isinstance(default, bool):
+        if raw.lower() not in ("0", "1", "true", "false", "yes", "no"):
+            raise InvalidParameter(f"APPRENTICE_{name.upper()}={raw!r}: use 1/0, true/false")
+        return raw.lower() in ("1", "true", "yes")
+    if isinstance(default, int):
+        try:
+            return int(raw)
+        except ValueError:
+            raise InvalidParameter(f"APPRENTICE_{name.upper()}={raw!r} is not an integer") from None
+    if isinstance(default, Path) or name.endswith("_dir"):
+        return Path(raw)
+    return raw

@@ -1,0 +1,457 @@
+"""SQLite index of recordings, labels, models and runs.
+
+Arrays stay in files (the recording format of DESIGN.md); the store keeps what is needed to
+list, find and join them. The database runs in WAL mode, so readers never block the writer, and
+its schema is versioned: :data:`MIGRATIONS` is applied in order, each in one transaction, and
+``schema_version`` records how far a file has come.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import threading
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from core.errors import NotFound, StoreError
+
+__all__ = [
+    "MIGRATIONS",
+    "SCHEMA_VERSION",
+    "RUN_STATUSES",
+    "Store",
+    "RecordingRow",
+    "Segment",
+    "ModelRow",
+    "RunRow",
+    "RunEvent",
+]
+
+RUN_STATUSES = ("queued", "running", "done", "failed", "cancelled", "interrupted")
+
+MIGRATIONS: tuple[str, ...] = (
+    # 1: the four resources.
+    """
+    CREATE TABLE recordings (
+        id TEXT PRIMARY KEY,
+        task TEXT NOT NULL,
+        source TEXT NOT NULL,
+        fps REAL NOT NULL,
+        frames INTEGER NOT NULL,
+        path TEXT NOT NULL,
+        created_at REAL NOT NULL,
+        meta TEXT NOT NULL DEFAULT '{}'
+    );
+    CREATE TABLE labels (
+        recording_id TEXT NOT NULL REFERENCES recordings(id) ON DELETE CASCADE,
+        action TEXT NOT NULL,
+        start INTEGER NOT NULL,
+        "end" INTEGER NOT NULL,
+        PRIMARY KEY (recording_id, action, start)
+    );
+    CREATE TABLE models (
+        id TEXT PRIMARY KEY,
+        kind TEXT NOT NULL,
+        action TEXT NOT NULL,
+        recordings TEXT NOT NULL,
+        params TEXT NOT NULL,
+        body TEXT NOT NULL,
+        created_at REAL NOT NULL
+    );
+    CREATE TABLE runs (
+        id TEXT PRIMARY KEY,
+        experiment TEXT NOT NULL,
+        status TEXT NOT NULL,
+        config TEXT NOT NULL,
+        created_at REAL NOT NULL,
+        started_at REAL,
+        finished_at REAL,
+        error TEXT,
+        result TEXT
+    );
+    """,
+    # 2: progress events of runs (for SSE replay and the dashboard), and a task index.
+    """
+    CREATE TABLE run_events (
+        run_id TEXT NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
+        seq INTEGER NOT NULL,
+        step INTEGER NOT NULL,
+        metrics TEXT NOT NULL,
+        created_at REAL NOT NULL,
+        PRIMARY KEY (run_id, seq)
+    );
+    CREATE INDEX recordings_by_task ON recordings(task, source);
+    """,
+)
+SCHEMA_VERSION = len(MIGRATIONS)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """An action segment in frames, half-open: ``start <= k < end``."""
+
+    action: str
+    start: int
+    end: int
+
+
+@dataclass(frozen=True)
+class RecordingRow:
+    """One recording in the index; its arrays are in the folder ``path``."""
+
+    id: str
+    task: str
+    source: str
+    fps: float
+    frames: int
+    path: str
+    created_at: float = 0.0
+    meta: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ModelRow:
+    """A trained model: its kind (psm, phmm, dmp, aldmp), action and JSON body."""
+
+    id: str
+    kind: str
+    action: str
+    recordings: list[str]
+    params: dict[str, Any]
+    body: dict[str, Any]
+    created_at: float = 0.0
+
+
+@dataclass(frozen=True)
+class RunRow:
+    """A learning run and how far it got."""
+
+    id: str
+    experiment: str
+    status: str
+    config: dict[str, Any]
+    created_at: float
+    started_at: float | None = None
+    finished_at: float | None = None
+    error: str | None = None
+    result: dict[str, Any] | None = None
+
+
+@dataclass(frozen=True)
+class RunEvent:
+    """One ``on_progress`` call of a run, numbered from 1 in order."""
+
+    run_id: str
+    seq: int
+    step: int
+    metrics: dict[str, Any]
+
+
+class Store:
+    """The SQLite store. Thread-safe: one connection guarded by a lock.
+
+    Args:
+        path: the database file; its folder is created if missing.
+
+    Raises:
+        StoreError: the folder cannot be created or written, or the file is not a database.
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self._lock = threading.RLock()
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._db = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None)
+            self._db.row_factory = sqlite3.Row
+            self._db.execute("PRAGMA journal_mode=WAL")
+            self._db.execute("PRAGMA foreign_keys=ON")
+            self._db.execute("PRAGMA synchronous=NORMAL")
+            self._db.execute("PRAGMA busy_timeout=5000")
+            self.migrate()
+        except (sqlite3.Error, OSError) as exc:
+            raise StoreError(f"cannot open the store at {self.path}: {exc}") from exc
+
+    # -- lifecycle ---------------------------------------------------------------------------
+
+    def close(self) -> None:
+        """Close the connection (checkpointing the WAL)."""
+        with self._lock:
+            self._db.close()
+
+    def __enter__(self) -> Store:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @property
+    def version(self) -> int:
+        """The schema version of the open file."""
+        with self._lock:
+            return _read_version(self._db)
+
+    def migrate(self, target: int = SCHEMA_VERSION) -> int:
+        """Apply the migrations from the file's version up to ``target``; return the version."""
+        with self._lock:
+            self._db.execute("CREATE TABLE IF NOT EXISTS schema_version (version INTEGER)")
+            current = _read_version(self._db)
+            if current > SCHEMA_VERSION:
+                raise StoreError(
+                    f"{self.path} has schema version {current}; this Apprentice knows up to "
+                    f"{SCHEMA_VERSION}: upgrade Apprentice"
+                )
+            for version in range(current + 1, target + 1):
+                self._apply(version)
+            return _read_version(self._db)
+
+    def _apply(self, version: int) -> None:
+        statements = [s for s in MIGRATIONS[version - 1].split(";") if s.strip()]
+        with self._transaction() as db:
+            for statement in statements:
+                db.execute(statement)
+            db.execute("DELETE FROM schema_version")
+            db.execute("INSERT INTO schema_version (version) VALUES (?)", (version,))
+
+    @contextmanager
+    def _transaction(self) -> Iterator[sqlite3.Connection]:
+        with self._lock:
+            try:
+                self._db.execute("BEGIN IMMEDIATE")
+                yield self._db
+                self._db.execute("COMMIT")
+            except sqlite3.Error as exc:
+                self._db.execute("ROLLBACK")
+                raise StoreError(f"store write failed: {exc}") from exc
+            except BaseException:
+                self._db.execute("ROLLBACK")
+                raise
+
+    def _query(self, sql: str, args: Sequence[Any] = ()) -> list[sqlite3.Row]:
+        with self._lock:
+            try:
+                return self._db.execute(sql, args).fetchall()
+            except sqlite3.Error as exc:
+                raise StoreError(f"store read failed: {exc}") from exc
+
+    # -- recordings ----------------------------------------------------------------------------
+
+    def add_recording(self, row: RecordingRow) -> RecordingRow:
+        """Insert (or replace) a recording's index row and return it with its creation time."""
+        created = row.created_at or time.time()
+        with self._transaction() as db:
+            db.execute(
+                "INSERT OR REPLACE INTO recordings VALUES (?,?,?,?,?,?,?,?)",
+                (row.id, row.task, row.source, row.fps, row.frames, row.path, created,
+                 json.dumps(row.meta)),
+            )
+        return self.get_recording(row.id)
+
+    def get_recording(self, recording_id: str) -> RecordingRow:
+        """Return one recording.
+
+        Raises:
+            NotFound: no recording has this id.
+        """
+        rows = self._query("SELECT * FROM recordings WHERE id = ?", (recording_id,))
+        if not rows:
+            raise NotFound(f"recording {recording_id!r} does not exist")
+        return _recording(rows[0])
+
+    def list_recordings(
+        self, task: str | None = None, source: str | None = None, limit: int = 100, offset: int = 0
+    ) -> tuple[list[RecordingRow], int]:
+        """Return a page of recordings (ordered by id) and the total count of the filter."""
+        where, args = _where({"task": task, "source": source})
+        total = self._query(f"SELECT COUNT(*) FROM recordings{where}", args)[0][0]
+        rows = self._query(
+            f"SELECT * FROM recordings{where} ORDER BY id LIMIT ? OFFSET ?", [*args, limit, offset]
+        )
+        return [_recording(r) for r in rows], int(total)
+
+    def delete_recording(self, recording_id: str) -> None:
+        """Delete a recording and its labels.
+
+        Raises:
+            NotFound: no recording has this id.
+        """
+        with self._transaction() as db:
+            cur = db.execute("DELETE FROM recordings WHERE id = ?", (recording_id,))
+        if cur.rowcount == 0:
+            raise NotFound(f"recording {recording_id!r} does not exist")
+
+    def labelled_ids(self) -> set[str]:
+        """Ids of the recordings that have at least one label."""
+        return {r[0] for r in self._query("SELECT DISTINCT recording_id FROM labels")}
+
+    # -- labels --------------------------------------------------------------------------------
+
+    def set_labels(self, recording_id: str, segments: Sequence[Segment]) -> list[Segment]:
+        """Replace the labels of a recording (validated by the caller) and return them."""
+        self.get_recording(recording_id)
+        with self._transaction() as db:
+            db.execute("DELETE FROM labels WHERE recording_id = ?", (recording_id,))
+            db.executemany(
+                "INSERT INTO labels VALUES (?,?,?,?)",
+                [(recording_id, s.action, s.start, s.end) for s in segments],
+            )
+        return self.get_labels(recording_id)
+
+    def get_labels(self, recording_id: str) -> list[Segment]:
+        """Return the labels of a recording, ordered by start frame."""
+        self.get_recording(recording_id)
+        rows = self._query(
+            'SELECT action, start, "end" FROM labels WHERE recording_id = ? ORDER BY start, action',
+            (recording_id,),
+        )
+        return [Segment(r[0], int(r[1]), int(r[2])) for r in rows]
+
+    # -- models --------------------------------------------------------------------------------
+
+    def add_model(self, row: ModelRow) -> ModelRow:
+        """Insert a trained model and return it."""
+        with self._transaction() as db:
+            db.execute(
+                "INSERT INTO models VALUES (?,?,?,?,?,?,?)",
+                (row.id, row.kind, row.action, json.dumps(row.recordings), json.dumps(row.params),
+                 json.dumps(row.body), row.created_at or time.time()),
+            )
+        return self.get_model(row.id)
+
+    def get_model(self, model_id: str) -> ModelRow:
+        """Return one model.
+
+        Raises:
+            NotFound: no model has this id.
+        """
+        rows = self._query("SELECT * FROM models WHERE id = ?", (model_id,))
+        if not rows:
+            raise NotFound(f"model {model_id!r} does not exist")
+        return _model(rows[0])
+
+    def list_models(self, kind: str | None = None, action: str | None = None) -> list[ModelRow]:
+        """Return the models, newest first."""
+        where, args = _where({"kind": kind, "action": action})
+        rows = self._query(f"SELECT * FROM models{where} ORDER BY created_at DESC", args)
+        return [_model(r) for r in rows]
+
+    # -- runs ----------------------------------------------------------------------------------
+
+    def add_run(self, run_id: str, experiment: str, config: dict[str, Any]) -> RunRow:
+        """Insert a queued run."""
+        with self._transaction() as db:
+            db.execute(
+                "INSERT INTO runs (id, experiment, status, config, created_at) VALUES (?,?,?,?,?)",
+                (run_id, experiment, "queued", json.dumps(config), time.time()),
+            )
+        return self.get_run(run_id)
+
+    def update_run(self, run_id: str, **fields: Any) -> RunRow:
+        """Set some of: status, started_at, finished_at, error, result.
+
+        Raises:
+            StoreError: an unknown field or status.
+            NotFound: no run has this id.
+        """
+        allowed = {"status", "started_at", "finished_at", "error", "result"}
+        if set(fields) - allowed:
+            raise StoreError(f"unknown run fields {sorted(set(fields) - allowed)}")
+        if "status" in fields and fields["status"] not in RUN_STATUSES:
+            raise StoreError(f"run status {fields['status']!r} is not one of {RUN_STATUSES}")
+        if "result" in fields and fields["result"] is not None:
+            fields["result"] = json.dumps(fields["result"])
+        sets = ", ".join(f"{k} = ?" for k in fields)
+        with self._transaction() as db:
+            cur = db.execute(f"UPDATE runs SET {sets} WHERE id = ?", [*fields.values(), run_id])
+        if cur.rowcount == 0:
+            raise NotFound(f"run {run_id!r} does not exist")
+        return self.get_run(run_id)
+
+    def get_run(self, run_id: str) -> RunRow:
+        """Return one run.
+
+        Raises:
+            NotFound: no run has this id.
+        """
+        rows = self._query("SELECT * FROM runs WHERE id = ?", (run_id,))
+        if not rows:
+            raise NotFound(f"run {run_id!r} does not exist")
+        return _run(rows[0])
+
+    def list_runs(self, status: str | None = None, limit: int = 100) -> list[RunRow]:
+        """Return runs, newest first."""
+        where, args = _where({"status": status})
+        rows = self._query(f"SELECT * FROM runs{where} ORDER BY created_at DESC LIMIT ?",
+                           [*args, limit])
+        return [_run(r) for r in rows]
+
+    def mark_interrupted(self) -> list[str]:
+        """Mark runs left queued or running by a previous process as interrupted."""
+        with self._transaction() as db:
+            ids = [r[0] for r in db.execute(
+                "SELECT id FROM runs WHERE status IN ('queued', 'running')").fetchall()]
+            db.execute(
+                "UPDATE runs SET status = 'interrupted', finished_at = ?, "
+                "error = 'the server stopped before the run finished' "
+                "WHERE status IN ('queued', 'running')",
+                (time.time(),),
+            )
+        return ids
+
+    def add_run_event(self, run_id: str, step: int, metrics: dict[str, Any]) -> RunEvent:
+        """Append one progress event to a run and return it with its sequence number."""
+        with self._transaction() as db:
+            seq = db.execute(
+                "SELECT COALESCE(MAX(seq), 0) + 1 FROM run_events WHERE run_id = ?", (run_id,)
+            ).fetchone()[0]
+            db.execute(
+                "INSERT INTO run_events VALUES (?,?,?,?,?)",
+                (run_id, seq, step, json.dumps(metrics), time.time()),
+            )
+        return RunEvent(run_id, int(seq), step, metrics)
+
+    def run_events(self, run_id: str, after: int = 0) -> list[RunEvent]:
+        """Return a run's progress events with ``seq > after``, in order."""
+        rows = self._query(
+            "SELECT seq, step, metrics FROM run_events WHERE run_id = ? AND seq > ? ORDER BY seq",
+            (run_id, after),
+        )
+        return [RunEvent(run_id, int(r[0]), int(r[1]), json.loads(r[2])) for r in rows]
+
+
+def _read_version(db: sqlite3.Connection) -> int:
+    exists = db.execute(
+        "SELECT name FROM sqlite_master WHERE type='table' AND name='schema_version'"
+    ).fetchone()
+    if not exists:
+        return 0
+    row = db.execute("SELECT MAX(version) FROM schema_version").fetchone()
+    return int(row[0] or 0)
+
+
+def _where(filters: dict[str, Any]) -> tuple[str, list[Any]]:
+    used = {k: v for k, v in filters.items() if v is not None}
+    if not used:
+        return "", []
+    return " WHERE " + " AND ".join(f"{k} = ?" for k in used), list(used.values())
+
+
+def _recording(r: sqlite3.Row) -> RecordingRow:
+    return RecordingRow(r["id"], r["task"], r["source"], float(r["fps"]), int(r["frames"]),
+                        r["path"], float(r["created_at"]), json.loads(r["meta"]))
+
+
+def _model(r: sqlite3.Row) -> ModelRow:
+    return ModelRow(r["id"], r["kind"], r["action"], json.loads(r["recordings"]),
+                    json.loads(r["params"]), json.loads(r["body"]), float(r["created_at"]))
+
+
+def _run(r: sqlite3.Row) -> RunRow:
+    return RunRow(r["id"], r["experiment"], r["status"], json.loads(r["config"]),
+                  float(r["created_at"]), r["started_at"], r["finished_at"], r["error"],
+                  json.loads(r["result"]) if r["result"] else None)

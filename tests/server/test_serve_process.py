@@ -1,0 +1,69 @@
+"""`apprentice serve` as a real process: it answers, then SIGTERM stops it cleanly."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+
+from tests.conftest import free_port
+
+
+def _wait_for_health(url: str, proc: subprocess.Popen, timeout: float = 60.0) -> dict:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        assert proc.poll() is None, "the server exited early"
+        try:
+            r = httpx.get(url, timeout=1.0)
+            if r.status_code == 200:
+                return r.json()
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.2)
+    raise AssertionError(f"no answer from {url} within {timeout} s")
+
+
+def _children(pid: int) -> list[int]:
+    out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True)
+    return [int(x) for x in out.stdout.split()]
+
+
+def test_serve_answers_and_stops_on_sigterm(tmp_path: Path) -> None:
+    port, studio_port = free_port(), free_port()
+    exe = Path(sys.executable).with_name("apprentice")
+    proc = subprocess.Popen(
+        [str(exe), "serve", "--port", str(port), "--studio-port", str(studio_port),
+         "--data", str(tmp_path / "data"), "--recordings", str(tmp_path / "rec"),
+         "--no-build-data"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+    try:
+        body = _wait_for_health(f"http://127.0.0.1:{port}/api/health", proc)
+        assert body["status"] == "ok"
+        assert body["studio_url"].startswith("http://127.0.0.1:")
+        assert (tmp_path / "data" / "apprentice.sqlite3").exists()
+        kids = _children(proc.pid)
+        proc.send_signal(signal.SIGTERM)
+        code = proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        log = proc.stdout.read().decode() if proc.stdout else ""
+        proc.stdout.close()
+    assert code == 0, log
+    assert "Application shutdown complete" in log
+    for kid in kids:  # no stray process left behind
+        assert not Path(f"/proc/{kid}").exists() or _is_zombie(kid)
+
+
+def _is_zombie(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] == "Z"
+    except OSError:
+        return True
