@@ -1,9 +1,9 @@
 """Play joint references on the simulated G1 (MuJoCo) and measure balance.
 
 The servos receive references sampled at ``rate`` [Hz] (linearly interpolated between samples);
-each sample records the CoG, its mean acceleration over the sample period (from the CoG velocity,
-so the inverted-pendulum ZMP of Eqs. (55)-(57) is exact for the period's mean), the sole sensor
-forces and positions (for the CoP, Eq. (67)), and the measured joints.
+each sample records the CoG and its velocity (:func:`com_acceleration` differentiates it over a
+chosen window, for the inverted-pendulum ZMP of Eqs. (55)-(57)), the sole sensor forces and
+positions (for the CoP, Eq. (67)), and the measured joints.
 
 The robot has fallen when any geom other than the sole spheres touches the floor, or when the
 pelvis drops below ``FALL_HEIGHT``; the rollout stops there.
@@ -19,7 +19,7 @@ import numpy as np
 from core.errors import InvalidParameter, ShapeMismatch
 from core.sim.humanoid import Humanoid
 
-__all__ = ["FALL_HEIGHT", "Rollout", "play_references"]
+__all__ = ["FALL_HEIGHT", "Rollout", "play_references", "com_acceleration"]
 
 FALL_HEIGHT = 0.45  # [m] pelvis height below which the robot has fallen
 
@@ -32,7 +32,7 @@ class Rollout:
         t: sample times (T,) [s].
         q: measured joints (T, 23) [rad].
         com: CoG (T, 3) [m].
-        com_acc: mean CoG acceleration over each sample period (T, 3) [m / s^2].
+        com_vel: CoG velocity (T, 3) [m / s].
         sole_forces: sensor forces (T, 2, 4) [N].
         sole_points: sensor contact points (T, 2, 4, 3) [m].
         fell: whether the robot fell.
@@ -43,7 +43,7 @@ class Rollout:
     t: np.ndarray
     q: np.ndarray
     com: np.ndarray
-    com_acc: np.ndarray
+    com_vel: np.ndarray
     sole_forces: np.ndarray
     sole_points: np.ndarray
     fell: bool
@@ -83,11 +83,9 @@ def play_references(h: Humanoid, qpos0: np.ndarray, q_ref: np.ndarray, rate: flo
     feet = {m.body(f"{s}_ankle_roll_link").id for s in ("l", "r")}
     soles = {g for g in range(m.ngeom) if m.geom_bodyid[g] in feet and m.geom_type[g] == 2}
     pelvis = m.body("pelvis").id
-    rows: dict[str, list[np.ndarray]] = {k: [] for k in ("q", "com", "acc", "f", "p")}
+    rows: dict[str, list[np.ndarray]] = {k: [] for k in ("q", "com", "vel", "f", "p")}
     fell, fall_time, previous = False, None, q_ref[0]
     for k, target in enumerate(q_ref):
-        mujoco.mj_subtreeVel(m, data)
-        v0 = data.subtree_linvel[h.base_body].copy()
         for s in range(substeps):
             data.ctrl[:] = previous + (target - previous) * (s + 1) / substeps
             mujoco.mj_step(m, data)
@@ -99,11 +97,21 @@ def play_references(h: Humanoid, qpos0: np.ndarray, q_ref: np.ndarray, rate: flo
             break
         rows["q"].append(data.qpos[h.qpos_index].copy())
         rows["com"].append(data.subtree_com[h.base_body].copy())
-        rows["acc"].append((data.subtree_linvel[h.base_body] - v0) * rate)
+        rows["vel"].append(data.subtree_linvel[h.base_body].copy())
         rows["f"].append(h.sole_forces(data))
         rows["p"].append(h.sole_points(data))
     n = len(rows["q"])
     stack = {k: np.array(v) if v else np.zeros((0,)) for k, v in rows.items()}
-    return Rollout(t=np.arange(n) / rate, q=stack["q"], com=stack["com"], com_acc=stack["acc"],
+    return Rollout(t=np.arange(n) / rate, q=stack["q"], com=stack["com"], com_vel=stack["vel"],
                    sole_forces=stack["f"], sole_points=stack["p"], fell=fell,
                    fall_time=fall_time, planned=len(q_ref))
+
+
+def com_acceleration(com_vel: np.ndarray, rate: float) -> np.ndarray:
+    """CoG acceleration (T, 3) [m / s^2] from its velocity sampled at ``rate`` [Hz].
+
+    Central differences (one-sided at the ends): the mean acceleration around each sample.
+    """
+    if len(com_vel) < 2:
+        raise ShapeMismatch(f"need >= 2 velocity samples; got {len(com_vel)}")
+    return np.gradient(com_vel, 1.0 / rate, axis=0)
