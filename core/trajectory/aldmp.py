@@ -201,9 +201,13 @@ class ALDMP:
         """Path forcing term f(x) (..., D), Eq. (33)."""
         return self.basis.features(x) @ self.weights.T
 
-    def with_speed_weights(self, v: np.ndarray) -> ALDMP:
-        """Same path with the speed weights v (M,) replaced (e.g. another demo's)."""
-        return replace(self, speed_weights=v)
+    def with_speed_weights(self, v: np.ndarray, speed_floor: float | None = None) -> ALDMP:
+        """Same path with the speed weights v (M,) (and optionally the floor) replaced.
+
+        To transfer another demonstration's speed profile, pass its v and its speed_floor.
+        """
+        floor = self.speed_floor if speed_floor is None else speed_floor
+        return replace(self, speed_weights=v, speed_floor=floor)
 
     def with_goal(self, goal: np.ndarray) -> ALDMP:
         """Same AL-DMP with goal g changed."""
