@@ -310,6 +310,7 @@ class MethodCurves:
         method: "pi2" or "directed".
         policy_cost: (S, I) total cost of the policy after each update (no noise).
         trial_cost: (S, I) mean total cost of each iteration's trials.
+        best_cost: (S, I) lowest total cost of any trial so far.
         phase: (S, I) strategy per iteration (1 ILC, 2 random).
         rollouts: (S, I) learning trials so far (the initial trial included).
         initial_cost: (S,) cost of theta_1.
@@ -320,6 +321,7 @@ class MethodCurves:
     method: str
     policy_cost: np.ndarray
     trial_cost: np.ndarray
+    best_cost: np.ndarray
     phase: np.ndarray
     rollouts: np.ndarray
     initial_cost: np.ndarray
@@ -337,6 +339,7 @@ class MethodCurves:
             "method": self.method,
             "policy_cost": self.policy_cost.tolist(),
             "trial_cost": self.trial_cost.tolist(),
+            "best_cost": self.best_cost.tolist(),
             "phase": self.phase.tolist(),
             "rollouts": self.rollouts.tolist(),
             "initial_cost": self.initial_cost.tolist(),
@@ -477,6 +480,7 @@ def _curves(task: ViaPointTask, name: str, runs: list[DirectedResult]) -> Method
         method=name,
         policy_cost=stack("policy_cost", float),
         trial_cost=stack("trial_cost", float),
+        best_cost=stack("best_cost", float),
         phase=stack("phase", int),
         rollouts=stack("rollouts", int),
         initial_cost=np.array([r.initial_cost for r in runs], dtype=float),
@@ -600,7 +604,15 @@ def _plot_costs(result: ViaPointResult, path: Path, plt: Any) -> None:
             continue
         mean, std = c.policy_cost.mean(axis=0), c.policy_cost.std(axis=0)
         it = np.arange(1, mean.size + 1)
-        line = axes[0].plot(it, mean, label=c.method)[0]
+        line = axes[0].plot(it, mean, label=f"{c.method}: policy")[0]
+        axes[0].plot(
+            it,
+            c.best_cost.mean(axis=0),
+            ":",
+            color=line.get_color(),
+            lw=1,
+            label=f"{c.method}: best trial so far",
+        )
         axes[0].fill_between(
             it, np.maximum(mean - std, mean * 1e-3), mean + std, color=line.get_color(), alpha=0.25
         )
