@@ -498,11 +498,13 @@ class LinearRollout:
         """Positions, velocities, accelerations (K, T, D) for weights (K, D, N) or (D, N)."""
         n = self.position_matrix.shape[1]
         w = check_batch("weights", weights, (self.position_offset.shape[1], n))
+        k, d, _ = w.shape
+        wt = w.transpose(2, 0, 1).reshape(n, k * d)
         out = []
         for m, off in ((self.position_matrix, self.position_offset),
                        (self.velocity_matrix, self.velocity_offset),
                        (self.acceleration_matrix, self.acceleration_offset)):
-            out.append(off + np.einsum("tn,kdn->ktd", m, w))
+            out.append(off + (m @ wt).reshape(-1, k, d).transpose(1, 0, 2))
         return out[0], out[1], out[2]
 
 

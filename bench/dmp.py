@@ -1,0 +1,172 @@
+"""Benchmark: DMP fit / integrate / RMSE vs movement_primitives and pydmps; batch; AL-DMP.
+
+Run: python bench/dmp.py [--quick]. Last line: one JSON object (issue 02).
+"""
+
+import os
+
+os.environ["OMP_NUM_THREADS"] = "1"
+os.environ["OPENBLAS_NUM_THREADS"] = "1"
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from core.trajectory import ALDMP, DMP, arc_length  # noqa: E402
+
+D, N, T, TAU, K = 7, 50, 1000, 3.0, 64
+
+
+def quintic(p0, v0, p1, v1, u, h):
+    """Quintic with positions/velocities at the ends, zero end accelerations; u in [0, 1]."""
+    a0, a1 = p0, v0 * h
+    c = np.array([[1, 1, 1], [3, 4, 5], [6, 12, 20]], float)
+    rhs = np.stack([p1 - a0 - a1, v1 * h - a1, np.zeros_like(p0)])
+    a3, a4, a5 = np.linalg.solve(c, rhs)
+    return a0 + a1 * u + a3 * u**3 + a4 * u**4 + a5 * u**5
+
+
+def trajectory(rng):
+    """Minimum-jerk-like quintic segments through 5 random via points, rest to rest."""
+    n_via = 6
+    vias = np.cumsum(rng.normal(0, 0.5, size=(n_via, D)), axis=0)
+    knots = np.linspace(0, TAU, n_via)
+    vel = np.zeros_like(vias)
+    vel[1:-1] = (vias[2:] - vias[:-2]) / (knots[2:] - knots[:-2])[:, None]
+    t = np.linspace(0, TAU, T)
+    y = np.empty((T, D))
+    for i in range(n_via - 1):
+        h = knots[i + 1] - knots[i]
+        m = (t >= knots[i]) & (t <= knots[i + 1])
+        u = ((t[m] - knots[i]) / h)[:, None]
+        y[m] = quintic(vias[i], vel[i], vias[i + 1], vel[i + 1], u, h)
+    return t, y
+
+
+def median_ms(fn, repeats):
+    out, times = None, []
+    for _ in range(repeats):
+        s = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - s)
+    return 1e3 * float(np.median(times)), out
+
+
+def rmse(a, b):
+    return float(np.sqrt(np.mean((a - b) ** 2)))
+
+
+def bench_apprentice(t, y, reps):
+    dt = t[1] - t[0]
+    fit_ms, dmp = median_ms(lambda: DMP.fit(t, y, N), reps)
+    int_ms, r = median_ms(lambda: dmp.rollout(dt, TAU), reps)
+    w = dmp.weights + np.random.default_rng(1).normal(0, 1.0, size=(K, D, N)) * np.abs(
+        dmp.weights).mean()
+    batch_ms, rb = median_ms(lambda: dmp.rollout(dt, TAU, weights=w), max(3, reps // 3))
+    lin = dmp.linear_map(dt, TAU)
+    warm_ms, _ = median_ms(lambda: lin.apply(w), max(3, reps // 3))
+    return {"fit_ms": fit_ms, "integrate_ms": int_ms, "rmse": rmse(r.position[0], y),
+            "batch64_integrate_ms": batch_ms, "batch64_linear_map_ms": warm_ms,
+            "batch_finite": bool(np.all(np.isfinite(rb.position)))}
+
+
+def bench_movement_primitives(t, y, reps):
+    from movement_primitives.dmp import DMP as MPDMP
+
+    dt = t[1] - t[0]
+
+    def fit():
+        d = MPDMP(n_dims=D, execution_time=TAU, dt=dt, n_weights_per_dim=N)
+        d.imitate(t, y)
+        d.configure(start_y=y[0], goal_y=y[-1])
+        return d
+
+    fit_ms, d = median_ms(fit, reps)
+    int_ms, (_, yy) = median_ms(lambda: d.open_loop(), reps)
+    return {"fit_ms": fit_ms, "integrate_ms": int_ms, "rmse": rmse(yy[:T], y)}
+
+
+def bench_pydmps(t, y, reps):
+    from pydmps.dmp_discrete import DMPs_discrete
+
+    def fit():
+        d = DMPs_discrete(n_dmps=D, n_bfs=N, dt=1.0 / T)
+        d.imitate_path(y.T.copy())
+        return d
+
+    fit_ms, d = median_ms(fit, reps)
+    int_ms, (yy, _, _) = median_ms(lambda: d.rollout(), reps)
+    # pydmps runs on its own normalised clock: step k is phase k / T of the movement
+    ref = np.stack([np.interp(np.arange(len(yy)) / T, np.linspace(0, 1, T), y[:, j])
+                    for j in range(D)], 1)
+    return {"fit_ms": fit_ms, "integrate_ms": int_ms, "rmse": rmse(yy, ref)}
+
+
+def bench_aldmp(t, y, reps):
+    dt = t[1] - t[0]
+    fit_ms, m = median_ms(lambda: ALDMP.fit(t, y, N), reps)
+    int_ms, r = median_ms(lambda: m.rollout(dt), reps)
+    n = min(T, r.position.shape[1])
+    _, sigma, length = arc_length(t, y)
+    path = m.path(4001)[0]
+    ref = np.stack([np.interp(np.linspace(0, 1, 4001), sigma, y[:, j]) for j in range(D)], 1)
+    rng = np.random.default_rng(2)
+    v = m.speed_weights + rng.normal(0, 0.5, size=(8, m.speed_basis.n))
+    rv = m.rollout(dt, weights=None, speed_weights=v)
+    dense = m.rollout(dt / 20).position[0]
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(dense)
+    worst = 0.0
+    for k in range(8):
+        pts = rv.position[k, rv.t <= rv.duration[k]]
+        worst = max(worst, float(tree.query(pts)[0].max()))
+    return {"fit_ms": fit_ms, "integrate_ms": int_ms, "rmse_time": rmse(r.position[0, :n], y[:n]),
+            "path_error_max": float(np.abs(path - ref).max()), "length": length,
+            "duration": float(r.duration[0]), "demo_duration": float(t[-1]),
+            "path_invariance": worst / length}
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args()
+    reps = 5 if args.quick else 21
+    t, y = trajectory(np.random.default_rng(0))
+    rng_y = float(np.ptp(y, axis=0).max())
+    ours = bench_apprentice(t, y, reps)
+    mp = bench_movement_primitives(t, y, reps)
+    pd = bench_pydmps(t, y, reps)
+    al = bench_aldmp(t, y, max(3, reps // 2))
+    print(f"trajectory: {D} DOF, {T} samples over {TAU} s, {N} basis functions, range {rng_y:.3f}")
+    print(f"{'library':22s} {'fit ms':>9s} {'integrate ms':>13s} {'rmse':>11s} {'rmse/range':>11s}")
+    for name, r in (("apprentice", ours), ("movement_primitives", mp), ("pydmps", pd)):
+        print(f"{name:22s} {r['fit_ms']:9.3f} {r['integrate_ms']:13.3f} {r['rmse']:11.3e} "
+              f"{r['rmse'] / rng_y:11.3e}")
+    print(f"apprentice batch of {K}: {ours['batch64_integrate_ms']:.3f} ms "
+          f"({ours['batch64_integrate_ms'] / ours['integrate_ms']:.2f}x one integration); "
+          f"via the cached linear map: {ours['batch64_linear_map_ms']:.3f} ms")
+    print(f"speed-ups vs movement_primitives: fit {mp['fit_ms'] / ours['fit_ms']:.1f}x "
+          f"(target 20x), integrate {mp['integrate_ms'] / ours['integrate_ms']:.1f}x (target 3x)")
+    print(f"AL-DMP: fit {al['fit_ms']:.3f} ms, integrate {al['integrate_ms']:.3f} ms, "
+          f"path error max {al['path_error_max']:.2e} (length {al['length']:.3f}), "
+          f"rmse in time {al['rmse_time']:.3e}, duration {al['duration']:.3f} s "
+          f"(demo {al['demo_duration']:.3f} s), path invariance {al['path_invariance']:.2e}")
+    out = {"bench": "dmp", "fit_ms": ours["fit_ms"], "integrate_ms": ours["integrate_ms"],
+           "rmse": ours["rmse"], "rmse_over_range": ours["rmse"] / rng_y,
+           "batch64_integrate_ms": ours["batch64_integrate_ms"],
+           "batch64_linear_map_ms": ours["batch64_linear_map_ms"],
+           "aldmp_rmse": al["rmse_time"], "aldmp_path_error": al["path_error_max"],
+           "aldmp_path_invariance": al["path_invariance"],
+           "peers": {"movement_primitives": mp, "pydmps": pd}}
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
