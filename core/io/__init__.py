@@ -20,6 +20,7 @@ from core.io.recordings import (
     save_recording,
     segment_samples,
     validate_recording,
+    write_mp4,
 )
 
 __all__ = [
@@ -42,4 +43,5 @@ __all__ = [
     "save_recording",
     "segment_samples",
     "validate_recording",
+    "write_mp4",
 ]

@@ -63,6 +63,7 @@ __all__ = [
     "read_rgb",
     "read_depth",
     "depth_to_mm",
+    "write_mp4",
     "frame_to_sample",
     "segment_samples",
 ]
@@ -806,7 +807,7 @@ def _write_arrays(tmp: Path, rec: Recording, video_format: str) -> list[str]:
         put("rgbd.npz", True, rgb=rec.rgb, depth=depth.astype(np.float32))
     else:
         if rec.rgb is not None:
-            _write_mp4(tmp / "rgb.mp4", rec.rgb, rec.fps)
+            write_mp4(tmp / "rgb.mp4", rec.rgb, rec.fps)
             files.append("rgb.mp4")
         if rec.depth is not None:
             put("depth.npz", True, depth_mm=depth_to_mm(rec.depth))
@@ -820,7 +821,8 @@ def depth_to_mm(depth: NDArray[np.floating]) -> NDArray[np.uint16]:
     return np.clip(np.rint(d * 1000.0), 0, 65535).astype(np.uint16)
 
 
-def _write_mp4(path: Path, rgb: NDArray[np.uint8], fps: float) -> None:
+def write_mp4(path: Path, rgb: NDArray[np.uint8], fps: float) -> None:
+    """Write RGB frames (T, H, W, 3) uint8 as an MPEG-4 part 2 (mp4v) video at ``fps``."""
     if rgb.ndim != 4 or rgb.shape[3] != 3 or rgb.dtype != np.uint8:
         raise InvalidParameter(f"rgb must be (T, H, W, 3) uint8, got {rgb.shape} {rgb.dtype}")
     h, w = rgb.shape[1:3]
