@@ -1,0 +1,513 @@
+"""Hierarchical extraction of a known action from a long recording (thesis 4.1.4, Fig. 18).
+
+For a recording of T samples (events E (T,) and hand positions X (T, D) on one clock, the
+object's position theta (P,)) and one action's models:
+
+1. the action's PSM scores every window [s, e) with min_length <= e - s <= max_length
+   (:func:`core.semantic.subsequence.score_subsequences`, Eq. (15));
+2. the ``n_hypotheses`` (30 in the thesis) best windows go to the action's PHMM;
+3. the window with the best PHMM score is the extracted action.
+
+Length-fair score. log p(X[s:e] | theta) adds one negative term per sample, so raw
+log-likelihoods favour the shortest window. Two scores put windows of any length on one scale:
+
+- ``"background"`` (default): every hypothesis explains the *whole* recording, the window by
+  the action's PHMM and every other sample by a background model g (one full Gaussian over all
+  training frames of the task), so the score
+
+      log p(X[s:e] | theta) - sum_{t in [s, e)} log g(x_t)      (+ sum_t log g(x_t), the same
+                                                                   for every window)
+
+  is the log-likelihood of one segmentation of the same T samples. A sample joins the window
+  when the action explains it better than the background does, and not otherwise; this is the
+  explicit-duration view of "background, action, background" with a flat duration prior.
+- ``"per_sample"``: log p(X[s:e] | theta) / (e - s). It is biased towards the core of the
+  action: dropping the worst-fitting samples at the ends raises the mean (tests/recognition
+  show it cutting planted actions short), which is why it is not the default.
+
+For a left-right PHMM the window must also end in the last state (``final_state``), so a window
+that stops half way through the action cannot score as well as one that completes it.
+
+Hypotheses (``selection``). ``"top"`` passes the 30 best windows by PSM score, as the thesis
+does; they come in tied runs (a PSM cannot tell windows apart whose events fall into the same
+bins, Fig. 19), so the 30 often sit on one spot. ``"distinct"`` (default, an addition) passes
+the 30 best that overlap no better window by more than IoU ``max_overlap`` = 0.5 (greedy
+non-maximum suppression, as in object detection), so they cover 30 different places.
+
+Refinement (``refine``, an addition to the thesis). A PSM cannot tell windows apart whose
+events fall into the same bins, so its best windows come in tied runs (Fig. 19), and the 30
+best may all sit a few samples off the action. After the PHMM picks the best hypothesis
+[s, e), it also scores every window whose start and end lie within one PSM bin, ceil((e - s) /
+N_s) samples, of s and e (the PSM's resolution), moves to the best, and repeats until no
+neighbour scores higher (a hill-climb; the score only rises, so it stops).
+
+Speed. The PHMM's log emission matrix log b_i(x_t) (T, S) is computed once per recording and
+action (theta is known), and one batched forward pass per distinct window start reads slices
+of it; every window starting at s is a prefix of the pass from s, so its log-likelihood is read
+at step e - s - 1 (:func:`prefix_log_likelihoods`). The same code scores *all* windows for the
+PHMM-only baseline (one pass from every start, in parallel).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from core.errors import InvalidData, InvalidParameter, ShapeMismatch
+from core.semantic.events import check_events, min_sequence_length
+from core.semantic.psm import PSM, train_psm
+from core.semantic.subsequence import SubsequenceScores, score_subsequences
+from core.trajectory.phmm import PHMM, gaussian_log_emissions, train_phmm
+
+__all__ = [
+    "N_HYPOTHESES",
+    "SCORES",
+    "SELECTIONS",
+    "MAX_OVERLAP",
+    "Background",
+    "select_hypotheses",
+    "ActionModel",
+    "Extraction",
+    "train_action_model",
+    "prefix_log_likelihoods",
+    "window_log_likelihoods",
+    "all_window_log_likelihoods",
+    "extract_action",
+    "extract_psm_only",
+    "extract_phmm_only",
+]
+
+N_HYPOTHESES = 30
+SCORES = ("background", "per_sample")
+SELECTIONS = ("distinct", "top")
+MAX_OVERLAP = 0.5
+
+
+@dataclass(frozen=True)
+class Background:
+    """The background model g: one Gaussian over all training frames of a task.
+
+    Attributes:
+        mean: (D,) [m].
+        covar: (D, D) [m^2], positive definite.
+    """
+
+    mean: NDArray[np.float64]
+    covar: NDArray[np.float64]
+
+    @classmethod
+    def fit(cls, frames: ArrayLike, covar_reg: float = 1e-5) -> Background:
+        """Mean and covariance (+ covar_reg I) of (N, D) frames, N >= 2.
+
+        Raises:
+            InvalidData: with fewer than two frames or NaN.
+        """
+        x = np.asarray(frames, dtype=np.float64)
+        if x.ndim != 2 or x.shape[0] < 2 or not np.all(np.isfinite(x)):
+            raise InvalidData(f"background frames must be finite (N >= 2, D), got {x.shape}")
+        cov = np.cov(x, rowvar=False).reshape(x.shape[1], x.shape[1])
+        return cls(x.mean(axis=0), cov + covar_reg * np.eye(x.shape[1]))
+
+    def log_density(self, X: ArrayLike) -> NDArray[np.float64]:  # noqa: N803
+        """Per-frame log g(x_t), (T,)."""
+        x = np.asarray(X, dtype=np.float64)
+        return gaussian_log_emissions(x, self.mean[None], self.covar[None])[:, 0]
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-safe dict."""
+        return {"mean": self.mean.tolist(), "covar": self.covar.tolist()}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Background:
+        """Inverse of :meth:`to_dict`."""
+        return cls(np.asarray(data["mean"], dtype=np.float64),
+                   np.asarray(data["covar"], dtype=np.float64))
+
+
+@dataclass(frozen=True)
+class ActionModel:
+    """The two models of one action and the window lengths searched.
+
+    Attributes:
+        name: the action.
+        psm: its semantic model (events).
+        phmm: its trajectory model (positions, theta = the object position).
+        min_length: shortest window searched [samples].
+        max_length: longest window searched [samples].
+        background: the model g of samples outside the action (``"background"`` score).
+        final_state: a left-right window must end in the PHMM's last state.
+    """
+
+    name: str
+    psm: PSM
+    phmm: PHMM
+    min_length: int
+    max_length: int
+    background: Background
+    final_state: bool = True
+
+    def __post_init__(self) -> None:
+        low = min_sequence_length(self.psm.n_states)
+        if not low <= self.min_length <= self.max_length:
+            raise InvalidParameter(
+                f"need max(2, N_s) = {low} <= min_length = {self.min_length} <= "
+                f"max_length = {self.max_length}"
+            )
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-safe dict."""
+        return {"name": self.name, "psm": self.psm.to_dict(), "phmm": self.phmm.to_dict(),
+                "min_length": self.min_length, "max_length": self.max_length,
+                "background": self.background.to_dict(), "final_state": self.final_state}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> ActionModel:
+        """Inverse of :meth:`to_dict`."""
+        return cls(str(data["name"]), PSM.from_dict(data["psm"]), PHMM.from_dict(data["phmm"]),
+                   int(data["min_length"]), int(data["max_length"]),
+                   Background.from_dict(data["background"]), bool(data["final_state"]))
+
+
+@dataclass(frozen=True)
+class Extraction:
+    """One action extracted from one recording.
+
+    Attributes:
+        action: the action's name.
+        start: first sample of the extracted window.
+        end: one past its last sample (half-open).
+        score: the winner's length-fair PHMM score [nats / sample], or its PSM L* [nats] for
+            the PSM-only baseline.
+        hypotheses: the windows the PSM passed on, best first (empty for PHMM-only).
+        hypothesis_scores: (K,) the PHMM score of each hypothesis [nats / sample].
+    """
+
+    action: str
+    start: int
+    end: int
+    score: float
+    hypotheses: SubsequenceScores
+    hypothesis_scores: NDArray[np.float64]
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-safe dict (hypotheses as [start, end, psm score, phmm score] rows)."""
+        rows = [
+            [int(s), int(e), float(v), float(p)]
+            for s, e, v, p in zip(self.hypotheses.starts, self.hypotheses.ends,
+                                  self.hypotheses.scores, self.hypothesis_scores, strict=True)
+        ]
+        return {"action": self.action, "start": self.start, "end": self.end,
+                "score": float(self.score), "hypotheses": rows}
+
+
+def _length_bounds(lengths: Sequence[int], n_states: int, margin: float) -> tuple[int, int]:
+    low = min_sequence_length(n_states)
+    lo = max(low, int(np.floor(min(lengths) * (1.0 - margin))))
+    hi = max(lo, int(np.ceil(max(lengths) * (1.0 + margin))))
+    return lo, hi
+
+
+def train_action_model(
+    name: str,
+    events: Sequence[ArrayLike],
+    positions: Sequence[ArrayLike],
+    thetas: ArrayLike,
+    background: Background,
+    n_psm_states: int = 10,
+    n_phmm_states: int = 8,
+    length_margin: float = 0.25,
+    **phmm_options: Any,
+) -> ActionModel:
+    """Train an action's PSM and PHMM from its labelled training segments.
+
+    Args:
+        name: the action.
+        events: N segments of events (T_n,).
+        positions: the same N segments of hand positions (T_n, D), on the events' clock.
+        thetas: (N, P) object position of each segment's recording.
+        background: the task's background model (:meth:`Background.fit` on training frames).
+        n_psm_states: N_s of the PSM.
+        n_phmm_states: S of the left-right PHMM.
+        length_margin: searched lengths are [(1 - m) min T_n, (1 + m) max T_n].
+        **phmm_options: passed to :func:`core.trajectory.phmm.train_phmm` (n_iter, tol,
+            covar_reg, w_ridge, topology).
+
+    Raises:
+        ShapeMismatch: if events and positions differ in count or length.
+    """
+    if len(events) != len(positions):
+        raise ShapeMismatch(f"{len(events)} event segments but {len(positions)} position segments")
+    lengths = [int(np.shape(e)[0]) for e in events]
+    if lengths != [int(np.shape(x)[0]) for x in positions]:
+        raise ShapeMismatch("each event segment must be as long as its position segment")
+    if not 0.0 <= length_margin < 1.0:
+        raise InvalidParameter(f"length_margin must lie in [0, 1), got {length_margin!r}")
+    psm = train_psm(list(events), n_psm_states)
+    phmm = train_phmm(list(positions), thetas, n_phmm_states, **phmm_options).model
+    lo, hi = _length_bounds(lengths, n_psm_states, length_margin)
+    return ActionModel(name, psm, phmm, lo, hi, background, phmm.topology == "left-right")
+
+
+def _log(p: NDArray[np.float64]) -> NDArray[np.float64]:
+    with np.errstate(divide="ignore"):
+        return np.log(p)
+
+
+def prefix_log_likelihoods(
+    phmm: PHMM,
+    log_emis: NDArray[np.float64],
+    starts: ArrayLike,
+    max_length: int,
+    final_state: bool = False,
+) -> NDArray[np.float64]:
+    """The log-likelihoods log p(X[s : s + l + 1]), all starts s and l < max_length, batched.
+
+    Args:
+        phmm: the model (pi, A are used; emissions come in ``log_emis``).
+        log_emis: (T, S) log b_i(x_t) of the whole recording.
+        starts: (R,) window starts.
+        max_length: longest prefix [samples].
+        final_state: take only paths ending in the last state (left-right end condition).
+
+    Returns:
+        (R, max_length); entries with s + l >= T are -inf.
+    """
+    s = np.asarray(starts, dtype=np.int64)
+    n = log_emis.shape[0]
+    out = np.full((s.shape[0], max_length), -np.inf)
+    alpha = _log(phmm.startprob)[None] + log_emis[np.minimum(s, n - 1)]
+    for step in range(max_length):
+        if step > 0:
+            m = np.max(alpha, axis=1, keepdims=True)
+            m = np.where(np.isfinite(m), m, 0.0)
+            emis = log_emis[np.minimum(s + step, n - 1)]
+            alpha = _log(np.exp(alpha - m) @ phmm.transmat) + m + emis
+        out[:, step] = alpha[:, -1] if final_state else _row_logsumexp(alpha)
+    out[s[:, None] + np.arange(max_length)[None] >= n] = -np.inf
+    return out
+
+
+def _row_logsumexp(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    m = np.max(a, axis=1, keepdims=True)
+    m = np.where(np.isfinite(m), m, 0.0)
+    with np.errstate(divide="ignore"):
+        return np.log(np.exp(a - m).sum(axis=1)) + m[:, 0]
+
+
+def window_log_likelihoods(
+    phmm: PHMM,
+    log_emis: NDArray[np.float64],
+    starts: ArrayLike,
+    ends: ArrayLike,
+    final_state: bool = False,
+) -> NDArray[np.float64]:
+    """The log-likelihoods log p(X[s:e]) of K windows from one pass per distinct start, (K,).
+
+    Raises:
+        InvalidData: if a window is empty or leaves [0, T).
+    """
+    s = np.asarray(starts, dtype=np.int64)
+    e = np.asarray(ends, dtype=np.int64)
+    if s.shape != e.shape or s.ndim != 1:
+        raise ShapeMismatch(f"starts {s.shape} and ends {e.shape} must be equal (K,) arrays")
+    if s.size and (s.min() < 0 or np.any(e <= s) or e.max() > log_emis.shape[0]):
+        raise InvalidData(f"windows must satisfy 0 <= start < end <= T = {log_emis.shape[0]}")
+    if s.size == 0:
+        return np.zeros(0)
+    unique, row = np.unique(s, return_inverse=True)
+    table = prefix_log_likelihoods(phmm, log_emis, unique, int((e - s).max()), final_state)
+    return table[row, e - s - 1]
+
+
+def all_window_log_likelihoods(
+    phmm: PHMM,
+    log_emis: NDArray[np.float64],
+    min_length: int,
+    max_length: int,
+    final_state: bool = False,
+) -> SubsequenceScores:
+    """The log-likelihood log p(X[s:e]) of every window of allowed length (PHMM-only)."""
+    n = log_emis.shape[0]
+    if n < min_length:
+        raise InvalidData(f"the recording has {n} samples, fewer than min_length={min_length}")
+    starts = np.arange(n - min_length + 1, dtype=np.int64)
+    table = prefix_log_likelihoods(phmm, log_emis, starts, max_length, final_state)
+    lengths = np.arange(min_length, max_length + 1)
+    ss, ll = np.meshgrid(starts, lengths, indexing="ij")
+    keep = ss + ll <= n
+    scores = table[:, min_length - 1 :][keep]
+    return SubsequenceScores(ss[keep], ss[keep] + ll[keep], scores)
+
+
+def _check_recording(
+    events: ArrayLike, positions: ArrayLike, phmm: PHMM
+) -> tuple[NDArray[np.uint8], NDArray[np.float64]]:
+    e = check_events(events)
+    x = np.asarray(positions, dtype=np.float64)
+    if x.shape != (e.shape[0], phmm.n_dims):
+        raise ShapeMismatch(
+            f"positions must have shape ({e.shape[0]}, {phmm.n_dims}) to match the events, "
+            f"got {x.shape}"
+        )
+    return e, x
+
+
+@dataclass(frozen=True)
+class _Scorer:
+    """Per-recording tables shared by every window: log emissions and the background's sums."""
+
+    model: ActionModel
+    log_emis: NDArray[np.float64]
+    background_prefix: NDArray[np.float64]
+    score: str
+
+    @classmethod
+    def build(
+        cls, model: ActionModel, positions: NDArray[np.float64], theta: ArrayLike, score: str
+    ) -> _Scorer:
+        if score not in SCORES:
+            raise InvalidParameter(f"score={score!r} is unknown; allowed: {SCORES}")
+        log_emis = model.phmm.log_emissions(positions, theta)
+        prefix = np.concatenate([[0.0], np.cumsum(model.background.log_density(positions))])
+        return cls(model, log_emis, prefix, score)
+
+    def fair(self, loglik: NDArray, starts: NDArray, ends: NDArray) -> NDArray[np.float64]:
+        """The length-fair score of windows with PHMM log-likelihoods ``loglik``."""
+        if self.score == "per_sample":
+            return loglik / (ends - starts)
+        return loglik - (self.background_prefix[ends] - self.background_prefix[starts])
+
+    def windows(self, starts: NDArray, ends: NDArray) -> NDArray[np.float64]:
+        """The length-fair score of windows [starts, ends)."""
+        ll = window_log_likelihoods(self.model.phmm, self.log_emis, starts, ends,
+                                    self.model.final_state)
+        return self.fair(ll, starts, ends)
+
+
+def _iou(starts: NDArray, ends: NDArray, s: int, e: int) -> NDArray[np.float64]:
+    inter = np.maximum(0, np.minimum(ends, e) - np.maximum(starts, s))
+    return inter / (np.maximum(ends, e) - np.minimum(starts, s))
+
+
+def select_hypotheses(
+    scores: SubsequenceScores, k: int, selection: str = "distinct", max_overlap: float = MAX_OVERLAP
+) -> SubsequenceScores:
+    """The k windows passed to the PHMM, best first (module docstring, "Hypotheses").
+
+    Args:
+        scores: every window with its PSM score.
+        k: how many.
+        selection: ``"top"`` (the k best) or ``"distinct"`` (greedy non-maximum suppression).
+        max_overlap: the largest IoU a ``"distinct"`` window may have with a better one.
+
+    Raises:
+        InvalidParameter: on an unknown selection or max_overlap outside [0, 1).
+    """
+    if selection not in SELECTIONS:
+        raise InvalidParameter(f"selection={selection!r} is unknown; allowed: {SELECTIONS}")
+    if not 0.0 <= max_overlap < 1.0:
+        raise InvalidParameter(f"max_overlap must lie in [0, 1), got {max_overlap!r}")
+    if selection == "top":
+        return scores.top(k)
+    ranked = scores.top(len(scores))
+    keep: list[int] = []
+    alive = np.ones(len(ranked), dtype=bool)
+    while len(keep) < k and alive.any():
+        i = int(np.argmax(alive))  # the best window not suppressed yet
+        keep.append(i)
+        alive[i] = False
+        alive &= _iou(ranked.starts, ranked.ends, ranked.starts[i], ranked.ends[i]) <= max_overlap
+    idx = np.array(keep, dtype=np.int64)
+    return SubsequenceScores(ranked.starts[idx], ranked.ends[idx], ranked.scores[idx])
+
+
+def _check_hypotheses(n_hypotheses: int) -> None:
+    if isinstance(n_hypotheses, bool) or not isinstance(n_hypotheses, int) or n_hypotheses < 1:
+        raise InvalidParameter(f"n_hypotheses must be an integer >= 1, got {n_hypotheses!r}")
+
+
+def _neighbourhood(model: ActionModel, start: int, end: int, n_samples: int) -> tuple:
+    """Windows with start and end within one PSM bin of (start, end), allowed lengths only."""
+    w = -(-(end - start) // model.psm.n_states)
+    ss, ee = np.meshgrid(np.arange(max(0, start - w), start + w + 1),
+                         np.arange(end - w, min(n_samples, end + w) + 1), indexing="ij")
+    length = ee - ss
+    keep = (length >= model.min_length) & (length <= model.max_length)
+    return ss[keep].astype(np.int64), ee[keep].astype(np.int64)
+
+
+def extract_action(
+    model: ActionModel,
+    events: ArrayLike,
+    positions: ArrayLike,
+    theta: ArrayLike,
+    n_hypotheses: int = N_HYPOTHESES,
+    score: str = "background",
+    selection: str = "distinct",
+    refine: bool = True,
+) -> Extraction:
+    """PSM filter, then PHMM: the hierarchical extraction of one action (module docstring).
+
+    Args:
+        model: the action's models.
+        events: (T,) E(t) of the recording.
+        positions: (T, D) hand positions on the same clock [m].
+        theta: (P,) the object position [m].
+        n_hypotheses: how many of the PSM's best windows the PHMM scores.
+        score: the length-fair score, one of :data:`SCORES`.
+        selection: how the hypotheses are chosen, one of :data:`SELECTIONS`.
+        refine: search the winner's one-bin neighbourhood with the PHMM too.
+
+    Raises:
+        InvalidParameter: on bad n_hypotheses or score; ShapeMismatch / InvalidData on bad
+        inputs.
+    """
+    _check_hypotheses(n_hypotheses)
+    e, x = _check_recording(events, positions, model.phmm)
+    every = score_subsequences(model.psm, e, model.min_length, model.max_length)
+    top = select_hypotheses(every, n_hypotheses, selection)
+    scorer = _Scorer.build(model, x, theta, score)
+    fair = scorer.windows(top.starts, top.ends)
+    best = int(np.argmax(fair))
+    start, end, value = int(top.starts[best]), int(top.ends[best]), float(fair[best])
+    while refine:  # hill-climb over one-bin neighbourhoods until no window improves
+        ss, ee = _neighbourhood(model, start, end, e.shape[0])
+        near = scorer.windows(ss, ee)
+        k = int(np.argmax(near))
+        refine = bool(near[k] > value)
+        if refine:
+            start, end, value = int(ss[k]), int(ee[k]), float(near[k])
+    return Extraction(model.name, start, end, value, top, fair)
+
+
+def extract_psm_only(model: ActionModel, events: ArrayLike) -> Extraction:
+    """Baseline: the window with the best PSM score L* (ties: earlier start, then earlier end)."""
+    e = check_events(events)
+    top = score_subsequences(model.psm, e, model.min_length, model.max_length).top(1)
+    return Extraction(model.name, int(top.starts[0]), int(top.ends[0]), float(top.scores[0]),
+                      top, np.full(1, np.nan))
+
+
+def extract_phmm_only(
+    model: ActionModel,
+    events: ArrayLike,
+    positions: ArrayLike,
+    theta: ArrayLike,
+    score: str = "background",
+) -> Extraction:
+    """Baseline: the best length-fair PHMM score over all windows (no semantic filter)."""
+    _, x = _check_recording(events, positions, model.phmm)
+    scorer = _Scorer.build(model, x, theta, score)
+    every = all_window_log_likelihoods(model.phmm, scorer.log_emis, model.min_length,
+                                       model.max_length, model.final_state)
+    fair = scorer.fair(every.scores, every.starts, every.ends)
+    best = int(np.argmax(fair))
+    if not np.isfinite(fair[best]):
+        raise InvalidData(f"no window of {model.name!r} has a finite PHMM likelihood")
+    empty = SubsequenceScores(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
+    return Extraction(model.name, int(every.starts[best]), int(every.ends[best]),
+                      float(fair[best]), empty, np.zeros(0))

@@ -1,0 +1,180 @@
+"""Hierarchical extraction: the batched forward equals the plain one; a planted action is found."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import core.recognition as recognition
+from core.errors import InvalidData, InvalidParameter, ShapeMismatch
+from core.recognition import (
+    ActionModel,
+    Background,
+    all_window_log_likelihoods,
+    extract_action,
+    extract_phmm_only,
+    extract_psm_only,
+    prefix_log_likelihoods,
+    select_hypotheses,
+    train_action_model,
+    window_log_likelihoods,
+)
+from core.trajectory.phmm import PHMM, forward_log, sample_phmm
+
+S, D = 5, 3
+HOME = np.array([0.0, -0.4, 0.3])
+
+
+def _reach_model() -> PHMM:
+    """A reach: state means slide from HOME to the object theta, mu_i = a_i theta + (1-a_i) HOME."""
+    a = np.linspace(0.0, 1.0, S)
+    W = a[:, None, None] * np.eye(D)[None]  # noqa: N806
+    b = (1.0 - a)[:, None] * HOME[None]
+    transmat = np.diag(np.full(S, 0.85)) + np.diag(np.full(S - 1, 0.15), 1)
+    transmat[-1, -1] = 1.0
+    return PHMM(np.eye(S)[0], transmat, W, b, np.stack([np.eye(D) * 1e-4] * S))
+
+
+def _action(rng: np.random.Generator, theta: np.ndarray):
+    """One reach (positions, events): the hand appears (an event at its start), grasps (one
+    near its end), with few events between."""
+    n = int(rng.integers(35, 55))
+    model = _reach_model()
+    while True:  # the reach must end at the object (last state), as a real one does
+        x, states = sample_phmm(model, theta, n, rng)
+        if states[-1] == S - 1:
+            break
+    events = (rng.random(n) < 0.02).astype(np.uint8)
+    events[int(rng.integers(0, 3))] = 1
+    events[n - 1 - int(rng.integers(0, 3))] = 1
+    return x, events
+
+
+def _recording(rng: np.random.Generator):
+    """Wander far away, reach, then carry the object off (another motion); truth = the reach."""
+    theta = rng.uniform([0.3, -0.1, 0.0], [0.5, 0.1, 0.1])
+    before = int(rng.integers(40, 80))
+    after = int(rng.integers(40, 80))
+    x_reach, e_reach = _action(rng, theta)
+    idle = HOME + np.array([0.0, -0.3, 0.2]) + 0.01 * rng.standard_normal((before, D))
+    carry = theta + np.linspace(0, 1, after)[:, None] * np.array([-0.4, 0.8, 0.6])
+    carry = carry + 0.01 * rng.standard_normal((after, D))
+    x = np.concatenate([idle, x_reach, carry])
+    events = np.concatenate([
+        (rng.random(before) < 0.005).astype(np.uint8), e_reach,
+        (rng.random(after) < 0.005).astype(np.uint8),
+    ])
+    return x, events, theta, (before, before + len(x_reach))
+
+
+@pytest.fixture(scope="module")
+def reach() -> ActionModel:
+    rng = np.random.default_rng(0)
+    thetas = rng.uniform([0.3, -0.1, 0.0], [0.5, 0.1, 0.1], size=(20, D))
+    segments = [_action(rng, th) for th in thetas]
+    frames = np.concatenate([_recording(rng)[0] for _ in range(10)])
+    return train_action_model("reach", [e for _, e in segments], [x for x, _ in segments],
+                              thetas, Background.fit(frames), n_psm_states=5, n_phmm_states=S,
+                              n_iter=20)
+
+
+def test_batched_prefixes_equal_the_plain_forward_on_each_slice(reach: ActionModel) -> None:
+    x, _, theta, _ = _recording(np.random.default_rng(1))
+    log_emis = reach.phmm.log_emissions(x, theta)
+    starts = np.array([0, 17, len(x) - 5])
+    table = prefix_log_likelihoods(reach.phmm, log_emis, starts, 30)
+    table_final = prefix_log_likelihoods(reach.phmm, log_emis, starts, 30, final_state=True)
+    for r, s in enumerate(starts):
+        for length in (1, 2, 13, 30):
+            if s + length > len(x):
+                assert table[r, length - 1] == -np.inf
+                continue
+            log_alpha, ll = forward_log(reach.phmm.startprob, reach.phmm.transmat,
+                                        log_emis[s : s + length])
+            assert table[r, length - 1] == pytest.approx(ll, rel=1e-12, abs=1e-9)
+            assert table_final[r, length - 1] == pytest.approx(log_alpha[-1, -1], rel=1e-12,
+                                                               abs=1e-9)
+
+
+def test_all_windows_equal_the_windows_scored_one_by_one(reach: ActionModel) -> None:
+    x, _, theta, _ = _recording(np.random.default_rng(2))
+    log_emis = reach.phmm.log_emissions(x, theta)
+    every = all_window_log_likelihoods(reach.phmm, log_emis, 20, 40)
+    lengths = every.ends - every.starts
+    assert lengths.min() == 20 and lengths.max() == 40 and every.ends.max() == len(x)
+    assert len(every) == sum(len(x) - n + 1 for n in range(20, 41))
+    pick = np.random.default_rng(3).choice(len(every), 25, replace=False)
+    one_by_one = [reach.phmm.log_likelihood(x[s:e], theta)
+                  for s, e in zip(every.starts[pick], every.ends[pick], strict=True)]
+    np.testing.assert_allclose(every.scores[pick], one_by_one, rtol=1e-12)
+    ours = window_log_likelihoods(reach.phmm, log_emis, every.starts[pick], every.ends[pick])
+    np.testing.assert_allclose(ours, one_by_one, rtol=1e-12)
+
+
+def test_extraction_finds_a_planted_action(reach: ActionModel) -> None:
+    """The reach is found within 5 samples at either end in every test recording.
+
+    5 samples: the first state's mean is HOME and the last's the object, each with 1 cm noise,
+    and the reach dwells ~1 / 0.15 ~ 7 samples per state: a boundary can shift by part of one
+    state's dwell without changing the fit much, but not by a whole state.
+    """
+    rng = np.random.default_rng(4)
+    for _ in range(8):
+        x, events, theta, (s, e) = _recording(rng)
+        found = extract_action(reach, events, x, theta)
+        assert abs(found.start - s) <= 5 and abs(found.end - e) <= 5, (found.start, found.end, s, e)
+        assert 1 <= len(found.hypotheses) <= 30
+        assert found.score >= found.hypothesis_scores.max()  # refinement only improves
+        alone = extract_phmm_only(reach, events, x, theta)
+        assert alone.score >= found.score  # all windows include the 30 hypotheses
+
+
+def test_distinct_hypotheses_overlap_little_and_start_with_the_best(reach: ActionModel) -> None:
+    _, events, _, _ = _recording(np.random.default_rng(8))
+    from core.semantic.subsequence import score_subsequences
+
+    every = score_subsequences(reach.psm, events, reach.min_length, reach.max_length)
+    chosen = select_hypotheses(every, 30, "distinct", 0.5)
+    best = every.top(1)
+    assert (chosen.starts[0], chosen.ends[0]) == (best.starts[0], best.ends[0])
+    assert np.all(np.diff(chosen.scores) <= 0)
+    for i in range(len(chosen)):
+        for j in range(i):
+            inter = max(0, min(chosen.ends[i], chosen.ends[j])
+                        - max(chosen.starts[i], chosen.starts[j]))
+            union = max(chosen.ends[i], chosen.ends[j]) - min(chosen.starts[i], chosen.starts[j])
+            assert inter / union <= 0.5
+    top = select_hypotheses(every, 30, "top")
+    assert (top.starts == every.top(30).starts).all()
+
+
+def test_psm_only_takes_the_best_semantic_window(reach: ActionModel) -> None:
+    x, events, _, _ = _recording(np.random.default_rng(5))
+    found = extract_psm_only(reach, events)
+    from core.semantic.subsequence import score_subsequences
+
+    every = score_subsequences(reach.psm, events, reach.min_length, reach.max_length)
+    assert found.score == every.scores.max()
+
+
+def test_action_model_round_trips_through_json(reach: ActionModel) -> None:
+    back = ActionModel.from_dict(json.loads(json.dumps(reach.to_dict())))
+    x, events, theta, _ = _recording(np.random.default_rng(6))
+    ours, theirs = extract_action(back, events, x, theta), extract_action(reach, events, x, theta)
+    assert (ours.start, ours.end, ours.score) == (theirs.start, theirs.end, theirs.score)
+
+
+def test_bad_input_raises(reach: ActionModel) -> None:
+    x, events, theta, _ = _recording(np.random.default_rng(7))
+    with pytest.raises(ShapeMismatch, match="positions"):
+        extract_action(reach, events, x[:-1], theta)
+    with pytest.raises(InvalidParameter, match="n_hypotheses"):
+        extract_action(reach, events, x, theta, n_hypotheses=0)
+    with pytest.raises(InvalidData, match="windows"):
+        window_log_likelihoods(reach.phmm, reach.phmm.log_emissions(x, theta), [5], [5])
+
+
+def test_every_name_in_all_exists() -> None:
+    assert [n for n in recognition.__all__ if not hasattr(recognition, n)] == []
