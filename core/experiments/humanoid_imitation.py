@@ -1,0 +1,585 @@
+"""Humanoid imitation (thesis Sections 3.1 and 4.2): direct copy, balanced transfer, then PoWER.
+
+For each motion the demonstrator is tracked (30 Hz, noisy), retargeted to the G1's joints and
+low-pass filtered (q_d). Then, each in MuJoCo from the same standing start:
+
+(a) *direct*: q_d is sent to the servos as it is; *balanced*: the task-priority controller
+    (Eq. (63)) runs at ``control_rate`` and its output q_r is sent instead.
+(b) the balanced q_r is encoded as a DMP (one weight row per joint) and improved by PoWER under
+    reward (64): r = lambda / (1 + alpha Delta_ZMP) + (1 - lambda) / (1 + beta Delta_d).
+    Each trial plays the DMP open loop (no balance controller); a trial that falls or whose
+    pendulum ZMP leaves the support polygon on any sample gets reward 0 (it is discarded, as in
+    Section 4.2). PoWER gets per-step rewards: Eq. (64) evaluated on each sample's squared
+    errors, divided by the number of samples (their sum is the per-sample mean of (64)).
+
+Measures, on the tracker's samples of the motion (after a 0.5 s stand and a 1 s blend-in):
+``zmp_inside_fraction`` (pendulum ZMP, Eqs. (55)-(57), inside the stance support polygon; a
+sample after a fall counts as outside), Delta_ZMP (Eq. (65), CoP of the sole sensors (Eq. (67))
+minus the MSP, squared) and Delta_d (Eq. (66), commanded joints minus q_d, squared, summed over
+the 23 joints).
+
+Scale factors (INDEX.md's doubt). The text pairs alpha = 1/|q_max - q_min|^2 with Delta_ZMP and
+beta = 1/d(MSP)^2 with Delta_d; the units say the reverse. On the G1, |q_max - q_min|^2 summed
+over the 23 joints is about 370 rad^2, so whichever term it scales barely varies (its changes
+over learning are below 1e-4 of the reward) and PoWER could not learn that criterion. The
+default ``scale_pairing="msp"`` therefore scales both by d(MSP): beta = 1/d(MSP)^2 on Delta_d as
+printed, and alpha = 1/d(MSP)^2 on Delta_ZMP as the units ask (radians then count like metres
+on the polygon's scale). ``"units"`` (alpha = 1/d(MSP)^2, beta = 1/|q_max - q_min|^2) and
+``"text"`` (alpha = 1/|q_max - q_min|^2, beta = 1/d(MSP)^2) are there to compare.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from core.balance.controller import BalanceController
+from core.balance.playback import Rollout, com_acceleration, play_references
+from core.balance.retarget import Retargeter, smooth_joints
+from core.balance.skeleton import MOTIONS, TRACKER_FPS, demonstrate
+from core.balance.zmp import (
+    center_of_pressure,
+    inside_polygon,
+    pendulum_zmp,
+    polygon_center,
+    polygon_radius,
+)
+from core.errors import ExperimentError, InvalidParameter
+from core.learning.power import PoWER
+from core.sim.humanoid import G1_JOINTS, Humanoid
+from core.trajectory.dmp import DMP
+
+__all__ = ["HumanoidConfig", "HumanoidResult", "MotionResult", "Measures", "run_humanoid",
+           "plot_humanoid"]
+
+_STAND, _BLEND = 0.5, 1.0  # [s] standing still, then blending into the motion
+PLOT_JOINTS = ("r_shoulder_pitch_joint", "r_shoulder_roll_joint", "r_shoulder_yaw_joint",
+               "r_elbow_pitch_joint", "l_shoulder_pitch_joint", "l_elbow_pitch_joint",
+               "torso_joint", "l_leg_knee_joint")
+"""Joints shown in the Fig. 26/29-like plots (SFE, SAA, HR, EB of each arm, TR, knee)."""
+
+
+@dataclass(frozen=True)
+class HumanoidConfig:
+    """Configuration of the humanoid imitation experiment (all JSON-safe).
+
+    Attributes:
+        seed: seed of the tracker noise and of PoWER's exploration.
+        motions: demonstrated motions, a subset of ``core.balance.MOTIONS``.
+        iterations: PoWER iterations per motion (each runs the current policy once, to measure
+            it, and ``rollouts`` exploring trials).
+        rollouts: exploring trials per iteration.
+        n_basis: DMP basis functions per joint.
+        n_blend: policy parameters per joint group (coarse blend basis, see ``_Policy``).
+        n_best: PoWER's N_b, best past trials reused.
+        exploration: standard deviation of the exploration of theta (dimensionless: 1 moves
+            a basis function's weights all the way from the balanced to the demonstrated DMP).
+        leg_exploration: factor on ``exploration`` for the legs, which keep the robot up.
+        zmp_weight_waving: lambda of Eq. (64) for ``waving_squat`` (more weight on the ZMP).
+        zmp_weight_boxing: lambda of Eq. (64) for ``boxing`` (more weight on fidelity).
+        scale_pairing: "msp", "units" or "text", see the module docstring.
+        control_rate: rate of the balance controller and of the servo references [Hz].
+        position_noise: tracker position noise [m].
+        angle_noise: tracker orientation noise [rad].
+        filter_cutoff: low-pass cut-off of the retargeted joints [Hz].
+    """
+
+    seed: int = 0
+    motions: tuple[str, ...] = ("boxing", "waving_squat")
+    iterations: int = 40
+    rollouts: int = 4
+    n_basis: int = 60
+    n_blend: int = 8
+    n_best: int = 10
+    exploration: float = 0.15
+    leg_exploration: float = 0.0
+    zmp_weight_waving: float = 0.8
+    zmp_weight_boxing: float = 0.2
+    scale_pairing: str = "msp"
+    control_rate: float = 120.0
+    position_noise: float = 0.01
+    angle_noise: float = 0.035
+    filter_cutoff: float = 3.0
+
+    def __post_init__(self) -> None:
+        unknown = [m for m in self.motions if m not in MOTIONS]
+        if unknown or not self.motions:
+            raise InvalidParameter(f"motions {list(self.motions)} must be a non-empty subset of "
+                                   f"{sorted(MOTIONS)}")
+        for name in ("iterations", "rollouts", "n_basis", "n_best", "n_blend"):
+            if getattr(self, name) < 1:
+                raise InvalidParameter(f"{name} = {getattr(self, name)} must be >= 1")
+        for name in ("zmp_weight_waving", "zmp_weight_boxing"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise InvalidParameter(f"{name} = {getattr(self, name)} must be in [0, 1]")
+        if self.scale_pairing not in ("msp", "units", "text"):
+            raise InvalidParameter(f"scale_pairing {self.scale_pairing!r} is not one of 'msp', "
+                                   "'units', 'text'")
+        ratio = self.control_rate / TRACKER_FPS
+        if ratio < 1 or abs(ratio - round(ratio)) > 1e-9:
+            raise InvalidParameter(f"control_rate {self.control_rate} Hz must be a whole "
+                                   f"multiple of the tracker's {TRACKER_FPS:.0f} Hz")
+        if self.exploration <= 0:
+            raise InvalidParameter(f"exploration {self.exploration} rad must be > 0")
+
+    def zmp_weight(self, motion: str) -> float:
+        """Lambda of Eq. (64) for ``motion``."""
+        return self.zmp_weight_waving if motion.startswith("waving") else self.zmp_weight_boxing
+
+
+@dataclass(frozen=True)
+class Measures:
+    """Balance and fidelity of one run in MuJoCo.
+
+    Attributes:
+        fell: the robot fell.
+        zmp_inside_fraction: share of samples with the pendulum ZMP inside the polygon.
+        delta_zmp: Eq. (65) with the sensors' CoP [m^2].
+        delta_d: Eq. (66) [rad^2].
+        max_zmp_distance: largest |CoP - MSP| [m].
+        reward: Eq. (64) (0 for a discarded trial).
+    """
+
+    fell: bool
+    zmp_inside_fraction: float
+    delta_zmp: float
+    delta_d: float
+    max_zmp_distance: float
+    reward: float
+
+
+@dataclass(frozen=True)
+class MotionResult:
+    """Everything measured for one motion.
+
+    Attributes:
+        motion: its name.
+        zmp_weight: lambda used.
+        alpha: scale of Delta_ZMP in Eq. (64) [1 / m^2].
+        beta: scale of Delta_d in Eq. (64) [1 / rad^2].
+        direct: the direct copy.
+        balanced: the balanced transfer (Eq. (63)).
+        initial: the DMP of the balanced transfer before learning.
+        learned: the learned DMP (the policy after the last iteration).
+        curve: per iteration, the current policy's Measures.
+        t: tracker sample times (T,) [s] of the motion.
+        plot_joints: joint names of the traces.
+        q_demo, q_balanced, q_learned: traces (T, J) [rad] of ``plot_joints``.
+        zmp_direct, zmp_balanced: pendulum ZMP paths (T, 2) [m] (NaN after a fall).
+        polygon: stance support polygon (M, 2) [m]; msp (2,) [m].
+    """
+
+    motion: str
+    zmp_weight: float
+    alpha: float
+    beta: float
+    direct: Measures
+    balanced: Measures
+    initial: Measures
+    learned: Measures
+    curve: tuple[Measures, ...]
+    t: np.ndarray
+    plot_joints: tuple[str, ...]
+    q_demo: np.ndarray
+    q_balanced: np.ndarray
+    q_learned: np.ndarray
+    zmp_direct: np.ndarray
+    zmp_balanced: np.ndarray
+    polygon: np.ndarray
+    msp: np.ndarray
+
+
+@dataclass(frozen=True)
+class HumanoidResult:
+    """Result of :func:`run_humanoid`.
+
+    Attributes:
+        config: the configuration run.
+        motions: one result per motion, in config order.
+        controller_step_us: mean wall time of one balance-controller step [us].
+        controller_step_max_us: slowest step [us].
+    """
+
+    config: HumanoidConfig
+    motions: tuple[MotionResult, ...]
+    controller_step_us: float
+    controller_step_max_us: float = field(default=0.0)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe form (arrays as nested lists, NaN as None)."""
+        return _json_safe({"config": asdict(self.config), "motions": [asdict(m) for m in
+                           self.motions], "controller_step_us": self.controller_step_us,
+                           "controller_step_max_us": self.controller_step_max_us})
+
+
+def _json_safe(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _json_safe(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_json_safe(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _json_safe(x.tolist())
+    if isinstance(x, float | np.floating):
+        return float(x) if np.isfinite(x) else None
+    if isinstance(x, np.bool_ | np.integer):
+        return x.item()
+    return x
+
+
+# ---------------------------------------------------------------- the scene for one motion
+@dataclass(frozen=True)
+class _Scene:
+    h: Humanoid
+    qpos0: np.ndarray
+    rate: float
+    up: int
+    start: int  # first control sample of the motion
+    q_d: np.ndarray  # (T, 23) demonstrated at the tracker samples
+    polygon: np.ndarray
+    msp: np.ndarray
+    alpha: float
+    beta: float
+    zmp_weight: float
+
+
+def _demonstration(h: Humanoid, motion: str, cfg: HumanoidConfig, rng: np.random.Generator
+                   ) -> np.ndarray:
+    tracks = demonstrate(motion, rng, cfg.position_noise, cfg.angle_noise)
+    return smooth_joints(Retargeter(h).joints(tracks), tracks.fps, cfg.filter_cutoff)
+
+
+def _upsample(q: np.ndarray, up: int) -> np.ndarray:
+    t_in = np.arange(len(q)) * up
+    t_out = np.arange((len(q) - 1) * up + 1)
+    return np.stack([np.interp(t_out, t_in, q[:, j]) for j in range(q.shape[1])], axis=1)
+
+
+def _with_preroll(q0: np.ndarray, motion: np.ndarray, rate: float) -> np.ndarray:
+    n_stand, n_blend = round(_STAND * rate), round(_BLEND * rate)
+    w = 0.5 * (1.0 - np.cos(np.pi * np.arange(n_blend) / n_blend))
+    return np.vstack([np.tile(q0, (n_stand, 1)), q0 + w[:, None] * (motion[0] - q0), motion])
+
+
+def _measure(scene: _Scene, rollout: Rollout, q_cmd: np.ndarray) -> Measures:
+    """Measures on the tracker samples of the motion; q_cmd (T, 23) commanded there."""
+    return _measure_steps(scene, rollout, q_cmd)[0]
+
+
+def _measure_steps(scene: _Scene, rollout: Rollout, q_cmd: np.ndarray
+                   ) -> tuple[Measures, np.ndarray]:
+    """Measures and per-step rewards (T,): Eq. (64) on each sample / T (0 if discarded)."""
+    idx = np.arange(scene.start, rollout.planned, scene.up)
+    ok = idx[idx < len(rollout.t)]
+    n = len(idx)
+    inside = np.zeros(n, dtype=bool)
+    cop_d2 = np.full(n, np.nan)
+    if len(ok) >= 2:
+        acc = com_acceleration(rollout.com_vel[ok], scene.rate / scene.up)
+        zmp = pendulum_zmp(rollout.com[ok], acc)
+        inside[: len(ok)] = inside_polygon(zmp, scene.polygon)
+        cop = center_of_pressure(rollout.sole_points[ok].reshape(len(ok), 8, 3),
+                                 rollout.sole_forces[ok].reshape(len(ok), 8))
+        cop_d2[: len(ok)] = np.sum((cop - scene.msp) ** 2, axis=1)
+    delta_zmp = float(np.nanmean(cop_d2)) if np.isfinite(cop_d2).any() else float("inf")
+    d2 = np.sum((q_cmd - scene.q_d) ** 2, axis=1)
+    delta_d = float(np.mean(d2))
+    stable = not rollout.fell and bool(inside.all()) and bool(np.isfinite(cop_d2).all())
+    reward = _reward(scene, delta_zmp, delta_d) if stable else 0.0
+    steps = _reward(scene, cop_d2, d2) / n if stable else np.zeros(n)
+    far = float(np.sqrt(np.nanmax(cop_d2))) if np.isfinite(cop_d2).any() else float("inf")
+    measures = Measures(bool(rollout.fell), float(inside.mean()), delta_zmp, delta_d, far,
+                        float(reward))
+    return measures, steps
+
+
+def _reward(scene: _Scene, delta_zmp: Any, delta_d: Any) -> Any:
+    """Eq. (64): lambda / (1 + alpha Delta_ZMP) + (1 - lambda) / (1 + beta Delta_d)."""
+    lam = scene.zmp_weight
+    return lam / (1 + scene.alpha * delta_zmp) + (1 - lam) / (1 + scene.beta * delta_d)
+
+
+def _scene(h: Humanoid, motion: str, cfg: HumanoidConfig, rng: np.random.Generator) -> _Scene:
+    q_d = _demonstration(h, motion, cfg, rng)
+    q0 = h.stance_joints()
+    qpos0 = h.standing_qpos(q0)
+    polygon = BalanceController(h, qpos0).polygon
+    msp = polygon_center(polygon)
+    ranges = float(np.sum((h.upper - h.lower) ** 2))
+    d_msp = polygon_radius(polygon) ** 2
+    alpha, beta = {"msp": (1 / d_msp, 1 / d_msp), "units": (1 / d_msp, 1 / ranges),
+                   "text": (1 / ranges, 1 / d_msp)}[cfg.scale_pairing]
+    up = round(cfg.control_rate / TRACKER_FPS)
+    start = round(_STAND * cfg.control_rate) + round(_BLEND * cfg.control_rate)
+    return _Scene(h, qpos0, cfg.control_rate, up, start, q_d, polygon, msp, alpha, beta,
+                  cfg.zmp_weight(motion))
+
+
+# ---------------------------------------------------------------- (a) direct and balanced
+def _direct(scene: _Scene) -> tuple[Measures, Rollout]:
+    ref = _with_preroll(scene.h.stance_joints(), _upsample(scene.q_d, scene.up), scene.rate)
+    rollout = play_references(scene.h, scene.qpos0, ref, scene.rate)
+    return _measure(scene, rollout, ref[scene.start::scene.up]), rollout
+
+
+def _balanced_references(scene: _Scene) -> tuple[np.ndarray, np.ndarray]:
+    """Controller output (T_c, 23) and the wall time of each step (T_c,) [s]."""
+    q_d = _with_preroll(scene.h.stance_joints(), _upsample(scene.q_d, scene.up), scene.rate)
+    qdot_d = np.gradient(q_d, 1.0 / scene.rate, axis=0)
+    controller = BalanceController(scene.h, scene.qpos0)
+    out, times = np.empty_like(q_d), np.empty(len(q_d))
+    for k in range(len(q_d)):
+        tic = time.perf_counter()
+        out[k] = controller.step(q_d[k], qdot_d[k], 1.0 / scene.rate)
+        times[k] = time.perf_counter() - tic
+    return out, times
+
+
+def _play(scene: _Scene, ref: np.ndarray) -> tuple[Measures, Rollout]:
+    rollout = play_references(scene.h, scene.qpos0, ref, scene.rate)
+    return _measure(scene, rollout, ref[scene.start::scene.up]), rollout
+
+
+def _zmp_path(scene: _Scene, rollout: Rollout) -> np.ndarray:
+    idx = np.arange(scene.start, rollout.planned, scene.up)
+    out = np.full((len(idx), 2), np.nan)
+    ok = idx[idx < len(rollout.t)]
+    if len(ok) >= 2:
+        acc = com_acceleration(rollout.com_vel[ok], scene.rate / scene.up)
+        out[: len(ok)] = pendulum_zmp(rollout.com[ok], acc)
+    return out
+
+
+# ---------------------------------------------------------------- (b) DMP + PoWER
+_RIDGE = 1e-7  # relative ridge of the position least-squares fit of the DMP weights
+_RIDGE_DEMO = 1e-4  # stronger ridge on the step towards the demonstration: smooth exploration
+_GROUPS = ("_leg_", "torso", "r_shoulder|r_elbow", "l_shoulder|l_elbow")
+"""Joint groups of the policy: legs, waist, right arm, left arm."""
+
+
+def _group_of(name: str) -> int:
+    for g, pattern in enumerate(_GROUPS):
+        if any(p in name for p in pattern.split("|")):
+            return g
+    raise ExperimentError(f"joint {name!r} is in no policy group")
+
+
+def _bumps(t: np.ndarray, n: int, duration: float) -> np.ndarray:
+    """Normalised Gaussian bumps (T, n) evenly spread over [0, duration] (width = spacing)."""
+    centers = np.linspace(0.0, duration, n)
+    width = duration / max(n - 1, 1)
+    act = np.exp(-0.5 * ((t[:, None] - centers[None, :]) / width) ** 2)
+    return act / act.sum(axis=1, keepdims=True)
+
+
+@dataclass(frozen=True)
+class _Policy:
+    """DMP weights w(theta) = w_b + (w_d - w_b) * (blend @ theta.T)[group] (D, N).
+
+    theta (G, M): per joint group, M coarse blend parameters; ``blend`` (N, M) spreads them over
+    the DMP's N basis functions (by each basis function's peak time).
+    """
+
+    dmp: DMP
+    balanced_weights: np.ndarray  # (23, N)
+    position_matrix: np.ndarray  # (T_c, N)
+    position_offset: np.ndarray  # (T_c, 23)
+    psi: np.ndarray  # (T, N) activations at the tracker samples
+    demo_weights: np.ndarray  # (23, N)
+    groups: np.ndarray  # (23,)
+    blend: np.ndarray  # (N, M)
+
+    def weights(self, theta: np.ndarray) -> np.ndarray:
+        w_b = self.balanced_weights
+        return w_b + (self.demo_weights - w_b) * (theta @ self.blend.T)[self.groups]
+
+    def references(self, preroll: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        motion = self.position_offset + self.position_matrix @ self.weights(theta).T
+        return np.vstack([preroll, motion])
+
+
+def _policy(scene: _Scene, balanced: np.ndarray, n_basis: int, n_blend: int) -> _Policy:
+    motion = balanced[scene.start:]
+    t = np.arange(len(motion)) / scene.rate
+    dmp = DMP.fit(t, motion, n_basis)
+    lin = dmp.linear_map(1.0 / scene.rate, t[-1])
+    if lin.position_matrix.shape[0] != len(motion):
+        raise ExperimentError(f"DMP grid has {lin.position_matrix.shape[0]} samples, the motion "
+                              f"{len(motion)}")
+    m = lin.position_matrix
+    gram = m.T @ m
+    scale = np.trace(gram) / len(gram) * np.eye(len(gram))
+
+    def fit(y: np.ndarray, ridge: float) -> np.ndarray:
+        return np.linalg.solve(gram + ridge * scale, m.T @ y).T
+
+    w_b = fit(motion - lin.position_offset, _RIDGE)
+    residual = _upsample(scene.q_d, scene.up) - lin.position_offset - m @ w_b.T
+    w_d = w_b + fit(residual, _RIDGE_DEMO)
+    groups = np.array([_group_of(n) for n in G1_JOINTS])
+    peaks = t[np.argmax(dmp.activations(t), axis=0)]
+    return _Policy(dmp, w_b, m, lin.position_offset, _bumps(t[:: scene.up], n_blend, t[-1]),
+                   w_d, groups, _bumps(peaks, n_blend, t[-1]))
+
+
+def _learn(scene: _Scene, balanced: np.ndarray, cfg: HumanoidConfig, rng: np.random.Generator,
+           report: Callable[[Measures], None]) -> tuple[Measures, Measures, tuple[Measures, ...],
+                                                        np.ndarray]:
+    policy = _policy(scene, balanced, cfg.n_basis, cfg.n_blend)
+    preroll = balanced[: scene.start]
+    theta = np.zeros((len(_GROUPS), cfg.n_blend))
+    sigma = cfg.exploration * np.array([cfg.leg_exploration, 1.0, 1.0, 1.0])
+    learner = PoWER(n_best=cfg.n_best)
+    history_theta: list[np.ndarray] = []
+    history_reward: list[np.ndarray] = []
+    curve: list[Measures] = []
+
+    def trial(params: np.ndarray) -> Measures:
+        ref = policy.references(preroll, params)
+        rollout = play_references(scene.h, scene.qpos0, ref, scene.rate)
+        measures, steps = _measure_steps(scene, rollout, ref[scene.start::scene.up])
+        history_theta.append(params)
+        history_reward.append(np.append(steps, 0.0))
+        return measures
+
+    initial = trial(theta)
+    curve.append(initial)
+    report(initial)
+    for _ in range(cfg.iterations):
+        for _ in range(cfg.rollouts):
+            trial(theta + rng.normal(0.0, 1.0, theta.shape) * sigma[:, None])
+        theta = learner.update(theta, np.array(history_theta), np.array(history_reward),
+                               policy.psi)
+        curve.append(trial(theta))
+        report(curve[-1])
+    learned_ref = policy.references(preroll, theta)
+    learned, _ = _play(scene, learned_ref)
+    return initial, learned, tuple(curve), learned_ref[scene.start::scene.up]
+
+
+# ---------------------------------------------------------------- driver
+def run_humanoid(config: HumanoidConfig = HumanoidConfig(),
+                 on_progress: Callable[[int, dict[str, float]], None] | None = None
+                 ) -> HumanoidResult:
+    """Run parts (a) and (b) for every motion of ``config``.
+
+    Args:
+        config: the experiment configuration.
+        on_progress: called once per learning iteration (and once for each initial policy) with
+            a running step index and that iteration's current-policy measures.
+
+    Returns:
+        The result (JSON via ``to_dict``).
+    """
+    h = Humanoid()
+    rng = np.random.default_rng(config.seed)
+    step = 0
+    results, step_times = [], []
+
+    def report(motion_index: int) -> Callable[[Measures], None]:
+        def call(m: Measures) -> None:
+            nonlocal step
+            if on_progress is not None:
+                on_progress(step, {"motion": float(motion_index), "delta_d": m.delta_d,
+                                   "delta_zmp": m.delta_zmp, "reward": m.reward,
+                                   "fell": float(m.fell)})
+            step += 1
+        return call
+
+    for i, motion in enumerate(config.motions):
+        scene = _scene(h, motion, config, rng)
+        direct, direct_rollout = _direct(scene)
+        balanced_ref, times = _balanced_references(scene)
+        step_times.append(times)
+        balanced, balanced_rollout = _play(scene, balanced_ref)
+        initial, learned, curve, q_learned = _learn(scene, balanced_ref, config, rng, report(i))
+        cols = [G1_JOINTS.index(n) for n in PLOT_JOINTS]
+        results.append(MotionResult(
+            motion=motion, zmp_weight=scene.zmp_weight, alpha=scene.alpha, beta=scene.beta,
+            direct=direct, balanced=balanced, initial=initial, learned=learned, curve=curve,
+            t=np.arange(len(scene.q_d)) / TRACKER_FPS, plot_joints=PLOT_JOINTS,
+            q_demo=scene.q_d[:, cols], q_balanced=balanced_ref[scene.start::scene.up][:, cols],
+            q_learned=q_learned[:, cols], zmp_direct=_zmp_path(scene, direct_rollout),
+            zmp_balanced=_zmp_path(scene, balanced_rollout), polygon=scene.polygon,
+            msp=scene.msp))
+    all_times = np.concatenate(step_times)
+    return HumanoidResult(config, tuple(results), float(all_times.mean() * 1e6),
+                          float(all_times.max() * 1e6))
+
+
+# ---------------------------------------------------------------- plots
+def plot_humanoid(result: HumanoidResult, out_dir: Path) -> list[Path]:
+    """Joint plots (Fig. 26/29), learning curves (Fig. 27/28) and ZMP paths, as PNG files.
+
+    Returns:
+        The written paths.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for m in result.motions:
+        paths.append(_plot_joints(plt, m, out_dir / f"humanoid_{m.motion}_joints.png"))
+        paths.append(_plot_curves(plt, m, out_dir / f"humanoid_{m.motion}_learning.png"))
+        paths.append(_plot_zmp(plt, m, out_dir / f"humanoid_{m.motion}_zmp.png"))
+    return paths
+
+
+def _plot_joints(plt: Any, m: MotionResult, path: Path) -> Path:
+    fig, axes = plt.subplots(len(m.plot_joints) // 2, 2, figsize=(10, 9), sharex=True)
+    for j, ax in enumerate(axes.T.ravel()):
+        ax.plot(m.t, m.q_demo[:, j], color="tab:blue", label="tracked (demonstrated)")
+        ax.plot(m.t, m.q_balanced[:, j], color="tab:green", label="balanced transfer")
+        ax.plot(m.t, m.q_learned[:, j], color="tab:red", label="learned DMP")
+        ax.set_ylabel(f"{m.plot_joints[j].replace('_joint', '')} [rad]", fontsize=7)
+    axes[0, 0].legend(fontsize=7)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    fig.suptitle(f"{m.motion}: demonstrated, balanced and learned joints")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _plot_curves(plt: Any, m: MotionResult, path: Path) -> Path:
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.6))
+    it = np.arange(len(m.curve))
+    a.plot(it, [c.delta_zmp for c in m.curve], "o-", ms=3)
+    a.axhline(m.balanced.delta_zmp, color="tab:green", ls="--", label="balanced transfer")
+    a.set(xlabel="iteration", ylabel="Delta_ZMP [m^2]", title="ZMP error (65)")
+    b.plot(it, [c.delta_d for c in m.curve], "o-", ms=3, color="tab:red")
+    b.axhline(m.balanced.delta_d, color="tab:green", ls="--", label="balanced transfer")
+    b.set(xlabel="iteration", ylabel="Delta_d [rad^2]", title="trajectory error (66)")
+    a.legend(fontsize=7)
+    fig.suptitle(f"{m.motion}: PoWER, lambda = {m.zmp_weight}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _plot_zmp(plt: Any, m: MotionResult, path: Path) -> Path:
+    fig, ax = plt.subplots(figsize=(5, 5))
+    poly = np.vstack([m.polygon, m.polygon[:1]])
+    ax.plot(poly[:, 0], poly[:, 1], "k-", label="support polygon")
+    ax.plot(*m.msp, "k+", ms=12, label="MSP")
+    ax.plot(m.zmp_direct[:, 0], m.zmp_direct[:, 1], ".", ms=3, color="tab:orange",
+            label="direct copy")
+    ax.plot(m.zmp_balanced[:, 0], m.zmp_balanced[:, 1], ".", ms=3, color="tab:green",
+            label="balanced")
+    ax.set(xlabel="x [m]", ylabel="y [m]", title=f"{m.motion}: pendulum ZMP (55)-(57)")
+    ax.set_aspect("equal")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
