@@ -12,11 +12,13 @@ subtracted from the X (abduction) angle. The G1's hips are Y-X-Z (pitch, roll, y
 20 degree pitch pre-rotation), knees Y, ankles Y-X, waist Z, elbows Y-X. Groups with fewer than
 3 joints are decomposed with the missing axes appended and those angles dropped.
 
-Of the two Euler solutions, the one inside (or nearest to) the joint limits is taken, then
-clipped to the limits. Robot link orientations are R_link = R_part O_link, where O_link is the
-link's orientation at the calibration pose (:data:`CALIBRATION`, the robot standing straight with
-the arms hanging) and R_part the tracked part orientation (identity in the calibration pose).
-The feet are not tracked: the soles are asked to stay level, turned like the pelvis.
+Of the two Euler solutions, the one inside (or nearest to) the joint limits, with the dropped
+angles of a 1- or 2-joint group nearest zero, is taken, then clipped to the limits (angles are
+first shifted by 2 pi where that brings them inside). Robot link orientations are
+R_link = R_part O_link, where O_link is the link's orientation at the calibration pose
+(:data:`CALIBRATION`, the robot standing straight with the arms hanging) and R_part the tracked
+part orientation (identity in the calibration pose). The feet are not tracked: the soles are
+asked to stay level, turned like the pelvis.
 """
 
 from __future__ import annotations
@@ -154,13 +156,20 @@ def decompose(group: JointGroup, rel: np.ndarray) -> np.ndarray:
     second = np.array([first[0] + np.pi, np.pi - first[1], first[2] + np.pi])
     second = (second + np.pi) % (2 * np.pi) - np.pi
     k = len(group.joints)
-    candidates = [e[:k] - group.offsets for e in (first, second)]
-    candidates = [(c + np.pi) % (2 * np.pi) - np.pi for c in candidates]
-    if k < 3:
-        candidates = candidates[:1]
+    solutions = [(e + np.pi) % (2 * np.pi) - np.pi for e in (first, second)]
+    candidates = [_into_range(e[:k] - group.offsets, group.lower, group.upper)
+                  for e in solutions]
     excess = [np.sum(np.maximum(group.lower - c, 0) + np.maximum(c - group.upper, 0))
-              for c in candidates]
+              + np.sum(np.abs(e[k:])) for c, e in zip(candidates, solutions, strict=True)]
     return np.clip(candidates[int(np.argmin(excess))], group.lower, group.upper)
+
+
+def _into_range(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Angles (k,) shifted by multiples of 2 pi into [lower, upper] where possible."""
+    q = (q + np.pi) % (2 * np.pi) - np.pi
+    q = np.where(q < lower, q + 2 * np.pi, q)
+    q = np.where(q > upper, q - 2 * np.pi, q)
+    return np.where((q < lower) | (q > upper), (q + np.pi) % (2 * np.pi) - np.pi, q)
 
 
 class Retargeter:

@@ -21,7 +21,8 @@ def _random_qpos(h: Humanoid, rng: np.random.Generator) -> np.ndarray:
 def test_model_is_the_23_dof_g1_with_4_sole_sensors_per_foot(h):
     assert g1_mjcf_path().is_file()
     assert h.model.nu == len(G1_JOINTS) == 23
-    touch = [i for i in range(h.model.nsensor) if h.model.sensor_type[i] == mujoco.mjtSensor.mjSENS_TOUCH]
+    kinds = h.model.sensor_type
+    touch = [i for i in range(h.model.nsensor) if kinds[i] == mujoco.mjtSensor.mjSENS_TOUCH]
     assert len(touch) == 8
     assert h.pin_model.nv == h.model.nv == 29
 

@@ -1,0 +1,79 @@
+import numpy as np
+import pytest
+
+from core.balance.zmp import (
+    GRAVITY,
+    center_of_pressure,
+    distance_outside,
+    inside_polygon,
+    pendulum_zmp,
+    polygon_center,
+    polygon_radius,
+    project_to_polygon,
+    support_polygon,
+)
+from core.errors import InvalidData, ShapeMismatch
+
+SQUARE = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+
+
+def test_pendulum_zmp_matches_a_hand_computed_case():
+    # CoG at 0.8 m, accelerating 0.5 m/s^2 forward, 0.2 m/s^2 right, 1 m/s^2 up:
+    # omega^2 = (1 + g) / 0.8; x_zmp = 0.1 - 0.5 / omega^2; y_zmp = 0.2 / omega^2.
+    zmp = pendulum_zmp(np.array([[0.1, 0.0, 0.8]]), np.array([[0.5, -0.2, 1.0]]))
+    omega2 = (1.0 + GRAVITY) / 0.8
+    np.testing.assert_allclose(zmp, [[0.1 - 0.5 / omega2, 0.2 / omega2]], rtol=1e-12)
+
+
+def test_static_pendulum_zmp_is_the_com_ground_projection():
+    com = np.random.default_rng(0).normal(size=(5, 3)) + [0, 0, 2]
+    np.testing.assert_allclose(pendulum_zmp(com, np.zeros((5, 3))), com[:, :2])
+
+
+def test_free_fall_has_no_zmp():
+    zmp = pendulum_zmp(np.array([[0.0, 0.0, 0.8]]), np.array([[0.0, 0.0, -GRAVITY]]))
+    assert np.isnan(zmp).all()
+
+
+def test_cop_is_the_force_weighted_mean_of_the_sensor_points():
+    points = np.array([[0.0, 0.0, 0.0], [0.2, 0.0, 0.0], [0.2, 0.1, 0.0], [0.0, 0.1, 0.0]])
+    forces = np.array([1.0, 3.0, 0.0, 0.0])
+    np.testing.assert_allclose(center_of_pressure(points, forces), [0.15, 0.0])
+    np.testing.assert_allclose(center_of_pressure(points, np.ones(4)), [0.1, 0.05])
+    assert np.isnan(center_of_pressure(points, np.zeros(4))).all()
+    with pytest.raises(InvalidData, match="forces"):
+        center_of_pressure(points, -np.ones(4))
+    with pytest.raises(ShapeMismatch):
+        center_of_pressure(points, np.ones(3))
+
+
+def test_support_polygon_is_the_convex_hull_counter_clockwise():
+    rng = np.random.default_rng(1)
+    inner = rng.uniform(0.1, 0.9, (20, 2))
+    hull = support_polygon(np.vstack([inner, SQUARE]))
+    assert {tuple(p) for p in hull} == {tuple(p) for p in SQUARE}
+    edges = np.roll(hull, -1, axis=0) - hull
+    area2 = np.sum(hull[:, 0] * np.roll(hull[:, 1], -1) - np.roll(hull[:, 0], -1) * hull[:, 1])
+    assert area2 > 0 and len(edges) == 4
+    with pytest.raises(InvalidData, match="collinear"):
+        support_polygon(np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]))
+
+
+def test_msp_and_radius_of_a_rectangle():
+    rect = np.array([[0.0, 0.0], [0.4, 0.0], [0.4, 0.2], [0.0, 0.2]])
+    np.testing.assert_allclose(polygon_center(rect), [0.2, 0.1])
+    assert polygon_radius(rect) == pytest.approx(np.hypot(0.2, 0.1))
+
+
+def test_inside_outside_and_distance():
+    pts = np.array([[0.5, 0.5], [1.5, 0.5], [0.5, -0.25], [np.nan, 0.0]])
+    np.testing.assert_array_equal(inside_polygon(pts, SQUARE), [True, False, False, False])
+    np.testing.assert_allclose(distance_outside(pts, SQUARE), [0.0, 0.5, 0.25, np.inf])
+    assert not inside_polygon(np.array([[0.05, 0.5]]), SQUARE, margin=0.1)[0]
+
+
+def test_projection_keeps_inside_points_and_moves_outside_ones_onto_the_boundary():
+    np.testing.assert_allclose(project_to_polygon(np.array([0.3, 0.6]), SQUARE), [0.3, 0.6])
+    np.testing.assert_allclose(project_to_polygon(np.array([2.0, 0.5]), SQUARE), [1.0, 0.5])
+    projected = project_to_polygon(np.array([2.0, 0.5]), SQUARE, margin=0.1)
+    assert inside_polygon(projected[None], SQUARE)[0]
