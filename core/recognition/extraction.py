@@ -41,6 +41,10 @@ best may all sit a few samples off the action. After the PHMM picks the best hyp
 N_s) samples, of s and e (the PSM's resolution), moves to the best, and repeats until no
 neighbour scores higher (a hill-climb; the score only rises, so it stops).
 
+Exactness. The batched forward pass is exact in log space (a left-right A has two terms per
+state, combined by logaddexp; a general A by a log-sum-exp over predecessors), so the last
+state's log alpha stays finite however far below the best state it falls.
+
 Speed. The PHMM's log emission matrix log b_i(x_t) (T, S) is computed once per recording and
 action (theta is known), and one batched forward pass per distinct window start reads slices
 of it; every window starting at s is a prefix of the pass from s, so its log-likelihood is read
@@ -61,7 +65,7 @@ from core.errors import InvalidData, InvalidParameter, ShapeMismatch
 from core.semantic.events import check_events, min_sequence_length
 from core.semantic.psm import PSM, train_psm
 from core.semantic.subsequence import SubsequenceScores, score_subsequences
-from core.trajectory.phmm import PHMM, gaussian_log_emissions, train_phmm
+from core.trajectory.phmm import PHMM, gaussian_log_emissions, is_bidiagonal, train_phmm
 
 __all__ = [
     "N_HYPOTHESES",
@@ -279,16 +283,32 @@ def prefix_log_likelihoods(
     s = np.asarray(starts, dtype=np.int64)
     n = log_emis.shape[0]
     out = np.full((s.shape[0], max_length), -np.inf)
+    step_fn = _bidiagonal_step if is_bidiagonal(phmm.transmat) else _general_step
+    log_trans = _log(phmm.transmat)
     alpha = _log(phmm.startprob)[None] + log_emis[np.minimum(s, n - 1)]
     for step in range(max_length):
         if step > 0:
-            m = np.max(alpha, axis=1, keepdims=True)
-            m = np.where(np.isfinite(m), m, 0.0)
-            emis = log_emis[np.minimum(s + step, n - 1)]
-            alpha = _log(np.exp(alpha - m) @ phmm.transmat) + m + emis
+            alpha = step_fn(alpha, log_trans) + log_emis[np.minimum(s + step, n - 1)]
         out[:, step] = alpha[:, -1] if final_state else _row_logsumexp(alpha)
     out[s[:, None] + np.arange(max_length)[None] >= n] = -np.inf
     return out
+
+
+def _bidiagonal_step(alpha: NDArray, log_trans: NDArray) -> NDArray[np.float64]:
+    """Exact log-space transition for a left-right A (stay or move one state on)."""
+    stay = alpha + np.diag(log_trans)[None]
+    move = np.full_like(alpha, -np.inf)
+    move[:, 1:] = alpha[:, :-1] + np.diag(log_trans, 1)[None]
+    return np.logaddexp(stay, move)
+
+
+def _general_step(alpha: NDArray, log_trans: NDArray) -> NDArray[np.float64]:
+    """Exact log-space transition: logsumexp_i (alpha_i + log A_ij) for every j."""
+    a = alpha[:, :, None] + log_trans[None]
+    m = np.max(a, axis=1, keepdims=True)
+    m = np.where(np.isfinite(m), m, 0.0)
+    with np.errstate(divide="ignore"):
+        return np.log(np.exp(a - m).sum(axis=1)) + m[:, 0]
 
 
 def _row_logsumexp(a: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -28,8 +28,9 @@ the expected log-likelihood is quadratic in theta and its maximiser is
 
 sums over t and i.
 
-The forward algorithm runs in log space: log alpha_t = log(exp(log alpha_{t-1} - m) A) + m +
-log b(x_t), m = max_i log alpha_{t-1, i}, so no term underflows relative to the largest.
+The forward algorithm runs in log space: log alpha_t(j) = logsumexp_i (log alpha_{t-1}(i) +
+log A_ij) + log b_j(x_t), exact for every state however unlikely (no underflow to zero); a
+left-right A has two terms per state, combined by logaddexp.
 """
 
 from __future__ import annotations
@@ -54,6 +55,7 @@ __all__ = [
     "gaussian_log_emissions",
     "logsumexp",
     "forward_log",
+    "is_bidiagonal",
     "backward_log",
     "posteriors",
     "initial_phmm",
@@ -319,9 +321,17 @@ def forward_log(
     """
     log_alpha = np.empty_like(log_emis)
     log_alpha[0] = _log(startprob) + log_emis[0]
-    for t in range(1, log_emis.shape[0]):
-        m = np.max(log_alpha[t - 1])
-        log_alpha[t] = _log(np.exp(log_alpha[t - 1] - m) @ transmat) + m + log_emis[t]
+    log_trans = _log(transmat)
+    if is_bidiagonal(transmat):
+        stay, move = np.diag(log_trans), np.diag(log_trans, 1)
+        for t in range(1, log_emis.shape[0]):
+            prev = log_alpha[t - 1]
+            log_alpha[t, 0] = prev[0] + stay[0]
+            log_alpha[t, 1:] = np.logaddexp(prev[1:] + stay[1:], prev[:-1] + move)
+            log_alpha[t] += log_emis[t]
+    else:
+        for t in range(1, log_emis.shape[0]):
+            log_alpha[t] = logsumexp(log_alpha[t - 1][:, None] + log_trans, axis=0) + log_emis[t]
     return log_alpha, float(logsumexp(log_alpha[-1]))
 
 
@@ -330,11 +340,23 @@ def backward_log(
 ) -> NDArray[np.float64]:
     """The backward algorithm in log space: log beta (T, S), log beta_{T-1} = 0."""
     log_beta = np.zeros_like(log_emis)
+    log_trans = _log(transmat)
+    bidiagonal = is_bidiagonal(transmat)
+    stay, move = np.diag(log_trans), np.diag(log_trans, 1)
     for t in range(log_emis.shape[0] - 2, -1, -1):
         v = log_emis[t + 1] + log_beta[t + 1]
-        m = np.max(v)
-        log_beta[t] = _log(transmat @ np.exp(v - m)) + m
+        if bidiagonal:
+            log_beta[t, -1] = stay[-1] + v[-1]
+            log_beta[t, :-1] = np.logaddexp(stay[:-1] + v[:-1], move + v[1:])
+        else:
+            log_beta[t] = logsumexp(log_trans + v[None], axis=1)
     return log_beta
+
+
+def is_bidiagonal(transmat: NDArray[np.float64]) -> bool:
+    """Whether A only stays or moves one state on (the left-right structure)."""
+    upper = np.eye(transmat.shape[0], dtype=bool) | np.eye(transmat.shape[0], k=1, dtype=bool)
+    return bool(np.all(transmat[~upper] == 0.0))
 
 
 def posteriors(
