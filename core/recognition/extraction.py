@@ -450,14 +450,40 @@ def _check_hypotheses(n_hypotheses: int) -> None:
         raise InvalidParameter(f"n_hypotheses must be an integer >= 1, got {n_hypotheses!r}")
 
 
-def _neighbourhood(model: ActionModel, start: int, end: int, n_samples: int) -> tuple:
-    """Windows with start and end within one PSM bin of (start, end), allowed lengths only."""
-    w = -(-(end - start) // model.psm.n_states)
-    ss, ee = np.meshgrid(np.arange(max(0, start - w), start + w + 1),
-                         np.arange(end - w, min(n_samples, end + w) + 1), indexing="ij")
-    length = ee - ss
-    keep = (length >= model.min_length) & (length <= model.max_length)
-    return ss[keep].astype(np.int64), ee[keep].astype(np.int64)
+def _band_table(scorer: _Scorer, lo: int, hi: int) -> NDArray[np.float64]:
+    """Length-fair scores of every window starting in [lo, hi], (hi - lo + 1, max_length)."""
+    m = scorer.model
+    starts = np.arange(lo, hi + 1, dtype=np.int64)
+    ll = prefix_log_likelihoods(m.phmm, scorer.log_emis, starts, m.max_length, m.final_state)
+    ends = np.minimum(starts[:, None] + np.arange(1, m.max_length + 1)[None], len(scorer.log_emis))
+    fair = scorer.fair(ll, starts[:, None], ends)
+    fair[:, : m.min_length - 1] = -np.inf
+    return fair
+
+
+def _refine(scorer: _Scorer, start: int, end: int, value: float) -> tuple[int, int, float]:
+    """Hill-climb over one-PSM-bin neighbourhoods (module docstring, "Refinement").
+
+    The scores of all windows starting within three bins of the current start come from one
+    batched pass (:func:`_band_table`); the band is recomputed only when the climb leaves it.
+    """
+    m, n = scorer.model, len(scorer.log_emis)
+    lo = hi = -1
+    table = np.zeros((0, 0))
+    while True:
+        w = -(-(end - start) // m.psm.n_states)
+        if start - w < lo or start + w > hi:
+            lo, hi = max(0, start - 3 * w), max(0, min(n - m.min_length, start + 3 * w))
+            table = _band_table(scorer, lo, hi)
+        ss, ee = np.meshgrid(np.arange(max(lo, start - w), min(hi, start + w) + 1),
+                             np.arange(end - w, end + w + 1), indexing="ij")
+        length = ee - ss
+        ok = (length >= m.min_length) & (length <= m.max_length) & (ee <= n)
+        near = np.where(ok, table[ss - lo, np.clip(length - 1, 0, m.max_length - 1)], -np.inf)
+        k = np.unravel_index(int(np.argmax(near)), near.shape)
+        if not near[k] > value:
+            return start, end, value
+        start, end, value = int(ss[k]), int(ee[k]), float(near[k])
 
 
 def extract_action(
@@ -494,13 +520,8 @@ def extract_action(
     fair = scorer.windows(top.starts, top.ends)
     best = int(np.argmax(fair))
     start, end, value = int(top.starts[best]), int(top.ends[best]), float(fair[best])
-    while refine:  # hill-climb over one-bin neighbourhoods until no window improves
-        ss, ee = _neighbourhood(model, start, end, e.shape[0])
-        near = scorer.windows(ss, ee)
-        k = int(np.argmax(near))
-        refine = bool(near[k] > value)
-        if refine:
-            start, end, value = int(ss[k]), int(ee[k]), float(near[k])
+    if refine:
+        start, end, value = _refine(scorer, start, end, value)
     return Extraction(model.name, start, end, value, top, fair)
 
 

@@ -1,0 +1,160 @@
+"""Benchmark of hierarchical action extraction on the kitchen recordings (thesis 4.1.4).
+
+Run: python bench/extraction.py [--quick] [--recordings DIR] [--plots DIR]
+
+1. The kitchen experiment (core.experiments.kitchen_tasks) with its defaults: per task a seeded
+   3/4 - 1/4 split, PSMs and PHMMs trained on the training recordings only, every action of
+   every held-out recording extracted by the hierarchical method (PSM's 30 -> PHMM), PSM only
+   and PHMM only (all windows); accuracy of Eq. (76) per task. Nothing is tuned on the
+   held-out recordings: every setting is the config's default, fixed before this run.
+   Timings are per (recording, action) extraction, wall clock, one thread.
+2. Scoring the 30 hypotheses with the PHMM: ours (the per-recording log emission matrix, then
+   one batched forward pass per distinct start) against hmmlearn's GaussianHMM.score called on
+   each of the 30 windows (the same pi, A, Sigma and means mu_i(theta)); both give the plain
+   log-likelihood (no final-state condition) and must agree.
+
+--quick uses the quick data set (2 recordings per task: 1 train, 1 test), so its accuracies
+say little. Without --recordings the embedded set is used (generated and cached on first use).
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ["OMP_NUM_THREADS"] = "1"
+os.environ["OPENBLAS_NUM_THREADS"] = "1"
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+from hmmlearn.hmm import GaussianHMM  # noqa: E402
+
+from core.experiments.kitchen_tasks import (  # noqa: E402
+    DEFAULT_RECORDINGS,
+    KitchenConfig,
+    _load_task_recordings,
+    frame_positions,
+    plot_kitchen,
+    run_kitchen,
+    split_recordings,
+    train_task_models,
+)
+from core.io.recordings import KITCHEN_TASKS  # noqa: E402
+from core.recognition import select_hypotheses, window_log_likelihoods  # noqa: E402
+from core.semantic.subsequence import score_subsequences  # noqa: E402
+
+REPEATS = 5
+
+
+def _hmmlearn_model(phmm, theta) -> GaussianHMM:
+    model = GaussianHMM(phmm.n_states, covariance_type="full")
+    model.startprob_ = phmm.startprob
+    model.transmat_ = phmm.transmat
+    model.means_ = phmm.means(theta)
+    model.covars_ = phmm.covars
+    return model
+
+
+def _best_of(fn, repeats: int = REPEATS) -> float:
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return 1e3 * best
+
+
+def score30(config: KitchenConfig, root: Path) -> dict[str, float]:
+    """Time ours vs hmmlearn on the 30 hypotheses of every held-out (recording, action)."""
+    ours_ms, theirs_ms, diff = [], [], 0.0
+    for task in config.tasks:
+        recs = _load_task_recordings(root, task)
+        seq = np.random.SeedSequence([config.seed, KITCHEN_TASKS.index(task)])
+        train, test = split_recordings(recs, config.train_fraction, np.random.default_rng(seq))
+        models = train_task_models(train, tuple(s.action for s in train[0].labels), config)
+        for rec in test:
+            x, theta = frame_positions(rec), rec.object_position
+            for model in models.values():
+                every = score_subsequences(model.psm, rec.events, model.min_length,
+                                           model.max_length)
+                top = select_hypotheses(every, config.n_hypotheses, config.selection)
+
+                def ours(m=model, top=top, x=x, theta=theta):
+                    return window_log_likelihoods(m.phmm, m.phmm.log_emissions(x, theta),
+                                                  top.starts, top.ends)
+
+                def theirs(m=model, top=top, x=x, theta=theta):
+                    h = _hmmlearn_model(m.phmm, theta)
+                    return np.array([h.score(x[s:e]) for s, e in zip(top.starts, top.ends,
+                                                                      strict=True)])
+
+                diff = max(diff, float(np.max(np.abs(ours() - theirs()))))
+                ours_ms.append(_best_of(ours))
+                theirs_ms.append(_best_of(theirs))
+    return {"score30_ms": float(np.mean(ours_ms)), "hmmlearn_score30_ms": float(np.mean(theirs_ms)),
+            "phmm_vs_hmmlearn_max_abs_diff": diff}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--recordings", default="")
+    parser.add_argument("--plots", default="")
+    args = parser.parse_args()
+    root = args.recordings
+    if not root:
+        from core.sim.kitchen_dataset import generate_kitchen
+
+        target = DEFAULT_RECORDINGS.parent / "out" / "kitchen-quick" if args.quick else (
+            DEFAULT_RECORDINGS)
+        generate_kitchen(target, seed=0, quick=args.quick)
+        root = str(target)
+    config = KitchenConfig(recordings_dir=root)
+    t0 = time.perf_counter()
+    result = run_kitchen(config)
+    wall = time.perf_counter() - t0
+    timing = score30(config, Path(root))
+    if args.plots:
+        plot_kitchen(result, Path(args.plots))
+
+    print(f"kitchen extraction, held-out recordings ({wall:.1f} s)")
+    print(f"{'task':8s} {'test':>4s} {'hier.':>7s} {'psm':>7s} {'phmm':>7s} {'thesis':>7s}"
+          f" {'F1@50':>6s} {'edit':>6s}")
+    thesis = {"milk": 0.90, "cereal": 0.92, "box": 0.92, "bottle": 0.89, "peg": 0.89}
+    for t in result.tasks:
+        f1 = np.mean([o.segmental["hierarchical"]["f1_50"] for o in t.recordings])
+        edit = np.mean([o.segmental["hierarchical"]["edit"] for o in t.recordings])
+        print(f"{t.task:8s} {len(t.test_ids):4d} {t.accuracy['hierarchical']:7.3f} "
+              f"{t.accuracy['psm_only']:7.3f} {t.accuracy['phmm_only']:7.3f} "
+              f"{thesis[t.task]:7.2f} {f1:6.2f} {edit:6.2f}")
+    acc = result.accuracy
+    print(f"{'mean':8s} {'':4s} {acc['hierarchical']:7.3f} {acc['psm_only']:7.3f} "
+          f"{acc['phmm_only']:7.3f} {np.mean(list(thesis.values())):7.3f}")
+    ms = result.milliseconds
+    print(f"ms per extraction: hierarchical {ms['hierarchical']:.1f}, PSM only "
+          f"{ms['psm_only']:.1f}, PHMM only {ms['phmm_only']:.1f} "
+          f"(speed-up {ms['phmm_only'] / ms['hierarchical']:.1f}x)")
+    print(f"30 hypotheses: ours {timing['score30_ms']:.2f} ms, hmmlearn "
+          f"{timing['hmmlearn_score30_ms']:.2f} ms "
+          f"({timing['hmmlearn_score30_ms'] / timing['score30_ms']:.1f}x), max |diff| "
+          f"{timing['phmm_vs_hmmlearn_max_abs_diff']:.2e} nats")
+    out = {
+        "bench": "extraction",
+        "accuracy": {t.task: round(t.accuracy["hierarchical"], 4) for t in result.tasks},
+        "mean_accuracy": round(acc["hierarchical"], 4),
+        "psm_only": round(acc["psm_only"], 4),
+        "phmm_only": round(acc["phmm_only"], 4),
+        "hierarchical_ms": round(ms["hierarchical"], 3),
+        "phmm_only_ms": round(ms["phmm_only"], 3),
+        "score30_ms": round(timing["score30_ms"], 3),
+        "hmmlearn_score30_ms": round(timing["hmmlearn_score30_ms"], 3),
+        "phmm_vs_hmmlearn_max_abs_diff": timing["phmm_vs_hmmlearn_max_abs_diff"],
+    }
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,155 @@
+"""Kitchen experiment on small synthetic recordings: split, extraction quality, JSON, plots."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from core.errors import ExperimentError, InvalidParameter
+from core.experiments.kitchen_tasks import (
+    METHODS,
+    KitchenConfig,
+    frame_positions,
+    plot_kitchen,
+    run_kitchen,
+)
+from core.io.recordings import Recording, Segment, save_recording
+
+FPS, RATE = 30.0, 100.0
+HOME = np.array([0.0, -0.4, 0.3])
+AWAY = np.array([-0.3, -0.3, 0.4])
+
+
+def _min_jerk(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+    s = np.linspace(0.0, 1.0, n)[:, None]
+    return a + (b - a) * (10 * s**3 - 15 * s**4 + 6 * s**5)
+
+
+def _synthetic(task: str, index: int, rng: np.random.Generator) -> Recording:
+    """Reach HOME -> object, a loop over the object (the main action), withdraw to AWAY.
+
+    Events (frame clock): hand appears, grasp, a few during the main action, release,
+    hand leaves, plus 1 % noise. Hand path at 100 Hz with 3 mm noise.
+    """
+    theta = rng.uniform([0.1, -0.1, 0.05], [0.3, 0.1, 0.1])
+    lengths = rng.integers(35, 55, size=3)  # frames per action
+    cuts = np.concatenate([[0], np.cumsum(lengths)])
+    n_frames = int(cuts[-1])
+    t = np.arange(int(n_frames / FPS * RATE) + 1) / RATE
+    k = t * FPS  # time on the frame clock
+    reach = _min_jerk(HOME, theta, 50)
+    loop_s = np.linspace(0, 2 * np.pi, 50)[:, None]
+    main = theta + 0.08 * np.hstack([np.sin(loop_s), 1 - np.cos(loop_s), np.sin(loop_s) ** 2])
+    withdraw = _min_jerk(theta, AWAY, 50)
+    position = np.empty((t.shape[0], 3))
+    for j, path in enumerate((reach, main, withdraw)):
+        inside = (k >= cuts[j]) & (k < cuts[j + 1]) if j < 2 else k >= cuts[j]
+        u = np.clip((k[inside] - cuts[j]) / lengths[j], 0, 1) * (len(path) - 1)
+        position[inside] = np.stack([np.interp(u, np.arange(len(path)), path[:, d])
+                                     for d in range(3)], axis=1)
+    position += 0.003 * rng.standard_normal(position.shape)
+    events = (rng.random(n_frames) < 0.01).astype(np.uint8)
+    for frame in (3, cuts[1] - 3, cuts[1] + 10, cuts[1] + 20, cuts[2] - 3, n_frames - 4):
+        events[int(frame) + int(rng.integers(-2, 3))] = 1
+    labels = tuple(Segment(a, int(cuts[j]), int(cuts[j + 1]))
+                   for j, a in enumerate(("reach", "main", "withdraw")))
+    return Recording(id=f"{task}-{index:03d}", task=task, source="generated", fps=FPS,
+                     frame_count=n_frames, labels=labels, label_source="ground_truth", t=t,
+                     position=position, object_position=theta, events=events)
+
+
+@pytest.fixture(scope="module")
+def recordings(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("kitchen")
+    rng = np.random.default_rng(0)
+    for task in ("milk", "peg"):
+        for i in range(8):
+            save_recording(root, _synthetic(task, i, rng))
+    return root
+
+
+@pytest.fixture(scope="module")
+def result(recordings: Path):
+    config = KitchenConfig(recordings_dir=str(recordings), tasks=("milk", "peg"),
+                           n_phmm_states=6, em_iterations=15)
+    steps = []
+    out = run_kitchen(config, on_progress=lambda step, m: steps.append((step, m)))
+    return out, steps
+
+
+def test_split_is_seeded_three_quarters_and_disjoint(result) -> None:
+    out, steps = result
+    for task in out.tasks:
+        assert len(task.train_ids) == 6 and len(task.test_ids) == 2  # round(0.75 * 8)
+        assert not set(task.train_ids) & set(task.test_ids)
+        assert all(i.startswith(task.task) for i in task.train_ids + task.test_ids)
+    assert [s for s, _ in steps] == [1, 2, 3, 4]
+
+
+def test_planted_actions_are_extracted(result) -> None:
+    """Each action is found within a few frames of its labels on this clean data.
+
+    Bound: 5 frames at either end of each segment (tests/recognition) gives Eq. (76) per
+    action >= 1 - 10 / T, T >= 105 frames here, so >= 0.9; we ask for 0.85 for the mean.
+    """
+    out, _ = result
+    for task in out.tasks:
+        assert task.accuracy["hierarchical"] >= 0.85, task.accuracy
+        for rec in task.recordings:
+            assert set(rec.found["hierarchical"]) == {"reach", "main", "withdraw"}
+    for method in METHODS:
+        assert 0.0 <= out.accuracy[method] <= 1.0
+
+
+def test_confusion_has_one_row_per_held_out_segment_and_one_column_per_model(result) -> None:
+    out, _ = result
+    assert out.confusion.shape == (2 * 2 * 3, 2 * 3)
+    rows = np.array(out.confusion_rows)
+    cols = list(out.confusion_columns)
+    own = np.array([cols.index(r) for r in rows])
+    # a held-out segment fits its own action's model better than the other actions' of its task
+    for r, c in enumerate(own):
+        task = rows[r].split("/")[0]
+        task_cols = [j for j, name in enumerate(cols) if name.split("/")[0] == task]
+        assert out.confusion[r, c] == out.confusion[r, task_cols].max()
+
+
+def test_result_is_json_safe_and_replays_from_the_seed(result, recordings: Path) -> None:
+    out, _ = result
+    text = json.dumps(out.to_dict())
+    again = run_kitchen(KitchenConfig(**{**out.config, "tasks": ("milk",)}))
+    first = json.loads(text)["tasks"][0]
+    second = json.loads(json.dumps(again.to_dict()))["tasks"][0]
+    for rec in first["recordings"] + second["recordings"]:
+        rec.pop("milliseconds")  # wall-clock timings are the only thing that may differ
+    assert second == first
+
+
+def test_plots_are_png_files(result, tmp_path: Path) -> None:
+    out, _ = result
+    paths = plot_kitchen(out, tmp_path)
+    assert len(paths) == 3 + len(out.tasks)
+    for p in paths:
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_frame_positions_interpolate_the_100hz_path() -> None:
+    t = np.arange(301) / RATE
+    rec = Recording(id="milk-x", task="milk", source="generated", fps=FPS, frame_count=90,
+                    t=t, position=np.stack([t, 2 * t, -t], axis=1),
+                    object_position=np.zeros(3), events=np.zeros(90, np.uint8))
+    frames = np.arange(90) / FPS
+    np.testing.assert_allclose(frame_positions(rec), np.stack([frames, 2 * frames, -frames], 1),
+                               atol=1e-12)
+
+
+def test_bad_config_raises(tmp_path: Path) -> None:
+    with pytest.raises(InvalidParameter, match="train_fraction"):
+        KitchenConfig(train_fraction=1.0)
+    with pytest.raises(InvalidParameter, match="tasks"):
+        KitchenConfig(tasks=("soup",))
+    with pytest.raises(ExperimentError, match="no recordings"):
+        run_kitchen(KitchenConfig(recordings_dir=str(tmp_path)))
