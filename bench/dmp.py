@@ -1,6 +1,10 @@
 """Benchmark: DMP fit / integrate / RMSE vs movement_primitives and pydmps; batch; AL-DMP.
 
-Run: python bench/dmp.py [--quick]. Last line: one JSON object (issue 02).
+Run: python bench/dmp.py [--quick] [--plots DIR]. Last line: one JSON object (issue 02).
+
+fit_ms is a cold fit: nothing is cached between fits (basis, banded design and Cholesky are
+computed from scratch every call). --plots DIR writes the Fig. 4 / Fig. 5 equivalents
+(dmp.png, aldmp.png) for the benchmark trajectory.
 """
 
 import os
@@ -136,6 +140,7 @@ def bench_aldmp(t, y, reps):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--plots", type=Path, default=None, metavar="DIR")
     args = ap.parse_args()
     reps = 5 if args.quick else 21
     t, y = trajectory(np.random.default_rng(0))
@@ -165,6 +170,12 @@ def main():
            "aldmp_rmse": al["rmse_time"], "aldmp_path_error": al["path_error_max"],
            "aldmp_path_invariance": al["path_invariance"],
            "peers": {"movement_primitives": mp, "pydmps": pd}}
+    if args.plots is not None:
+        from core.trajectory.plots import plot_aldmp, plot_dmp
+
+        args.plots.mkdir(parents=True, exist_ok=True)
+        print("plots:", plot_dmp(DMP.fit(t, y, N), t, y, args.plots / "dmp.png"),
+              plot_aldmp(ALDMP.fit(t, y, N), t, y, args.plots / "aldmp.png"))
     print(json.dumps(out))
 
 

@@ -41,12 +41,12 @@ from core.trajectory.dmp import (
     check_keys,
     check_positive,
     check_vector,
-    fit_weights,
     gains_from_dict,
     grid_steps,
     linear_rollout,
     progress_times,
     simulate,
+    solve_normal_equations,
 )
 
 __all__ = ["ALDMP", "arc_length"]
@@ -173,7 +173,9 @@ class ALDMP:
         """
         gains = gains or Gains()
         basis = GaussianBasis.along_phase(n_basis, gains.alpha_x, "time")
-        speed_basis = GaussianBasis.along_phase(n_speed_basis or n_basis, gains.alpha_x, "time")
+        m = n_basis if n_speed_basis is None else n_speed_basis
+        speed_basis = basis if m == n_basis else GaussianBasis.along_phase(m, gains.alpha_x,
+                                                                           "time")
         check_positive("floor_fraction", floor_fraction)
         t, y = check_demo(t, y, 3)
         speed, sigma, length = arc_length(t, y)
@@ -185,7 +187,8 @@ class ALDMP:
         yd = np.gradient(y, t, axis=0)
         w, slope = _fit_path(y, yd, sigma, length, basis, gains, ridge)
         x = np.exp(-gains.alpha_x * sigma)
-        v = fit_weights(speed_basis.features(x), (speed / length - 1.0)[:, None], ridge)[0]
+        v = solve_normal_equations(*speed_basis.normal_equations(
+            x, (speed / length - 1.0)[:, None]), ridge)[0]
         floor = floor_fraction / float(t[-1] - t[0])
         return cls(w, y[0].copy(), y[-1].copy(), basis, v, speed_basis, length, floor, slope,
                    gains)
@@ -351,5 +354,5 @@ def _fit_path(y: np.ndarray, yd: np.ndarray, sigma: np.ndarray, length: float,
     az, bz = gains.alpha_z, gains.beta_z
     target = yss - az * (bz * (y[-1] - y) - ys)
     q = np.gradient(sigma)
-    w = fit_weights(basis.features(np.exp(-gains.alpha_x * sigma)), target, ridge, q)
-    return w, ys[0]
+    gram, rhs = basis.normal_equations(np.exp(-gains.alpha_x * sigma), target, q)
+    return solve_normal_equations(gram, rhs, ridge), ys[0]

@@ -21,12 +21,14 @@ move the traced path: positions stay on the same p-parametrised curve.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 from scipy.linalg import expm
+from scipy.linalg.lapack import dpotrf, dpotrs
 
 from core.errors import InvalidData, InvalidParameter, ShapeMismatch
 from core.trajectory.basis import GaussianBasis
@@ -49,7 +51,7 @@ RateFn = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 def check_finite(name: str, a: np.ndarray) -> np.ndarray:
     """Return ``a`` as a float array; raise InvalidData naming ``name`` if it has NaN or inf."""
     a = np.asarray(a, dtype=float)
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         bad = int(np.size(a) - np.count_nonzero(np.isfinite(a)))
         raise InvalidData(f"{name} must be finite; it has {bad} NaN or inf values")
     return a
@@ -69,8 +71,8 @@ def check_demo(t: np.ndarray, y: np.ndarray, n_min: int) -> tuple[np.ndarray, np
                             f"y {y.shape}")
     if t.size < n_min:
         raise InvalidData(f"need at least {n_min} samples, got {t.size}")
-    if np.any(np.diff(t) <= 0):
-        k = int(np.argmax(np.diff(t) <= 0))
+    if not (t[1:] > t[:-1]).all():
+        k = int(np.argmax(t[1:] <= t[:-1]))
         raise InvalidData(f"t must be strictly increasing; t[{k}]={t[k]!r} >= "
                           f"t[{k + 1}]={t[k + 1]!r}")
     return t, y
@@ -96,7 +98,7 @@ def check_batch(name: str, a: Any, shape: tuple[int, ...]) -> np.ndarray:
 
 def check_positive(name: str, v: float) -> float:
     """A finite float > 0."""
-    if not np.isfinite(v) or v <= 0:
+    if not math.isfinite(v) or v <= 0:
         raise InvalidParameter(f"{name} must be finite and > 0, got {v!r}")
     return float(v)
 
@@ -136,7 +138,7 @@ def fit_weights(features: np.ndarray, targets: np.ndarray, ridge: float = 0.0,
     """Least squares (optionally ridge) for forcing weights, Eq. (25), (43), (46).
 
     Solves min_w sum_k q_k (features_k w - target_k)^2 + ridge |w|^2 per column through the
-    normal equations (all columns share one factorisation).
+    normal equations (all columns share one factorisation, see :func:`solve_normal_equations`).
 
     Args:
         features: (T, N) regressors (normalised activations times x).
@@ -151,17 +153,72 @@ def fit_weights(features: np.ndarray, targets: np.ndarray, ridge: float = 0.0,
         InvalidParameter: ridge < 0.
         InvalidData: the normal equations are singular (too few distinct phases; add ridge).
     """
+    weighted = features if sample_weights is None else features * sample_weights[:, None]
+    return solve_normal_equations(weighted.T @ features, weighted.T @ targets, ridge)
+
+
+def solve_normal_equations(gram: np.ndarray, rhs: np.ndarray, ridge: float = 0.0) -> np.ndarray:
+    """Weights (D, N) from the normal equations (gram + ridge I) w^T = rhs.
+
+    Cholesky of the (N, N) Gram matrix. The Gram of the normalised Gaussian features is
+    positive definite but not small-conditioned (about 1e5 for 50 basis functions over
+    1000 samples, so the weights keep ~11 digits); no ridge is added unless asked for. Where
+    the Cholesky fails (Gram numerically indefinite, condition ~1e16) the LU solve is used,
+    which is what this function always did; an exactly singular Gram raises.
+
+    Args:
+        gram: (N, N) F^T Q F.
+        rhs: (N, D) F^T Q Y.
+        ridge: ridge coefficient >= 0.
+
+    Returns:
+        (D, N) weights.
+
+    Raises:
+        InvalidParameter: ridge < 0.
+        InvalidData: the normal equations are singular (too few distinct phases; add ridge).
+    """
     if not np.isfinite(ridge) or ridge < 0:
         raise InvalidParameter(f"ridge must be finite and >= 0, got {ridge!r}")
-    weighted = features if sample_weights is None else features * sample_weights[:, None]
-    gram = weighted.T @ features
-    gram[np.diag_indices_from(gram)] += ridge
+    if ridge:
+        gram = gram + ridge * np.eye(gram.shape[0])
+    chol, info = dpotrf(gram, lower=True, clean=False)
+    if info == 0:
+        return dpotrs(chol, rhs, lower=True)[0].T
     try:
-        w = np.linalg.solve(gram, weighted.T @ targets)
+        w = np.linalg.solve(gram, rhs)
     except np.linalg.LinAlgError as exc:
-        raise InvalidData(f"the regression is singular for {features.shape[1]} basis "
+        raise InvalidData(f"the regression is singular for {gram.shape[0]} basis "
                           f"functions; use fewer basis functions or ridge > 0") from exc
     return w.T
+
+
+def central_differences(s: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """dy/ds by central differences on a non-uniform grid, Eq. (23)-(24), (39).
+
+    The same second-order stencils as ``np.gradient(y, s, axis=0, edge_order=2)``: inside,
+    the spacing-weighted mean of the two neighbouring slopes; at the ends, the one-sided
+    three-point formula. Written over the slopes so it costs a handful of array operations.
+
+    Args:
+        s: (T,) strictly increasing grid, T >= 3.
+        y: (T, D) samples.
+
+    Returns:
+        (T, D) derivative.
+    """
+    h = s[1:] - s[:-1]
+    slope = (y[1:] - y[:-1]) / h[:, None]
+    wr = (h[:-1] / (h[:-1] + h[1:]))[:, None]  # weight of the right slope
+    out = np.empty_like(y)
+    np.subtract(slope[1:], slope[:-1], out=out[1:-1])
+    out[1:-1] *= wr
+    out[1:-1] += slope[:-1]
+    a, b = h[0], h[1]
+    out[0] = slope[0] - a / (a + b) * (slope[1] - slope[0])
+    a, b = h[-2], h[-1]
+    out[-1] = slope[-1] + b / (a + b) * (slope[-1] - slope[-2])
+    return out
 
 
 # ---------------------------------------------------------------- exact discretisation
@@ -203,15 +260,12 @@ def lti_scan(phi: np.ndarray, e: np.ndarray) -> np.ndarray:
         (2, J, C) states; equal to the sequential recurrence up to round-off.
     """
     s = e.copy()
+    flat = s.reshape(2, -1)  # node j, column c at j * C + c: a shift by k nodes is k * C
+    c = s.shape[2]
     p = phi.copy()
     k = 1
-    n = s.shape[1]
-    while k < n:
-        a0, a1 = s[0, :-k], s[1, :-k]
-        n0 = p[0, 0] * a0 + p[0, 1] * a1
-        n1 = p[1, 0] * a0 + p[1, 1] * a1
-        s[0, k:] += n0
-        s[1, k:] += n1
+    while k < s.shape[1]:
+        flat[:, k * c:] += p @ flat[:, :-k * c]  # the product is formed before the update
         p = p @ p
         k *= 2
     return s
@@ -377,30 +431,58 @@ def simulate(sys: System, w: np.ndarray, z0: np.ndarray, dt: float, n_steps: int
     """
     k = w.shape[0]
     t = dt * np.arange(n_steps)
-    ax = sys.gains.alpha_x
     if rate is None:
-        p = t
-        feats = sys.basis.features(np.exp(-ax * p / sys.tau_p))
-        u, z, f = _node_states(sys, node_responses(sys.gains, sys.tau_p, dt, feats), feats, w, z0)
-        x = np.broadcast_to(np.exp(-ax * p / sys.tau_p), (k, n_steps)).copy()
-        prog = np.broadcast_to(p, (k, n_steps)).copy()
-        r = np.ones((k, n_steps))
-        dr = np.zeros((k, n_steps))
-        dur = np.full(k, sys.end_progress)
-    else:
-        p, tn, rn = _node_times(rate, sys, h, k, t[-1])
-        feats = sys.basis.features(np.exp(-ax * p / sys.tau_p))
-        un, zn, fn = _node_states(sys, node_responses(sys.gains, sys.tau_p, h, feats), feats, w, z0)
-        u, z, prog = _retime(sys, p, tn, rn, un, zn, fn, t, h)
-        x = np.exp(-ax * prog / sys.tau_p)
-        f = np.einsum("ktn,kdn->ktd", sys.basis.features(x), w)
-        r, dr = rate(x)
-        dur = _duration(p, tn, sys.end_progress)
+        return _simulate_plain(sys, w, z0, t)
+    ax = sys.gains.alpha_x
+    p, tn, rn = _node_times(rate, sys, h, k, t[-1])
+    feats = sys.basis.features(np.exp(-ax * p / sys.tau_p))
+    un, zn, fn = _node_states(sys, node_responses(sys.gains, sys.tau_p, h, feats), feats, w, z0)
+    u, z, prog = _retime(sys, p, tn, rn, un, zn, fn, t, h)
+    x = np.exp(-ax * prog / sys.tau_p)
+    f = np.einsum("ktn,kdn->ktd", sys.basis.features(x), w)
+    r, dr = rate(x)
+    dur = _duration(p, tn, sys.end_progress)
     tp = sys.tau_p
     vel = r[..., None] * z / tp
     dr_dt = dr * (-ax * x / tp) * r
     acc = r[..., None] ** 2 * _dz(sys, u, z, f) / tp + dr_dt[..., None] * z / tp
     return Rollout(t, sys.goal + u, vel, acc, x, prog, dur)
+
+
+def _simulate_plain(sys: System, w: np.ndarray, z0: np.ndarray, t: np.ndarray) -> Rollout:
+    """Rollouts without a speed factor: the nodes are the output grid t (T,).
+
+    Position, velocity and acceleration are affine in w with (T, N) matrices shared by every
+    rollout and DOF (responses to each basis feature, Eq. (17)-(18)), and affine in the start
+    offset u0 = y0 - g, the initial z and the goal. One matrix product, (3 T, N + 3) responses
+    by (N + 3, K D) coefficients [w; u0; z0; g], gives all three for the whole batch; the
+    arrays returned are (K, T, D) views of it.
+    """
+    k, d, n = w.shape
+    g, tp = sys.gains, sys.tau_p
+    x = np.exp(-g.alpha_x * t / tp)
+    feats = sys.basis.features(x)
+    resp = node_responses(g, tp, t[1] - t[0], feats)  # (2, T, 2 + N): u0, z0, features
+    mats = np.zeros((3, t.size, n + 3))
+    mats[0, :, :n] = resp[0, :, 2:]
+    mats[0, :, n:n + 2] = resp[0, :, :2]
+    mats[0, :, n + 2] = 1.0
+    np.multiply(resp[1, :, 2:], 1.0 / tp, out=mats[1, :, :n])
+    np.multiply(resp[1, :, :2], 1.0 / tp, out=mats[1, :, n:n + 2])
+    acc = mats[2, :, :n + 2]
+    np.multiply(mats[0, :, :n + 2], -g.alpha_z * g.beta_z / tp**2, out=acc)
+    acc -= (g.alpha_z / tp) * mats[1, :, :n + 2]
+    acc[:, :n] += feats / tp**2
+    coef = np.empty((n + 3, k, d))
+    coef[:n] = w.transpose(2, 0, 1)
+    coef[n] = sys.start - sys.goal
+    coef[n + 1] = z0
+    coef[n + 2] = sys.goal
+    out = (mats.reshape(-1, n + 3) @ coef.reshape(n + 3, k * d)).reshape(3, t.size, k, d)
+    pos, vel, acc = (a.transpose(1, 0, 2) for a in out)
+    phase = np.broadcast_to(x, (k, t.size)).copy()
+    prog = np.broadcast_to(t, (k, t.size)).copy()
+    return Rollout(t, pos, vel, acc, phase, prog, np.full(k, sys.end_progress))
 
 
 def _retime(sys, p, tn, rn, un, zn, fn, t, h):
@@ -585,8 +667,10 @@ class DMP:
             n_speed_basis: int | None = None) -> DMP:
         """Fit to a demonstration, Eq. (23)-(25): tau = t_T - t_1, g = y_T, y0 = y_1.
 
-        Velocities and accelerations come from central differences (np.gradient, second-order
-        one-sided at the ends); w solves the least squares of Eq. (25) for all DOFs at once.
+        Velocities and accelerations come from central differences (second-order one-sided at
+        the ends, :func:`central_differences`); w solves the least squares of Eq. (25) for all
+        DOFs at once from the banded normal equations (:meth:`GaussianBasis.normal_equations`:
+        activations below 1e-12 of each sample's largest are dropped) by Cholesky.
 
         Args:
             t: (T,) strictly increasing time [s].
@@ -605,16 +689,18 @@ class DMP:
         """
         gains = gains or Gains()
         basis = GaussianBasis.along_phase(n_basis, gains.alpha_x, spacing)
-        speed = GaussianBasis.along_phase(n_speed_basis or n_basis, gains.alpha_x, spacing)
+        m = n_basis if n_speed_basis is None else n_speed_basis
+        speed = basis if m == n_basis else GaussianBasis.along_phase(m, gains.alpha_x, spacing)
         t, y = check_demo(t, y, max(3, n_basis if ridge == 0 else 3))
         s = t - t[0]
         tau = float(s[-1])
-        yd = np.gradient(y, s, axis=0, edge_order=2)
-        ydd = np.gradient(yd, s, axis=0, edge_order=2)
+        yd = central_differences(s, y)
+        ydd = central_differences(s, yd)
         g = y[-1]
         az, bz = gains.alpha_z, gains.beta_z
         target = tau**2 * ydd + az * tau * yd - az * bz * (g - y)
-        w = fit_weights(basis.features(np.exp(-gains.alpha_x * s / tau)), target, ridge)
+        gram, rhs = basis.normal_equations(np.exp(-gains.alpha_x * s / tau), target)
+        w = solve_normal_equations(gram, rhs, ridge)
         return cls(w, y[0].copy(), g.copy(), tau, basis, np.zeros(speed.n), speed, gains)
 
     # ------------------------------------------------------------ evaluation

@@ -67,3 +67,51 @@ def test_dict_round_trip():
     b2 = GaussianBasis.from_dict(b.to_dict())
     np.testing.assert_array_equal(b.centers, b2.centers)
     np.testing.assert_array_equal(b.widths, b2.widths)
+
+
+def dense_normal_equations(b, x, y, q=None):
+    f = b.features(x)
+    fq = f if q is None else f * q[:, None]
+    return fq.T @ f, fq.T @ y
+
+
+@pytest.mark.parametrize("n, spacing, t", [(50, "time", 1000), (30, "phase", 777),
+                                           (300, "time", 1500), (8, "time", 200)])
+def test_banded_normal_equations_equal_dense(n, spacing, t):
+    b = GaussianBasis.along_phase(n, 4.6, spacing)
+    rng = np.random.default_rng(n)
+    x = np.exp(-4.6 * np.sort(rng.uniform(0, 1, t)))
+    y, q = rng.normal(size=(t, 3)), rng.uniform(0, 2, t)
+    gram, rhs = b.normal_equations(x, y, q)
+    ref_gram, ref_rhs = dense_normal_equations(b, x, y, q)
+    # dropped activations are < 1e-12 of each row's largest: relative change <= (N - 1) 1e-12
+    bound = (n - 1) * 1e-12 + 1e-13
+    assert np.abs(gram - ref_gram).max() <= bound * np.abs(ref_gram).max()
+    assert np.abs(rhs - ref_rhs).max() <= bound * np.abs(ref_rhs).max() * np.sqrt(t)
+
+
+def test_normal_equations_do_not_depend_on_sample_order():
+    b = GaussianBasis.along_phase(40, 4.6)
+    x = np.exp(-4.6 * np.linspace(0, 1, 900))
+    y = np.random.default_rng(0).normal(size=(900, 2))
+    g1, r1 = b.normal_equations(x, y)
+    g2, r2 = b.normal_equations(x[::-1], y[::-1])
+    np.testing.assert_allclose(g1, g2, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(r1, r2, rtol=1e-12, atol=1e-13)
+
+
+def test_unsorted_phases_use_the_dense_features():
+    b = GaussianBasis.along_phase(40, 4.6)
+    rng = np.random.default_rng(1)
+    x, y = rng.uniform(0.01, 1, 500), rng.normal(size=(500, 2))
+    gram, rhs = b.normal_equations(x, y)
+    ref_gram, ref_rhs = dense_normal_equations(b, x, y)
+    # the same dense sums up to the summation order (round-off)
+    np.testing.assert_allclose(gram, ref_gram, rtol=1e-12, atol=1e-14 * np.abs(ref_gram).max())
+    np.testing.assert_allclose(rhs, ref_rhs, rtol=1e-12, atol=1e-14 * np.abs(ref_rhs).max())
+
+
+def test_cutoff_outside_unit_interval_is_rejected():
+    b = GaussianBasis.along_phase(5, 2.0)
+    with pytest.raises(InvalidParameter, match="cutoff"):
+        b.normal_equations(np.linspace(1, 0.1, 10), np.zeros((10, 1)), cutoff=0.0)

@@ -6,7 +6,13 @@ from scipy.integrate import solve_ivp
 
 from core.errors import InvalidData, InvalidParameter, ShapeMismatch
 from core.trajectory import DMP, discretize, lti_scan
-from core.trajectory.dmp import Gains, system_matrix
+from core.trajectory.dmp import (
+    Gains,
+    central_differences,
+    simulate,
+    solve_normal_equations,
+    system_matrix,
+)
 from tests.trajectory.helpers import demo_time
 
 
@@ -210,3 +216,45 @@ def test_bad_input_is_rejected(demo):
         d.rollout(-0.01)
     with pytest.raises(InvalidData, match="keys|missing"):
         DMP.from_dict({**d.to_dict(), "extra": 1})
+
+
+def test_central_differences_equal_numpy_gradient():
+    rng = np.random.default_rng(7)
+    s = np.cumsum(rng.uniform(0.01, 1.0, 300))
+    y = rng.normal(size=(300, 4))
+    np.testing.assert_allclose(central_differences(s, y), np.gradient(y, s, axis=0, edge_order=2),
+                               rtol=1e-10, atol=1e-10 * np.abs(y).max() / np.diff(s).min())
+
+
+def test_cholesky_normal_equations_equal_lstsq(demo):
+    t, y = demo
+    d = DMP.fit(t, y, n_basis=25)
+    f = d.features(t - t[0])
+    target = f @ d.weights.T + np.random.default_rng(0).normal(0, 1, size=y.shape)
+    w = solve_normal_equations(f.T @ f, f.T @ target)
+    ref = np.linalg.lstsq(f, target, rcond=None)[0].T
+    np.testing.assert_allclose(w, ref, rtol=1e-8, atol=1e-8 * np.abs(ref).max())
+
+
+def test_fit_equals_dense_least_squares(demo):
+    t, y = demo
+    d = DMP.fit(t, y, n_basis=30)
+    s = t - t[0]
+    yd = np.gradient(y, s, axis=0, edge_order=2)
+    ydd = np.gradient(yd, s, axis=0, edge_order=2)
+    g, az, bz = y[-1], d.gains.alpha_z, d.gains.beta_z
+    target = d.tau**2 * ydd + az * d.tau * yd - az * bz * (g - y)
+    ref = np.linalg.lstsq(d.features(s), target, rcond=None)[0].T
+    np.testing.assert_allclose(d.weights, ref, rtol=1e-7, atol=1e-7 * np.abs(ref).max())
+
+
+def test_batch_with_a_start_velocity_per_rollout_equals_single(dmp):
+    rng = np.random.default_rng(8)
+    w = dmp.weights + rng.normal(0, 20, size=(3, *dmp.weights.shape))
+    z0 = rng.normal(0, 1, size=(3, dmp.start.size))
+    batch = simulate(dmp._system(), w, z0, 0.01, 151, None, None)
+    for k in range(3):
+        one = simulate(dmp._system(), w[k:k + 1], z0[k:k + 1], 0.01, 151, None, None)
+        for a, b in ((batch.position, one.position), (batch.velocity, one.velocity),
+                     (batch.acceleration, one.acceleration)):
+            assert np.abs(a[k] - b[0]).max() <= 1e-12 * max(1.0, np.abs(b).max())
