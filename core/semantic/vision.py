@@ -29,7 +29,7 @@ The pipeline of thesis 2.1.1 and 4.1 (after Aksoy et al.), built from OpenCV pri
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -69,7 +69,7 @@ class VisionParams:
     depth_edge_rel: float = 0.015  # [1]
     min_area: int = 50  # [px]
     fill_iterations: int = 3
-    touch_distance: float = 0.007  # [m]
+    touch_distance: float = 0.008  # [m]
     min_touch_pixels: int = 3
     border_reach: int = 2  # [px]
     track_overlap: float = 0.3
@@ -100,6 +100,7 @@ class VisionResult:
         presence: (T, N) bool, track n seen in frame t (after de-noising).
         kinds: (T, 4) int32 counts of touch, untouch, appear, disappear at each frame.
         used_depth: whether 3-D touching was used (False: 2-D fallback).
+        track_map: (T, H, W) int32 track id of every pixel (0 = none), when asked for.
     """
 
     events: NDArray[np.uint8]
@@ -108,6 +109,7 @@ class VisionResult:
     presence: NDArray[np.bool_]
     kinds: NDArray[np.int32]
     used_depth: bool
+    track_map: NDArray[np.int32] | None = None
 
 
 # ----------------------------------------------------------------------------- segmentation
@@ -322,7 +324,8 @@ def _mean_lab(labels, rgb, n, area) -> NDArray[np.float64]:
 
 def process_frames(rgb: NDArray[np.uint8], depth: NDArray[np.float32] | None,
                    camera: CameraIntrinsics | None,
-                   params: VisionParams = VisionParams()) -> VisionResult:
+                   params: VisionParams = VisionParams(),
+                   keep_track_map: bool = False) -> VisionResult:
     """Run the pipeline over a clip.
 
     Args:
@@ -330,6 +333,7 @@ def process_frames(rgb: NDArray[np.uint8], depth: NDArray[np.float32] | None,
         depth: (T, H, W) float32 [m] or None (2-D fallback).
         camera: intrinsics (needed with depth).
         params: pipeline parameters.
+        keep_track_map: also return the per-pixel track ids (memory: 4 T H W bytes).
 
     Returns:
         Events, relation table, pairs, presence.
@@ -345,11 +349,13 @@ def process_frames(rgb: NDArray[np.uint8], depth: NDArray[np.float32] | None,
     if depth is not None and camera is None:
         raise InvalidParameter("camera intrinsics are needed to back-project depth")
     tracker = SegmentTracker(params)
-    seen, touches = [], []
+    seen, touches, maps = [], [], []
     for k in range(rgb.shape[0]):
         d = None if depth is None else depth[k]
         labels = segment_frame(rgb[k], d, params)
         tracks = tracker.update(labels, rgb[k])
+        if keep_track_map:
+            maps.append(tracks[labels].astype(np.int32))
         pts = None if d is None else back_project(_smooth_depth(d), camera)
         counts = touch_counts(labels, pts, params)
         seen.append(tracks[1:])
@@ -358,15 +364,21 @@ def process_frames(rgb: NDArray[np.uint8], depth: NDArray[np.float32] | None,
             key = (int(min(tracks[a], tracks[b])), int(max(tracks[a], tracks[b])))
             frame[key] = frame.get(key, 0) + c
         touches.append(frame)
-    return _assemble(seen, touches, tracker.n_tracks, params, depth is not None)
+    result = _assemble(seen, touches, tracker.n_tracks, params, depth is not None)
+    return replace(result, track_map=np.stack(maps)) if keep_track_map else result
 
 
-def _smooth_depth(depth: NDArray[np.float32]) -> NDArray[np.float32]:
-    """5x5 median of the depth with holes (0) first filled by the farthest neighbour."""
+def _fill_holes(depth: NDArray[np.float32]) -> NDArray[np.float32]:
+    """Depth with small holes (0) filled by the farthest neighbour (two passes)."""
     z = depth.astype(np.float32)
     for _ in range(2):
         z = np.where(z > 0, z, cv2.dilate(z, _KERNEL))
-    return cv2.medianBlur(z, 5)
+    return z
+
+
+def _smooth_depth(depth: NDArray[np.float32]) -> NDArray[np.float32]:
+    """5x5 median of the hole-filled depth."""
+    return cv2.medianBlur(_fill_holes(depth), 5)
 
 
 def _assemble(seen, touches, n_tracks, params, used_depth) -> VisionResult:

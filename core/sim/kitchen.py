@@ -136,7 +136,7 @@ def _hand_xml() -> str:
     return (
         '<body name="hand" mocap="true" pos="0.8 0.3 0.35">'
         f'<geom name="palm" type="box" size="0.011 0.041 0.05" rgba="{SKIN}"/>{fingers}'
-        f'<geom name="thumb" type="capsule" fromto="0.012 -0.04 0.0 0.04 -0.055 0.035" '
+        f'<geom name="thumb" type="capsule" fromto="0.004 -0.042 -0.01 0.004 -0.064 0.03" '
         f'size="0.009" rgba="{SKIN}"/>'
         '<geom name="forearm" type="capsule" fromto="-0.01 0 -0.06 -0.03 0 -0.42" size="0.03" '
         'rgba="0.25 0.35 0.6 1"/>'
@@ -191,7 +191,7 @@ def _board_xml(x: float, y: float) -> str:
     parts = [(0, h + w, s, w), (0, -h - w, s, w), (h + w, 0, w, h), (-h - w, 0, w, h)]
     geoms = "".join(
         f'<geom type="box" pos="{_v(px, py, wall / 2)}" size="{_v(sx, sy, wall / 2)}" '
-        f'rgba="0.55 0.38 0.2 1"/>'
+        f'rgba="0.3 0.32 0.36 1"/>'
         for px, py, sx, sy in parts
     )
     return f'<body name="board" pos="{_v(x, y, 0)}">{geoms}</body>'

@@ -15,7 +15,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import cv2
@@ -124,6 +124,9 @@ def generate_kitchen(
     seed: int = 0,
     quick: bool = False,
     on_progress: Callable[[int, dict[str, float]], None] | None = None,
+    *,
+    tasks: Sequence[str] = KITCHEN_TASKS,
+    count: int | None = None,
 ) -> list[Path]:
     """Build (or complete) the kitchen data set under ``out_dir``.
 
@@ -132,13 +135,23 @@ def generate_kitchen(
         seed: data set seed; recordings are deterministic from it.
         quick: only the first :data:`QUICK_COUNT` demonstrations of each task.
         on_progress: called after each recording as ``on_progress(step, {"done", "total"})``.
+        tasks: restrict to these tasks (for tests and partial builds).
+        count: demonstrations per task instead of the thesis's counts (or QUICK_COUNT).
 
     Returns:
         The recording folders, in task order.
+
+    Raises:
+        InvalidParameter: unknown task or negative count.
     """
     out = Path(out_dir)
-    jobs = [(t, i) for t in KITCHEN_TASKS
-            for i in range(QUICK_COUNT if quick else KITCHEN_COUNTS[t])]
+    bad = [t for t in tasks if t not in KITCHEN_TASKS]
+    if bad or (count is not None and count < 0):
+        raise InvalidParameter(f"tasks {list(tasks)} / count {count!r}: tasks must be among "
+                               f"{KITCHEN_TASKS}, count >= 0")
+    jobs = [(t, i) for t in tasks
+            for i in range(count if count is not None
+                           else QUICK_COUNT if quick else KITCHEN_COUNTS[t])]
     paths = []
     for step, (task, i) in enumerate(jobs):
         folder = out / recording_id(task, i)

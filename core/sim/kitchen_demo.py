@@ -226,7 +226,7 @@ def _reach(b: _Builder, pre: NDArray, grasp: NDArray, rot: NDArray,
     else:
         b.move(pre, rot, bump=bump)
     b.wait(rng.uniform(0.0, 0.35))
-    return b.move(grasp, rot, dur=rng.uniform(0.45, 0.75))
+    return b.move(grasp, rot, dur=rng.uniform(0.3, 0.5))
 
 
 def _withdraw(b: _Builder, retreat: NDArray, rng: np.random.Generator) -> float:
@@ -257,7 +257,7 @@ def _plan_pour(layout: Layout, rng: np.random.Generator, speed: float) -> DemoPl
     dz = rng.uniform(-0.01, 0.03)  # grip height above the box centre
     grasp = np.array([x + hx + PALM, y, hz + dz])
     b = _Builder(_start(rng), _rz(0.4) @ R_SIDE, speed)
-    g0 = _reach(b, grasp + [0.07, 0.0, 0.02], grasp, R_SIDE, rng)
+    g0 = _reach(b, grasp + [0.05, 0.0, 0.015], grasp, R_SIDE, rng)
     b.wait(rng.uniform(0.05, 0.2))
     lift = grasp + [0.0, 0.0, rng.uniform(0.08, 0.12)]
     b.move(lift)
@@ -289,7 +289,7 @@ def _plan_lid(layout: Layout, rng: np.random.Generator, speed: float) -> DemoPla
     rot = _rz(yaw) @ R_TOP
     grasp = np.array([x, y, 0.075 + FINGERTIP])
     b = _Builder(_start(rng), _rz(0.5) @ R_SIDE, speed)
-    g0 = _reach(b, grasp + [0.0, 0.0, 0.07], grasp, rot, rng)
+    g0 = _reach(b, grasp + [0.0, 0.0, 0.05], grasp, rot, rng)
     b.wait(rng.uniform(0.05, 0.25))
     b.move(grasp + [rng.uniform(-0.01, 0.01), 0.0, rng.uniform(0.08, 0.12)])
     sign = rng.choice([-1.0, 1.0])
@@ -308,7 +308,7 @@ def _plan_bottle(layout: Layout, rng: np.random.Generator, speed: float) -> Demo
     phi = rng.uniform(-0.3, 0.3)
     grasp = np.array([x - 0.004 * math.cos(phi), y - 0.004 * math.sin(phi), top + FINGERTIP])
     b = _Builder(_start(rng), _rz(0.5) @ R_SIDE, speed)
-    g0 = _reach(b, grasp + [0.0, 0.0, 0.07], grasp, _rz(phi) @ R_TOP, rng)
+    g0 = _reach(b, grasp + [0.0, 0.0, 0.05], grasp, _rz(phi) @ R_TOP, rng)
     grasps = []
     on, rise = g0, 0.0
     for _ in range(int(rng.integers(2, 4))):  # turn, let go, turn back, grip again
@@ -335,7 +335,7 @@ def _plan_peg(layout: Layout, rng: np.random.Generator, speed: float) -> DemoPla
     grasp = np.array([x, y, 0.1 + FINGERTIP])
     rot = _rz(yaw) @ R_TOP
     b = _Builder(_start(rng), _rz(0.5) @ R_SIDE, speed)
-    g0 = _reach(b, grasp + [0.0, 0.0, 0.07], grasp, rot, rng)
+    g0 = _reach(b, grasp + [0.0, 0.0, 0.05], grasp, rot, rng)
     b.wait(rng.uniform(0.05, 0.25))
     b.move(grasp + [0, 0, rng.uniform(0.1, 0.13)])
     above = np.array([hx, hy, 0.16 + FINGERTIP])
