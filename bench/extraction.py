@@ -12,6 +12,10 @@ Run: python bench/extraction.py [--quick] [--recordings DIR] [--plots DIR]
    one batched forward pass per distinct start) against hmmlearn's GaussianHMM.score called on
    each of the 30 windows (the same pi, A, Sigma and means mu_i(theta)); both give the plain
    log-likelihood (no final-state condition) and must agree.
+3. PHMM only, evaluated window by window (each window's own emissions and forward pass, as a
+   system without shared prefixes would): the time of 40 random windows per (recording,
+   action), scaled to the number of windows searched (``phmm_only_per_window_ms``). The
+   experiment's PHMM-only baseline (``phmm_only_ms``) shares prefixes: one pass per start.
 
 --quick uses the quick data set (2 recordings per task: 1 train, 1 test), so its accuracies
 say little. Without --recordings the embedded set is used (generated and cached on first use).
@@ -69,7 +73,8 @@ def _best_of(fn, repeats: int = REPEATS) -> float:
 
 def score30(config: KitchenConfig, root: Path) -> dict[str, float]:
     """Time ours vs hmmlearn on the 30 hypotheses of every held-out (recording, action)."""
-    ours_ms, theirs_ms, diff = [], [], 0.0
+    ours_ms, theirs_ms, naive_ms, diff = [], [], [], 0.0
+    rng = np.random.default_rng(0)
     for task in config.tasks:
         recs = _load_task_recordings(root, task)
         seq = np.random.SeedSequence([config.seed, KITCHEN_TASKS.index(task)])
@@ -92,10 +97,16 @@ def score30(config: KitchenConfig, root: Path) -> dict[str, float]:
                                                                       strict=True)])
 
                 diff = max(diff, float(np.max(np.abs(ours() - theirs()))))
+                pick = rng.choice(len(every), min(40, len(every)), replace=False)
+                t0 = time.perf_counter()
+                for s, e in zip(every.starts[pick], every.ends[pick], strict=True):
+                    model.phmm.log_likelihood(x[s:e], theta)
+                naive_ms.append(1e3 * (time.perf_counter() - t0) * len(every) / len(pick))
                 ours_ms.append(_best_of(ours))
                 theirs_ms.append(_best_of(theirs))
     return {"score30_ms": float(np.mean(ours_ms)), "hmmlearn_score30_ms": float(np.mean(theirs_ms)),
-            "phmm_vs_hmmlearn_max_abs_diff": diff}
+            "phmm_vs_hmmlearn_max_abs_diff": diff,
+            "phmm_only_per_window_ms": float(np.mean(naive_ms))}
 
 
 def main() -> None:
@@ -136,7 +147,9 @@ def main() -> None:
     ms = result.milliseconds
     print(f"ms per extraction: hierarchical {ms['hierarchical']:.1f}, PSM only "
           f"{ms['psm_only']:.1f}, PHMM only {ms['phmm_only']:.1f} "
-          f"(speed-up {ms['phmm_only'] / ms['hierarchical']:.1f}x)")
+          f"(speed-up {ms['phmm_only'] / ms['hierarchical']:.1f}x); PHMM only window by window "
+          f"{timing['phmm_only_per_window_ms']:.0f} ms "
+          f"({timing['phmm_only_per_window_ms'] / ms['hierarchical']:.0f}x)")
     print(f"30 hypotheses: ours {timing['score30_ms']:.2f} ms, hmmlearn "
           f"{timing['hmmlearn_score30_ms']:.2f} ms "
           f"({timing['hmmlearn_score30_ms'] / timing['score30_ms']:.1f}x), max |diff| "
@@ -152,6 +165,7 @@ def main() -> None:
         "score30_ms": round(timing["score30_ms"], 3),
         "hmmlearn_score30_ms": round(timing["hmmlearn_score30_ms"], 3),
         "phmm_vs_hmmlearn_max_abs_diff": timing["phmm_vs_hmmlearn_max_abs_diff"],
+        "phmm_only_per_window_ms": round(timing["phmm_only_per_window_ms"], 1),
     }
     print(json.dumps(out))
 

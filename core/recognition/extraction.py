@@ -281,25 +281,44 @@ def prefix_log_likelihoods(
         (R, max_length); entries with s + l >= T are -inf.
     """
     s = np.asarray(starts, dtype=np.int64)
+    every_step = np.broadcast_to(np.arange(s.shape[0]), (max_length, s.shape[0]))
+    out = _forward_rows(phmm, log_emis, s, list(every_step), final_state)
+    out[s[:, None] + np.arange(max_length)[None] >= log_emis.shape[0]] = -np.inf
+    return out
+
+
+def _forward_rows(
+    phmm: PHMM,
+    log_emis: NDArray[np.float64],
+    starts: NDArray[np.int64],
+    record: list[NDArray[np.int64]],
+    final_state: bool,
+) -> NDArray[np.float64]:
+    """Batched forward passes from ``starts``; at step l, log p of rows ``record[l]`` is kept.
+
+    Returns:
+        (R, len(record)) with the recorded entries filled, -inf elsewhere.
+    """
     n = log_emis.shape[0]
-    out = np.full((s.shape[0], max_length), -np.inf)
+    out = np.full((starts.shape[0], len(record)), -np.inf)
     step_fn = _bidiagonal_step if is_bidiagonal(phmm.transmat) else _general_step
     log_trans = _log(phmm.transmat)
-    alpha = _log(phmm.startprob)[None] + log_emis[np.minimum(s, n - 1)]
-    for step in range(max_length):
+    alpha = _log(phmm.startprob)[None] + log_emis[np.minimum(starts, n - 1)]
+    for step, rows in enumerate(record):
         if step > 0:
-            alpha = step_fn(alpha, log_trans) + log_emis[np.minimum(s + step, n - 1)]
-        out[:, step] = alpha[:, -1] if final_state else _row_logsumexp(alpha)
-    out[s[:, None] + np.arange(max_length)[None] >= n] = -np.inf
+            alpha = step_fn(alpha, log_trans)
+            alpha += log_emis[np.minimum(starts + step, n - 1)]
+        if rows.size:
+            a = alpha[rows]
+            out[rows, step] = a[:, -1] if final_state else _row_logsumexp(a)
     return out
 
 
 def _bidiagonal_step(alpha: NDArray, log_trans: NDArray) -> NDArray[np.float64]:
     """Exact log-space transition for a left-right A (stay or move one state on)."""
-    stay = alpha + np.diag(log_trans)[None]
-    move = np.full_like(alpha, -np.inf)
-    move[:, 1:] = alpha[:, :-1] + np.diag(log_trans, 1)[None]
-    return np.logaddexp(stay, move)
+    new = alpha + np.diag(log_trans)[None]
+    np.logaddexp(new[:, 1:], alpha[:, :-1] + np.diag(log_trans, 1)[None], out=new[:, 1:])
+    return new
 
 
 def _general_step(alpha: NDArray, log_trans: NDArray) -> NDArray[np.float64]:
@@ -339,8 +358,10 @@ def window_log_likelihoods(
     if s.size == 0:
         return np.zeros(0)
     unique, row = np.unique(s, return_inverse=True)
-    table = prefix_log_likelihoods(phmm, log_emis, unique, int((e - s).max()), final_state)
-    return table[row, e - s - 1]
+    lengths = e - s
+    record = [np.unique(row[lengths == step + 1]) for step in range(int(lengths.max()))]
+    table = _forward_rows(phmm, log_emis, unique, record, final_state)
+    return table[row, lengths - 1]
 
 
 def all_window_log_likelihoods(
