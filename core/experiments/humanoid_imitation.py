@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -80,6 +80,8 @@ class HumanoidConfig:
         exploration: standard deviation of the exploration of theta (dimensionless: 1 moves
             a basis function's weights all the way from the balanced to the demonstrated DMP).
         leg_exploration: factor on ``exploration`` for the legs, which keep the robot up.
+        amplitude_exploration: factor on ``exploration`` for the amplitude blends of every
+            group (0: the policy only moves towards the demonstration).
         zmp_weight_waving: lambda of Eq. (64) for ``waving_squat`` (more weight on the ZMP).
         zmp_weight_boxing: lambda of Eq. (64) for ``boxing`` (more weight on fidelity).
         scale_pairing: "msp", "units" or "text", see the module docstring.
@@ -96,8 +98,9 @@ class HumanoidConfig:
     n_basis: int = 60
     n_blend: int = 8
     n_best: int = 10
-    exploration: float = 0.15
+    exploration: float = 0.5
     leg_exploration: float = 0.0
+    amplitude_exploration: float = 0.0
     zmp_weight_waving: float = 0.8
     zmp_weight_boxing: float = 0.2
     scale_pairing: str = "msp"
@@ -202,18 +205,21 @@ class HumanoidResult:
         config: the configuration run.
         motions: one result per motion, in config order.
         controller_step_us: mean wall time of one balance-controller step [us].
-        controller_step_max_us: slowest step [us].
+        controller_step_p99_us: 99th percentile of the step time [us].
+        controller_step_max_us: slowest step [us] (the first steps warm caches up).
     """
 
     config: HumanoidConfig
     motions: tuple[MotionResult, ...]
     controller_step_us: float
-    controller_step_max_us: float = field(default=0.0)
+    controller_step_p99_us: float
+    controller_step_max_us: float
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe form (arrays as nested lists, NaN as None)."""
         return _json_safe({"config": asdict(self.config), "motions": [asdict(m) for m in
                            self.motions], "controller_step_us": self.controller_step_us,
+                           "controller_step_p99_us": self.controller_step_p99_us,
                            "controller_step_max_us": self.controller_step_max_us})
 
 
@@ -356,7 +362,6 @@ def _zmp_path(scene: _Scene, rollout: Rollout) -> np.ndarray:
 
 # ---------------------------------------------------------------- (b) DMP + PoWER
 _RIDGE = 1e-7  # relative ridge of the position least-squares fit of the DMP weights
-_RIDGE_DEMO = 1e-4  # stronger ridge on the step towards the demonstration: smooth exploration
 _GROUPS = ("_leg_", "torso", "r_shoulder|r_elbow", "l_shoulder|l_elbow")
 """Joint groups of the policy: legs, waist, right arm, left arm."""
 
@@ -378,24 +383,32 @@ def _bumps(t: np.ndarray, n: int, duration: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class _Policy:
-    """DMP weights w(theta) = w_b + (w_d - w_b) * (blend @ theta.T)[group] (D, N).
+    """DMP shape parameters as two time-varying blends per joint group.
 
-    theta (G, M): per joint group, M coarse blend parameters; ``blend`` (N, M) spreads them over
-    the DMP's N basis functions (by each basis function's peak time).
+    w(theta) = w_b + (w_d - w_b) * B theta_d + (w_b - w_m) * B theta_a  (per joint's group),
+    with w_b the balanced DMP, w_d the demonstration's, w_m a still posture at the balanced
+    motion's mean; theta = [theta_d; theta_a] (2G, M): theta_d moves towards the demonstration,
+    theta_a scales the motion's amplitude. ``blend`` B (N, M) spreads the M coarse parameters over
+    the DMP's N basis functions by their peak times; ``psi`` (T, M) is B at the tracker samples.
     """
 
     dmp: DMP
     balanced_weights: np.ndarray  # (23, N)
     position_matrix: np.ndarray  # (T_c, N)
     position_offset: np.ndarray  # (T_c, 23)
-    psi: np.ndarray  # (T, N) activations at the tracker samples
+    psi: np.ndarray  # (T, M)
     demo_weights: np.ndarray  # (23, N)
+    still_weights: np.ndarray  # (23, N)
     groups: np.ndarray  # (23,)
     blend: np.ndarray  # (N, M)
 
     def weights(self, theta: np.ndarray) -> np.ndarray:
         w_b = self.balanced_weights
-        return w_b + (self.demo_weights - w_b) * (theta @ self.blend.T)[self.groups]
+        g = len(theta) // 2
+        towards = (theta[:g] @ self.blend.T)[self.groups]
+        amplitude = (theta[g:] @ self.blend.T)[self.groups]
+        return (w_b + (self.demo_weights - w_b) * towards
+                + (w_b - self.still_weights) * amplitude)
 
     def references(self, preroll: np.ndarray, theta: np.ndarray) -> np.ndarray:
         motion = self.position_offset + self.position_matrix @ self.weights(theta).T
@@ -412,18 +425,18 @@ def _policy(scene: _Scene, balanced: np.ndarray, n_basis: int, n_blend: int) -> 
                               f"{len(motion)}")
     m = lin.position_matrix
     gram = m.T @ m
-    scale = np.trace(gram) / len(gram) * np.eye(len(gram))
+    gram += _RIDGE * np.trace(gram) / len(gram) * np.eye(len(gram))
 
-    def fit(y: np.ndarray, ridge: float) -> np.ndarray:
-        return np.linalg.solve(gram + ridge * scale, m.T @ y).T
+    def fit(y: np.ndarray) -> np.ndarray:
+        """Weights (23, N) whose rollout fits y (T_c, 23) best (ridge least squares)."""
+        return np.linalg.solve(gram, m.T @ (y - lin.position_offset)).T
 
-    w_b = fit(motion - lin.position_offset, _RIDGE)
-    residual = _upsample(scene.q_d, scene.up) - lin.position_offset - m @ w_b.T
-    w_d = w_b + fit(residual, _RIDGE_DEMO)
+    still = np.broadcast_to(motion.mean(axis=0), motion.shape)
     groups = np.array([_group_of(n) for n in G1_JOINTS])
     peaks = t[np.argmax(dmp.activations(t), axis=0)]
-    return _Policy(dmp, w_b, m, lin.position_offset, _bumps(t[:: scene.up], n_blend, t[-1]),
-                   w_d, groups, _bumps(peaks, n_blend, t[-1]))
+    return _Policy(dmp, fit(motion), m, lin.position_offset, _bumps(t[:: scene.up], n_blend, t[-1]),
+                   fit(_upsample(scene.q_d, scene.up)), fit(still), groups,
+                   _bumps(peaks, n_blend, t[-1]))
 
 
 def _learn(scene: _Scene, balanced: np.ndarray, cfg: HumanoidConfig, rng: np.random.Generator,
@@ -431,8 +444,9 @@ def _learn(scene: _Scene, balanced: np.ndarray, cfg: HumanoidConfig, rng: np.ran
                                                         np.ndarray]:
     policy = _policy(scene, balanced, cfg.n_basis, cfg.n_blend)
     preroll = balanced[: scene.start]
-    theta = np.zeros((len(_GROUPS), cfg.n_blend))
-    sigma = cfg.exploration * np.array([cfg.leg_exploration, 1.0, 1.0, 1.0])
+    theta = np.zeros((2 * len(_GROUPS), cfg.n_blend))
+    towards = np.array([cfg.leg_exploration, 1.0, 1.0, 1.0])
+    sigma = cfg.exploration * np.concatenate([towards, np.full(4, cfg.amplitude_exploration)])
     learner = PoWER(n_best=cfg.n_best)
     history_theta: list[np.ndarray] = []
     history_reward: list[np.ndarray] = []
@@ -448,7 +462,6 @@ def _learn(scene: _Scene, balanced: np.ndarray, cfg: HumanoidConfig, rng: np.ran
 
     initial = trial(theta)
     curve.append(initial)
-    report(initial)
     for _ in range(cfg.iterations):
         for _ in range(cfg.rollouts):
             trial(theta + rng.normal(0.0, 1.0, theta.shape) * sigma[:, None])
@@ -469,8 +482,8 @@ def run_humanoid(config: HumanoidConfig = HumanoidConfig(),
 
     Args:
         config: the experiment configuration.
-        on_progress: called once per learning iteration (and once for each initial policy) with
-            a running step index and that iteration's current-policy measures.
+        on_progress: called once per learning iteration (over all motions, in order) with a
+            running step index from 0 and that iteration's current-policy measures.
 
     Returns:
         The result (JSON via ``to_dict``).
@@ -508,7 +521,7 @@ def run_humanoid(config: HumanoidConfig = HumanoidConfig(),
             msp=scene.msp))
     all_times = np.concatenate(step_times)
     return HumanoidResult(config, tuple(results), float(all_times.mean() * 1e6),
-                          float(all_times.max() * 1e6))
+                          float(np.percentile(all_times, 99) * 1e6), float(all_times.max() * 1e6))
 
 
 # ---------------------------------------------------------------- plots

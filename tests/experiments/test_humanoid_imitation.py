@@ -1,0 +1,56 @@
+import json
+
+import pytest
+
+from core.errors import InvalidParameter
+from core.experiments.humanoid_imitation import HumanoidConfig, plot_humanoid, run_humanoid
+
+
+@pytest.mark.parametrize("change", [
+    {"motions": ("dance",)}, {"motions": ()}, {"scale_pairing": "other"},
+    {"control_rate": 100.0}, {"iterations": 0}, {"zmp_weight_waving": 1.5},
+])
+def test_config_rejects_bad_values(change):
+    with pytest.raises(InvalidParameter):
+        HumanoidConfig(**change)
+
+
+@pytest.fixture(scope="module")
+def run():
+    calls = []
+    config = HumanoidConfig(motions=("waving_squat",), iterations=2, rollouts=1)
+    result = run_humanoid(config, lambda step, metrics: calls.append((step, metrics)))
+    return config, result, calls
+
+
+def test_progress_is_reported_once_per_iteration_in_order(run):
+    config, _, calls = run
+    assert [step for step, _ in calls] == list(range(config.iterations * len(config.motions)))
+    assert all(isinstance(v, float) for _, m in calls for v in m.values())
+
+
+def test_balanced_transfer_stands_and_keeps_the_zmp_inside(run):
+    _, result, _ = run
+    for m in result.motions:
+        assert not m.balanced.fell
+        assert m.balanced.zmp_inside_fraction == 1.0
+
+
+def test_rewards_follow_eq_64(run):
+    _, result, _ = run
+    for m in result.motions:
+        r = m.balanced
+        lam = m.zmp_weight
+        expected = lam / (1 + m.alpha * r.delta_zmp) + (1 - lam) / (1 + m.beta * r.delta_d)
+        assert r.reward == pytest.approx(expected, rel=1e-12)
+        assert m.direct.reward == 0.0 or m.direct.zmp_inside_fraction == 1.0
+
+
+def test_result_is_json_and_plots_are_png(run, tmp_path):
+    _, result, _ = run
+    doc = json.loads(json.dumps(result.to_dict(), allow_nan=False))
+    assert doc["motions"][0]["motion"] == "waving_squat"
+    paths = plot_humanoid(result, tmp_path)
+    assert len(paths) == 3
+    for path in paths:
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
