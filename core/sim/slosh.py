@@ -9,19 +9,19 @@ radius R filled to height h:
     L = g / omega^2,
     m1 / m = 2 R / (xi (xi^2 - 1) h) tanh(xi h / R).
 
-The pendulum hangs from a pivot fixed in the cup on two hinges (a gimbal: angle alpha about the
-cup's y axis, then beta about the rotated x axis); the bob is at
-p = L (-sin a cos b, sin b, -cos a cos b) from the pivot. The cup only translates (the arm keeps
-it upright), so in the cup's frame the bob feels the effective gravity G = g_vec - a_cup:
+The pendulum (a spherical pendulum, length L) hangs from a pivot fixed in the cup; its state is
+the unit vector n from the pivot to the bob (n = (0, 0, -1) at rest) and its rate n'. The cup
+only translates (the arm keeps it upright), so in the cup's frame the bob feels the effective
+gravity G = g_vec - a_cup, and with a viscous damping of the bob's motion relative to the cup:
 
-    alpha'' = (G . dp/dalpha / L^2 + 2 cos b sin b alpha' beta' - 2 zeta omega alpha') / cos^2 b
-    beta''  =  G . dp/dbeta  / L^2 - cos b sin b alpha'^2      - 2 zeta omega beta'
+    n'' = (I - n n^T) G / L - |n'|^2 n - 2 zeta omega n'
 
-(Lagrange; the damping is a joint damping c q' with c = 2 zeta omega m1 L^2, i.e. a damping
-ratio zeta of the linearised mode). Damping chosen: zeta = 0.01, twice the Stokes boundary-layer
-estimate for water in an 8 cm cup (about 0.005, Ibrahim 2005 sec. 7.5), for the contact line
-and the conductive ring. The mass m1 drops out of the motion (only the reaction on the arm
-needs it).
+(the tangential part of G, the centripetal term that keeps |n| = 1, and the damping that gives
+the linearised mode the damping ratio zeta). This form has no coordinate singularity, so even a
+violent trial that empties the cup stays finite. Damping chosen: zeta = 0.01, twice the Stokes
+boundary-layer estimate for water in an 8 cm cup (about 0.005, Ibrahim 2005 sec. 7.5), for the
+contact line and the conductive ring. The mass m1 drops out of the motion (only the reaction on
+the arm needs it).
 
 Free surface at the wall. In linear theory the first mode's surface is
 eta(r, phi) = A J1(xi r / R) cos phi. For a vertical-walled flat-bottomed cup the liquid's
@@ -31,8 +31,8 @@ Eliminating A with eta_wall = A J1(xi) and the formulas above:
 
     eta_wall = kappa R sin(theta),  kappa = 2 J1(xi) / (xi (xi^2 - 1) J2(xi)) = 0.8368,
 
-with sin(theta) = |horizontal part of p| / L = sqrt(1 - cos^2 a cos^2 b) (largest around the
-wall, whatever the direction of swing).
+with sin(theta) = |horizontal part of n| (largest around the wall, whatever the direction of
+swing; taken as 1 once the bob swings above the pivot).
 
 Spill sensor (thesis Fig. 31): a conductive ring of width w at the top edge of the cup; the
 circuit (9 V battery, 10 MOhm resistor) reads 0 V until the liquid touches the ring and about
@@ -40,9 +40,14 @@ circuit (9 V battery, 10 MOhm resistor) reads 0 V until the liquid touches the r
 d = H - h the freeboard. U_0 is the threshold over which liquid counts as spilled.
 
 Integration (:func:`simulate_slosh`): classic RK4 on a uniform grid with the cup acceleration
-held constant over each step (zero-order hold), vectorised over K rollouts. MuJoCo's RK4 on the
-same pendulum with gravity set to G each step (:func:`slosh_pendulum_mjcf`) computes the same
-numbers (tests/sim/test_slosh.py).
+held constant over each step (zero-order hold), vectorised over K rollouts, n projected back to
+the unit sphere (and n' to its tangent plane) after every step. A violent trial (a start or a
+stop at speed, an impulse) can whirl the pendulum far past the spill, where the model means
+nothing and RK4 would go unstable: |n'| is capped at 10 omega, about 30x the rate at which the
+liquid reaches the rim; the sensor reads 9 V long before the cap acts. The reference is MuJoCo: the
+same pendulum on two hinges (:func:`slosh_pendulum_mjcf`) with gravity set to G before each
+step; without damping both integrate the same equations of motion (tests/sim/test_slosh.py
+compares the bob's path, and checks the damped decay rate against zeta omega).
 """
 
 from __future__ import annotations
@@ -57,9 +62,11 @@ from core.errors import InvalidParameter, ShapeMismatch
 __all__ = [
     "XI",
     "KAPPA",
+    "RATE_CAP",
     "SloshParams",
     "SloshTrace",
     "slosh_rhs",
+    "rest_state",
     "wall_height",
     "sensor_voltage",
     "simulate_slosh",
@@ -68,6 +75,9 @@ __all__ = [
 
 XI = 1.8412
 """First zero of J1', the first antisymmetric mode of a cylinder (dimensionless)."""
+
+RATE_CAP = 10.0
+"""|n'| is capped at RATE_CAP omega (see :func:`simulate_slosh`)."""
 
 KAPPA = float(2.0 * jv(1, XI) / (XI * (XI**2 - 1.0) * jv(2, XI)))
 """Wall elevation per unit R sin(theta) of the pendulum (dimensionless, ~0.837)."""
@@ -153,7 +163,7 @@ class SloshTrace:
 
     Attributes:
         t: (T + 1,) time [s].
-        state: (K, T + 1, 4) pendulum state (alpha, beta [rad], alpha', beta' [rad/s]).
+        state: (K, T + 1, 6) pendulum state: bob direction n (3,) and its rate n' (3,) [1/s].
         wall: (K, T + 1) highest surface elevation at the wall above the rest level [m].
         voltage: (K, T + 1) spill-sensor voltage U_s [V].
     """
@@ -168,39 +178,42 @@ class SloshTrace:
         return np.max(self.voltage, axis=1) > params.threshold
 
 
-def _bob_derivatives(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """dp/dalpha, dp/dbeta per unit L, (..., 3) each."""
-    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
-    zero = np.zeros_like(a)
-    return np.stack([-ca * cb, zero, sa * cb], -1), np.stack([sa * sb, cb, ca * sb], -1)
-
-
 def slosh_rhs(state: np.ndarray, accel: np.ndarray, params: SloshParams) -> np.ndarray:
     """Time derivative of the pendulum state for a translating cup (module docstring).
 
     Args:
-        state: (..., 4) alpha, beta [rad], alpha', beta' [rad/s].
-        accel: (..., 3) cup acceleration in the world frame [m/s^2] (z up).
+        state: (K, 6) bob direction n (unit) and its rate n' [1/s].
+        accel: (K, 3) cup acceleration in the world frame [m/s^2] (z up).
         params: the cup.
 
     Returns:
-        (..., 4) d state / dt.
+        (K, 6) d state / dt.
     """
-    a, b, da, db = np.moveaxis(state, -1, 0)
-    g_eff = np.asarray(accel, float) * -1.0
+    g_eff = -np.asarray(accel, float)
     g_eff[..., 2] -= params.gravity
-    pa, pb = _bob_derivatives(a, b)
-    length, c = params.length, 2.0 * params.damping_ratio * params.omega
-    cb, sb = np.cos(b), np.sin(b)
-    dda = (np.sum(g_eff * pa, -1) / length + 2 * cb * sb * da * db - c * da) / cb**2
-    ddb = np.sum(g_eff * pb, -1) / length - cb * sb * da**2 - c * db
-    return np.stack([da, db, dda, ddb], -1)
+    return _rhs(np.asarray(state, float), g_eff, 2.0 * params.damping_ratio * params.omega,
+                1.0 / params.length)
+
+
+def _rhs(s: np.ndarray, g: np.ndarray, c: float, inv_l: float) -> np.ndarray:
+    n, dn = s[:, :3], s[:, 3:]
+    gl = g * inv_l
+    ddn = gl - np.sum(gl * n, 1)[:, None] * n - np.sum(dn * dn, 1)[:, None] * n - c * dn
+    return np.concatenate([dn, ddn], 1)
+
+
+def rest_state(k: int) -> np.ndarray:
+    """(k, 6) pendulums at rest: n = (0, 0, -1), n' = 0."""
+    s = np.zeros((k, 6))
+    s[:, 2] = -1.0
+    return s
 
 
 def wall_height(state: np.ndarray, params: SloshParams) -> np.ndarray:
     """Highest surface elevation at the wall, eta = kappa R sin(theta) [m], (...,)."""
-    ca, cb = np.cos(state[..., 0]), np.cos(state[..., 1])
-    return KAPPA * params.radius * np.sqrt(np.clip(1.0 - (ca * cb) ** 2, 0.0, None))
+    n = state[..., :3]
+    horizontal = np.sqrt(n[..., 0] ** 2 + n[..., 1] ** 2)
+    return KAPPA * params.radius * np.where(n[..., 2] < 0, np.minimum(horizontal, 1.0), 1.0)
 
 
 def sensor_voltage(wall: np.ndarray, params: SloshParams) -> np.ndarray:
@@ -217,13 +230,13 @@ def simulate_slosh(accel: np.ndarray, dt: float, params: SloshParams,
         accel: (K, T, 3) cup acceleration [m/s^2] held over [t_n, t_n + dt).
         dt: step [s].
         params: the cup.
-        state0: (K, 4) initial state (default at rest).
+        state0: (K, 6) initial state (default at rest, :func:`rest_state`).
 
     Returns:
         The trace at t_0 .. t_T.
 
     Raises:
-        ShapeMismatch: accel is not (K, T, 3) or state0 not (K, 4).
+        ShapeMismatch: accel is not (K, T, 3) or state0 not (K, 6).
         InvalidParameter: dt is not > 0.
     """
     accel = np.asarray(accel, float)
@@ -232,42 +245,36 @@ def simulate_slosh(accel: np.ndarray, dt: float, params: SloshParams,
     if not (np.isfinite(dt) and dt > 0):
         raise InvalidParameter(f"dt must be > 0 s, got {dt!r}")
     k, n = accel.shape[:2]
-    s = np.zeros((k, 4)) if state0 is None else np.array(state0, float)
-    if s.shape != (k, 4):
-        raise ShapeMismatch(f"state0 must be ({k}, 4), got {s.shape}")
-    out = np.empty((k, n + 1, 4))
+    s = rest_state(k) if state0 is None else np.array(state0, float)
+    if s.shape != (k, 6):
+        raise ShapeMismatch(f"state0 must be ({k}, 6), got {s.shape}")
+    out = np.empty((k, n + 1, 6))
     out[:, 0] = s
     g_eff = -accel
     g_eff[..., 2] -= params.gravity
     c, inv_l = 2.0 * params.damping_ratio * params.omega, 1.0 / params.length
+    cap = RATE_CAP * params.omega
     for i in range(n):
-        s = _rk4(s, g_eff[:, i], dt, c, inv_l)
+        s = _project(_rk4(s, g_eff[:, i], dt, c, inv_l), cap)
         out[:, i + 1] = s
     wall = wall_height(out, params)
     return SloshTrace(np.arange(n + 1) * dt, out, wall, sensor_voltage(wall, params))
 
 
-def _rhs_fast(s: np.ndarray, g: np.ndarray, c: float, inv_l: float) -> np.ndarray:
-    """:func:`slosh_rhs` on (K, 4) states and effective gravity (K, 3), written out."""
-    a, b, da, db = s.T
-    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
-    gx, gy, gz = g.T
-    ga = (-gx * ca * cb + gz * sa * cb) * inv_l
-    gb = (gx * sa * sb + gy * cb + gz * ca * sb) * inv_l
-    cs = cb * sb
-    out = np.empty_like(s)
-    out[:, 0] = da
-    out[:, 1] = db
-    out[:, 2] = (ga + 2.0 * cs * da * db - c * da) / (cb * cb)
-    out[:, 3] = gb - cs * da * da - c * db
-    return out
+def _project(s: np.ndarray, rate_cap: float) -> np.ndarray:
+    """Put n back on the unit sphere, n' into its tangent plane, and |n'| under the cap."""
+    n = s[:, :3] / np.linalg.norm(s[:, :3], axis=1, keepdims=True)
+    dn = s[:, 3:] - np.sum(s[:, 3:] * n, 1)[:, None] * n
+    speed = np.linalg.norm(dn, axis=1, keepdims=True)
+    dn *= np.minimum(1.0, rate_cap / np.maximum(speed, 1e-300))
+    return np.concatenate([n, dn], 1)
 
 
 def _rk4(s: np.ndarray, g: np.ndarray, dt: float, c: float, inv_l: float) -> np.ndarray:
-    k1 = _rhs_fast(s, g, c, inv_l)
-    k2 = _rhs_fast(s + 0.5 * dt * k1, g, c, inv_l)
-    k3 = _rhs_fast(s + 0.5 * dt * k2, g, c, inv_l)
-    k4 = _rhs_fast(s + dt * k3, g, c, inv_l)
+    k1 = _rhs(s, g, c, inv_l)
+    k2 = _rhs(s + 0.5 * dt * k1, g, c, inv_l)
+    k3 = _rhs(s + 0.5 * dt * k2, g, c, inv_l)
+    k4 = _rhs(s + dt * k3, g, c, inv_l)
     return s + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
@@ -275,8 +282,10 @@ def slosh_pendulum_mjcf(params: SloshParams, dt: float, bob_mass: float = 0.1) -
     """The same pendulum as a MuJoCo model: hinge ``alpha`` (y), then ``beta`` (x), a point mass.
 
     Drive it by setting ``model.opt.gravity`` to g_vec - a_cup before each step (the cup's frame
-    is then an inertial frame with that gravity). RK4 integrator, no armature, joint damping
-    2 zeta omega m1 L^2; the bob's rotational inertia (1e-12 kg m^2) is negligible.
+    is then an inertial frame with that gravity). RK4 integrator, no armature; the bob's
+    rotational inertia (1e-12 kg m^2) is negligible. Joint damping 2 zeta omega m1 L^2 on both
+    hinges equals the bob's viscous damping for small swings only (at a tilt beta the viscous
+    damping acts on alpha' with a factor cos^2 beta), so compare with zero damping for equality.
 
     Args:
         params: the cup.

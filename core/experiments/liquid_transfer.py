@@ -1,0 +1,863 @@
+"""Liquid transfer (thesis Sec. 4.4): learn the fastest speed profile that spills nothing.
+
+The robot (:mod:`core.sim.cup_arm`, a 7-DOF arm of the LWR / iiwa class) carries a full cup from
+a tray to the table along a demonstrated path. The path is fixed; only the speed is learned.
+
+Demonstration. A kinaesthetic demonstration is generated: a smooth path through via points
+(lift off the tray, over, down onto the table; 0.88 m) timed like a careful person over
+``demo_duration`` (10 s): slow lift, faster transfer, slow set-down (three overlapping sin^2
+speed bumps). It is encoded with the AL-DMP (:class:`core.trajectory.aldmp.ALDMP`); the arm
+follows the AL-DMP's path by IK (pinocchio, :meth:`CupArm.ik`), which keeps the cup upright.
+
+Policy. theta = the AL-DMP speed weights, rescaled: theta_j = v_j c_j (c_j the centre of basis
+j), so sigma_dot(x) = 1 + sum_j theta_j psi_j(x) x / (c_j sum psi(x)) (Eq. (45)) and every
+theta_j moves sigma_dot by about as much as itself [1/s]. This is the same function space as v
+(a fixed linear change of coordinates) and lets one exploration std fit all parameters; the
+near-end weights v_j are otherwise ~100x larger than the first ones (x = 0.01 at sigma = 1).
+
+Trial (rollout). theta -> sigma_dot on a fine sigma grid (clamped at the AL-DMP's speed floor)
+-> t(sigma) by quadrature -> the cup's velocity y'(sigma) sigma_dot on a time grid dt, at rest
+before the start and after arrival -> its acceleration (first differences, so a start or stop
+at speed is an impulse) -> the slosh pendulum (:mod:`core.sim.slosh`, vectorised RK4 in numpy;
+checked against MuJoCo in tests/sim/test_slosh.py) -> spill-sensor voltage U_s(t). The
+simulation runs ``settle`` seconds past arrival, so liquid that spills after a hard stop counts.
+
+Costs (Eqs. (73)-(74), (80)). Steps n = 1 .. N are N equal bins of sigma and then
+``settle_steps`` equal bins of the settle time; b_n = max U_s over step n - U_0, r(n) = b_n;
+terminal r(N + 1) = xi_T T with T the motion's duration and xi_T = 50. The learner's Psi(n) are
+the features of theta at the bin's phase (x(1) for the settle bins).
+
+ILC step of Algorithm 1 (Eqs. (69)-(72)), from the last trial theta_j: at the centres x_n of the
+sigma bins (the last one also collecting the settle time's b),
+e(x_n) = xi_nu (nu_max - sigma_dot_j(x_n)) - xi_d b(x_n),
+sigma_dot_{j+1}(x_n) = kappa (sigma_dot_j(x_n) + eta e(x_n + delta x_n)),
+delta x_n = -alpha_x sigma_dot_j(x_n) x_n delta_t (Eq. (72) read with a time step delta_t: the
+phase change over delta_t, so the error is anticipated delta_t ahead), then theta by least
+squares (Eq. (46)). The new sigma_dot is bounded below by ``ilc_nu_min`` before the fit.
+
+Knowledge base (Fig. 32): five speed profiles extracted with the AL-DMP from demonstrations of
+two similar tasks along other paths: three pick-and-place moves of a cube into a compartment
+(1.8-2.3 s, one bell) and two cup placings (5.5 and 6.5 s, careful ends).
+
+Fill level. R = 4 cm, H = 10 cm, h = 9.3 cm (7 mm freeboard): the demonstrated profile, sped up
+uniformly, spills below about 4 s, while a profile shaped along the path stays dry well under
+3 s (bench/liquid.py measures both limits).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from core.errors import ExperimentError, InvalidParameter, ShapeMismatch
+from core.learning import (
+    PHASE_ILC,
+    PHASE_KNOWLEDGE_BASE,
+    PHASE_RANDOM,
+    DirectedExplorationConfig,
+    PolicySearchProblem,
+    directed_exploration,
+    speed_ilc_update,
+)
+from core.sim.cup_arm import CupArm
+from core.sim.slosh import SloshParams, simulate_slosh
+from core.trajectory.aldmp import ALDMP
+from core.trajectory.dmp import fit_weights
+
+__all__ = [
+    "TASK_VIA_POINTS",
+    "LiquidConfig",
+    "LiquidTask",
+    "CupTrials",
+    "LiquidResult",
+    "demonstration",
+    "knowledge_base_demos",
+    "run_liquid",
+    "plot_liquid",
+]
+
+TASK_VIA_POINTS = (
+    (0.72, -0.30, 0.16), (0.73, -0.29, 0.24), (0.78, -0.08, 0.31),
+    (0.74, 0.20, 0.28), (0.67, 0.34, 0.20), (0.66, 0.35, 0.11),
+)  # fmt: skip
+"""[m] cup path of the task: on the tray, lift, over, down onto the table."""
+
+HUMAN_CUP_TIMING = ((0.0, 0.35, 0.15), (0.25, 0.75, 0.70), (0.65, 1.0, 0.15))
+"""Speed bumps (start, end as fractions of the duration; share of the path): careful ends."""
+
+CUBE_TIMING = ((0.0, 0.45, 0.2), (0.25, 0.8, 0.6), (0.6, 1.0, 0.2))
+"""Speed bumps of a pick-and-place move: one quick bell with short lift and drop."""
+
+
+@dataclass(frozen=True)
+class LiquidConfig:
+    """Configuration of the liquid-transfer experiment (JSON-safe fields, all defaulted).
+
+    Attributes:
+        seed: root seed; trial s draws from SeedSequence([seed, s]).
+        trials: independent learning trials (8 in the thesis).
+        iterations: learning iterations per trial, one rollout each (the initial trial and
+            the final evaluation come on top).
+        n_best: N_b, best past trials reused by every PI2 update.
+        exploration_std: std of the random exploration of theta [1/s].
+        std_decay: factor on the exploration std after every random iteration.
+        h: PI2 temperature sharpness.
+        use_knowledge_base: start with the five knowledge-base profiles.
+        use_ilc: use the ILC phase of Algorithm 1.
+        demo_duration: duration of the demonstration [s].
+        n_basis: AL-DMP path basis functions.
+        n_speed_basis: M, speed basis functions (parameters learned).
+        path_steps: sigma grid of the timing quadrature and the cup's path.
+        cost_steps: N, sigma bins of the per-step cost.
+        settle_steps: bins of the settle time in the per-step cost.
+        settle: simulated time after arrival [s].
+        dt: slosh simulation step [s].
+        radius: cup radius R [m].
+        fill_height: liquid depth h [m].
+        cup_height: cup inner height H [m].
+        damping_ratio: zeta of the slosh mode.
+        ring_width: width of the sensor's rim ring [m].
+        threshold: U_0 [V].
+        xi_t: xi_T, weight of the duration in the terminal cost [1/s].
+        xi_nu: xi_nu of the ILC error [dimensionless].
+        xi_d: xi_d of the ILC error [1/(s V)].
+        nu_max: upper bound of sigma_dot in the ILC error [1/s].
+        ilc_eta: ILC gain eta.
+        ilc_kappa: ILC forgetting factor kappa.
+        ilc_dt: ILC prediction step delta_t [s].
+        ilc_nu_min: lower bound on the ILC's new sigma_dot [1/s] (Eq. (70) alone can drive it
+            below zero where the error is large and the speed small; a stated deviation).
+        profile_every: record the speed profile every this many iterations (Fig. 35).
+    """
+
+    seed: int = 0
+    trials: int = 8
+    iterations: int = 58
+    n_best: int = 10
+    exploration_std: float = 0.05
+    std_decay: float = 0.97
+    h: float = 10.0
+    use_knowledge_base: bool = True
+    use_ilc: bool = True
+    demo_duration: float = 10.0
+    n_basis: int = 30
+    n_speed_basis: int = 20
+    path_steps: int = 2000
+    cost_steps: int = 100
+    settle_steps: int = 20
+    settle: float = 1.0
+    dt: float = 0.005
+    radius: float = 0.04
+    fill_height: float = 0.093
+    cup_height: float = 0.10
+    damping_ratio: float = 0.01
+    ring_width: float = 0.002
+    threshold: float = 4.5
+    xi_t: float = 50.0
+    xi_nu: float = 0.2
+    xi_d: float = 0.1
+    nu_max: float = 1.0
+    ilc_eta: float = 0.3
+    ilc_kappa: float = 1.0
+    ilc_dt: float = 0.1
+    ilc_nu_min: float = 0.05
+    profile_every: int = 10
+
+    def __post_init__(self) -> None:
+        for name in ("trials", "iterations", "n_best", "n_basis", "n_speed_basis",
+                     "cost_steps", "settle_steps", "profile_every"):
+            if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
+                raise InvalidParameter(f"{name} must be an integer >= 1, got "
+                                       f"{getattr(self, name)!r}")
+        if self.path_steps < 10 * self.cost_steps:
+            raise InvalidParameter(f"path_steps must be >= 10 cost_steps = "
+                                   f"{10 * self.cost_steps}, got {self.path_steps}")
+        for name in ("demo_duration", "settle", "dt", "xi_t", "nu_max"):
+            if not getattr(self, name) > 0:
+                raise InvalidParameter(f"{name} must be > 0, got {getattr(self, name)}")
+        if not self.dt <= 0.02:
+            raise InvalidParameter(f"dt must be <= 0.02 s (slosh period ~0.3 s), got {self.dt}")
+        if not self.exploration_std >= 0:
+            raise InvalidParameter(f"exploration_std must be >= 0, got {self.exploration_std}")
+        self.slosh()  # checks the cup
+
+    def slosh(self) -> SloshParams:
+        """The cup and its sensor."""
+        return SloshParams(self.radius, self.fill_height, self.cup_height, self.damping_ratio,
+                           ring_width=self.ring_width, threshold=self.threshold)
+
+    def learner_config(self) -> DirectedExplorationConfig:
+        """Algorithm 1's parameters (one rollout per iteration, no extra policy rollouts)."""
+        return DirectedExplorationConfig(
+            iterations=self.iterations, n_best=self.n_best,
+            exploration_std=self.exploration_std, std_decay=self.std_decay,
+            rollouts_per_iteration=1, h=self.h, evaluate_policy=False)
+
+
+# ----------------------------------------------------------------- demonstrations
+def _spline_path(via: np.ndarray, n: int = 4000) -> tuple[np.ndarray, np.ndarray]:
+    """Arc length (n,) [m] and points (n, 3) of a natural cubic spline through via points."""
+    chord = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(via, axis=0), axis=1))])
+    p = CubicSpline(chord / chord[-1], via, bc_type="natural")(np.linspace(0.0, 1.0, n))
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    return s, p
+
+
+def _bump_speed(t: np.ndarray, duration: float,
+                bumps: tuple[tuple[float, float, float], ...]) -> np.ndarray:
+    """Sum of sin^2 bumps (start, end fractions of the duration, area share), (T,) [1/s]."""
+    v = np.zeros_like(t)
+    for a, b, area in bumps:
+        t0, w = a * duration, (b - a) * duration
+        inside = (t >= t0) & (t <= t0 + w)
+        v[inside] += 2.0 * area / w * np.sin(np.pi * (t[inside] - t0) / w) ** 2
+    return v
+
+
+def demonstration(via: np.ndarray, duration: float,
+                  bumps: tuple[tuple[float, float, float], ...] = HUMAN_CUP_TIMING,
+                  fps: float = 100.0) -> tuple[np.ndarray, np.ndarray]:
+    """A recorded move along a smooth path through via points with a human-like timing.
+
+    Args:
+        via: (P, 3) via points [m].
+        duration: [s].
+        bumps: speed bumps (start, end as fractions of the duration; share of the path).
+        fps: sample rate [Hz].
+
+    Returns:
+        t (T,) [s] and positions (T, 3) [m], at rest at both ends.
+
+    Raises:
+        InvalidParameter: duration or fps not > 0, or fewer than two via points.
+    """
+    via = np.asarray(via, float)
+    if via.ndim != 2 or via.shape[0] < 2 or via.shape[1] != 3:
+        raise InvalidParameter(f"via must be (P >= 2, 3), got {via.shape}")
+    if not (duration > 0 and fps > 0):
+        raise InvalidParameter(f"duration and fps must be > 0, got {duration}, {fps}")
+    s, p = _spline_path(via)
+    t = np.arange(int(round(duration * fps)) + 1) / fps
+    v = _bump_speed(t, duration, bumps)
+    progress = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))])
+    progress *= s[-1] / progress[-1]
+    return t, np.stack([np.interp(progress, s, p[:, d]) for d in range(3)], -1)
+
+
+def knowledge_base_demos() -> list[tuple[np.ndarray, np.ndarray]]:
+    """Demonstrations of the two similar tasks (Fig. 32): 3 cube placings, 2 cup placings.
+
+    Returns:
+        Five (t (T,), positions (T, 3)) recordings, along paths other than the task's.
+    """
+    cube = ((0.60, 0.10, 0.12), (0.61, 0.08, 0.22), (0.70, -0.05, 0.26), (0.76, -0.15, 0.20),
+            (0.76, -0.16, 0.14))
+    cup = ((0.70, 0.30, 0.12), (0.70, 0.29, 0.20), (0.76, 0.05, 0.27), (0.72, -0.20, 0.22),
+           (0.70, -0.25, 0.13))
+    out = []
+    for k, duration in enumerate((1.8, 2.0, 2.3)):
+        via = np.asarray(cube) + np.array([0.0, 0.03 * k, 0.01 * k])
+        out.append(demonstration(via, duration, CUBE_TIMING))
+    for k, duration in enumerate((5.5, 6.5)):
+        via = np.asarray(cup) + np.array([0.02 * k, 0.0, 0.0])
+        out.append(demonstration(via, duration, HUMAN_CUP_TIMING))
+    return out
+
+
+# ----------------------------------------------------------------- the task
+@dataclass(frozen=True)
+class CupTrials:
+    """What K simulated transfers did.
+
+    Attributes:
+        duration: (K,) time to reach the end of the path [s].
+        step_voltage: (K, N + S) max U_s per cost step (sigma bins, then settle bins) [V].
+        max_voltage: (K,) max U_s over the whole trial [V].
+        max_wall: (K,) highest surface elevation at the wall [m].
+        spilled: (K,) max U_s > U_0.
+        steps: number of slosh integration steps simulated, summed over K.
+    """
+
+    duration: np.ndarray
+    step_voltage: np.ndarray
+    max_voltage: np.ndarray
+    max_wall: np.ndarray
+    spilled: np.ndarray
+    steps: int
+
+
+@dataclass(frozen=True)
+class LiquidTask:
+    """The task as functions of theta: timing, cup motion, slosh, costs, the ILC step.
+
+    Attributes:
+        config: the experiment configuration.
+        dmp: the AL-DMP of the demonstration.
+        demo_t: (T,) demonstration time [s].
+        demo_y: (T, 3) demonstrated cup path [m].
+        sigma: (J + 1,) sigma grid of the path.
+        path: (J + 1, 3) AL-DMP path y(sigma) [m].
+        tangent: (J + 1, 3) dy/dsigma [m].
+        knowledge_base: five theta (1, M) from the knowledge-base demonstrations.
+    """
+
+    config: LiquidConfig
+    dmp: ALDMP = field(init=False)
+    demo_t: np.ndarray = field(init=False)
+    demo_y: np.ndarray = field(init=False)
+    sigma: np.ndarray = field(init=False)
+    path: np.ndarray = field(init=False)
+    tangent: np.ndarray = field(init=False)
+    knowledge_base: tuple[np.ndarray, ...] = field(init=False)
+
+    def __post_init__(self) -> None:
+        c = self.config
+        t, y = demonstration(np.asarray(TASK_VIA_POINTS), c.demo_duration)
+        dmp = ALDMP.fit(t, y, c.n_basis, n_speed_basis=c.n_speed_basis)
+        sigma = np.linspace(0.0, 1.0, c.path_steps + 1)
+        path = dmp.path(c.path_steps + 1)[0]
+        set_ = object.__setattr__
+        set_(self, "dmp", dmp)
+        set_(self, "demo_t", t)
+        set_(self, "demo_y", y)
+        set_(self, "sigma", sigma)
+        set_(self, "path", path)
+        set_(self, "tangent", np.gradient(path, sigma, axis=0))
+        kb = [ALDMP.fit(tk, yk, c.n_basis, n_speed_basis=c.n_speed_basis).speed_weights
+              for tk, yk in knowledge_base_demos()]
+        set_(self, "knowledge_base", tuple(self.theta_from_v(v) for v in kb))
+
+    # ------------------------------------------------------------ parameterisation
+    @property
+    def centers(self) -> np.ndarray:
+        """(M,) centres c_j of the speed basis (theta_j = v_j c_j)."""
+        return self.dmp.speed_basis.centers
+
+    def theta_from_v(self, v: np.ndarray) -> np.ndarray:
+        """Policy theta (1, M) of AL-DMP speed weights v (M,)."""
+        return (np.asarray(v, float) * self.centers)[None]
+
+    def features(self, x: np.ndarray) -> np.ndarray:
+        """(..., M) d sigma_dot / d theta at phases x: psi_j x / (c_j sum psi)."""
+        x = np.asarray(x, float)
+        return self.dmp.speed_basis.normalized(x) * (x[..., None] / self.centers)
+
+    def sigma_dot(self, thetas: np.ndarray, x: np.ndarray, scale: float = 1.0) -> np.ndarray:
+        """Clamped speed profile scale * max(sigma_dot(x), floor) (K, ...) [1/s], Eq. (45)."""
+        th = _check_thetas(thetas, self.config.n_speed_basis)
+        raw = 1.0 + np.einsum("...m,km->k...", self.features(x), th[:, 0])
+        return scale * np.maximum(raw, self.dmp.speed_floor)
+
+    @property
+    def theta0(self) -> np.ndarray:
+        """(1, M) the demonstration's own speed profile, theta_1."""
+        return self.theta_from_v(self.dmp.speed_weights)
+
+    @property
+    def step_phases(self) -> np.ndarray:
+        """(N + S,) phase of each cost step: sigma-bin centres, then x(1) for the settle bins."""
+        c = self.config
+        centres = (np.arange(c.cost_steps) + 0.5) / c.cost_steps
+        x = np.exp(-self.dmp.gains.alpha_x * centres)
+        end = np.exp(-self.dmp.gains.alpha_x)
+        return np.concatenate([x, np.full(c.settle_steps, end)])
+
+    @property
+    def psi(self) -> np.ndarray:
+        """(N + S, M) the learner's activations: the features of theta at the steps' phases."""
+        return self.features(self.step_phases)
+
+    # ------------------------------------------------------------ simulation
+    def timing(self, thetas: np.ndarray, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+        """t(sigma) (K, J + 1) [s] by the trapezoidal rule on 1/sigma_dot, and sigma_dot."""
+        x = np.exp(-self.dmp.gains.alpha_x * self.sigma)
+        rate = self.sigma_dot(thetas, x, scale)
+        dt = 0.5 * (1.0 / rate[:, 1:] + 1.0 / rate[:, :-1]) * np.diff(self.sigma)
+        return np.concatenate([np.zeros((len(rate), 1)), np.cumsum(dt, axis=1)], 1), rate
+
+    def cup_motion(self, thetas: np.ndarray, scale: float = 1.0) -> dict[str, np.ndarray]:
+        """The cup on the time grid t_k = k dt, k = 0 .. n - 1 (rest before and after).
+
+        Returns:
+            "t" (n,), "sigma" (K, n) (1 after arrival), "velocity" (K, n, 3) [m/s],
+            "accel" (K, n, 3) [m/s^2] held over [t_k - dt, t_k) (first entry: from rest at
+            t = -dt), "duration" (K,) [s].
+        """
+        c = self.config
+        tn, rate = self.timing(thetas, scale)
+        duration = tn[:, -1]
+        t = np.arange(int(np.ceil((duration.max() + c.settle) / c.dt)) + 1) * c.dt
+        k = len(tn)
+        sig, vel = np.ones((k, t.size)), np.zeros((k, t.size, 3))
+        for i in range(k):
+            moving = t <= duration[i]
+            s = np.interp(t[moving], tn[i], self.sigma)
+            sig[i, moving] = s
+            r = np.interp(s, self.sigma, rate[i])
+            tan = np.stack([np.interp(s, self.sigma, self.tangent[:, d]) for d in range(3)], -1)
+            vel[i, moving] = tan * r[:, None]
+        accel = np.diff(vel, axis=1, prepend=0.0) / c.dt
+        return {"t": t, "sigma": sig, "velocity": vel, "accel": accel, "duration": duration}
+
+    def simulate(self, thetas: np.ndarray, scale: float = 1.0) -> CupTrials:
+        """Run K transfers through the slosh model and read the spill sensor.
+
+        Args:
+            thetas: (K, 1, M) policies.
+            scale: uniform speed-up factor on sigma_dot (1: as parameterised).
+
+        Returns:
+            Durations, per-step sensor peaks, spill flags.
+        """
+        c = self.config
+        motion = self.cup_motion(thetas, scale)
+        params = c.slosh()
+        trace = simulate_slosh(motion["accel"], c.dt, params)
+        u = trace.voltage[:, 1:]  # the state after each held acceleration
+        step = self._step_index(motion["t"], motion["sigma"], motion["duration"])
+        per_step = np.zeros((len(u), c.cost_steps + c.settle_steps))
+        for i in range(len(u)):
+            np.maximum.at(per_step[i], step[i], u[i])
+        peak = u.max(axis=1)
+        return CupTrials(motion["duration"], per_step, peak, trace.wall.max(axis=1),
+                         peak > params.threshold, int(u.size))
+
+    def _step_index(self, t: np.ndarray, sigma: np.ndarray, duration: np.ndarray) -> np.ndarray:
+        """Cost step of every time sample (K, n): sigma bin while moving, then settle bin."""
+        c = self.config
+        moving = np.minimum((sigma * c.cost_steps).astype(int), c.cost_steps - 1)
+        after = (t[None] - duration[:, None]) / c.settle * c.settle_steps
+        settle = c.cost_steps + np.clip(after.astype(int), 0, c.settle_steps - 1)
+        return np.where(t[None] <= duration[:, None], moving, settle)
+
+    def costs(self, thetas: np.ndarray) -> np.ndarray:
+        """Per-step costs (K, N + S + 1): r(n) = max U_s - U_0 per step, r(N+1) = xi_T T."""
+        trials = self.simulate(thetas)
+        b = trials.step_voltage - self.config.threshold
+        return np.concatenate([b, self.config.xi_t * trials.duration[:, None]], 1)
+
+    def ilc_step(self, theta: np.ndarray) -> np.ndarray:
+        """The ILC step of Algorithm 1 after running theta (1, M) once more (see below)."""
+        return self.ilc_from_sensor(theta, self.simulate(theta[None]).step_voltage[0])
+
+    def ilc_from_sensor(self, theta: np.ndarray, step_voltage: np.ndarray) -> np.ndarray:
+        """The ILC step of Algorithm 1, Eqs. (69)-(72) (see the module docstring).
+
+        Args:
+            theta: (1, M) policy of the last trial.
+            step_voltage: (N + S,) its max U_s per cost step [V].
+
+        Returns:
+            (1, M) policy of the next trial.
+        """
+        c = self.config
+        b = np.asarray(step_voltage, float) - c.threshold
+        b_bins = b[: c.cost_steps].copy()
+        b_bins[-1] = max(b_bins[-1], b[c.cost_steps:].max())
+        x = self.step_phases[: c.cost_steps]
+        nu = self.sigma_dot(theta[None], x)[0]
+        e = c.xi_nu * (c.nu_max - nu) - c.xi_d * b_bins
+        new = speed_ilc_update(x, nu, e, self.dmp.gains.alpha_x, 1.0, c.ilc_dt,
+                               c.ilc_kappa, c.ilc_eta)
+        new = np.maximum(new, c.ilc_nu_min)
+        return fit_weights(self.features(x), (new - 1.0)[:, None])[0][None]
+
+    def problem(self) -> PolicySearchProblem:
+        """The task as a learner sees it: theta_1 (the demonstration), Psi, the costs."""
+        return PolicySearchProblem(theta0=self.theta0, psi=self.psi, rollout=self.costs)
+
+    def profile(self, theta: np.ndarray, n: int = 101) -> np.ndarray:
+        """Speed of the cup |dy/dt| [m/s] at sigma = k / (n - 1) for theta (1, M) (Fig. 35)."""
+        sigma = np.linspace(0.0, 1.0, n)
+        x = np.exp(-self.dmp.gains.alpha_x * sigma)
+        speed = np.linalg.norm(self.tangent, axis=1)
+        return np.interp(sigma, self.sigma, speed) * self.sigma_dot(theta[None], x)[0]
+
+    def arm_path(self, n: int = 200) -> tuple[np.ndarray, np.ndarray]:
+        """Joint path (n, 7) [rad] carrying the cup along the AL-DMP path, and its IK error [m]."""
+        idx = np.linspace(0, self.sigma.size - 1, n).round().astype(int)
+        res = CupArm().ik(self.path[idx])
+        return res.q, res.position_error
+
+
+def _check_thetas(thetas: np.ndarray, m: int) -> np.ndarray:
+    th = np.asarray(thetas, float)
+    if th.ndim != 3 or th.shape[1:] != (1, m):
+        raise ShapeMismatch(f"thetas must be (K, 1, {m}), got {th.shape}")
+    return th
+
+
+def uniform_speedup_limit(task: LiquidTask, theta: np.ndarray | None = None, *,
+                          tol: float = 1e-3) -> float:
+    """Shortest duration [s] of a profile sped up uniformly (sigma_dot x c) without a spill.
+
+    Bisection on the factor c (the spill is monotone in c in practice, not by proof).
+
+    Args:
+        task: the task.
+        theta: (1, M) profile to speed up (default the demonstration's).
+        tol: relative tolerance on c.
+
+    Raises:
+        ExperimentError: the profile spills even at its own speed.
+    """
+    theta = task.theta0 if theta is None else theta
+    if task.simulate(theta[None]).spilled[0]:
+        raise ExperimentError("the profile spills at its own speed; no uniform speed-up is dry")
+    lo, hi = 1.0, 2.0
+    while not task.simulate(theta[None], hi).spilled[0]:
+        lo, hi = hi, 2.0 * hi
+    while hi - lo > tol * lo:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if task.simulate(theta[None], mid).spilled[0] else (mid, hi)
+    return float(task.simulate(theta[None], lo).duration[0])
+
+
+# ----------------------------------------------------------------- running it
+@dataclass(frozen=True)
+class LiquidResult:
+    """Everything one run of the experiment produced (S trials, I iterations).
+
+    Attributes:
+        config: the configuration that ran.
+        phase: (S, I) strategy per iteration (0 knowledge base, 1 ILC, 2 random).
+        cost: (S, I) total cost C of each iteration's rollout.
+        best_cost: (S, I) lowest C of any rollout so far.
+        duration: (S, I) duration of each iteration's rollout [s].
+        spilled: (S, I) whether it spilled.
+        initial_duration: duration of the demonstration's profile theta_1 [s].
+        initial_cost: its total cost.
+        final_duration: (S,) duration of the learned policy [s].
+        final_spilled: (S,) whether the learned policy spills.
+        final_cost: (S,) its total cost.
+        best_dry_duration: (S,) shortest rollout without a spill in each trial [s].
+        rollouts: (S,) rollouts per trial (initial + iterations + final evaluation).
+        profile_sigma: (P,) sigma at which profiles are sampled.
+        profile_iterations: iterations whose rollout's profile is kept (0: theta_1).
+        profiles: (S, len(profile_iterations), P) cup speed [m/s] of those rollouts.
+        final_profile: (S, P) cup speed of the learned policy [m/s].
+        knowledge_base_durations: (5,) durations of the knowledge-base profiles [s].
+        ik_error_max: largest IK position error along the path [m].
+        sim_steps: slosh integration steps simulated.
+        cancelled: True if ``should_stop`` ended the run early (whole trials are kept).
+        wall_s: wall time [s].
+    """
+
+    config: LiquidConfig
+    phase: np.ndarray
+    cost: np.ndarray
+    best_cost: np.ndarray
+    duration: np.ndarray
+    spilled: np.ndarray
+    initial_duration: float
+    initial_cost: float
+    final_duration: np.ndarray
+    final_spilled: np.ndarray
+    final_cost: np.ndarray
+    best_dry_duration: np.ndarray
+    rollouts: np.ndarray
+    profile_sigma: np.ndarray
+    profile_iterations: tuple[int, ...]
+    profiles: np.ndarray
+    final_profile: np.ndarray
+    knowledge_base_durations: np.ndarray
+    ik_error_max: float
+    sim_steps: int
+    cancelled: bool
+    wall_s: float
+
+    @property
+    def switch_iteration(self) -> np.ndarray:
+        """(S,) first iteration (1-based) with random exploration (I + 1 if none)."""
+        hit = self.phase == PHASE_RANDOM
+        return np.where(hit.any(axis=1), np.argmax(hit, axis=1) + 1, self.phase.shape[1] + 1)
+
+    def summary(self) -> dict[str, Any]:
+        """Headline figures: learned duration, ratio to the demonstration, spills."""
+        learned = float(np.mean(self.final_duration)) if self.final_duration.size else None
+        return {
+            "trials": int(self.final_duration.size),
+            "demo_duration_s": self.initial_duration,
+            "learned_duration_s": learned,
+            "learned_duration_std_s": float(np.std(self.final_duration))
+            if self.final_duration.size else None,
+            "ratio": learned / self.initial_duration if learned is not None else None,
+            "spilled_trials": int(np.sum(self.final_spilled)),
+            "best_dry_duration_s": float(np.mean(self.best_dry_duration))
+            if self.best_dry_duration.size else None,
+            "rollouts": int(np.max(self.rollouts)) if self.rollouts.size else 0,
+            "switch_iteration_mean": float(np.mean(self.switch_iteration))
+            if self.phase.size else None,
+            "sim_steps": self.sim_steps,
+            "wall_s": self.wall_s,
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe form (arrays as lists), with the Fig. 35 profiles per iteration."""
+        return {
+            "config": asdict(self.config),
+            "summary": self.summary(),
+            "phase": self.phase.tolist(),
+            "cost": self.cost.tolist(),
+            "best_cost": self.best_cost.tolist(),
+            "duration": self.duration.tolist(),
+            "spilled": self.spilled.tolist(),
+            "initial_duration": self.initial_duration,
+            "initial_cost": self.initial_cost,
+            "final_duration": self.final_duration.tolist(),
+            "final_spilled": self.final_spilled.tolist(),
+            "final_cost": self.final_cost.tolist(),
+            "best_dry_duration": self.best_dry_duration.tolist(),
+            "rollouts": self.rollouts.tolist(),
+            "switch_iteration": self.switch_iteration.tolist(),
+            "profile_sigma": self.profile_sigma.tolist(),
+            "profile_iterations": list(self.profile_iterations),
+            "profiles": self.profiles.tolist(),
+            "final_profile": self.final_profile.tolist(),
+            "knowledge_base_durations": self.knowledge_base_durations.tolist(),
+            "ik_error_max": self.ik_error_max,
+            "sim_steps": self.sim_steps,
+            "cancelled": self.cancelled,
+            "wall_s": self.wall_s,
+        }
+
+
+@dataclass
+class _Recorder:
+    """Per-trial log of every rollout the learner asked for (private, mutable)."""
+
+    task: LiquidTask
+    thetas: list[np.ndarray] = field(default_factory=list)
+    trials: list[CupTrials] = field(default_factory=list)
+    steps: int = 0
+
+    def costs(self, thetas: np.ndarray) -> np.ndarray:
+        trials = self.task.simulate(thetas)
+        self.thetas.extend(np.asarray(thetas, float))
+        self.trials.append(trials)
+        self.steps += trials.steps
+        b = trials.step_voltage - self.task.config.threshold
+        return np.concatenate([b, self.task.config.xi_t * trials.duration[:, None]], 1)
+
+    def ilc_step(self, theta: np.ndarray) -> np.ndarray:
+        """ILC from the recorded sensor trace of the trial that ran theta (no new rollout)."""
+        for k in range(len(self.thetas) - 1, -1, -1):
+            if np.array_equal(self.thetas[k], theta):
+                return self.task.ilc_from_sensor(theta, self._voltage(k))
+        return self.task.ilc_step(theta)
+
+    def _voltage(self, k: int) -> np.ndarray:
+        sizes = np.cumsum([len(t.duration) for t in self.trials])
+        batch = int(np.searchsorted(sizes, k, side="right"))
+        offset = k - (sizes[batch - 1] if batch else 0)
+        return self.trials[batch].step_voltage[offset]
+
+    def last(self) -> tuple[float, bool, float]:
+        t = self.trials[-1]
+        return float(t.duration[-1]), bool(t.spilled[-1]), float(t.max_voltage[-1])
+
+
+def _run_trial(task: LiquidTask, s: int, emit: Callable[[dict[str, float]], None],
+               should_stop: Callable[[], bool] | None) -> dict[str, Any]:
+    """One learning trial of Algorithm 1; returns its per-iteration record."""
+    c = task.config
+    rng = np.random.default_rng(np.random.SeedSequence([c.seed, s]))
+    rec = _Recorder(task)
+    problem = PolicySearchProblem(theta0=task.theta0, psi=task.psi, rollout=rec.costs)
+    rows: list[dict[str, float]] = []
+
+    def on_iteration(i: int, row: dict[str, float]) -> None:
+        duration, spilled, peak = rec.last()
+        rows.append({**row, "duration_s": duration, "spilled": float(spilled)})
+        emit({"iteration": float(i), "trial": float(s), "cost_mean": row["trial_cost"],
+              "best_cost": row["best_cost"], "duration_s": duration, "phase": row["phase"],
+              "spilled": float(spilled), "max_voltage": peak, "rollouts": row["rollouts"]})
+
+    res = directed_exploration(
+        problem, c.learner_config(), rng,
+        knowledge_base=task.knowledge_base if c.use_knowledge_base else (),
+        ilc_step=rec.ilc_step if c.use_ilc else None,
+        on_iteration=on_iteration, should_stop=should_stop)
+    final = task.simulate(res.theta[None])
+    b = final.step_voltage - c.threshold
+    dry = [float(t.duration[j]) for t in rec.trials for j in range(len(t.duration))
+           if not t.spilled[j]]
+    return {"rows": rows, "theta": res.theta, "thetas": res.thetas, "final": final,
+            "final_cost": float(b.sum() + c.xi_t * final.duration[0]),
+            "best_dry": min(dry) if dry else float("nan"),
+            "steps": rec.steps + final.steps, "rollouts": len(rec.thetas) + 1}
+
+
+def run_liquid(
+    config: LiquidConfig,
+    on_progress: Callable[[int, dict[str, float]], None] | None = None,
+    *,
+    should_stop: Callable[[], bool] | None = None,
+) -> LiquidResult:
+    """Learn the speed profile of the liquid transfer with Algorithm 1, ``config.trials`` times.
+
+    Args:
+        config: the experiment configuration.
+        on_progress: called once per learning iteration, in order, with a running step count
+            and {"iteration", "trial", "cost_mean" (total cost of the iteration's rollout),
+            "best_cost", "duration_s", "phase" (0 KB, 1 ILC, 2 RL), "spilled" (0/1),
+            "max_voltage", "rollouts"}.
+        should_stop: polled between iterations; True cancels (whole trials are kept).
+
+    Returns:
+        Learning curves, speed profiles (Fig. 35), durations, spills.
+
+    Raises:
+        ExperimentError: if the run was cancelled before any trial finished.
+    """
+    start = time.perf_counter()
+    task = LiquidTask(config)
+    count = 0
+
+    def emit(metrics: dict[str, float]) -> None:
+        nonlocal count
+        count += 1
+        if on_progress is not None:
+            on_progress(count, metrics)
+
+    runs, cancelled = [], False
+    for s in range(config.trials):
+        run = _run_trial(task, s, emit, should_stop)
+        if len(run["rows"]) < config.iterations:
+            cancelled = True
+            break
+        runs.append(run)
+    if not runs:
+        raise ExperimentError("liquid run was cancelled before any learning trial finished")
+    return _result(task, runs, cancelled, time.perf_counter() - start)
+
+
+def _result(task: LiquidTask, runs: list[dict[str, Any]], cancelled: bool,
+            wall: float) -> LiquidResult:
+    c = task.config
+
+    def col(key: str) -> np.ndarray:
+        return np.array([[r[key] for r in run["rows"]] for run in runs], dtype=float)
+
+    its = tuple(range(0, c.iterations + 1, c.profile_every))
+    sigma = np.linspace(0.0, 1.0, 101)
+    profiles = np.array([[task.profile(run["thetas"][i]) for i in its] for run in runs])
+    initial = task.simulate(task.theta0[None])
+    initial_cost = float(np.sum(initial.step_voltage - c.threshold)
+                         + c.xi_t * initial.duration[0])
+    kb = task.simulate(np.stack(task.knowledge_base))
+    _, ik_err = task.arm_path()
+    return LiquidResult(
+        config=c, phase=col("phase").astype(int), cost=col("trial_cost"),
+        best_cost=col("best_cost"), duration=col("duration_s"),
+        spilled=col("spilled").astype(bool), initial_duration=float(initial.duration[0]),
+        initial_cost=initial_cost,
+        final_duration=np.array([r["final"].duration[0] for r in runs]),
+        final_spilled=np.array([bool(r["final"].spilled[0]) for r in runs]),
+        final_cost=np.array([r["final_cost"] for r in runs]),
+        best_dry_duration=np.array([r["best_dry"] for r in runs]),
+        rollouts=np.array([r["rollouts"] for r in runs]), profile_sigma=sigma,
+        profile_iterations=its, profiles=profiles,
+        final_profile=np.array([task.profile(r["theta"]) for r in runs]),
+        knowledge_base_durations=kb.duration, ik_error_max=float(ik_err.max()),
+        sim_steps=int(sum(r["steps"] for r in runs)), cancelled=cancelled, wall_s=wall)
+
+
+# ----------------------------------------------------------------- plots
+def plot_liquid(result: LiquidResult, out_dir: Path) -> list[Path]:
+    """Fig. 34 (cost, phases marked), Fig. 35 (speed over sigma), durations (PNG, Agg).
+
+    Args:
+        result: a finished run.
+        out_dir: folder for the PNGs (created if missing).
+
+    Returns:
+        Paths of liquid_cost.png, liquid_speed.png, liquid_duration.png.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = [out_dir / n for n in ("liquid_cost.png", "liquid_speed.png", "liquid_duration.png")]
+    _plot_cost(result, paths[0], plt)
+    _plot_speed(result, paths[1], plt)
+    _plot_duration(result, paths[2], plt)
+    return paths
+
+
+def _mark_phases(ax: Any, result: LiquidResult) -> None:
+    n_kb = int(np.sum(result.phase[0] == PHASE_KNOWLEDGE_BASE))
+    switch = float(np.mean(result.switch_iteration))
+    if n_kb:
+        ax.axvline(n_kb + 0.5, ls="--", color="k", lw=1)
+    if np.any(result.phase == PHASE_ILC):
+        ax.axvline(switch - 0.5, ls="--", color="k", lw=1)
+    top = ax.get_ylim()[1]
+    for x, label in ((max(n_kb, 1) / 2 + 0.5, "KB"), ((n_kb + switch) / 2, "ILC"),
+                     ((switch + result.phase.shape[1]) / 2, "RL")):
+        ax.text(x, top, label, ha="center", va="top", fontsize=9)
+
+
+def _plot_cost(result: LiquidResult, path: Path, plt: Any) -> None:
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    it = np.arange(1, result.cost.shape[1] + 1)
+    for key, label in (("cost", "rollout cost"), ("best_cost", "best so far")):
+        v = getattr(result, key)
+        m, s = v.mean(axis=0), v.std(axis=0)
+        line = ax.plot(it, m, label=f"{label} (mean)")[0]
+        ax.fill_between(it, m - s, m + s, color=line.get_color(), alpha=0.2)
+    ax.axhline(result.initial_cost, ls=":", color="0.4", lw=1, label="demonstration")
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("cost C")
+    ax.set_title(f"Fig. 34: mean +- std over {result.cost.shape[0]} learning trials")
+    ax.legend(fontsize=8, loc="center right")
+    _mark_phases(ax, result)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _plot_speed(result: LiquidResult, path: Path, plt: Any) -> None:
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    colors = plt.cm.viridis(np.linspace(0.0, 0.9, len(result.profile_iterations)))
+    for k, (i, col) in enumerate(zip(result.profile_iterations, colors, strict=True)):
+        label = "demonstration (iteration 0)" if i == 0 else f"iteration {i}"
+        ax.plot(result.profile_sigma, result.profiles[0, k], color=col, label=label)
+    ax.plot(result.profile_sigma, result.final_profile[0], "r-", lw=2,
+            label=f"learned ({result.final_duration[0]:.2f} s)")
+    ax.set_xlabel("normalised arc length sigma")
+    ax.set_ylabel("cup speed [m/s]")
+    ax.set_title("Fig. 35: speed profile over the path (trial 1)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _plot_duration(result: LiquidResult, path: Path, plt: Any) -> None:
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    it = np.arange(1, result.duration.shape[1] + 1)
+    for s in range(result.duration.shape[0]):
+        ax.plot(it, result.duration[s], "-", color="0.7", lw=0.8)
+        wet = result.spilled[s]
+        ax.plot(it[wet], result.duration[s, wet], "x", color="tab:red", ms=4)
+    ax.plot(it, result.duration.mean(axis=0), "k-", lw=1.5, label="mean")
+    ax.plot([], [], "x", color="tab:red", label="spilled")
+    ax.axhline(result.initial_duration, ls=":", color="0.4", label="demonstration")
+    ax.set_yscale("log")
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("duration of the rollout [s]")
+    ax.legend(fontsize=8)
+    _mark_phases(ax, result)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
