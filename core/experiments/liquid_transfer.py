@@ -39,9 +39,15 @@ Knowledge base (Fig. 32): five speed profiles extracted with the AL-DMP from dem
 two similar tasks along other paths: three pick-and-place moves of a cube into a compartment
 (1.8-2.3 s, one bell) and two cup placings (5.5 and 6.5 s, careful ends).
 
-Fill level. R = 4 cm, H = 10 cm, h = 9.3 cm (7 mm freeboard): the demonstrated profile, sped up
-uniformly, spills below about 4 s, while a profile shaped along the path stays dry well under
-3 s (bench/liquid.py measures both limits).
+Fill level. R = 4 cm, H = 10 cm, h = 9.4 cm (6 mm freeboard; the sensor starts to read at 4 mm,
+counts a spill from 5 mm): the demonstrated profile, sped up uniformly, spills below about 4.5 s,
+while a profile shaped along the path stays dry near 2.1 s (bench/liquid.py measures both).
+
+Gains. ILC: xi_nu = 0.1, xi_d = 0.05 1/(s V), nu_max = 1 1/s, eta = 0.1, kappa = 1,
+delta_t = 0.1 s: a dry trial gains about +0.03 1/s of sigma_dot per step (~15% at the
+knowledge base's best, 5.4 s), a fully wet bin loses about 0.015 1/s. Random exploration:
+std 0.02 1/s per parameter, decay 0.97 per iteration, N_b = 10. Chosen by hand in a few
+two-trial runs (not by the benchmark's seeds).
 """
 
 from __future__ import annotations
@@ -140,7 +146,7 @@ class LiquidConfig:
     trials: int = 8
     iterations: int = 58
     n_best: int = 10
-    exploration_std: float = 0.05
+    exploration_std: float = 0.02
     std_decay: float = 0.97
     h: float = 10.0
     use_knowledge_base: bool = True
@@ -154,16 +160,16 @@ class LiquidConfig:
     settle: float = 1.0
     dt: float = 0.005
     radius: float = 0.04
-    fill_height: float = 0.093
+    fill_height: float = 0.094
     cup_height: float = 0.10
     damping_ratio: float = 0.01
     ring_width: float = 0.002
     threshold: float = 4.5
     xi_t: float = 50.0
-    xi_nu: float = 0.2
-    xi_d: float = 0.1
+    xi_nu: float = 0.1
+    xi_d: float = 0.05
     nu_max: float = 1.0
-    ilc_eta: float = 0.3
+    ilc_eta: float = 0.1
     ilc_kappa: float = 1.0
     ilc_dt: float = 0.1
     ilc_nu_min: float = 0.05

@@ -1,0 +1,142 @@
+import json
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from core.errors import InvalidParameter
+from core.experiments.liquid_transfer import (
+    LiquidConfig,
+    LiquidTask,
+    knowledge_base_demos,
+    plot_liquid,
+    run_liquid,
+    uniform_speedup_limit,
+)
+
+SMALL = {"path_steps": 1000, "cost_steps": 50, "settle_steps": 10}
+
+
+@pytest.fixture(scope="module")
+def task() -> LiquidTask:
+    return LiquidTask(LiquidConfig(**SMALL))
+
+
+def _random_thetas(task: LiquidTask, k: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return task.theta0[None] + 0.3 * rng.standard_normal((k, 1, task.config.n_speed_basis))
+
+
+def test_aldmp_path_stays_on_the_demonstration_whatever_the_speed_weights(task):
+    tree = cKDTree(task.demo_y)
+    assert tree.query(task.path)[0].max() < 3e-3  # the encoded path, [m]
+    v = _random_thetas(task, 4, 0)[:, 0] / task.centers
+    roll = task.dmp.rollout(0.01, speed_weights=v)
+    for k in range(4):
+        moving = roll.t <= roll.duration[k]
+        assert tree.query(roll.position[k, moving])[0].max() < 3e-3
+
+
+def test_cup_motion_integrates_to_the_path_and_times_like_the_aldmp(task):
+    thetas = _random_thetas(task, 3, 1)
+    motion = task.cup_motion(thetas)
+    v = thetas[:, 0] / task.centers
+    np.testing.assert_allclose(motion["duration"], task.dmp.durations(v), rtol=2e-3)
+    # the velocity integrates (rectangle rule, dt) to the end of the path
+    end = task.path[0] + motion["velocity"].sum(axis=1) * task.config.dt
+    np.testing.assert_allclose(end, np.broadcast_to(task.path[-1], end.shape), atol=5e-3)
+    # the held accelerations reproduce the velocities, and the cup ends at rest
+    np.testing.assert_allclose(np.cumsum(motion["accel"], axis=1) * task.config.dt,
+                               motion["velocity"], atol=1e-9)
+    assert np.all(motion["velocity"][:, -1] == 0.0)
+
+
+def test_uniform_speed_up_divides_the_duration(task):
+    t1 = task.simulate(task.theta0[None]).duration[0]
+    t2 = task.simulate(task.theta0[None], 2.5).duration[0]
+    assert t2 == pytest.approx(t1 / 2.5, rel=1e-9)
+
+
+def test_the_demonstration_is_slow_and_dry_and_its_uniform_limit_is_tight(task):
+    trials = task.simulate(task.theta0[None])
+    assert not trials.spilled[0]
+    assert trials.duration[0] == pytest.approx(task.config.demo_duration, rel=0.05)
+    limit = uniform_speedup_limit(task, tol=1e-2)
+    scale = trials.duration[0] / limit
+    assert not task.simulate(task.theta0[None], scale).spilled[0]
+    assert task.simulate(task.theta0[None], scale * 1.03).spilled[0]
+
+
+def test_dry_steps_cost_minus_u0_and_the_terminal_cost_is_xi_t_times_t(task):
+    costs = task.costs(task.theta0[None])
+    c = task.config
+    np.testing.assert_allclose(costs[0, :-1], -c.threshold)
+    assert costs[0, -1] == pytest.approx(c.xi_t * task.simulate(task.theta0[None]).duration[0])
+
+
+def test_ilc_speeds_up_a_dry_trial_and_slows_down_a_wet_one(task):
+    th = task.theta0
+    n = task.config.cost_steps + task.config.settle_steps
+    t0 = task.simulate(th[None]).duration[0]
+    faster = task.ilc_from_sensor(th, np.zeros(n))
+    slower = task.ilc_from_sensor(th, np.full(n, task.config.slosh().u_max))
+    c = task.config
+    assert c.xi_nu * c.nu_max < c.xi_d * (c.slosh().u_max - c.threshold)  # spill dominates
+    assert task.simulate(faster[None]).duration[0] < t0
+    assert task.simulate(slower[None]).duration[0] > t0
+
+
+def test_knowledge_base_has_five_profiles_of_other_paths(task):
+    demos = knowledge_base_demos()
+    assert len(demos) == len(task.knowledge_base) == 5
+    for _t, y in demos:
+        assert np.linalg.norm(y[0] - task.demo_y[0]) > 0.05
+    durations = task.simulate(np.stack(task.knowledge_base)).duration
+    np.testing.assert_allclose(durations, [d[0][-1] for d in demos], rtol=0.1)
+
+
+def test_ik_carries_the_cup_along_the_aldmp_path(task):
+    q, err = task.arm_path(40)
+    assert err.max() < 1e-4
+    assert q.shape == (40, 7)
+
+
+def test_a_seeded_run_is_reproducible_and_reports_every_iteration(tmp_path):
+    cfg = LiquidConfig(trials=2, iterations=8, seed=3, profile_every=4, **SMALL)
+    seen = []
+    a = run_liquid(cfg, lambda step, m: seen.append((step, m)))
+    b = run_liquid(cfg)
+    da, db = a.to_dict(), b.to_dict()
+    for d in (da, db):
+        d.pop("wall_s")
+        d["summary"].pop("wall_s")
+    assert da == db
+    json.dumps(da)
+    assert [s for s, _ in seen] == list(range(1, 17))
+    keys = {"iteration", "trial", "cost_mean", "duration_s", "phase", "spilled"}
+    assert all(keys <= set(m) for _, m in seen)
+    assert [m["iteration"] for _, m in seen] == list(range(1, 9)) * 2
+    assert [m["phase"] for _, m in seen[:5]] == [0.0] * 5  # the knowledge base first
+    assert a.profiles.shape == (2, 3, a.profile_sigma.size)
+    assert a.rollouts.tolist() == [10, 10]  # initial + 8 iterations + final evaluation
+    paths = plot_liquid(a, tmp_path)
+    assert all(p.exists() and p.stat().st_size > 0 for p in paths)
+
+
+def test_cancelling_keeps_whole_trials_only():
+    cfg = LiquidConfig(trials=3, iterations=6, **SMALL)
+    calls = {"n": 0}
+
+    def stop() -> bool:
+        calls["n"] += 1
+        return calls["n"] > 9  # inside the second trial
+
+    res = run_liquid(cfg, should_stop=stop)
+    assert res.cancelled and res.cost.shape == (1, 6)
+
+
+def test_bad_config_is_rejected():
+    with pytest.raises(InvalidParameter, match="trials"):
+        LiquidConfig(trials=0)
+    with pytest.raises(InvalidParameter, match="fill_height"):
+        LiquidConfig(fill_height=0.2)
