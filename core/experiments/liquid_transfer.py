@@ -46,8 +46,8 @@ while a profile shaped along the path stays dry near 2.1 s (bench/liquid.py meas
 Gains. ILC: xi_nu = 0.1, xi_d = 0.05 1/(s V), nu_max = 1 1/s, eta = 0.1, kappa = 1,
 delta_t = 0.1 s: a dry trial gains about +0.03 1/s of sigma_dot per step (~15% at the
 knowledge base's best, 5.4 s), a fully wet bin loses about 0.015 1/s. Random exploration:
-std 0.02 1/s per parameter, decay 0.97 per iteration, N_b = 10. Chosen by hand in a few
-two-trial runs (not by the benchmark's seeds).
+std 0.02 1/s per parameter, decay 0.97 per iteration, N_b = 10. Chosen by hand from a few
+two-trial runs with seed 0 (whose first two trials the benchmark also runs).
 """
 
 from __future__ import annotations
