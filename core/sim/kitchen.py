@@ -17,15 +17,20 @@ model (:func:`kinect_noise`), at 320x240 by default.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 
-import cv2
-import mujoco
-import numpy as np
-from numpy.typing import NDArray
+# Offscreen rendering on the CPU; only effective when this module is the first to import mujoco
+# (the CLI and server should set MUJOCO_GL=egl themselves).
+os.environ.setdefault("MUJOCO_GL", "egl")
 
-from core.errors import InvalidParameter, NotFound
-from core.io.recordings import KITCHEN_TASKS, CameraIntrinsics
+import cv2  # noqa: E402
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+from numpy.typing import NDArray  # noqa: E402
+
+from core.errors import InvalidParameter, NotFound  # noqa: E402
+from core.io.recordings import KITCHEN_TASKS, CameraIntrinsics  # noqa: E402
 
 __all__ = [
     "CAMERA_FOVY_DEG",

@@ -21,6 +21,17 @@ def scenes():
         s.close()
 
 
+def test_all_names_exist():
+    import core.semantic.vision as v
+    import core.sim.kitchen as k
+    import core.sim.kitchen_dataset as kd
+    import core.sim.kitchen_demo as kdemo
+
+    for mod in (k, kdemo, kd, v):
+        for name in mod.__all__:
+            assert hasattr(mod, name), (mod.__name__, name)
+
+
 def test_unknown_task_is_refused():
     with pytest.raises(InvalidParameter, match="kitchen tasks"):
         sample_layout("laundry", np.random.default_rng(0))
