@@ -105,8 +105,8 @@ def _group(h: Humanoid, data: pin.Data, parent: str, child: str, joints: tuple[s
     if "?" in axes:
         raise NotFound(f"joint group {joints} has a non-axis-aligned hinge ({axes})")
     after = [data.oMi[i].rotation for i in ids]
-    before = [r @ Rotation.from_rotvec(-h_q(h, n) * np.eye(3)["XYZ".index(a)]).as_matrix()
-              for r, n, a in zip(after, joints, axes, strict=True)]
+    before = [r @ Rotation.from_rotvec(-CALIBRATION.get(n, 0.0) * np.eye(3)["XYZ".index(a)])
+              .as_matrix() for r, n, a in zip(after, joints, axes, strict=True)]
     offsets = np.zeros(len(ids))
     for k in range(1, len(ids)):
         theta = _rotation_angle_about(after[k - 1].T @ before[k], axes[k])
@@ -120,11 +120,6 @@ def _group(h: Humanoid, data: pin.Data, parent: str, child: str, joints: tuple[s
     sequence = axes + "".join(a for a in "XYZ" if a not in axes)
     return JointGroup(parent, child, joints, sequence, pre, post, offsets,
                       lower, upper)
-
-
-def h_q(h: Humanoid, name: str) -> float:
-    """Calibration value [rad] of joint ``name`` (see :data:`CALIBRATION`)."""
-    return float(CALIBRATION.get(name, 0.0))
 
 
 def calibration_configuration(h: Humanoid) -> np.ndarray:

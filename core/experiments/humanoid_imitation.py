@@ -5,8 +5,15 @@ low-pass filtered (q_d). Then, each in MuJoCo from the same standing start:
 
 (a) *direct*: q_d is sent to the servos as it is; *balanced*: the task-priority controller
     (Eq. (63)) runs at ``control_rate`` and its output q_r is sent instead.
-(b) the balanced q_r is encoded as a DMP (one weight row per joint) and improved by PoWER under
+(b) the balanced q_r is encoded as a DMP (23 DOF, ``n_basis`` functions; the weights are the
+    least-squares fit of the DMP's exact rollout, which is linear in them, to q_r: the forcing
+    regression of ``DMP.fit`` reproduced it 2-5 times worse) and improved by PoWER under
     reward (64): r = lambda / (1 + alpha Delta_ZMP) + (1 - lambda) / (1 + beta Delta_d).
+    PoWER's parameters are the DMP's shape parameters restricted to two directions per joint
+    group (legs, waist, right arm, left arm), each modulated in time by ``n_blend`` coarse
+    parameters: towards the demonstration's own DMP fit, and scaling the motion's amplitude
+    (see ``_Policy``). Exploring all 23 x N weights directly was tried: in 20 iterations of 4
+    trials the search in ~10^3 dimensions did not lower Delta_d at all.
     Each trial plays the DMP open loop (no balance controller); a trial that falls or whose
     pendulum ZMP leaves the support polygon on any sample gets reward 0 (it is discarded, as in
     Section 4.2). PoWER gets per-step rewards: Eq. (64) evaluated on each sample's squared
