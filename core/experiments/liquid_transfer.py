@@ -40,8 +40,9 @@ two similar tasks along other paths: three pick-and-place moves of a cube into a
 (1.8-2.3 s, one bell) and two cup placings (5.5 and 6.5 s, careful ends).
 
 Fill level. R = 4 cm, H = 10 cm, h = 9.4 cm (6 mm freeboard; the sensor starts to read at 4 mm,
-counts a spill from 5 mm): the demonstrated profile, sped up uniformly, spills below about 4.5 s,
-while a profile shaped along the path stays dry near 2.1 s (bench/liquid.py measures both).
+counts a spill from 5 mm): the demonstrated profile, sped up uniformly, spills below 4.1 s,
+while a profile shaped along the path stays dry at 1.9 s (CMA-ES, 8000 rollouts; bench/liquid.py
+measures both).
 
 Gains. ILC: xi_nu = 0.1, xi_d = 0.05 1/(s V), nu_max = 1 1/s, eta = 0.1, kappa = 1,
 delta_t = 0.1 s: a dry trial gains about +0.03 1/s of sigma_dot per step (~15% at the
