@@ -301,24 +301,23 @@ def _forward_rows(
     """
     n = log_emis.shape[0]
     out = np.full((starts.shape[0], len(record)), -np.inf)
-    step_fn = _bidiagonal_step if is_bidiagonal(phmm.transmat) else _general_step
     log_trans = _log(phmm.transmat)
-    alpha = _log(phmm.startprob)[None] + log_emis[np.minimum(starts, n - 1)]
+    bidiagonal = is_bidiagonal(phmm.transmat)
+    stay, move = np.diag(log_trans)[None], np.diag(log_trans, 1)[None]
+    index = np.minimum(starts[None] + np.arange(len(record))[:, None], n - 1)  # (L, R)
+    alpha = _log(phmm.startprob)[None] + log_emis[index[0]]
     for step, rows in enumerate(record):
-        if step > 0:
-            alpha = step_fn(alpha, log_trans)
-            alpha += log_emis[np.minimum(starts + step, n - 1)]
+        if step > 0 and bidiagonal:
+            new = alpha + stay
+            np.logaddexp(new[:, 1:], alpha[:, :-1] + move, out=new[:, 1:])
+            alpha = new
+            alpha += log_emis[index[step]]
+        elif step > 0:
+            alpha = _general_step(alpha, log_trans) + log_emis[index[step]]
         if rows.size:
             a = alpha[rows]
             out[rows, step] = a[:, -1] if final_state else _row_logsumexp(a)
     return out
-
-
-def _bidiagonal_step(alpha: NDArray, log_trans: NDArray) -> NDArray[np.float64]:
-    """Exact log-space transition for a left-right A (stay or move one state on)."""
-    new = alpha + np.diag(log_trans)[None]
-    np.logaddexp(new[:, 1:], alpha[:, :-1] + np.diag(log_trans, 1)[None], out=new[:, 1:])
-    return new
 
 
 def _general_step(alpha: NDArray, log_trans: NDArray) -> NDArray[np.float64]:

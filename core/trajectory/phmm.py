@@ -41,7 +41,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import solve_triangular
 
 from core.errors import InvalidData, InvalidParameter, ShapeMismatch
 
@@ -280,16 +279,15 @@ def gaussian_log_emissions(
     Raises:
         InvalidData: if a covariance is not positive definite.
     """
-    out = np.empty((X.shape[0], means.shape[0]))
-    for i in range(means.shape[0]):
-        try:
-            chol = np.linalg.cholesky(covars[i])
-        except np.linalg.LinAlgError:
-            raise InvalidData(f"covariance of state {i} is not positive definite") from None
-        z = solve_triangular(chol, (X - means[i]).T, lower=True)
-        log_det = 2.0 * np.log(np.diag(chol)).sum()
-        out[:, i] = -0.5 * (np.einsum("dt,dt->t", z, z) + log_det + X.shape[1] * _LOG_2PI)
-    return out
+    try:
+        chol = np.linalg.cholesky(covars)
+    except np.linalg.LinAlgError:
+        bad = [i for i in range(len(covars)) if np.any(np.linalg.eigvalsh(covars[i]) <= 0)]
+        raise InvalidData(f"covariances of states {bad} are not positive definite") from None
+    inv_chol = np.linalg.inv(chol)  # (S, D, D), lower triangular
+    z = np.einsum("sde,ste->std", inv_chol, X[None] - means[:, None])
+    log_det = 2.0 * np.log(np.diagonal(chol, axis1=1, axis2=2)).sum(axis=1)
+    return -0.5 * (np.einsum("std,std->ts", z, z) + log_det[None] + X.shape[1] * _LOG_2PI)
 
 
 def logsumexp(a: NDArray[np.float64], axis: int = -1) -> NDArray[np.float64]:
