@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +56,7 @@ __all__ = [
     "frame_positions",
     "split_recordings",
     "train_task_models",
+    "cross_validate",
     "run_kitchen",
     "plot_kitchen",
 ]
@@ -81,7 +82,12 @@ class KitchenConfig:
         score: the length-fair PHMM score (``core.recognition.SCORES``).
         selection: how hypotheses are chosen (``core.recognition.SELECTIONS``).
         refine: hill-climb the winner over one-PSM-bin neighbourhoods.
-        covar_reg: PHMM covariance regulariser c [m^2].
+        covar_reg: PHMM covariance regulariser c [m^2] (when not cross-validated).
+        cv_folds: k of the k-fold cross-validation *inside each task's training split* that
+            picks n_phmm_states and covar_reg from the grids below by the hierarchical
+            accuracy on the held-out folds; 0 turns it off (the fields above are used).
+        cv_phmm_states: the grid of S.
+        cv_covar_reg: the grid of c [m^2].
     """
 
     seed: int = 0
@@ -97,6 +103,9 @@ class KitchenConfig:
     selection: str = "distinct"
     refine: bool = True
     covar_reg: float = 1e-5
+    cv_folds: int = 3
+    cv_phmm_states: tuple[int, ...] = (4, 6, 8, 12)
+    cv_covar_reg: tuple[float, ...] = (1e-5, 1e-4)
 
     def __post_init__(self) -> None:
         if not 0.0 < self.train_fraction < 1.0:
@@ -108,6 +117,10 @@ class KitchenConfig:
             raise InvalidParameter(f"score={self.score!r} is unknown; allowed: {SCORES}")
         if self.selection not in SELECTIONS:
             raise InvalidParameter(f"selection={self.selection!r}; allowed: {SELECTIONS}")
+        if self.cv_folds < 0 or self.cv_folds == 1:
+            raise InvalidParameter(f"cv_folds must be 0 (off) or >= 2, got {self.cv_folds}")
+        if self.cv_folds and (not self.cv_phmm_states or not self.cv_covar_reg):
+            raise InvalidParameter("cross-validation needs non-empty cv grids")
 
 
 @dataclass(frozen=True)
@@ -135,7 +148,11 @@ class RecordingOutcome:
 
 @dataclass(frozen=True)
 class TaskOutcome:
-    """One task: split, per-recording outcomes, accuracy per method."""
+    """One task: split, per-recording outcomes, accuracy per method.
+
+    ``chosen`` holds the cross-validated n_phmm_states and covar_reg, ``cv_accuracy`` the
+    cross-validation accuracy of every grid point ("S=8,c=1e-05"), both empty without CV.
+    """
 
     task: str
     actions: tuple[str, ...]
@@ -143,6 +160,8 @@ class TaskOutcome:
     test_ids: tuple[str, ...]
     recordings: tuple[RecordingOutcome, ...]
     accuracy: dict[str, float]
+    chosen: dict[str, float] = field(default_factory=dict)
+    cv_accuracy: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -256,6 +275,43 @@ def train_task_models(
     return models
 
 
+def cross_validate(
+    train: list[Recording], actions: tuple[str, ...], config: KitchenConfig, seed: tuple[int, ...]
+) -> tuple[KitchenConfig, dict[str, float]]:
+    """Pick n_phmm_states and covar_reg by k-fold CV on the training recordings only.
+
+    Each grid point trains on k - 1 folds and extracts (hierarchically) from the k-th; the
+    point with the best mean Eq. (76) accuracy wins (ties: the earlier in grid order).
+
+    Args:
+        train: the task's training recordings.
+        actions: the task's actions.
+        config: the grids and every other setting.
+        seed: folds are drawn from SeedSequence(seed + (1,)).
+
+    Returns:
+        The config with the chosen values, and the CV accuracy of every grid point.
+    """
+    rng = np.random.default_rng(np.random.SeedSequence([*seed, 1]))
+    folds = np.array_split(rng.permutation(len(train)), min(config.cv_folds, len(train)))
+    scores: dict[str, float] = {}
+    best, best_acc = config, -1.0
+    for n_states in config.cv_phmm_states:
+        for reg in config.cv_covar_reg:
+            trial = replace(config, n_phmm_states=n_states, covar_reg=reg, cv_folds=0)
+            acc = []
+            for fold in folds:
+                held = set(fold.tolist())
+                fit = [r for i, r in enumerate(train) if i not in held]
+                models = train_task_models(fit, actions, trial)
+                acc += [_evaluate(models, train[i], trial, ("hierarchical",))[0]
+                        .accuracy["hierarchical"] for i in fold]
+            scores[f"S={n_states},c={reg:g}"] = float(np.mean(acc))
+            if scores[f"S={n_states},c={reg:g}"] > best_acc:
+                best, best_acc = trial, scores[f"S={n_states},c={reg:g}"]
+    return best, scores
+
+
 def _load_task_recordings(root: Path, task: str) -> list[Recording]:
     recs = [load_recording(p, validate=False) for p in list_recordings(root)]
     return [r for r in recs if r.task == task]
@@ -283,10 +339,14 @@ def _timed(fn: Callable[[], Extraction]) -> tuple[Extraction, float]:
 
 
 def _extract_all(
-    models: dict[str, ActionModel], rec: Recording, x: NDArray, config: KitchenConfig
+    models: dict[str, ActionModel],
+    rec: Recording,
+    x: NDArray,
+    config: KitchenConfig,
+    methods: tuple[str, ...],
 ) -> tuple[dict[str, dict[str, Extraction]], dict[str, float]]:
-    found: dict[str, dict[str, Extraction]] = {m: {} for m in METHODS}
-    ms = dict.fromkeys(METHODS, 0.0)
+    found: dict[str, dict[str, Extraction]] = {m: {} for m in methods}
+    ms = dict.fromkeys(methods, 0.0)
     theta = rec.object_position
     calls = {
         "hierarchical": lambda m: extract_action(m, rec.events, x, theta, config.n_hypotheses,
@@ -295,28 +355,31 @@ def _extract_all(
         "phmm_only": lambda m: extract_phmm_only(m, rec.events, x, theta, config.score),
     }
     for action, model in models.items():
-        for method, call in calls.items():
-            found[method][action], dt = _timed(lambda c=call, m=model: c(m))
+        for method in methods:
+            found[method][action], dt = _timed(lambda c=calls[method], m=model: c(m))
             ms[method] += dt / len(models)
     return found, ms
 
 
 def _evaluate(
-    models: dict[str, ActionModel], rec: Recording, config: KitchenConfig
+    models: dict[str, ActionModel],
+    rec: Recording,
+    config: KitchenConfig,
+    methods: tuple[str, ...] = METHODS,
 ) -> tuple[RecordingOutcome, dict[str, dict[str, Extraction]]]:
     x = frame_positions(rec)
     truth = _truth(rec)
-    found, ms = _extract_all(models, rec, x, config)
-    bounds = {m: {a: (f.start, f.end) for a, f in found[m].items()} for m in METHODS}
+    found, ms = _extract_all(models, rec, x, config, methods)
+    bounds = {m: {a: (f.start, f.end) for a, f in found[m].items()} for m in methods}
     true_segments = [(a, s, e) for a, (s, e) in truth.items()]
     outcome = RecordingOutcome(
         id=rec.id,
         n_frames=rec.frame_count,
         truth=truth,
         found=bounds,
-        accuracy={m: recording_accuracy(bounds[m], truth, rec.frame_count) for m in METHODS},
+        accuracy={m: recording_accuracy(bounds[m], truth, rec.frame_count) for m in methods},
         segmental={m: segmental_scores([(a, s, e) for a, (s, e) in bounds[m].items()],
-                                       true_segments).to_dict() for m in METHODS},
+                                       true_segments).to_dict() for m in methods},
         milliseconds=ms,
     )
     return outcome, found
@@ -355,15 +418,19 @@ def run_kitchen(
     outcomes, all_models, tests, step, example = [], {}, {}, 0, {}
     for k, task in enumerate(config.tasks):
         recs = _load_task_recordings(root, task)
-        seq = np.random.SeedSequence([config.seed, KITCHEN_TASKS.index(task)])
+        k_task = KITCHEN_TASKS.index(task)
+        seq = np.random.SeedSequence([config.seed, k_task])
         rng = np.random.default_rng(seq)
         train, test = split_recordings(recs, config.train_fraction, rng)
         actions = tuple(s.action for s in train[0].labels)
-        models = train_task_models(train, actions, config)
+        chosen, cv_scores = config, {}
+        if config.cv_folds:
+            chosen, cv_scores = cross_validate(train, actions, config, (config.seed, k_task))
+        models = train_task_models(train, actions, chosen)
         all_models[task], tests[task] = models, test
         per_rec = []
         for rec in test:
-            outcome, found = _evaluate(models, rec, config)
+            outcome, found = _evaluate(models, rec, chosen)
             per_rec.append(outcome)
             if not example:
                 example = _example(rec, found["hierarchical"][actions[0]])
@@ -371,8 +438,11 @@ def run_kitchen(
             if on_progress is not None:
                 on_progress(step, {"task": float(k), "accuracy": outcome.accuracy["hierarchical"]})
         accuracy = {m: extraction_accuracy([o.accuracy[m] for o in per_rec]) for m in METHODS}
+        picked = {"n_phmm_states": float(chosen.n_phmm_states),
+                  "covar_reg": chosen.covar_reg} if config.cv_folds else {}
         outcomes.append(TaskOutcome(task, actions, tuple(r.id for r in train),
-                                    tuple(r.id for r in test), tuple(per_rec), accuracy))
+                                    tuple(r.id for r in test), tuple(per_rec), accuracy,
+                                    picked, cv_scores))
     confusion, rows, columns = _confusion(all_models, tests)
     all_recs = [o for t in outcomes for o in t.recordings]
     return KitchenResult(
@@ -391,6 +461,8 @@ def run_kitchen(
 def _config_dict(config: KitchenConfig) -> dict[str, Any]:
     out = asdict(config)
     out["tasks"] = list(config.tasks)
+    out["cv_phmm_states"] = list(config.cv_phmm_states)
+    out["cv_covar_reg"] = list(config.cv_covar_reg)
     return out
 
 

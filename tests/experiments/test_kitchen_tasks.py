@@ -74,7 +74,7 @@ def recordings(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def result(recordings: Path):
     config = KitchenConfig(recordings_dir=str(recordings), tasks=("milk", "peg"),
-                           n_phmm_states=6, em_iterations=15)
+                           n_phmm_states=6, em_iterations=15, cv_folds=0)
     steps = []
     out = run_kitchen(config, on_progress=lambda step, m: steps.append((step, m)))
     return out, steps
@@ -153,3 +153,18 @@ def test_bad_config_raises(tmp_path: Path) -> None:
         KitchenConfig(tasks=("soup",))
     with pytest.raises(ExperimentError, match="no recordings"):
         run_kitchen(KitchenConfig(recordings_dir=str(tmp_path)))
+
+
+def test_cross_validation_picks_from_the_grid_using_training_recordings_only(
+    recordings: Path,
+) -> None:
+    config = KitchenConfig(recordings_dir=str(recordings), tasks=("peg",), em_iterations=10,
+                           cv_folds=2, cv_phmm_states=(4, 6), cv_covar_reg=(1e-5,))
+    task = run_kitchen(config).tasks[0]
+    assert set(task.cv_accuracy) == {"S=4,c=1e-05", "S=6,c=1e-05"}
+    best = max(task.cv_accuracy, key=task.cv_accuracy.get)
+    assert best == f"S={int(task.chosen['n_phmm_states'])},c={task.chosen['covar_reg']:g}"
+    # the held-out recordings are those of the run without CV: CV never touches them
+    plain = run_kitchen(KitchenConfig(recordings_dir=str(recordings), tasks=("peg",),
+                                      em_iterations=10, cv_folds=0)).tasks[0]
+    assert task.test_ids == plain.test_ids
