@@ -17,7 +17,8 @@ low-pass filtered (q_d). Then, each in MuJoCo from the same standing start:
     Each trial plays the DMP open loop (no balance controller); a trial that falls or whose
     pendulum ZMP leaves the support polygon on any sample gets reward 0 (it is discarded, as in
     Section 4.2). PoWER gets per-step rewards: Eq. (64) evaluated on each sample's squared
-    errors, divided by the number of samples (their sum is the per-sample mean of (64)).
+    errors, divided by the number of samples (their sum is the per-sample mean of (64)). As in
+    Algorithm 1, the policy stays at its start until N_b trials exist.
 
 Measures, on the tracker's samples of the motion (after a 0.5 s stand and a 1 s blend-in):
 ``zmp_inside_fraction`` (pendulum ZMP, Eqs. (55)-(57), inside the stance support polygon; a
@@ -28,18 +29,20 @@ the 23 joints).
 Scale factors (INDEX.md's doubt). The text pairs alpha = 1/|q_max - q_min|^2 with Delta_ZMP and
 beta = 1/d(MSP)^2 with Delta_d; the units say the reverse. On the G1, |q_max - q_min|^2 summed
 over the 23 joints is about 370 rad^2, so whichever term it scales barely varies (its changes
-over learning are below 1e-4 of the reward) and PoWER could not learn that criterion. The
-default ``scale_pairing="msp"`` therefore scales both by d(MSP): beta = 1/d(MSP)^2 on Delta_d as
-printed, and alpha = 1/d(MSP)^2 on Delta_ZMP as the units ask (radians then count like metres
-on the polygon's scale). ``"units"`` (alpha = 1/d(MSP)^2, beta = 1/|q_max - q_min|^2) and
-``"text"`` (alpha = 1/|q_max - q_min|^2, beta = 1/d(MSP)^2) are there to compare.
+over learning are below 1e-4 of the reward) and PoWER cannot learn that criterion; and with
+d(MSP)^2 (0.0125 m^2 here) alpha Delta_ZMP stays near 0.04, so even lambda = 0.8 hardly
+weighs the ZMP. The default ``scale_pairing="initial"`` takes the thesis's stated purpose,
+"scaling Delta_ZMP and Delta_d into the same range", literally: alpha = 1/Delta_ZMP and
+beta = 1/Delta_d of the balanced transfer, so both terms start at 1/2 of their weight.
+``"msp"`` (both by 1/d(MSP)^2), ``"units"`` (alpha = 1/d(MSP)^2, beta = 1/|q_max - q_min|^2)
+and ``"text"`` (alpha = 1/|q_max - q_min|^2, beta = 1/d(MSP)^2) are there to compare.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -88,10 +91,11 @@ class HumanoidConfig:
             a basis function's weights all the way from the balanced to the demonstrated DMP).
         leg_exploration: factor on ``exploration`` for the legs, which keep the robot up.
         amplitude_exploration: factor on ``exploration`` for the amplitude blends of every
-            group (0: the policy only moves towards the demonstration).
+            group, for motions with lambda > 0.5 only: shrinking a motion trades fidelity for
+            stability, so a fidelity-weighted motion explores only towards the demonstration.
         zmp_weight_waving: lambda of Eq. (64) for ``waving_squat`` (more weight on the ZMP).
         zmp_weight_boxing: lambda of Eq. (64) for ``boxing`` (more weight on fidelity).
-        scale_pairing: "msp", "units" or "text", see the module docstring.
+        scale_pairing: "initial", "msp", "units" or "text", see the module docstring.
         control_rate: rate of the balance controller and of the servo references [Hz].
         position_noise: tracker position noise [m].
         angle_noise: tracker orientation noise [rad].
@@ -107,10 +111,10 @@ class HumanoidConfig:
     n_best: int = 10
     exploration: float = 0.5
     leg_exploration: float = 0.0
-    amplitude_exploration: float = 0.0
+    amplitude_exploration: float = 0.5
     zmp_weight_waving: float = 0.8
     zmp_weight_boxing: float = 0.2
-    scale_pairing: str = "msp"
+    scale_pairing: str = "initial"
     control_rate: float = 120.0
     position_noise: float = 0.01
     angle_noise: float = 0.035
@@ -127,9 +131,9 @@ class HumanoidConfig:
         for name in ("zmp_weight_waving", "zmp_weight_boxing"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise InvalidParameter(f"{name} = {getattr(self, name)} must be in [0, 1]")
-        if self.scale_pairing not in ("msp", "units", "text"):
-            raise InvalidParameter(f"scale_pairing {self.scale_pairing!r} is not one of 'msp', "
-                                   "'units', 'text'")
+        if self.scale_pairing not in ("initial", "msp", "units", "text"):
+            raise InvalidParameter(f"scale_pairing {self.scale_pairing!r} is not one of "
+                                   "'initial', 'msp', 'units', 'text'")
         ratio = self.control_rate / TRACKER_FPS
         if ratio < 1 or abs(ratio - round(ratio)) > 1e-9:
             raise InvalidParameter(f"control_rate {self.control_rate} Hz must be a whole "
@@ -325,7 +329,7 @@ def _scene(h: Humanoid, motion: str, cfg: HumanoidConfig, rng: np.random.Generat
     ranges = float(np.sum((h.upper - h.lower) ** 2))
     d_msp = polygon_radius(polygon) ** 2
     alpha, beta = {"msp": (1 / d_msp, 1 / d_msp), "units": (1 / d_msp, 1 / ranges),
-                   "text": (1 / ranges, 1 / d_msp)}[cfg.scale_pairing]
+                   "text": (1 / ranges, 1 / d_msp), "initial": (np.nan, np.nan)}[cfg.scale_pairing]
     up = round(cfg.control_rate / TRACKER_FPS)
     start = round(_STAND * cfg.control_rate) + round(_BLEND * cfg.control_rate)
     return _Scene(h, qpos0, cfg.control_rate, up, start, q_d, polygon, msp, alpha, beta,
@@ -453,7 +457,8 @@ def _learn(scene: _Scene, balanced: np.ndarray, cfg: HumanoidConfig, rng: np.ran
     preroll = balanced[: scene.start]
     theta = np.zeros((2 * len(_GROUPS), cfg.n_blend))
     towards = np.array([cfg.leg_exploration, 1.0, 1.0, 1.0])
-    sigma = cfg.exploration * np.concatenate([towards, np.full(4, cfg.amplitude_exploration)])
+    amplitude = cfg.amplitude_exploration if scene.zmp_weight > 0.5 else 0.0
+    sigma = cfg.exploration * np.concatenate([towards, np.full(4, amplitude)])
     learner = PoWER(n_best=cfg.n_best)
     history_theta: list[np.ndarray] = []
     history_reward: list[np.ndarray] = []
@@ -472,8 +477,9 @@ def _learn(scene: _Scene, balanced: np.ndarray, cfg: HumanoidConfig, rng: np.ran
     for _ in range(cfg.iterations):
         for _ in range(cfg.rollouts):
             trial(theta + rng.normal(0.0, 1.0, theta.shape) * sigma[:, None])
-        theta = learner.update(theta, np.array(history_theta), np.array(history_reward),
-                               policy.psi)
+        if len(history_theta) >= cfg.n_best:  # as Algorithm 1: wait for N_b trials
+            theta = learner.update(theta, np.array(history_theta), np.array(history_reward),
+                                   policy.psi)
         curve.append(trial(theta))
         report(curve[-1])
     learned_ref = policy.references(preroll, theta)
@@ -516,6 +522,9 @@ def run_humanoid(config: HumanoidConfig = HumanoidConfig(),
         balanced_ref, times = _balanced_references(scene)
         step_times.append(times)
         balanced, balanced_rollout = _play(scene, balanced_ref)
+        if config.scale_pairing == "initial":
+            scene = replace(scene, alpha=1.0 / balanced.delta_zmp, beta=1.0 / balanced.delta_d)
+            balanced = _measure(scene, balanced_rollout, balanced_ref[scene.start::scene.up])
         initial, learned, curve, q_learned = _learn(scene, balanced_ref, config, rng, report(i))
         cols = [G1_JOINTS.index(n) for n in PLOT_JOINTS]
         results.append(MotionResult(
