@@ -17,8 +17,11 @@ Run: python bench/extraction.py [--quick] [--recordings DIR] [--plots DIR]
    action), scaled to the number of windows searched (``phmm_only_per_window_ms``). The
    experiment's PHMM-only baseline (``phmm_only_ms``) shares prefixes: one pass per start.
 
---quick uses the quick data set (2 recordings per task: 1 train, 1 test), so its accuracies
-say little. Without --recordings the embedded set is used (generated and cached on first use).
+The PHMM's number of states and covariance regulariser are chosen per task by 3-fold
+cross-validation inside the training split (the config's default); --quick uses the quick data
+set (2 recordings per task: 1 train, 1 test, no cross-validation), so its accuracies say
+little. Without --recordings the embedded set is used (generated and cached on first use;
+the quick set goes to out/kitchen-quick).
 """
 
 from __future__ import annotations
@@ -123,7 +126,8 @@ def main() -> None:
             DEFAULT_RECORDINGS)
         generate_kitchen(target, seed=0, quick=args.quick)
         root = str(target)
-    config = KitchenConfig(recordings_dir=root)
+    # the quick set has one training recording per task: nothing to cross-validate
+    config = KitchenConfig(recordings_dir=root, cv_folds=0 if args.quick else 3)
     t0 = time.perf_counter()
     result = run_kitchen(config)
     wall = time.perf_counter() - t0

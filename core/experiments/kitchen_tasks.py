@@ -291,7 +291,13 @@ def cross_validate(
 
     Returns:
         The config with the chosen values, and the CV accuracy of every grid point.
+
+    Raises:
+        ExperimentError: with fewer than two training recordings.
     """
+    if len(train) < 2:
+        raise ExperimentError(f"cross-validation needs >= 2 training recordings, got {len(train)}"
+                              "; set cv_folds=0")
     rng = np.random.default_rng(np.random.SeedSequence([*seed, 1]))
     folds = np.array_split(rng.permutation(len(train)), min(config.cv_folds, len(train)))
     scores: dict[str, float] = {}
