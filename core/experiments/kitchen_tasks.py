@@ -82,6 +82,7 @@ class KitchenConfig:
         score: the length-fair PHMM score (``core.recognition.SCORES``).
         selection: how hypotheses are chosen (``core.recognition.SELECTIONS``).
         refine: hill-climb the winner over one-PSM-bin neighbourhoods.
+        competitors: mix the task's other actions' PHMMs into each action's background.
         covar_reg: PHMM covariance regulariser c [m^2] (when not cross-validated).
         cv_folds: k of the k-fold cross-validation *inside each task's training split* that
             picks n_phmm_states and covar_reg from the grids below by the hierarchical
@@ -102,6 +103,7 @@ class KitchenConfig:
     score: str = "background"
     selection: str = "distinct"
     refine: bool = True
+    competitors: bool = True
     covar_reg: float = 1e-5
     cv_folds: int = 3
     cv_phmm_states: tuple[int, ...] = (4, 6, 8, 12)
@@ -272,6 +274,9 @@ def train_task_models(
             n_iter=config.em_iterations,
             covar_reg=config.covar_reg,
         )
+    if config.competitors:
+        models = {a: replace(m, competitors=tuple(models[b].phmm for b in actions if b != a))
+                  for a, m in models.items()}
     return models
 
 

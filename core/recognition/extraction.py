@@ -21,6 +21,11 @@ log-likelihoods favour the shortest window. Two scores put windows of any length
   is the log-likelihood of one segmentation of the same T samples. A sample joins the window
   when the action explains it better than the background does, and not otherwise; this is the
   explicit-duration view of "background, action, background" with a flat duration prior.
+  With ``competitors`` (the task's other actions' PHMMs), g is the equal-weight mixture of the
+  broad Gaussian and every competitor state's Gaussian at this recording's theta: samples
+  outside the window are then "some other action of the task (or anything else)", so a window
+  stops where a neighbouring action explains the samples better (e.g. a reach does not run on
+  into the unscrewing that follows it just because its last state sits at the bottle too).
 - ``"per_sample"``: log p(X[s:e] | theta) / (e - s). It is biased towards the core of the
   action: dropping the worst-fitting samples at the ends raises the mean (tests/recognition
   show it cutting planted actions short), which is why it is not the default.
@@ -65,7 +70,13 @@ from core.errors import InvalidData, InvalidParameter, ShapeMismatch
 from core.semantic.events import check_events, min_sequence_length
 from core.semantic.psm import PSM, train_psm
 from core.semantic.subsequence import SubsequenceScores, score_subsequences
-from core.trajectory.phmm import PHMM, gaussian_log_emissions, is_bidiagonal, train_phmm
+from core.trajectory.phmm import (
+    PHMM,
+    gaussian_log_emissions,
+    is_bidiagonal,
+    logsumexp,
+    train_phmm,
+)
 
 __all__ = [
     "N_HYPOTHESES",
@@ -144,6 +155,7 @@ class ActionModel:
         max_length: longest window searched [samples].
         background: the model g of samples outside the action (``"background"`` score).
         final_state: a left-right window must end in the PHMM's last state.
+        competitors: PHMMs of the task's other actions, mixed into g (module docstring).
     """
 
     name: str
@@ -153,6 +165,7 @@ class ActionModel:
     max_length: int
     background: Background
     final_state: bool = True
+    competitors: tuple[PHMM, ...] = ()
 
     def __post_init__(self) -> None:
         low = min_sequence_length(self.psm.n_states)
@@ -166,14 +179,23 @@ class ActionModel:
         """A JSON-safe dict."""
         return {"name": self.name, "psm": self.psm.to_dict(), "phmm": self.phmm.to_dict(),
                 "min_length": self.min_length, "max_length": self.max_length,
-                "background": self.background.to_dict(), "final_state": self.final_state}
+                "background": self.background.to_dict(), "final_state": self.final_state,
+                "competitors": [c.to_dict() for c in self.competitors]}
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> ActionModel:
         """Inverse of :meth:`to_dict`."""
         return cls(str(data["name"]), PSM.from_dict(data["psm"]), PHMM.from_dict(data["phmm"]),
                    int(data["min_length"]), int(data["max_length"]),
-                   Background.from_dict(data["background"]), bool(data["final_state"]))
+                   Background.from_dict(data["background"]), bool(data["final_state"]),
+                   tuple(PHMM.from_dict(c) for c in data.get("competitors", [])))
+
+    def background_log_density(self, X: NDArray, theta: ArrayLike) -> NDArray[np.float64]:  # noqa: N803
+        """Per-frame log g(x_t), (T,): the broad Gaussian mixed with the competitors' states."""
+        parts = [self.background.log_density(X)[:, None]]
+        parts += [c.log_emissions(X, theta) for c in self.competitors]
+        table = np.concatenate(parts, axis=1)
+        return logsumexp(table, axis=1) - np.log(table.shape[1])
 
 
 @dataclass(frozen=True)
@@ -412,7 +434,8 @@ class _Scorer:
         if score not in SCORES:
             raise InvalidParameter(f"score={score!r} is unknown; allowed: {SCORES}")
         log_emis = model.phmm.log_emissions(positions, theta)
-        prefix = np.concatenate([[0.0], np.cumsum(model.background.log_density(positions))])
+        density = model.background_log_density(positions, theta)
+        prefix = np.concatenate([[0.0], np.cumsum(density)])
         return cls(model, log_emis, prefix, score)
 
     def fair(self, loglik: NDArray, starts: NDArray, ends: NDArray) -> NDArray[np.float64]:

@@ -178,3 +178,19 @@ def test_bad_input_raises(reach: ActionModel) -> None:
 
 def test_every_name_in_all_exists() -> None:
     assert [n for n in recognition.__all__ if not hasattr(recognition, n)] == []
+
+
+def test_background_with_competitors_is_the_equal_weight_mixture(reach: ActionModel) -> None:
+    from dataclasses import replace
+
+    x, _, theta, _ = _recording(np.random.default_rng(9))
+    assert np.array_equal(reach.background_log_density(x, theta), reach.background.log_density(x))
+    other = _reach_model()
+    mixed = replace(reach, competitors=(other,))
+    densities = np.concatenate([np.exp(reach.background.log_density(x))[:, None],
+                                np.exp(other.log_emissions(x, theta))], axis=1)
+    np.testing.assert_allclose(mixed.background_log_density(x, theta),
+                               np.log(densities.mean(axis=1)), rtol=1e-10)
+    back = ActionModel.from_dict(json.loads(json.dumps(mixed.to_dict())))
+    np.testing.assert_array_equal(back.background_log_density(x, theta),
+                                  mixed.background_log_density(x, theta))
