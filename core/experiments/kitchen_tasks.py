@@ -514,18 +514,20 @@ def _save(fig: Any, path: Path, plt: Any) -> Path:
 
 
 def _plot_confusion(result: KitchenResult, out: Path, plt: Any) -> Path:
+    cols = list(result.confusion_columns)
+    order = np.argsort([cols.index(r) for r in result.confusion_rows], kind="stable")
+    rows = np.array(result.confusion_rows)[order]
+    values = result.confusion[order]
+    shown = np.maximum(values - values.max(axis=1, keepdims=True), -20.0)
     fig, ax = plt.subplots(figsize=(7, 7))
-    shown = np.maximum(result.confusion, np.percentile(result.confusion, 5))
     im = ax.imshow(shown, aspect="auto", cmap="jet", interpolation="nearest")
-    cols = result.confusion_columns
     ax.set_xticks(range(len(cols)), cols, rotation=90, fontsize=7)
-    rows = np.array(result.confusion_rows)
     change = np.flatnonzero(rows[1:] != rows[:-1]) + 1
     for c in change:
         ax.axhline(c - 0.5, color="w", lw=0.5)
     ticks = np.concatenate([[0], change])
     ax.set_yticks(ticks, rows[ticks], fontsize=7)
-    fig.colorbar(im, ax=ax, label="log-likelihood per sample (clipped at 5th pct.)")
+    fig.colorbar(im, ax=ax, label="log-likelihood per sample minus the row's best [nats]")
     ax.set_title("Fig. 17: held-out action trajectories vs PHMMs")
     return _save(fig, out / "fig17_trajectory_confusion.png", plt)
 
