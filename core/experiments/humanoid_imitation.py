@@ -6,8 +6,8 @@ low-pass filtered (q_d). Then, each in MuJoCo from the same standing start:
 (a) *direct*: q_d is sent to the servos as it is; *balanced*: the task-priority controller
     (Eq. (63)) runs at ``control_rate`` and its output q_r is sent instead.
 (b) the balanced q_r is encoded as a DMP (23 DOF, ``n_basis`` functions; the weights are the
-    least-squares fit of the DMP's exact rollout, which is linear in them, to q_r: the forcing
-    regression of ``DMP.fit`` reproduced it 2-5 times worse) and improved by PoWER under
+    least-squares fit of the DMP's exact rollout, which is linear in them, to q_r; the forcing
+    regression of ``DMP.fit`` left a 2-15 times larger fit error) and improved by PoWER under
     reward (64): r = lambda / (1 + alpha Delta_ZMP) + (1 - lambda) / (1 + beta Delta_d).
     PoWER's parameters are the DMP's shape parameters restricted to two directions per joint
     group (legs, waist, right arm, left arm), each modulated in time by ``n_blend`` coarse
@@ -106,7 +106,7 @@ class HumanoidConfig:
     motions: tuple[str, ...] = ("boxing", "waving_squat")
     iterations: int = 40
     rollouts: int = 4
-    n_basis: int = 60
+    n_basis: int = 100
     n_blend: int = 8
     n_best: int = 10
     exploration: float = 0.5
