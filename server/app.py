@@ -7,7 +7,7 @@ worker would start its own studio with its own state.
 
 from __future__ import annotations
 
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Mapping
 from contextlib import asynccontextmanager
 from pathlib import Path
 
@@ -17,21 +17,30 @@ from fastapi.staticfiles import StaticFiles
 
 import core
 from core.errors import ApprenticeError, NotFound, StoreError
+from core.experiments.registry import ExperimentSpec
 from server.config import Settings
-from server.routes import health
+from server.jobs import JobRunner, QueueFull
+from server.library import Library
+from server.routes import health, models, recordings, runs
 from server.store import Store
 from server.studio import Studio
+from server.uploads import UploadTooLarge
 
 __all__ = ["create_app", "STATIC_DIR"]
 
 STATIC_DIR = Path(__file__).resolve().parent.parent / "static"
 
 
-def create_app(settings: Settings | None = None) -> FastAPI:
+def create_app(
+    settings: Settings | None = None,
+    experiments: Mapping[str, ExperimentSpec] | None = None,
+) -> FastAPI:
     """Build the Apprentice application.
 
     Args:
         settings: server settings; ``Settings()`` (loopback, default ports) when omitted.
+        experiments: the experiments runs may start (``core.experiments.registry``'s table
+            by default).
 
     Returns:
         The FastAPI app. Its lifespan starts the store and the studio.
@@ -42,8 +51,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         store = Store(settings.db_path)
         store.mark_interrupted()
+        library = Library(store, settings.recordings_path, settings.data_dir / "uploads")
+        library.sync()
+        runner = JobRunner(store, settings.max_concurrent_runs, settings.max_queued_runs,
+                           experiments=experiments)
         studio = Studio(settings.studio_bind, settings.studio_port) if settings.studio else None
         app.state.settings, app.state.store, app.state.studio = settings, store, studio
+        app.state.library, app.state.runner = library, runner
+        runner.start()
         if studio is not None:
             studio.start()
         try:
@@ -51,11 +66,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         finally:
             if studio is not None:
                 studio.stop()
+            runner.stop()
             store.close()
 
     app = FastAPI(title="Apprentice", version=core.__version__, lifespan=lifespan,
-                  description="A teaching studio for robots: learning by demonstration.")
-    app.include_router(health.router, prefix="/api")
+                  description="A teaching studio for robots: learning by demonstration.",
+                  max_body_size=settings.max_upload_bytes)
+    for module in (health, recordings, models, runs):
+        app.include_router(module.router, prefix="/api")
     _add_error_handlers(app)
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
 
@@ -79,6 +97,14 @@ def _add_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(NotFound)
     async def not_found(_: Request, exc: NotFound) -> JSONResponse:
         return JSONResponse({"detail": str(exc)}, status_code=404)
+
+    @app.exception_handler(UploadTooLarge)
+    async def too_large(_: Request, exc: UploadTooLarge) -> JSONResponse:
+        return JSONResponse({"detail": str(exc)}, status_code=413)
+
+    @app.exception_handler(QueueFull)
+    async def queue_full(_: Request, exc: QueueFull) -> JSONResponse:
+        return JSONResponse({"detail": str(exc)}, status_code=429)
 
     @app.exception_handler(StoreError)
     async def store_error(_: Request, exc: StoreError) -> JSONResponse:

@@ -41,6 +41,7 @@ class Settings:
         data_dir: where the SQLite store, uploads and run outputs live.
         recordings_dir: the embedded default data set; ``None`` means ``<repo>/recordings``.
         max_upload_bytes: largest accepted upload [bytes]; larger ones get HTTP 413.
+        max_frames: most frames one recording may have (an hour at 30 Hz by default).
         max_concurrent_runs: learning runs executing at once; more wait in the queue.
         max_queued_runs: runs allowed to wait; more get HTTP 429.
         executor: ``"local"`` (process pool) or ``"ray"``.
@@ -56,6 +57,7 @@ class Settings:
     data_dir: Path = Path("data")
     recordings_dir: Path | None = None
     max_upload_bytes: int = 512 * 1024 * 1024
+    max_frames: int = 108_000
     max_concurrent_runs: int = 2
     max_queued_runs: int = 32
     executor: str = "local"
@@ -71,7 +73,7 @@ class Settings:
                 raise InvalidParameter(f"{name}={value} is not a TCP port; use 0..65535")
         if self.executor not in EXECUTORS:
             raise InvalidParameter(f"executor={self.executor!r} is unknown; use one of {EXECUTORS}")
-        for name in ("max_upload_bytes", "max_concurrent_runs", "max_queued_runs"):
+        for name in ("max_upload_bytes", "max_frames", "max_concurrent_runs", "max_queued_runs"):
             if getattr(self, name) < 1:
                 raise InvalidParameter(f"{name}={getattr(self, name)} must be >= 1")
         if not is_loopback(self.host) and not self.token:

@@ -69,15 +69,22 @@ def experiment_names() -> list[str]:
     return list(EXPERIMENTS)
 
 
-def load_experiment(name: str) -> LoadedExperiment:
+def load_experiment(
+    name: str, experiments: Mapping[str, ExperimentSpec] | None = None
+) -> LoadedExperiment:
     """Import an experiment's module and return its entry points.
+
+    Args:
+        name: the experiment's name.
+        experiments: the table to look it up in; :data:`EXPERIMENTS` by default.
 
     Raises:
         NotFound: the name is unknown, or the experiment is not built yet.
     """
-    if name not in EXPERIMENTS:
-        raise NotFound(f"experiment {name!r} is unknown; known: {experiment_names()}")
-    spec = EXPERIMENTS[name]
+    table = EXPERIMENTS if experiments is None else experiments
+    if name not in table:
+        raise NotFound(f"experiment {name!r} is unknown; known: {sorted(table)}")
+    spec = table[name]
     try:
         module = importlib.import_module(spec.module)
     except ModuleNotFoundError as exc:

@@ -1,0 +1,160 @@
+"""The recordings the server knows: the embedded data set and uploads, indexed in the store.
+
+Arrays stay in the recording folders (``core.io.recordings``); the store holds one row per
+recording and its labels. Ground-truth labels of a recording seed its labels when it is first
+indexed; after that the store's labels are the user's, edited over REST or in the studio.
+"""
+
+from __future__ import annotations
+
+import shutil
+import threading
+from collections import OrderedDict
+from collections.abc import Sequence
+from pathlib import Path
+
+from core.errors import InvalidData, NotFound
+from core.io.recordings import Recording, list_recordings, load_recording
+from server.store import RecordingRow, Segment, Store
+
+__all__ = ["Library", "check_segments", "row_of"]
+
+_CACHE_SIZE = 16
+
+
+def row_of(rec: Recording, path: Path) -> RecordingRow:
+    """The index row of a loaded recording."""
+    duration = (rec.frame_count - 1) / rec.fps if rec.frame_count > 1 else 0.0
+    meta = {"files": list(rec.files), "duration_s": duration,
+            "label_source": rec.label_source, "has_video": rec.has_video,
+            "has_trajectory": rec.position is not None, "has_events": rec.events is not None}
+    return RecordingRow(rec.id, rec.task, rec.source, float(rec.fps), int(rec.frame_count),
+                        str(path), meta=meta)
+
+
+def check_segments(segments: Sequence[Segment], frame_count: int) -> list[Segment]:
+    """Validate action segments: inside the recording, half-open, no overlap within an action.
+
+    Raises:
+        InvalidData: naming the segment and what is wrong with it.
+    """
+    out = sorted(segments, key=lambda s: (s.action, s.start))
+    for i, s in enumerate(out):
+        if not s.action or not s.action.strip():
+            raise InvalidData(f"segment {i}: the action name is empty")
+        if not 0 <= s.start < s.end <= frame_count:
+            raise InvalidData(
+                f"segment {s.action!r} [{s.start}, {s.end}) must satisfy "
+                f"0 <= start < end <= {frame_count} (frames, half-open)")
+    for a, b in zip(out, out[1:], strict=False):
+        if a.action == b.action and b.start < a.end:
+            raise InvalidData(
+                f"segments of {a.action!r} overlap: [{a.start}, {a.end}) and [{b.start}, {b.end})")
+    return sorted(out, key=lambda s: (s.start, s.action))
+
+
+class Library:
+    """Recordings by id, with a small cache of loaded ones.
+
+    Args:
+        store: the SQLite store.
+        embedded: folder of the embedded (generated) data set.
+        uploads: folder where uploaded recordings are kept.
+    """
+
+    def __init__(self, store: Store, embedded: Path, uploads: Path) -> None:
+        self.store = store
+        self.embedded = Path(embedded)
+        self.uploads = Path(uploads)
+        self._cache: OrderedDict[str, Recording] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def sync(self) -> list[str]:
+        """Index recordings on disk that the store lacks; forget rows whose folder is gone.
+
+        Returns:
+            The ids newly indexed.
+        """
+        rows, _ = self.store.list_recordings(limit=1_000_000)
+        known = {r.id: r for r in rows}
+        for row in known.values():
+            if not (Path(row.path) / "recording.json").is_file():
+                self.store.delete_recording(row.id)
+        added = []
+        for folder in [*list_recordings(self.embedded), *list_recordings(self.uploads)]:
+            if folder.name in known and (folder / "recording.json").is_file():
+                continue
+            rec = load_recording(folder, validate=False)
+            self.add(rec, folder)
+            added.append(rec.id)
+        return added
+
+    def add(self, rec: Recording, folder: Path) -> RecordingRow:
+        """Index a recording that is in place on disk, seeding its labels."""
+        row = self.store.add_recording(row_of(rec, folder))
+        labels = [Segment(s.action, s.start, s.end) for s in rec.labels]
+        self.store.set_labels(rec.id, check_segments(labels, rec.frame_count))
+        return row
+
+    def get(self, recording_id: str) -> Recording:
+        """Load a recording by id (cached).
+
+        Raises:
+            NotFound: no such recording.
+        """
+        row = self.store.get_recording(recording_id)
+        with self._lock:
+            rec = self._cache.get(recording_id)
+            if rec is not None:
+                self._cache.move_to_end(recording_id)
+                return rec
+        rec = load_recording(Path(row.path), validate=False)
+        with self._lock:
+            self._cache[recording_id] = rec
+            while len(self._cache) > _CACHE_SIZE:
+                self._cache.popitem(last=False)
+        return rec
+
+    def delete(self, recording_id: str) -> None:
+        """Delete a recording's row, labels and folder.
+
+        Raises:
+            NotFound: no such recording.
+        """
+        row = self.store.get_recording(recording_id)
+        self.store.delete_recording(recording_id)
+        with self._lock:
+            self._cache.pop(recording_id, None)
+        shutil.rmtree(row.path, ignore_errors=True)
+
+    def set_labels(self, recording_id: str, segments: Sequence[Segment]) -> list[Segment]:
+        """Validate and store a recording's labels.
+
+        Raises:
+            NotFound: no such recording.
+            InvalidData: a segment is outside the recording or overlaps another of its action.
+        """
+        row = self.store.get_recording(recording_id)
+        return self.store.set_labels(recording_id, check_segments(segments, row.frames))
+
+    def labelled_segments(self, recording_ids: Sequence[str], action: str
+                          ) -> list[tuple[Recording, Segment]]:
+        """Every segment of ``action`` in the given recordings, with its recording.
+
+        Raises:
+            NotFound: a recording does not exist, or none has a segment of ``action``.
+        """
+        found = []
+        for rid in recording_ids:
+            rec = self.get(rid)
+            found += [(rec, s) for s in self.store.get_labels(rid) if s.action == action]
+        if not found:
+            raise NotFound(f"no segment labelled {action!r} in recordings {list(recording_ids)}")
+        return found
+
+    def actions(self) -> list[str]:
+        """The action names used in any label."""
+        rows = self.store._query('SELECT DISTINCT action FROM labels ORDER BY action')
+        return [r[0] for r in rows]
+
+

@@ -1,0 +1,120 @@
+"""``/api/runs``: start learning runs, list, get, cancel, stream progress as SSE."""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import AsyncIterator
+from typing import Annotated
+
+from fastapi import APIRouter, Depends, Header, Query, Request
+from fastapi.sse import EventSourceResponse, ServerSentEvent
+
+from core.errors import InvalidParameter, NotFound
+from server.deps import RunnerDep, StoreDep
+from server.jobs import TERMINAL, RunUpdate, check_run_status
+from server.schemas import Problem, RunIn, RunOut
+from server.store import RunRow, Store
+
+__all__ = ["router", "run_out"]
+
+router = APIRouter(tags=["runs"])
+_ERRORS = {404: {"model": Problem}, 422: {"model": Problem}, 429: {"model": Problem}}
+
+
+def run_out(store: Store, row: RunRow, with_result: bool = True) -> RunOut:
+    """A run with its last metrics and event count."""
+    events = store.run_events(row.id)
+    return RunOut(id=row.id, experiment=row.experiment, status=row.status, config=row.config,
+                  created_at=row.created_at, started_at=row.started_at,
+                  finished_at=row.finished_at, error=row.error, events=len(events),
+                  metrics=events[-1].metrics if events else None,
+                  result=row.result if with_result else None)
+
+
+@router.post("/runs", status_code=202, response_model=RunOut, responses=_ERRORS)
+def start_run(body: RunIn, runner: RunnerDep, store: StoreDep) -> RunOut:
+    """Queue a learning run; it starts when a worker is free."""
+    try:
+        row = runner.submit(body.experiment, body.config)
+    except NotFound as exc:
+        raise InvalidParameter(str(exc)) from exc
+    return run_out(store, row)
+
+
+@router.get("/runs", response_model=list[RunOut])
+def list_runs(
+    store: StoreDep,
+    status: Annotated[str | None, Query(max_length=16)] = None,
+    limit: Annotated[int, Query(ge=1, le=500)] = 100,
+) -> list[RunOut]:
+    """Runs, newest first (without their results)."""
+    return [run_out(store, r, with_result=False)
+            for r in store.list_runs(check_run_status(status), limit)]
+
+
+@router.get("/runs/{run_id}", response_model=RunOut, responses=_ERRORS)
+def get_run(run_id: str, store: StoreDep) -> RunOut:
+    """One run: status, metrics so far, and the result when done."""
+    return run_out(store, store.get_run(run_id))
+
+
+@router.delete("/runs/{run_id}", response_model=RunOut, responses=_ERRORS)
+def cancel_run(run_id: str, runner: RunnerDep, store: StoreDep) -> RunOut:
+    """Cancel a queued or running run (a finished one is returned unchanged)."""
+    return run_out(store, runner.cancel(run_id))
+
+
+def _existing_run(run_id: str, store: StoreDep) -> RunRow:
+    return store.get_run(run_id)
+
+
+@router.get("/runs/{run_id}/events", response_class=EventSourceResponse, responses=_ERRORS)
+async def run_events(
+    run: Annotated[RunRow, Depends(_existing_run)], request: Request, runner: RunnerDep,
+    store: StoreDep,
+    last_event_id: Annotated[int | None, Header(alias="Last-Event-ID", ge=0)] = None,
+) -> AsyncIterator[ServerSentEvent]:
+    """Stream a run's progress as Server-Sent Events.
+
+    One ``progress`` event per ``on_progress`` call, in order (ids are sequence numbers, so a
+    client can resume with Last-Event-ID), then one ``end`` event with the final status.
+    """
+    run_id = run.id  # the dependency answered 404 before the stream started
+    loop = asyncio.get_running_loop()
+    queue: asyncio.Queue[RunUpdate] = asyncio.Queue()
+
+    def listener(update: RunUpdate) -> None:
+        if update.run_id == run_id:
+            loop.call_soon_threadsafe(queue.put_nowait, update)
+
+    unsubscribe = runner.subscribe(listener)
+    try:
+        seen = last_event_id or 0
+        for event in store.run_events(run_id, after=seen):
+            seen = event.seq
+            yield _progress(event.seq, event.step, event.metrics)
+        while True:
+            row = store.get_run(run_id)
+            if row.status in TERMINAL:
+                for event in store.run_events(run_id, after=seen):
+                    seen = event.seq
+                    yield _progress(event.seq, event.step, event.metrics)
+                yield ServerSentEvent(event="end", data={"status": row.status,
+                                                          "error": row.error, "events": seen})
+                return
+            if await request.is_disconnected():
+                return
+            try:
+                update = await asyncio.wait_for(queue.get(), timeout=1.0)
+            except TimeoutError:
+                continue
+            if update.kind == "progress":  # read from the store: ordered, with no gap
+                for event in store.run_events(run_id, after=seen):
+                    seen = event.seq
+                    yield _progress(event.seq, event.step, event.metrics)
+    finally:
+        unsubscribe()
+
+
+def _progress(seq: int, step: int, metrics: dict) -> ServerSentEvent:
+    return ServerSentEvent(event="progress", id=str(seq), data={"step": step, **metrics})

@@ -1,0 +1,131 @@
+"""Request and response bodies of the REST API (pydantic), separate for each direction."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+__all__ = [
+    "RecordingOut", "RecordingPage", "SegmentIn", "SegmentOut", "LabelsIn", "LabelsOut",
+    "ModelIn", "ModelOut", "RecognizeIn", "RunIn", "RunOut", "Problem",
+]
+
+
+class Problem(BaseModel):
+    """An error: what was wrong, in words."""
+
+    detail: str | list[Any]
+
+
+class RecordingOut(BaseModel):
+    """One recording as listed."""
+
+    id: str
+    task: str
+    source: str
+    fps: float
+    frames: int
+    duration_s: float
+    labelled: bool
+    files: list[str]
+    has_video: bool
+    has_trajectory: bool
+    has_events: bool
+
+
+class RecordingPage(BaseModel):
+    """A page of recordings and the total count of the filter."""
+
+    items: list[RecordingOut]
+    total: int
+    offset: int
+    limit: int
+
+
+class SegmentIn(BaseModel):
+    """An action segment in frames, half-open [start, end)."""
+
+    model_config = ConfigDict(extra="forbid")
+    action: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9][A-Za-z0-9_\- ]*$")
+    start: int = Field(ge=0)
+    end: int = Field(ge=1)
+
+
+class SegmentOut(BaseModel):
+    """A stored action segment."""
+
+    action: str
+    start: int
+    end: int
+
+
+class LabelsIn(BaseModel):
+    """All segments of a recording (replacing what was there)."""
+
+    model_config = ConfigDict(extra="forbid")
+    segments: list[SegmentIn] = Field(max_length=10_000)
+
+
+class LabelsOut(BaseModel):
+    """The segments of a recording."""
+
+    recording: str
+    segments: list[SegmentOut]
+
+
+class ModelIn(BaseModel):
+    """Train a model of one action from labelled recordings."""
+
+    model_config = ConfigDict(extra="forbid")
+    kind: Literal["psm", "phmm", "dmp", "aldmp"]
+    action: str = Field(min_length=1, max_length=64)
+    recordings: list[str] = Field(min_length=1, max_length=10_000)
+    params: dict[str, float | int] = Field(default_factory=dict)
+
+
+class ModelOut(BaseModel):
+    """A trained model; ``body`` holds its parameters (for a PSM, counts and B)."""
+
+    id: str
+    kind: str
+    action: str
+    recordings: list[str]
+    params: dict[str, Any]
+    summary: dict[str, Any]
+    body: dict[str, Any] | None = None
+    created_at: float
+
+
+class RecognizeIn(BaseModel):
+    """Score one recording with a model."""
+
+    model_config = ConfigDict(extra="forbid")
+    recording: str = Field(min_length=1)
+    top: int = Field(default=5, ge=1, le=100)
+    min_length: int | None = Field(default=None, ge=2)
+    max_length: int | None = Field(default=None, ge=2)
+
+
+class RunIn(BaseModel):
+    """Start a learning run of an experiment with some config fields set."""
+
+    model_config = ConfigDict(extra="forbid")
+    experiment: str = Field(min_length=1, max_length=64)
+    config: dict[str, Any] = Field(default_factory=dict)
+
+
+class RunOut(BaseModel):
+    """A run, its latest metrics and, when done, its result."""
+
+    id: str
+    experiment: str
+    status: str
+    config: dict[str, Any]
+    created_at: float
+    started_at: float | None
+    finished_at: float | None
+    error: str | None
+    events: int
+    metrics: dict[str, Any] | None
+    result: dict[str, Any] | None = None

@@ -1,0 +1,395 @@
+"""Uploaded recordings: receive, unpack safely, assemble, validate, then store atomically.
+
+An upload is either a ``.zip`` of a recording folder (DESIGN.md "Data") or loose files:
+``recording.json`` with its data files, or data files alone (``trajectory.npz`` or ``.csv``,
+``events.npz`` or ``.json``, ``rgbd.npz``, a video ``.mp4``/``.avi``) with the ``task`` (and
+``fps``) given as form fields. Everything is written into a private staging folder first; only
+a recording that validates is moved into place, under a fresh id, and indexed. Whatever fails
+leaves no file and no row behind.
+
+Zip archives are checked before extraction: member names must be relative, without ``..``,
+absolute paths or links; the declared uncompressed total must stay under the limit (zip bombs),
+and extraction counts real bytes against the same limit.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import shutil
+import stat
+import uuid
+import zipfile
+from collections.abc import Iterable
+from dataclasses import dataclass, replace
+from pathlib import Path, PurePosixPath
+
+import cv2
+import numpy as np
+
+from core.errors import InvalidData, RecordingFormatError
+from core.io.recordings import (
+    DATA_FILES,
+    KNOWN_TASKS,
+    CameraIntrinsics,
+    Recording,
+    RecordingLimits,
+    load_recording,
+    save_recording,
+    validate_recording,
+)
+
+__all__ = ["UploadTooLarge", "StagedFile", "Staging", "assemble_recording", "LOOSE_SUFFIXES"]
+
+LOOSE_SUFFIXES = (".zip", ".json", ".npz", ".csv", ".mp4", ".avi")
+_CHUNK = 1 << 20
+_KINECT_FOVY_DEG = 43.0  # default vertical field of view when an upload names no intrinsics
+
+
+class UploadTooLarge(InvalidData):
+    """The upload is over the configured size limit (HTTP 413)."""
+
+
+@dataclass(frozen=True)
+class StagedFile:
+    """One received file: its client-side name and where it lies in the staging folder."""
+
+    name: str
+    path: Path
+
+
+class Staging:
+    """A private folder for one upload, removed when the upload ends, however it ends.
+
+    Args:
+        root: parent of the staging folders (inside the data folder, same filesystem as the
+            final place, so the last step is a rename).
+        max_bytes: the byte budget of the whole upload.
+    """
+
+    def __init__(self, root: Path, max_bytes: int) -> None:
+        self.root = Path(root)
+        self.max_bytes = max_bytes
+        self.used = 0
+        self.root.mkdir(parents=True, exist_ok=True)
+        self.dir = self.root / f".upload-{uuid.uuid4().hex}"
+        self.dir.mkdir()
+
+    def __enter__(self) -> Staging:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+    def charge(self, n: int) -> None:
+        """Count ``n`` more bytes against the budget.
+
+        Raises:
+            UploadTooLarge: the budget is exceeded.
+        """
+        self.used += n
+        if self.used > self.max_bytes:
+            raise UploadTooLarge(f"the upload exceeds the limit of {self.max_bytes} bytes")
+
+    def new_path(self, name: str) -> Path:
+        """A fresh path in the staging folder for a client file called ``name``."""
+        safe = _safe_name(name)
+        folder = self.dir / f"in-{uuid.uuid4().hex[:8]}"
+        folder.mkdir()
+        return folder / safe
+
+    def unzip(self, archive: Path) -> list[StagedFile]:
+        """Extract a zip safely; return its files (the folder level, if one, is dropped).
+
+        Raises:
+            InvalidData: a bad archive, an unsafe member name, a link, or nested folders.
+            UploadTooLarge: the declared or the real uncompressed size is over the budget.
+        """
+        try:
+            zf = zipfile.ZipFile(archive)
+        except (zipfile.BadZipFile, OSError) as exc:
+            raise InvalidData(f"{archive.name}: not a readable zip archive ({exc})") from exc
+        with zf:
+            members = [m for m in zf.infolist() if not m.is_dir()]
+            declared = sum(m.file_size for m in members)
+            if self.used + declared > self.max_bytes:
+                raise UploadTooLarge(
+                    f"{archive.name} unpacks to {declared} bytes; the limit is {self.max_bytes}")
+            names = [_check_member(m) for m in members]
+            prefix = _common_folder(names)
+            out_dir = self.dir / f"zip-{uuid.uuid4().hex[:8]}"
+            out_dir.mkdir()
+            staged = []
+            for member, name in zip(members, names, strict=True):
+                rel = PurePosixPath(name).relative_to(prefix) if prefix else PurePosixPath(name)
+                if len(rel.parts) != 1:
+                    raise InvalidData(f"{archive.name}: {name!r} is in a nested folder; "
+                                      "a recording is one flat folder")
+                target = out_dir / _safe_name(rel.name)
+                self._extract(zf, member, target)
+                staged.append(StagedFile(rel.name, target))
+            return staged
+
+    def _extract(self, zf: zipfile.ZipFile, member: zipfile.ZipInfo, target: Path) -> None:
+        try:
+            with zf.open(member) as src, open(target, "wb") as dst:
+                while chunk := src.read(_CHUNK):
+                    self.charge(len(chunk))
+                    dst.write(chunk)
+        except (zipfile.BadZipFile, OSError, EOFError, ValueError) as exc:
+            raise InvalidData(f"{member.filename!r} cannot be extracted ({exc})") from exc
+
+
+def _safe_name(name: str) -> str:
+    base = PurePosixPath(name.replace("\\", "/")).name
+    if not base or base in (".", "..") or base.startswith(".") or "\x00" in base:
+        raise InvalidData(f"file name {name!r} is not allowed")
+    return base
+
+
+def _check_member(member: zipfile.ZipInfo) -> str:
+    name = member.filename
+    path = PurePosixPath(name.replace("\\", "/"))
+    mode = member.external_attr >> 16
+    if path.is_absolute() or ".." in path.parts or name.startswith("/") or ":" in path.parts[0]:
+        raise InvalidData(f"zip member {name!r} escapes its folder")
+    if stat.S_ISLNK(mode):
+        raise InvalidData(f"zip member {name!r} is a symbolic link; links are not allowed")
+    return str(path)
+
+
+def _common_folder(names: list[str]) -> PurePosixPath | None:
+    parents = {PurePosixPath(n).parts[0] for n in names if len(PurePosixPath(n).parts) > 1}
+    if len(parents) == 1 and all(len(PurePosixPath(n).parts) > 1 for n in names):
+        return PurePosixPath(parents.pop())
+    return None
+
+
+# -------------------------------------------------------------------------------- assembly
+
+
+def assemble_recording(
+    files: Iterable[StagedFile],
+    *,
+    task: str | None,
+    fps: float | None,
+    target_root: Path,
+    limits: RecordingLimits,
+) -> tuple[Recording, Path]:
+    """Turn staged files into a validated recording under ``target_root/<new id>``.
+
+    Returns:
+        The recording (as loaded from its final folder) and that folder.
+
+    Raises:
+        RecordingFormatError: the files do not make a valid recording (naming what is wrong).
+        InvalidData: an unsupported file, a duplicate, or a missing task.
+    """
+    by_name = _classify(files)
+    new_id = f"up-{uuid.uuid4().hex[:10]}"
+    if "recording.json" in by_name:
+        return _from_folder(by_name, task, new_id, target_root, limits)
+    return _from_loose(by_name, task, fps, new_id, target_root, limits)
+
+
+def _classify(files: Iterable[StagedFile]) -> dict[str, Path]:
+    out: dict[str, Path] = {}
+    for f in files:
+        name = PurePosixPath(f.name).name
+        suffix = PurePosixPath(name).suffix.lower()
+        if suffix not in LOOSE_SUFFIXES or suffix == ".zip":
+            raise InvalidData(f"file {name!r}: type {suffix or '(none)'} is not accepted; "
+                              f"accepted: {', '.join(LOOSE_SUFFIXES)}")
+        if name in out:
+            raise InvalidData(f"file {name!r} is given twice")
+        out[name] = f.path
+    if not out:
+        raise InvalidData("the upload has no files")
+    return out
+
+
+def _from_folder(by_name: dict[str, Path], task: str | None, new_id: str, root: Path,
+                 limits: RecordingLimits) -> tuple[Recording, Path]:
+    extra = sorted(set(by_name) - {"recording.json", *DATA_FILES})
+    if extra:
+        raise InvalidData(f"files {extra} are not part of the recording format "
+                          f"(recording.json plus {', '.join(DATA_FILES)})")
+    meta = validate_recording(by_name, limits=limits, tasks=KNOWN_TASKS)
+    if task is not None and task != meta["task"]:
+        raise InvalidData(f"task {task!r} disagrees with recording.json's {meta['task']!r}")
+    folder = by_name["recording.json"].parent
+    if any(p.parent != folder for p in by_name.values()):
+        folder = _gather(by_name)
+    rec = load_recording(folder, validate=False)
+    rec = replace(rec, id=new_id, source="uploaded")
+    if rec.has_video and "rgb.mp4" in rec.files:
+        rec = replace(rec, rgb=_read_video(folder / "rgb.mp4", limits))
+    if "depth.npz" in rec.files or "rgbd.npz" in rec.files:
+        from core.io.recordings import read_depth, read_rgb
+
+        rec = replace(rec, depth=read_depth(rec), rgb=rec.rgb if rec.rgb is not None
+                      else read_rgb(rec))
+    return _save(rec, root)
+
+
+def _gather(by_name: dict[str, Path]) -> Path:
+    folder = by_name["recording.json"].parent.parent / f"gather-{uuid.uuid4().hex[:8]}"
+    folder.mkdir()
+    for name, path in by_name.items():
+        shutil.move(str(path), folder / name)
+        by_name[name] = folder / name
+    return folder
+
+
+def _from_loose(by_name: dict[str, Path], task: str | None, fps: float | None, new_id: str,
+                root: Path, limits: RecordingLimits) -> tuple[Recording, Path]:
+    if task is None:
+        raise InvalidData("loose files need the form field 'task' "
+                          f"(one of {', '.join(KNOWN_TASKS)})")
+    if task not in KNOWN_TASKS:
+        raise InvalidData(f"task {task!r} is unknown; known tasks: {', '.join(KNOWN_TASKS)}")
+    fps = 30.0 if fps is None else float(fps)
+    if not (np.isfinite(fps) and 0 < fps <= 1000):
+        raise InvalidData(f"fps {fps!r} must be a finite number in (0, 1000]")
+    parts: dict[str, object] = {}
+    for name, path in by_name.items():
+        parts.update(_read_loose(name, path, limits))
+    frames = _frame_count(parts, fps)
+    rgb, depth = parts.get("rgb"), parts.get("depth")
+    camera = None
+    if depth is not None:
+        h, w = depth.shape[1:3]
+        camera = CameraIntrinsics.from_fovy(w, h, _KINECT_FOVY_DEG)
+    rec = Recording(
+        id=new_id, task=task, source="uploaded", fps=fps, frame_count=frames,
+        t=parts.get("t"), position=parts.get("position"),
+        object_position=parts.get("object_position"), events=parts.get("events"),
+        relations=parts.get("relations"), pairs=parts.get("pairs"), camera=camera,
+        rgb=rgb, depth=depth, extra={"uploaded_files": sorted(by_name)},
+    )
+    return _save(rec, root)
+
+
+def _save(rec: Recording, root: Path) -> tuple[Recording, Path]:
+    video_format = "npz" if rec.depth is not None and rec.rgb is not None else "mp4"
+    folder = save_recording(root, rec, video_format=video_format, tasks=KNOWN_TASKS)
+    return load_recording(folder, validate=False), folder
+
+
+def _read_loose(name: str, path: Path, limits: RecordingLimits) -> dict[str, object]:
+    suffix = PurePosixPath(name).suffix.lower()
+    if suffix in (".mp4", ".avi"):
+        return {"rgb": _read_video(path, limits)}
+    if suffix == ".csv":
+        return _read_trajectory_csv(name, path, limits)
+    if suffix == ".json":
+        return _read_events_json(name, path)
+    return _read_npz(name, path, limits)
+
+
+def _read_video(path: Path, limits: RecordingLimits) -> np.ndarray:
+    cap = cv2.VideoCapture(str(path))
+    frames = []
+    try:
+        if not cap.isOpened():
+            raise RecordingFormatError(f"{path.name}: cannot be opened as a video")
+        while len(frames) <= limits.max_frames:
+            ok, bgr = cap.read()
+            if not ok:
+                break
+            h, w = bgr.shape[:2]
+            if w > limits.max_width or h > limits.max_height:
+                raise RecordingFormatError(
+                    f"{path.name}: frame size {w}x{h} exceeds {limits.max_width}x"
+                    f"{limits.max_height}")
+            frames.append(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
+    finally:
+        cap.release()
+    if not frames:
+        raise RecordingFormatError(f"{path.name}: no frame could be decoded")
+    if len(frames) > limits.max_frames:
+        raise RecordingFormatError(f"{path.name}: more than {limits.max_frames} frames")
+    return np.stack(frames)
+
+
+def _read_trajectory_csv(name: str, path: Path, limits: RecordingLimits) -> dict[str, object]:
+    """A CSV with a header: ``t`` in seconds, then one column per position coordinate [m]."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise RecordingFormatError(f"{name}: not UTF-8 text ({exc})") from exc
+    rows = list(csv.reader(io.StringIO(text)))
+    if len(rows) < 3 or not rows[0] or rows[0][0].strip() != "t":
+        raise RecordingFormatError(f"{name}: needs a header starting with 't' and >= 2 rows")
+    if len(rows) - 1 > limits.max_samples:
+        raise RecordingFormatError(f"{name}: more than {limits.max_samples} samples")
+    try:
+        data = np.array([[float(v) for v in r] for r in rows[1:] if r], dtype=np.float64)
+    except ValueError as exc:
+        raise RecordingFormatError(f"{name}: {exc}") from exc
+    if data.ndim != 2 or data.shape[1] < 2:
+        raise RecordingFormatError(f"{name}: rows must all have t and >= 1 coordinate")
+    return {"t": data[:, 0], "position": data[:, 1:]}
+
+
+def _read_events_json(name: str, path: Path) -> dict[str, object]:
+    """JSON events: a list of 0/1, or ``{"events": [...]}``."""
+    try:
+        obj = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise RecordingFormatError(f"{name}: not valid UTF-8 JSON ({exc})") from exc
+    events = obj.get("events") if isinstance(obj, dict) else obj
+    if not isinstance(events, list) or not events or not all(
+            isinstance(e, int) and not isinstance(e, bool) and e in (0, 1) for e in events):
+        raise RecordingFormatError(f"{name}: events must be a non-empty list of 0/1 integers")
+    return {"events": np.asarray(events, dtype=np.uint8)}
+
+
+_NPZ_FIELDS = {"t", "position", "object_position", "events", "relations", "pairs", "rgb",
+               "depth"}
+
+
+def _read_npz(name: str, path: Path, limits: RecordingLimits) -> dict[str, object]:
+    try:
+        with zipfile.ZipFile(path) as zf:
+            declared = sum(i.file_size for i in zf.infolist())
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise RecordingFormatError(f"{name}: not a readable npz archive ({exc})") from exc
+    if declared > limits.max_uncompressed_bytes:
+        raise RecordingFormatError(f"{name}: unpacks to {declared} bytes, over the limit")
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            arrays = {k: npz[k] for k in npz.files}
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+        raise RecordingFormatError(f"{name}: cannot be read without pickles ({exc})") from exc
+    unknown = sorted(set(arrays) - _NPZ_FIELDS)
+    if unknown:
+        raise RecordingFormatError(f"{name}: unknown arrays {unknown}; known {sorted(_NPZ_FIELDS)}")
+    if "depth" in arrays:
+        d = arrays["depth"]
+        if d.dtype.kind != "f":
+            raise RecordingFormatError(f"{name}['depth']: must be float metres, got {d.dtype}")
+        arrays["depth"] = d.astype(np.float32)
+    for key in ("t", "position", "object_position"):
+        if key in arrays and arrays[key].dtype.kind not in "fiu":
+            raise RecordingFormatError(f"{name}[{key!r}]: dtype {arrays[key].dtype} not numeric")
+        if key in arrays:
+            arrays[key] = arrays[key].astype(np.float64)
+    return arrays
+
+
+def _frame_count(parts: dict[str, object], fps: float) -> int:
+    counts = {k: len(parts[k]) for k in ("rgb", "depth", "events", "relations") if k in parts}
+    if len(set(counts.values())) > 1:
+        raise RecordingFormatError(f"frame counts disagree between files: {counts}")
+    if counts:
+        return next(iter(counts.values()))
+    t = parts.get("t")
+    if t is None:
+        raise RecordingFormatError("the upload has no video, events or trajectory to count "
+                                   "frames from")
+    if len(t) < 2 or np.ndim(t) != 1:
+        raise RecordingFormatError(f"trajectory 't' has shape {np.shape(t)}: at least 2 samples "
+                                   "are needed")
+    return int(np.floor(float(t[-1]) * fps + 1e-9)) + 1
