@@ -19,6 +19,7 @@ import core
 from core.errors import ApprenticeError, NotFound, StoreError
 from core.experiments.registry import ExperimentSpec
 from server.config import Settings
+from server.databuild import DataBuilder, dataset_complete
 from server.jobs import JobRunner, QueueFull
 from server.library import Library
 from server.routes import health, models, recordings, runs
@@ -58,12 +59,20 @@ def create_app(
         studio = Studio(settings.studio_bind, settings.studio_port) if settings.studio else None
         app.state.settings, app.state.store, app.state.studio = settings, store, studio
         app.state.library, app.state.runner = library, runner
+        builder = None
+        if settings.build_data and not dataset_complete(settings.recordings_path):
+            builder = DataBuilder(settings.recordings_path, library,
+                                  settings.data_dir / "logs" / "generate-kitchen.log")
+            builder.start()
+        app.state.builder = builder
         runner.start()
         if studio is not None:
             studio.start()
         try:
             yield
         finally:
+            if builder is not None:
+                builder.stop()
             if studio is not None:
                 studio.stop()
             runner.stop()

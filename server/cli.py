@@ -56,6 +56,10 @@ def _add_generate(sub: argparse._SubParsersAction) -> None:
     k.add_argument("--out", type=Path, default=None, help="output folder (default recordings/)")
     k.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     k.add_argument("--quick", action="store_true", help="a small subset, fast")
+    k.add_argument("--tasks", default=None,
+                   help="comma-separated tasks to build (default: all five)")
+    k.add_argument("--count", type=int, default=None,
+                   help="demonstrations per task (default: the thesis's counts)")
     k.set_defaults(func=_generate_kitchen)
 
 
@@ -88,7 +92,7 @@ def _serve(args: argparse.Namespace) -> int:
     settings = Settings.from_env(
         host=args.host, port=args.port, studio_port=args.studio_port, data_dir=args.data,
         recordings_dir=args.recordings, executor=args.executor,
-        build_data=False if args.no_build_data else None,
+        build_data=not args.no_build_data,
     )
     app = create_app(settings)
     print(f"Apprentice: API http://{settings.host}:{settings.port} (docs at /docs)", flush=True)
@@ -104,7 +108,9 @@ def _generate_kitchen(args: argparse.Namespace) -> int:
 
     out = args.out or Path(__file__).resolve().parent.parent / "recordings"
     with _ProgressBar("kitchen") as bar:
-        paths = generate_kitchen(out, seed=args.seed, quick=args.quick, on_progress=bar)
+        extra = {} if args.tasks is None else {"tasks": tuple(args.tasks.split(","))}
+        paths = generate_kitchen(out, seed=args.seed, quick=args.quick, on_progress=bar,
+                                 count=args.count, **extra)
     print(f"{len(paths)} recordings in {out}")
     return 0
 

@@ -1,0 +1,29 @@
+"""The first-start data build: a real generator process, indexed as it arrives."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from server.databuild import DataBuilder, dataset_complete
+from server.library import Library
+from server.store import Store
+
+
+def test_builder_renders_and_indexes_recordings(tmp_path: Path) -> None:
+    out = tmp_path / "recordings"
+    with Store(tmp_path / "s.sqlite3") as store:
+        library = Library(store, out, tmp_path / "uploads")
+        builder = DataBuilder(out, library, tmp_path / "log.txt",
+                              stages=(("--tasks", "box", "--count", "1"),))
+        builder.start()
+        deadline = time.monotonic() + 240
+        while builder.status != "done" and time.monotonic() < deadline:
+            assert not builder.status.startswith("failed"), (tmp_path / "log.txt").read_text()
+            time.sleep(0.5)
+        builder.stop()
+        assert builder.status == "done"
+        rows, total = store.list_recordings()
+        assert total == 1 and rows[0].task == "box" and rows[0].frames > 30
+        assert [s.action for s in store.get_labels(rows[0].id)] == ["reach", "open", "withdraw"]
+    assert not dataset_complete(out)  # one recording is not the whole set
