@@ -34,8 +34,8 @@ def dataset_complete(out: Path) -> bool:
         return False
     names = index.get("recordings", [])
     return (index.get("generator") == GENERATOR_VERSION and index.get("quick") is False
-            and len(names) == sum(KITCHEN_COUNTS.values()) and all((Path(out) / r / "recording.json").is_file()
-                    for r in names))
+            and len(names) == sum(KITCHEN_COUNTS.values())
+            and all((Path(out) / r / "recording.json").is_file() for r in names))
 
 
 class DataBuilder:
