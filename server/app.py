@@ -18,6 +18,7 @@ from fastapi.staticfiles import StaticFiles
 import core
 from core.errors import ApprenticeError, NotFound, StoreError
 from core.experiments.registry import ExperimentSpec
+from server.access import TokenMiddleware, token_required
 from server.config import Settings
 from server.databuild import DataBuilder, dataset_complete
 from server.jobs import JobRunner, QueueFull
@@ -83,6 +84,9 @@ def create_app(
                   max_body_size=settings.max_upload_bytes)
     for module in (health, recordings, models, runs):
         app.include_router(module.router, prefix="/api")
+    required = token_required(settings.host, settings.token)
+    if required is not None:
+        app.add_middleware(TokenMiddleware, token=required)
     _add_error_handlers(app)
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
 
