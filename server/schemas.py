@@ -48,8 +48,8 @@ class SegmentIn(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     action: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9][A-Za-z0-9_\- ]*$")
-    start: int = Field(ge=0)
-    end: int = Field(ge=1)
+    start: int = Field(ge=0, le=1_000_000_000)
+    end: int = Field(ge=1, le=1_000_000_000)
 
 
 class SegmentOut(BaseModel):

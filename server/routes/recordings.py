@@ -78,7 +78,7 @@ def list_recordings(
     library: LibraryDep,
     task: Annotated[str | None, Query(max_length=64)] = None,
     source: Annotated[str | None, Query(pattern="^(generated|uploaded)$")] = None,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Annotated[int, Query(ge=0, le=1_000_000_000)] = 0,
     limit: Annotated[int, Query(ge=1, le=500)] = 50,
 ) -> RecordingPage:
     """A page of recordings, filtered by task and source."""
