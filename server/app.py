@@ -57,7 +57,8 @@ def create_app(
         library.sync()
         runner = JobRunner(store, settings.max_concurrent_runs, settings.max_queued_runs,
                            experiments=experiments)
-        studio = Studio(settings.studio_bind, settings.studio_port) if settings.studio else None
+        studio = (Studio(settings.studio_bind, settings.studio_port, library=library,
+                         runner=runner, settings=settings) if settings.studio else None)
         app.state.settings, app.state.store, app.state.studio = settings, store, studio
         app.state.library, app.state.runner = library, runner
         builder = None

@@ -85,6 +85,11 @@ class MujocoScene:
         """Show or hide one geom node (``{root}/{body}/{geom}``)."""
         self._geom_handles[node].visible = visible
 
+    def set_all_visible(self, visible: bool) -> None:
+        """Show or hide the whole model (every body frame, hence every geom)."""
+        for frame in self._frames:
+            frame.visible = visible
+
     def update(self, data: mujoco.MjData) -> None:
         """Pose every body from ``data`` (runs ``mj_kinematics`` first)."""
         mujoco.mj_kinematics(self.model, data)

@@ -1,23 +1,50 @@
-"""The studio: a viser server in the same process as the REST API.
+"""The studio: a viser server in the same process as the REST API, on the same objects.
 
-The scene shows a MuJoCo model through :class:`MujocoScene`; the GUI has the tabs Library,
-Label and Learn. viser runs on its own thread and port; it may move to the next free port when
-the asked one is taken, so :attr:`Studio.port` is read back from the server.
+The scene shows a MuJoCo model through :class:`MujocoScene` and the recording being played
+back. The GUI has the tabs Library (recordings, playback), Label (action segments), Models
+(training, PSM bars, confusion, speed profile) and Learn (runs, live learning curves). Each tab
+works on the server's :class:`Library` and :class:`JobRunner`, the objects behind the REST
+routes, so what is done in the browser is seen over REST and the other way round: a ticker
+thread re-reads the listing and the shown labels about once a second and redraws the learning
+curve a few times a second. GUI elements live on ``server.gui``: every browser tab sees the same
+recordings, playback, labels and runs.
+
+viser runs on its own thread and port; it may move to the next free port when the asked one is
+taken, so :attr:`Studio.port` is read back from the server. Without a library and a runner
+(``Studio(host, port)``) the studio shows the robot and empty tabs.
 """
 
 from __future__ import annotations
 
 import threading
+import time
+import traceback
 
 import mujoco
 import viser
 
+from core.errors import NotFound
 from core.sim.studio_arm import studio_arm_model
+from server.config import Settings
+from server.jobs import JobRunner
+from server.library import Library
+from server.studio.label_tab import LabelTab
+from server.studio.learn_tab import LearnTab
+from server.studio.library_tab import LibraryTab
+from server.studio.models_tab import ModelsTab
 from server.studio.mujoco_scene import MujocoScene
+from server.studio.playback import Playback
 
 __all__ = ["Studio", "TAB_NAMES"]
 
-TAB_NAMES = ("Library", "Label", "Learn")
+TAB_NAMES = ("Library", "Label", "Models", "Learn")
+_NOTES = {
+    "Library": "Recordings of demonstrations appear here.",
+    "Label": "Select a recording to label its action segments.",
+    "Models": "Train models of the labelled actions.",
+    "Learn": "Start a learning run and watch its curve.",
+}
+_SYNC_S = 0.25
 
 
 class Studio:
@@ -26,15 +53,29 @@ class Studio:
     Args:
         host: interface to bind (viser binds all interfaces unless told otherwise).
         port: first port to try.
+        library: the server's recordings (None: tabs without content).
+        runner: the server's job runner (None: no Learn controls).
+        settings: upload limits (defaults when omitted).
     """
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 8080) -> None:
+    def __init__(self, host: str = "127.0.0.1", port: int = 8080, library: Library | None = None,
+                 runner: JobRunner | None = None, settings: Settings | None = None) -> None:
         self.host = host
         self.requested_port = port
+        self.library, self.runner = library, runner
+        self.settings = settings or Settings()
         self.server: viser.ViserServer | None = None
         self.scene: MujocoScene | None = None
         self.tabs: dict[str, viser.GuiTabHandle] = {}
+        self.playback: Playback | None = None
+        self.library_tab: LibraryTab | None = None
+        self.label_tab: LabelTab | None = None
+        self.models_tab: ModelsTab | None = None
+        self.learn_tab: LearnTab | None = None
+        self.status_line: viser.GuiMarkdownHandle | None = None
         self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._ticker: threading.Thread | None = None
 
     @property
     def port(self) -> int:
@@ -50,18 +91,29 @@ class Studio:
         return f"http://{host}:{self.port}"
 
     def start(self) -> None:
-        """Start viser, draw the default robot and build the GUI tabs."""
+        """Start viser, draw the default robot, build the tabs and the sync ticker."""
         self.server = viser.ViserServer(host=self.host, port=self.requested_port, verbose=False,
                                         label="Apprentice studio")
+        self.server.gui.configure_theme(control_width="medium", dark_mode=False,
+                                        show_logo=False)
         self.server.scene.set_up_direction("+z")
         self.server.initial_camera.position = (1.1, -1.1, 1.0)
         self.server.initial_camera.look_at = (0.0, 0.0, 0.45)
         self.server.scene.add_light_hemisphere("/light", intensity=1.5)
         self.show_model(studio_arm_model())
         self._build_tabs()
+        self._ticker = threading.Thread(target=self._tick, name="studio-sync", daemon=True)
+        self._ticker.start()
 
     def stop(self) -> None:
-        """Stop viser and release its port."""
+        """Stop the ticker, the playback and viser; release the port."""
+        self._stop.set()
+        if self._ticker is not None:
+            self._ticker.join(timeout=5)
+        if self.learn_tab is not None:
+            self.learn_tab.close()
+        if self.playback is not None:
+            self.playback.stop()
         if self.server is not None:
             self.server.stop()
             self.server = None
@@ -75,16 +127,85 @@ class Studio:
             self.scene = MujocoScene(self.server.scene, model, root="/robot")
         return self.scene
 
+    def set_status(self, text: str) -> None:
+        """Show one line of what the studio is doing (training, runs, uploads)."""
+        if self.status_line is not None:
+            self.status_line.content = f"<sub>{text}</sub>" if text else ""
+
+    def select(self, recording_id: str) -> None:
+        """Play back a recording and label it (as picking it in the Library tab does)."""
+        assert self.library is not None and self.playback is not None
+        rec = self.library.get(recording_id)
+        if self.scene is not None:
+            self.scene.set_all_visible(False)
+        self.playback.load(rec)
+        if self.label_tab is not None:
+            self.label_tab.show(rec)
+        self.set_status(f"Showing {rec.id}.")
+
+    # -- building ----------------------------------------------------------------------------
+
     def _build_tabs(self) -> None:
         assert self.server is not None
-        group = self.server.gui.add_tab_group()
-        notes = {
-            "Library": "Recordings of demonstrations appear here.",
-            "Label": "Select a recording to label its action segments.",
-            "Learn": "Start a learning run and watch its curve.",
-        }
+        gui = self.server.gui
+        gui.add_markdown("### Apprentice studio")
+        self.status_line = gui.add_markdown("")
+        group = gui.add_tab_group()
         for name in TAB_NAMES:
-            tab = group.add_tab(name)
-            with tab:
-                self.server.gui.add_markdown(f"**{name}**\n\n{notes[name]}")
-            self.tabs[name] = tab
+            self.tabs[name] = group.add_tab(name)
+            with self.tabs[name]:
+                gui.add_markdown(f"**{name}**: {_NOTES[name]}")
+        if self.library is not None:
+            self._build_library()
+        if self.runner is not None:
+            with self.tabs["Learn"]:
+                self.learn_tab = LearnTab(self.server, self.runner, self.set_status)
+
+    def _build_library(self) -> None:
+        assert self.server is not None and self.library is not None
+        with self.tabs["Library"]:
+            self.library_tab = LibraryTab(self.server, self.library, self.settings,
+                                          self._on_select, self.set_status)
+        with self.library_tab.playback_folder:
+            self.playback = Playback(self.server)
+        with self.tabs["Label"]:
+            self.label_tab = LabelTab(self.server, self.library, self.playback, self.set_status)
+        with self.tabs["Models"]:
+            self.models_tab = ModelsTab(self.server, self.library, self.set_status)
+        self.library_tab.refresh(force=True)
+        self._on_select(self.library_tab.recording.value)
+
+    def _on_select(self, recording_id: str) -> None:
+        if self.library_tab is None or self.playback is None:
+            return  # still building: the last step of _build_library selects
+        if _exists(self, recording_id):
+            self.select(recording_id)
+
+    # -- keeping in step with REST -----------------------------------------------------------
+
+    def _tick(self) -> None:
+        last_sync = 0.0
+        while not self._stop.wait(_SYNC_S):
+            try:
+                if self.learn_tab is not None:
+                    self.learn_tab.flush()
+                if time.monotonic() - last_sync > 1.0:
+                    last_sync = time.monotonic()
+                    self._sync()
+            except Exception:  # the ticker must outlive a bad redraw
+                traceback.print_exc()
+
+    def _sync(self) -> None:
+        if self.library_tab is not None:
+            self.library_tab.refresh()
+        if self.label_tab is not None:
+            self.label_tab.sync()
+
+
+def _exists(studio: Studio, recording_id: str) -> bool:
+    assert studio.library is not None
+    try:
+        studio.library.store.get_recording(recording_id)
+    except NotFound:
+        return False
+    return True

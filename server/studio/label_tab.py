@@ -1,0 +1,243 @@
+"""The Label tab: action segments of the selected recording on a timeline, edited in place.
+
+Hotkeys ``1``-``9`` pick the N-th action (the recording's task's actions first, then any other
+action in the store) and add a segment of it **from the cursor to cursor + the default length**
+(clipped at the recording's end and at the next segment of the same action). A segment is
+moved by its start / end numbers (or "start at cursor" / "end at cursor") and deleted with its
+button. Every change is saved at once through :meth:`Library.set_labels`, the same call
+``PUT /api/recordings/{id}/labels`` makes; changes made over REST show up here within a second
+(:meth:`LabelTab.sync`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+import viser
+from viser import uplot
+
+from core.errors import ApprenticeError
+from core.io.recordings import Recording
+from core.sim.kitchen_demo import ACTIONS
+from server.library import Library
+from server.store import Segment
+from server.studio.charts import COLORS, cursor_series, with_cursor
+from server.studio.playback import Playback
+
+__all__ = ["LabelTab", "action_list", "segment_at", "timeline_rows"]
+
+NONE = "(no segment)"
+_HOTKEYS = tuple(str(n) for n in range(1, 10))
+
+
+def action_list(task: str | None, stored: Sequence[str]) -> list[str]:
+    """The actions to label with: the task's own first, then the others in the store."""
+    own = list(ACTIONS.get(task or "", ()))
+    return own + sorted(a for a in set(stored) if a not in own)
+
+
+def segment_at(segments: Sequence[Segment], action: str, start: int, length: int,
+               frame_count: int) -> Segment:
+    """A new segment of ``action`` from ``start``, ``length`` frames long where it fits.
+
+    Raises:
+        ApprenticeError: ``start`` lies inside a segment of the same action.
+    """
+    end = min(frame_count, start + max(1, length))
+    for s in segments:
+        if s.action != action:
+            continue
+        if s.start <= start < s.end:
+            raise ApprenticeError(f"frame {start} is inside {action!r} [{s.start}, {s.end})")
+        if start < s.start < end:
+            end = s.start
+    return Segment(action, int(start), int(end))
+
+
+def timeline_rows(segments: Sequence[Segment], actions: Sequence[str], frame_count: int
+                  ) -> list[np.ndarray]:
+    """One row per action: its row index over the frames it covers, NaN elsewhere."""
+    rows = []
+    for i, action in enumerate(actions):
+        row = np.full(frame_count, np.nan)
+        for s in segments:
+            if s.action == action:
+                row[s.start:s.end] = i
+        rows.append(row)
+    return rows
+
+
+class LabelTab:
+    """Segment editing for the recording in the playback.
+
+    Args:
+        server: the viser server (controls go into the active GUI container).
+        library: where labels are stored.
+        playback: the cursor.
+        status: shows a one-line message.
+    """
+
+    def __init__(self, server: viser.ViserServer, library: Library, playback: Playback,
+                 status: Callable[[str], None]) -> None:
+        self.library, self.playback, self.status = library, playback, status
+        self.rec: Recording | None = None
+        self.segments: list[Segment] = []
+        self.actions: list[str] = []
+        gui = server.gui
+        self.header = gui.add_markdown("*Select a recording in the Library tab.*")
+        self.timeline = gui.add_uplot(*self._empty(), height=130, title="Action segments")
+        self.keys = gui.add_markdown("")
+        self.action = gui.add_dropdown("Action", ("reach",))
+        self.length = gui.add_number("Default length", 30, min=1, step=1,
+                                     hint="frames of a new segment, from the cursor")
+        self.add_button = gui.add_button("Add at cursor", icon=viser.Icon.PLUS)
+        with gui.add_folder("Selected segment"):
+            self.chosen = gui.add_dropdown("Segment", (NONE,))
+            self.start = gui.add_number("Start [frame]", 0, min=0, step=1)
+            self.end = gui.add_number("End [frame, excl.]", 1, min=1, step=1)
+            row = gui.add_button_group("Move", ("start at cursor", "end at cursor", "apply"))
+            self.delete_button = gui.add_button("Delete segment", color="red",
+                                                icon=viser.Icon.TRASH)
+        self.listing = gui.add_markdown("")
+        self.add_button.on_click(lambda _: self.add(self.action.value))
+        self.delete_button.on_click(lambda _: self.delete_chosen())
+        row.on_click(lambda e: self._move(e.target.value))
+        self.chosen.on_update(lambda _: self._chosen_changed())
+        self._commands = [gui.add_command(f"Label action {k}", hotkey=k) for k in _HOTKEYS]
+        for i, command in enumerate(self._commands):
+            command.on_trigger(lambda _, i=i: self.add_nth(i))
+        playback.on_frame(lambda k: self._draw(k))
+
+    @staticmethod
+    def _empty() -> tuple[tuple[np.ndarray, ...], tuple[uplot.Series, ...]]:
+        cur, _ = cursor_series()
+        return ((np.zeros(2), np.full(2, np.nan), np.full(2, np.nan)),
+                (uplot.Series(label="t [s]"), uplot.Series(label="-"), cur))
+
+    # -- public ------------------------------------------------------------------------------
+
+    def show(self, rec: Recording) -> None:
+        """Edit the labels of ``rec``."""
+        self.rec = rec
+        self.segments = self.library.store.get_labels(rec.id)
+        self._set_actions()
+        self.header.content = f"Labels of **{rec.id}** ({rec.task}, {rec.frame_count} frames)"
+        self._refresh()
+
+    def sync(self) -> None:
+        """Pick up labels changed elsewhere (REST, another studio tab)."""
+        if self.rec is None:
+            return
+        stored = self.library.store.get_labels(self.rec.id)
+        if stored != self.segments:
+            self.segments = stored
+            self._set_actions()
+            self._refresh()
+
+    def add_nth(self, i: int) -> None:
+        """Hotkey ``i + 1``: add a segment of the i-th action at the cursor."""
+        if i < len(self.actions):
+            self.action.value = self.actions[i]
+            self.add(self.actions[i])
+
+    def add(self, action: str) -> None:
+        """Add a segment of ``action`` from the cursor, ``Default length`` frames long."""
+        if self.rec is None:
+            self.status("Select a recording first.")
+            return
+        try:
+            new = segment_at(self.segments, action, self.playback.frame, int(self.length.value),
+                             self.rec.frame_count)
+        except ApprenticeError as exc:
+            self.status(f"Not added: {exc}")
+            return
+        if self._save([*self.segments, new]):
+            self.chosen.value = _name(new)
+            self.status(f"Added {action} [{new.start}, {new.end}) to {self.rec.id}.")
+
+    def delete_chosen(self) -> None:
+        """Delete the segment picked in the dropdown."""
+        seg = self._chosen()
+        if seg is not None and self._save([s for s in self.segments if s != seg]):
+            self.status(f"Deleted {_name(seg)}.")
+
+    # -- internals ---------------------------------------------------------------------------
+
+    def _set_actions(self) -> None:
+        used = self.library.actions() + [s.action for s in self.segments]
+        self.actions = action_list(self.rec.task if self.rec else None, used)
+        if tuple(self.action.options) != tuple(self.actions) and self.actions:
+            self.action.options = self.actions
+        keys = [f"`{k}` {a}" for k, a in zip(_HOTKEYS, self.actions, strict=False)]
+        self.keys.content = ("Hotkeys: " + " · ".join(keys) + " — add from the cursor; "
+                             "`space` play/pause, `←` `→` step.")
+        for k, command in enumerate(self._commands):
+            command.label = (f"Label '{self.actions[k]}' at the cursor"
+                             if k < len(self.actions) else f"Label action {k + 1}")
+
+    def _save(self, segments: list[Segment]) -> bool:
+        assert self.rec is not None
+        try:
+            self.segments = self.library.set_labels(self.rec.id, segments)
+        except ApprenticeError as exc:
+            self.status(f"Not saved: {exc}")
+            return False
+        self._set_actions()
+        self._refresh()
+        return True
+
+    def _refresh(self) -> None:
+        names = tuple(_name(s) for s in self.segments) or (NONE,)
+        if tuple(self.chosen.options) != names:
+            self.chosen.options = names
+        self.listing.content = "\n".join(
+            f"- **{s.action}** [{s.start}, {s.end}) · {(s.end - s.start) / self.rec.fps:.2f} s"
+            for s in self.segments) if self.segments and self.rec else "*No segments yet.*"
+        self._chosen_changed()
+        self._draw_axes()
+        self._draw(self.playback.frame)
+
+    def _draw_axes(self) -> None:
+        cur, scales = cursor_series()
+        self.timeline.series = (uplot.Series(label="t [s]"), *(
+            uplot.Series(label=a, stroke=COLORS[i % len(COLORS)], width=10, spanGaps=False,
+                         points=uplot.Series_Points(show=False))
+            for i, a in enumerate(self.actions)), cur)
+        n = max(1, len(self.actions))
+        self.timeline.scales = {**scales, "y": uplot.Scale(auto=False, range=(-0.7, n - 0.3))}
+
+    def _draw(self, k: int) -> None:
+        rec = self.rec
+        if rec is None or self.playback.rec is not rec:
+            return
+        tf = np.arange(rec.frame_count) / rec.fps
+        rows = timeline_rows(self.segments, self.actions, rec.frame_count)
+        self.timeline.data = with_cursor(tf, rows, k)
+
+    def _chosen(self) -> Segment | None:
+        return next((s for s in self.segments if _name(s) == self.chosen.value), None)
+
+    def _chosen_changed(self) -> None:
+        seg = self._chosen()
+        if seg is not None:
+            self.start.value, self.end.value = seg.start, seg.end
+
+    def _move(self, what: str) -> None:
+        seg = self._chosen()
+        if seg is None:
+            self.status("Pick a segment first.")
+            return
+        start, end = int(self.start.value), int(self.end.value)
+        if what == "start at cursor":
+            start = self.playback.frame
+        elif what == "end at cursor":
+            end = self.playback.frame + 1
+        moved = Segment(seg.action, start, end)
+        if self._save([s for s in self.segments if s != seg] + [moved]):
+            self.chosen.value = _name(moved)
+            self.status(f"Moved {seg.action} to [{start}, {end}).")
+
+
+def _name(s: Segment) -> str:
+    return f"{s.action} [{s.start}, {s.end})"

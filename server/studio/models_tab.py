@@ -1,0 +1,193 @@
+"""The Models tab: train PSM / PHMM / AL-DMP / DMP models of an action with one click, look at them.
+
+Training reads the labelled segments of the action in every labelled recording and runs
+:func:`server.training.train_model` (what ``POST /api/models`` runs) in a background thread;
+the model is stored as a :class:`ModelRow` (:func:`store_model`, the route's steps), so it is
+listed by ``GET /api/models``. The charts: P(O=1) per state of the newest PSM of each action
+(Fig. 9-15), the confusion matrix of those PSMs on the labelled segments (each segment given to
+the PSM under which its events are most likely, Eq. (15)-(16)), and the speed profile
+sigma_dot(x) of the newest AL-DMP.
+"""
+
+from __future__ import annotations
+
+import threading
+import uuid
+from collections.abc import Callable, Mapping, Sequence
+
+import numpy as np
+import viser
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from viser import uplot
+
+from core.errors import ApprenticeError
+from core.semantic.plots import psm_bar_figure
+from core.semantic.psm import PSM
+from server.library import Library
+from server.store import ModelRow
+from server.training import KINDS, train_model
+
+__all__ = ["ModelsTab", "store_model", "confusion_counts", "figure_image"]
+
+_BLANK = np.full((60, 200, 3), 245, np.uint8)
+
+
+def store_model(library: Library, kind: str, action: str, recording_ids: Sequence[str],
+                params: Mapping[str, object] | None = None) -> ModelRow:
+    """Train a model of ``action`` from its labelled segments and store it (as the REST route).
+
+    Raises:
+        NotFound: no segment of ``action`` in the recordings.
+        InvalidParameter: bad kind or params.
+        InvalidData: segments without the data the kind needs.
+    """
+    segments = library.labelled_segments(list(recording_ids), action)
+    trained = train_model(kind, segments, dict(params or {}))
+    row = ModelRow(id=uuid.uuid4().hex[:12], kind=kind, action=action,
+                   recordings=list(recording_ids), params=trained.params,
+                   body={**trained.body, "summary": trained.summary})
+    return library.store.add_model(row)
+
+
+def newest_psms(rows: Sequence[ModelRow]) -> dict[str, PSM]:
+    """The newest PSM of each action (rows come newest first), actions sorted."""
+    out: dict[str, PSM] = {}
+    for row in rows:
+        if row.kind == "psm" and row.action not in out:
+            out[row.action] = PSM.from_dict(row.body["psm"])
+    return dict(sorted(out.items()))
+
+
+def confusion_counts(library: Library, models: Mapping[str, PSM]) -> np.ndarray:
+    """(A, A) counts: row = labelled action, column = the PSM with the highest L*."""
+    names = list(models)
+    counts = np.zeros((len(names), len(names)), int)
+    for rid in sorted(library.store.labelled_ids()):
+        rec = library.get(rid)
+        if rec.events is None:
+            continue
+        for seg in library.store.get_labels(rid):
+            if seg.action not in models:
+                continue
+            scores = [_score(m, rec.events[seg.start:seg.end]) for m in models.values()]
+            counts[names.index(seg.action), int(np.argmax(scores))] += 1
+    return counts
+
+
+def _score(psm: PSM, events: np.ndarray) -> float:
+    try:
+        return float(psm.log_likelihood(events))
+    except ApprenticeError:
+        return -np.inf
+
+
+def figure_image(fig: Figure, dpi: int = 100) -> np.ndarray:
+    """Render a matplotlib figure to an (H, W, 3) uint8 RGB array (Agg)."""
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba())[..., :3].copy()
+
+
+def confusion_figure(names: Sequence[str], counts: np.ndarray) -> Figure:
+    """Heat map of a confusion matrix with the counts written in the cells."""
+    fig = Figure(figsize=(1.6 + 0.6 * len(names), 1.2 + 0.5 * len(names)), layout="constrained")
+    ax = fig.subplots()
+    ax.imshow(counts, cmap="Blues")
+    for (i, j), c in np.ndenumerate(counts):
+        ax.text(j, i, str(c), ha="center", va="center",
+                color="white" if c > counts.max() / 2 else "black", fontsize=9)
+    ax.set_xticks(range(len(names)), names, rotation=45, ha="right")
+    ax.set_yticks(range(len(names)), names)
+    ax.set_xlabel("most likely PSM")
+    ax.set_ylabel("labelled action")
+    return fig
+
+
+class ModelsTab:
+    """Model training and the model charts.
+
+    Args:
+        server: the viser server (controls go into the active GUI container).
+        library: recordings, labels and the model store.
+        status: shows a one-line message.
+    """
+
+    def __init__(self, server: viser.ViserServer, library: Library,
+                 status: Callable[[str], None]) -> None:
+        self.server, self.library, self.status = server, library, status
+        self._busy = threading.Lock()
+        gui = server.gui
+        self.action = gui.add_dropdown("Action", tuple(library.actions()) or ("reach",))
+        self.kind = gui.add_dropdown("Kind", KINDS, initial_value="psm")
+        self.train_button = gui.add_button("Train from labelled recordings",
+                                           icon=viser.Icon.BRAIN)
+        self.listing = gui.add_markdown("")
+        with gui.add_folder("PSMs: P(O=1) per state"):
+            self.bars = gui.add_image(_BLANK, format="png")
+        with gui.add_folder("Confusion of the PSMs", expand_by_default=False):
+            self.confusion = gui.add_image(_BLANK, format="png")
+        self.speed = gui.add_uplot(
+            (np.zeros(1), np.full(1, np.nan)),
+            (uplot.Series(label="phase x"), uplot.Series(label="sigma_dot")),
+            height=160, title="AL-DMP speed profile", visible=False,
+            scales={"x": uplot.Scale(time=False, dir=-1)})
+        self.train_button.on_click(lambda _: self.train_async())
+        self.refresh()
+
+    def train_async(self) -> threading.Thread:
+        """Train the chosen kind of model of the chosen action in a thread."""
+        thread = threading.Thread(target=self.train, daemon=True, name="studio-train")
+        thread.start()
+        return thread
+
+    def train(self) -> ModelRow | None:
+        """Train now (one training at a time); returns the stored model."""
+        if not self._busy.acquire(blocking=False):
+            self.status("A model is being trained already.")
+            return None
+        kind, action = self.kind.value, self.action.value
+        self.train_button.disabled = True
+        self.status(f"Training a {kind} of '{action}' ...")
+        try:
+            ids = sorted(self.library.store.labelled_ids())
+            row = store_model(self.library, kind, action, ids)
+        except ApprenticeError as exc:
+            self.status(f"Training failed: {exc}")
+            return None
+        finally:
+            self.train_button.disabled = False
+            self._busy.release()
+        self.status(f"Trained {kind} {row.id} of '{action}' on {len(ids)} recordings.")
+        self.refresh()
+        return row
+
+    def refresh(self) -> None:
+        """Redraw the model list and charts from the store."""
+        actions = tuple(self.library.actions())
+        if actions and tuple(self.action.options) != actions:
+            self.action.options = actions
+        rows = self.library.store.list_models()
+        self.listing.content = _models_markdown(rows)
+        psms = newest_psms(rows)
+        if psms:
+            self.bars.image = figure_image(psm_bar_figure(psms))
+            names = list(psms)
+            self.confusion.image = figure_image(
+                confusion_figure(names, confusion_counts(self.library, psms)))
+        aldmp = next((r for r in rows if r.kind == "aldmp"), None)
+        if aldmp is not None:
+            profile = aldmp.body["summary"]["speed_profile"]
+            self.speed.title = f"AL-DMP speed profile: {aldmp.action} ({aldmp.id})"
+            order = np.argsort(profile["x"])  # uPlot wants x ascending; the axis runs 1 -> 0
+            self.speed.data = (np.asarray(profile["x"])[order],
+                               np.asarray(profile["sigma_dot"])[order])
+            self.speed.visible = True
+
+
+def _models_markdown(rows: Sequence[ModelRow]) -> str:
+    if not rows:
+        return "*No models yet.*"
+    lines = ["| model | kind | action | recordings |", "|---|---|---|---|"]
+    lines += [f"| {r.id} | {r.kind} | {r.action} | {len(r.recordings)} |" for r in rows[:12]]
+    return "\n".join(lines)

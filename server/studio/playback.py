@@ -1,0 +1,247 @@
+"""Playback of one recording on a time cursor: scene, RGB frame and plots move together.
+
+The frame slider is the cursor: everything else (the hand sphere in the scene, the RGB frame,
+the event and trajectory plots, the labelling timeline) follows its value. A ticker thread
+advances it while playing, at ``speed`` times real time (0.25x-4x), in steps of whole frames.
+
+Scene: the recording's own coordinates (the kitchen table's frame, +Z up, metres) under
+``/recording``: the hand path as a line, the hand as a sphere at the cursor, the object's
+position as a marker. The playback state is shared by every browser tab (GUI elements on
+``server.gui`` are).
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+
+import cv2
+import numpy as np
+import viser
+from viser import uplot
+
+from core.io.recordings import Recording, read_frame
+from server.studio.charts import COLORS, cursor_series, frame_trajectory, with_cursor
+
+__all__ = ["Playback", "SPEEDS", "FrameSource"]
+
+SPEEDS = ("0.25x", "0.5x", "1x", "2x", "4x")
+_TICK_S = 0.05
+_BLANK = np.full((120, 160, 3), 235, np.uint8)
+
+
+class FrameSource:
+    """The RGB frames of a recording, read sequentially from its video when possible."""
+
+    def __init__(self, rec: Recording) -> None:
+        self.rec = rec
+        self._cap: cv2.VideoCapture | None = None
+        self._next = -1
+        self._lock = threading.Lock()
+
+    def frame(self, k: int) -> np.ndarray:
+        """Frame ``k`` as (H, W, 3) uint8 RGB, or a grey placeholder without video."""
+        if not self.rec.has_video:
+            return _BLANK
+        if self.rec.rgb is not None or "rgb.mp4" not in self.rec.files or self.rec.path is None:
+            return read_frame(self.rec, int(k))
+        with self._lock:
+            return self._read_video(int(k))
+
+    def _read_video(self, k: int) -> np.ndarray:
+        if self._cap is None:
+            self._cap = cv2.VideoCapture(str(self.rec.path / "rgb.mp4"))
+        if k != self._next:
+            self._cap.set(cv2.CAP_PROP_POS_FRAMES, k)
+        ok, bgr = self._cap.read()
+        if not ok:
+            self._next = -1
+            return read_frame(self.rec, k)
+        self._next = k + 1
+        return bgr[:, :, ::-1].copy()
+
+    def close(self) -> None:
+        """Release the video."""
+        with self._lock:
+            if self._cap is not None:
+                self._cap.release()
+                self._cap = None
+
+
+class Playback:
+    """The cursor, its controls and everything drawn at it.
+
+    Args:
+        server: the viser server; the controls go into the GUI container active at creation.
+    """
+
+    def __init__(self, server: viser.ViserServer) -> None:
+        self.server = server
+        self.rec: Recording | None = None
+        self.playing = False
+        self._frames: FrameSource | None = None
+        self._traj: np.ndarray | None = None
+        self._listeners: list[Callable[[int], None]] = []
+        self._stop = threading.Event()
+        self._acc = 0.0
+        self._build()
+        self._thread = threading.Thread(target=self._tick, name="studio-playback", daemon=True)
+        self._thread.start()
+
+    # -- GUI ---------------------------------------------------------------------------------
+
+    def _build(self) -> None:
+        gui = self.server.gui
+        self.title = gui.add_markdown("*No recording selected.*")
+        self.slider = gui.add_slider("Frame", min=0, max=1, step=1, initial_value=0,
+                                     disabled=True)
+        self.play_button = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY,
+                                          hint="space: play / pause")
+        self.speed = gui.add_dropdown("Speed", SPEEDS, initial_value="1x")
+        self.image = gui.add_image(_BLANK, label="RGB frame", format="jpeg", jpeg_quality=80)
+        self.events_chart = gui.add_uplot(*self._empty_chart("events"), height=110,
+                                          title="Events")
+        self.traj_chart = gui.add_uplot(*self._empty_chart("x"), height=150,
+                                        title="Hand path [m]")
+        self.slider.on_update(lambda _: self._show(int(self.slider.value)))
+        self.play_button.on_click(lambda _: self.toggle())
+        self._add_hotkeys()
+
+    def _add_hotkeys(self) -> None:
+        gui = self.server.gui
+        gui.add_command("Play / pause", hotkey="space").on_trigger(lambda _: self.toggle())
+        gui.add_command("Previous frame", hotkey="arrowleft").on_trigger(lambda _: self.step(-1))
+        gui.add_command("Next frame", hotkey="arrowright").on_trigger(lambda _: self.step(1))
+
+    @staticmethod
+    def _empty_chart(label: str) -> tuple[tuple[np.ndarray, ...], tuple[uplot.Series, ...]]:
+        cur, _ = cursor_series()
+        return ((np.zeros(2), np.zeros(2), np.full(2, np.nan)),
+                (uplot.Series(label="t [s]"), uplot.Series(label=label), cur))
+
+    # -- public ------------------------------------------------------------------------------
+
+    @property
+    def frame(self) -> int:
+        """The cursor's frame index."""
+        return int(self.slider.value)
+
+    def on_frame(self, listener: Callable[[int], None]) -> None:
+        """Call ``listener(k)`` after every cursor move."""
+        self._listeners.append(listener)
+
+    def load(self, rec: Recording) -> None:
+        """Show ``rec`` from frame 0 (paused)."""
+        self.playing = False
+        if self._frames is not None:
+            self._frames.close()
+        self.rec, self._frames = rec, FrameSource(rec)
+        self._traj = (frame_trajectory(rec.t, rec.position, rec.frame_count, rec.fps)
+                      if rec.position is not None and rec.t is not None else None)
+        duration = (rec.frame_count - 1) / rec.fps
+        self.title.content = (f"**{rec.id}** &nbsp; {rec.task} · {rec.source} · "
+                              f"{rec.frame_count} frames · {duration:.1f} s @ {rec.fps:g} fps")
+        self._draw_scene(rec)
+        self._setup_charts(rec)
+        self.slider.disabled = False
+        self.slider.max = max(1, rec.frame_count - 1)
+        if self.slider.value != 0:
+            self.slider.value = 0
+        else:
+            self._show(0)
+
+    def seek(self, k: int) -> None:
+        """Move the cursor to frame ``k`` (clamped)."""
+        if self.rec is not None:
+            self.slider.value = int(np.clip(k, 0, self.rec.frame_count - 1))
+
+    def step(self, n: int) -> None:
+        """Move the cursor ``n`` frames and pause."""
+        self.playing = False
+        self._sync_button()
+        self.seek(self.frame + n)
+
+    def toggle(self) -> None:
+        """Play or pause; playing from the last frame starts again at 0."""
+        if self.rec is None:
+            return
+        self.playing = not self.playing
+        if self.playing and self.frame >= self.rec.frame_count - 1:
+            self.seek(0)
+        self._sync_button()
+
+    def stop(self) -> None:
+        """Stop the ticker thread."""
+        self._stop.set()
+        self._thread.join(timeout=2)
+        if self._frames is not None:
+            self._frames.close()
+
+    # -- drawing -----------------------------------------------------------------------------
+
+    def _sync_button(self) -> None:
+        self.play_button.label = "Pause" if self.playing else "Play"
+        self.play_button.icon = viser.Icon.PLAYER_PAUSE if self.playing else viser.Icon.PLAYER_PLAY
+
+    def _draw_scene(self, rec: Recording) -> None:
+        scene = self.server.scene
+        scene.add_box("/recording/table", color=(158, 122, 84), dimensions=(1.2, 0.8, 0.04),
+                      position=(0.0, 0.0, -0.02))
+        if rec.position is not None and len(rec.position) > 1:
+            path = rec.position[:: max(1, len(rec.position) // 400), :3]
+            scene.add_spline_catmull_rom("/recording/path", positions=path, color=(30, 110, 200),
+                                         line_width=2.5)
+        self.hand = scene.add_icosphere("/recording/hand", radius=0.025, color=(230, 80, 40),
+                                        visible=self._traj is not None)
+        if rec.object_position is not None and len(rec.object_position) >= 3:
+            scene.add_icosphere("/recording/object", radius=0.02, color=(40, 170, 90),
+                                position=tuple(float(v) for v in rec.object_position[:3]))
+        else:
+            scene.remove_by_name("/recording/object")
+
+    def _setup_charts(self, rec: Recording) -> None:
+        cur, scales = cursor_series()
+        tf = np.arange(rec.frame_count) / rec.fps
+        events = rec.events.astype(float) if rec.events is not None else np.zeros(len(tf))
+        self._event_series = (tf, [events])
+        self.events_chart.series = (uplot.Series(label="t [s]"),
+                                    uplot.Series(label="event", stroke="#d62728", width=1.5),
+                                    cur)
+        self.events_chart.scales = {**scales, "y": uplot.Scale(auto=False, range=(-0.05, 1.05))}
+        traj = self._traj if self._traj is not None else np.zeros((len(tf), 1))
+        self._traj_series = (tf, [traj[:, d] for d in range(traj.shape[1])])
+        names = "xyz" if traj.shape[1] == 3 else [f"q{d}" for d in range(traj.shape[1])]
+        self.traj_chart.series = (uplot.Series(label="t [s]"),
+                                  *(uplot.Series(label=str(n), stroke=COLORS[d % len(COLORS)],
+                                                 width=1.5) for d, n in enumerate(names)),
+                                  cur)
+        self.traj_chart.scales = scales
+
+    def _show(self, k: int) -> None:
+        rec = self.rec
+        if rec is None or not 0 <= k < rec.frame_count:
+            return
+        if self._traj is not None:
+            self.hand.position = tuple(float(v) for v in self._traj[k, :3])
+        assert self._frames is not None
+        self.image.image = self._frames.frame(k)
+        self.events_chart.data = with_cursor(self._event_series[0], self._event_series[1], k)
+        self.traj_chart.data = with_cursor(self._traj_series[0], self._traj_series[1], k)
+        for listener in list(self._listeners):
+            listener(k)
+
+    def _tick(self) -> None:
+        while not self._stop.wait(_TICK_S):
+            rec = self.rec
+            if not self.playing or rec is None:
+                self._acc = 0.0
+                continue
+            self._acc += _TICK_S * rec.fps * float(self.speed.value.rstrip("x"))
+            n, self._acc = int(self._acc), self._acc - int(self._acc)
+            if n and self.frame + n >= rec.frame_count - 1:
+                self.seek(rec.frame_count - 1)
+                self.playing = False
+                self._sync_button()
+            elif n:
+                self.seek(self.frame + n)
+
