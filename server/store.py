@@ -415,6 +415,16 @@ class Store:
             )
         return RunEvent(run_id, int(seq), step, metrics)
 
+    def run_event_summary(self, run_id: str) -> tuple[int, RunEvent | None]:
+        """The number of a run's progress events and the last one (cheap: two indexed reads)."""
+        rows = self._query(
+            "SELECT seq, step, metrics FROM run_events WHERE run_id = ? ORDER BY seq DESC "
+            "LIMIT 1", (run_id,))
+        if not rows:
+            return 0, None
+        r = rows[0]
+        return int(r[0]), RunEvent(run_id, int(r[0]), int(r[1]), json.loads(r[2]))
+
     def run_events(self, run_id: str, after: int = 0) -> list[RunEvent]:
         """Return a run's progress events with ``seq > after``, in order."""
         rows = self._query(

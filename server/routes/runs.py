@@ -23,11 +23,11 @@ _ERRORS = {404: {"model": Problem}, 422: {"model": Problem}, 429: {"model": Prob
 
 def run_out(store: Store, row: RunRow, with_result: bool = True) -> RunOut:
     """A run with its last metrics and event count."""
-    events = store.run_events(row.id)
+    count, last = store.run_event_summary(row.id)
     return RunOut(id=row.id, experiment=row.experiment, status=row.status, config=row.config,
                   created_at=row.created_at, started_at=row.started_at,
-                  finished_at=row.finished_at, error=row.error, events=len(events),
-                  metrics=events[-1].metrics if events else None,
+                  finished_at=row.finished_at, error=row.error, events=count,
+                  metrics=last.metrics if last else None,
                   result=row.result if with_result else None)
 
 
