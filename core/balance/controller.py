@@ -110,6 +110,17 @@ class BalanceController:
         self._integrate(qdot_r, jac.base @ qdot_r, dt)
         return self.joints
 
+    def nullspace_part(self, dq: np.ndarray) -> np.ndarray:
+        """(I - J_a^+ J_a) dq (23,), Eq. (63), at the current configuration.
+
+        The part of a joint change ``dq`` (23,) [rad] that moves neither the horizontal CoG nor
+        the secondary foot (to first order).
+        """
+        jac = feet_fixed_jacobians(self.model, self.data, self.q, self.h.pin_v_index,
+                                   self.primary, self.secondary)
+        j_a = augmented_jacobian(jac.com[:2], jac.feet)
+        return dq - np.linalg.pinv(j_a, rcond=1e-6) @ (j_a @ dq)
+
     def _com_velocity(self, com: np.ndarray, dt: float) -> np.ndarray:
         height = com[2] - self.anchor.translation[2]
         velocity = self.reference.step(height, dt)

@@ -90,6 +90,9 @@ class HumanoidConfig:
         exploration: standard deviation of the exploration of theta (dimensionless: 1 moves
             a basis function's weights all the way from the balanced to the demonstrated DMP).
         leg_exploration: factor on ``exploration`` for the legs, which keep the robot up.
+        null_exploration: factor on ``exploration`` for the null-space blends of every group
+            (towards q_r + (I - J_a^+ J_a)(q_d - q_r): fidelity that, to first order, moves
+            neither the CoG nor the feet, so the legs explore it too).
         amplitude_exploration: factor on ``exploration`` for the amplitude blends of every
             group, for motions with lambda > 0.5 only: shrinking a motion trades fidelity for
             stability, so a fidelity-weighted motion explores only towards the demonstration.
@@ -112,6 +115,7 @@ class HumanoidConfig:
     exploration: float = 0.5
     leg_exploration: float = 0.0
     amplitude_exploration: float = 0.5
+    null_exploration: float = 1.0
     zmp_weight_waving: float = 0.8
     zmp_weight_boxing: float = 0.2
     scale_pairing: str = "initial"
@@ -343,17 +347,22 @@ def _direct(scene: _Scene) -> tuple[Measures, Rollout]:
     return _measure(scene, rollout, ref[scene.start::scene.up]), rollout
 
 
-def _balanced_references(scene: _Scene) -> tuple[np.ndarray, np.ndarray]:
-    """Controller output (T_c, 23) and the wall time of each step (T_c,) [s]."""
+def _balanced_references(scene: _Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Controller output q_r (T_c, 23), its null-space target (T_c, 23), step wall times [s].
+
+    The null-space target is q_r + (I - J_a^+ J_a)(q_d - q_r): the part of the fidelity gap
+    that moves neither the horizontal CoG nor the feet (to first order, Eq. (63)).
+    """
     q_d = _with_preroll(scene.h.stance_joints(), _upsample(scene.q_d, scene.up), scene.rate)
     qdot_d = np.gradient(q_d, 1.0 / scene.rate, axis=0)
     controller = BalanceController(scene.h, scene.qpos0)
-    out, times = np.empty_like(q_d), np.empty(len(q_d))
+    out, null, times = np.empty_like(q_d), np.empty_like(q_d), np.empty(len(q_d))
     for k in range(len(q_d)):
         tic = time.perf_counter()
         out[k] = controller.step(q_d[k], qdot_d[k], 1.0 / scene.rate)
         times[k] = time.perf_counter() - tic
-    return out, times
+        null[k] = out[k] + controller.nullspace_part(q_d[k] - out[k])
+    return out, null, times
 
 
 def _play(scene: _Scene, ref: np.ndarray) -> tuple[Measures, Rollout]:
@@ -409,16 +418,17 @@ class _Policy:
     position_offset: np.ndarray  # (T_c, 23)
     psi: np.ndarray  # (T, M)
     demo_weights: np.ndarray  # (23, N)
+    null_weights: np.ndarray  # (23, N)
     still_weights: np.ndarray  # (23, N)
     groups: np.ndarray  # (23,)
     blend: np.ndarray  # (N, M)
 
     def weights(self, theta: np.ndarray) -> np.ndarray:
         w_b = self.balanced_weights
-        g = len(theta) // 2
-        towards = (theta[:g] @ self.blend.T)[self.groups]
-        amplitude = (theta[g:] @ self.blend.T)[self.groups]
-        return (w_b + (self.demo_weights - w_b) * towards
+        g = len(theta) // 3
+        towards, null, amplitude = ((theta[k * g:(k + 1) * g] @ self.blend.T)[self.groups]
+                                    for k in range(3))
+        return (w_b + (self.demo_weights - w_b) * towards + (self.null_weights - w_b) * null
                 + (w_b - self.still_weights) * amplitude)
 
     def references(self, preroll: np.ndarray, theta: np.ndarray) -> np.ndarray:
@@ -426,7 +436,8 @@ class _Policy:
         return np.vstack([preroll, motion])
 
 
-def _policy(scene: _Scene, balanced: np.ndarray, n_basis: int, n_blend: int) -> _Policy:
+def _policy(scene: _Scene, balanced: np.ndarray, null: np.ndarray, n_basis: int, n_blend: int
+            ) -> _Policy:
     motion = balanced[scene.start:]
     t = np.arange(len(motion)) / scene.rate
     dmp = DMP.fit(t, motion, n_basis)
@@ -446,19 +457,21 @@ def _policy(scene: _Scene, balanced: np.ndarray, n_basis: int, n_blend: int) -> 
     groups = np.array([_group_of(n) for n in G1_JOINTS])
     peaks = t[np.argmax(dmp.activations(t), axis=0)]
     return _Policy(dmp, fit(motion), m, lin.position_offset, _bumps(t[:: scene.up], n_blend, t[-1]),
-                   fit(_upsample(scene.q_d, scene.up)), fit(still), groups,
+                   fit(_upsample(scene.q_d, scene.up)), fit(null[scene.start:]), fit(still),
+                   groups,
                    _bumps(peaks, n_blend, t[-1]))
 
 
-def _learn(scene: _Scene, balanced: np.ndarray, cfg: HumanoidConfig, rng: np.random.Generator,
-           report: Callable[[Measures], None]) -> tuple[Measures, Measures, tuple[Measures, ...],
-                                                        np.ndarray]:
-    policy = _policy(scene, balanced, cfg.n_basis, cfg.n_blend)
+def _learn(scene: _Scene, balanced: np.ndarray, null: np.ndarray, cfg: HumanoidConfig,
+           rng: np.random.Generator, report: Callable[[Measures], None]
+           ) -> tuple[Measures, Measures, tuple[Measures, ...], np.ndarray]:
+    policy = _policy(scene, balanced, null, cfg.n_basis, cfg.n_blend)
     preroll = balanced[: scene.start]
-    theta = np.zeros((2 * len(_GROUPS), cfg.n_blend))
+    theta = np.zeros((3 * len(_GROUPS), cfg.n_blend))
     towards = np.array([cfg.leg_exploration, 1.0, 1.0, 1.0])
     amplitude = cfg.amplitude_exploration if scene.zmp_weight > 0.5 else 0.0
-    sigma = cfg.exploration * np.concatenate([towards, np.full(4, amplitude)])
+    sigma = cfg.exploration * np.concatenate([towards, np.full(4, cfg.null_exploration),
+                                              np.full(4, amplitude)])
     learner = PoWER(n_best=cfg.n_best)
     history_theta: list[np.ndarray] = []
     history_reward: list[np.ndarray] = []
@@ -519,13 +532,14 @@ def run_humanoid(config: HumanoidConfig = HumanoidConfig(),
     for i, motion in enumerate(config.motions):
         scene = _scene(h, motion, config, rng)
         direct, direct_rollout = _direct(scene)
-        balanced_ref, times = _balanced_references(scene)
+        balanced_ref, null_ref, times = _balanced_references(scene)
         step_times.append(times)
         balanced, balanced_rollout = _play(scene, balanced_ref)
         if config.scale_pairing == "initial":
             scene = replace(scene, alpha=1.0 / balanced.delta_zmp, beta=1.0 / balanced.delta_d)
             balanced = _measure(scene, balanced_rollout, balanced_ref[scene.start::scene.up])
-        initial, learned, curve, q_learned = _learn(scene, balanced_ref, config, rng, report(i))
+        initial, learned, curve, q_learned = _learn(scene, balanced_ref, null_ref, config, rng,
+                                                     report(i))
         cols = [G1_JOINTS.index(n) for n in PLOT_JOINTS]
         results.append(MotionResult(
             motion=motion, zmp_weight=scene.zmp_weight, alpha=scene.alpha, beta=scene.beta,
