@@ -9,10 +9,16 @@ low-pass filtered (q_d). Then, each in MuJoCo from the same standing start:
     least-squares fit of the DMP's exact rollout, which is linear in them, to q_r; the forcing
     regression of ``DMP.fit`` left a 2-15 times larger fit error) and improved by PoWER under
     reward (64): r = lambda / (1 + alpha Delta_ZMP) + (1 - lambda) / (1 + beta Delta_d).
-    PoWER's parameters are the DMP's shape parameters restricted to two directions per joint
+    PoWER's parameters are the DMP's shape parameters restricted to three directions per joint
     group (legs, waist, right arm, left arm), each modulated in time by ``n_blend`` coarse
-    parameters: towards the demonstration's own DMP fit, and scaling the motion's amplitude
-    (see ``_Policy``). Exploring all 23 x N weights directly was tried: in 20 iterations of 4
+    parameters: towards the demonstration's own DMP fit; towards q_r + (I - J_a^+ J_a)(q_d - q_r),
+    the part of the fidelity gap in the balance task's null space (it moves neither the CoG nor
+    the feet to first order: 40 % of boxing's Delta_d, 13 % of waving's); and scaling the
+    motion's amplitude (see ``_Policy``). Of the rest of the gap, about 40 % (both motions,
+    seed 1) would move the feet relative to each other (unreachable in double support), the
+    remainder moves the CoG away from the MSP. Tried and dropped: a direction shifting the CoG
+    by the pendulum inverse of the measured CoP error (it raised Delta_ZMP with either sign).
+    Exploring all 23 x N weights directly was tried: in 20 iterations of 4
     trials the search in ~10^3 dimensions did not lower Delta_d at all.
     Each trial plays the DMP open loop (no balance controller); a trial that falls or whose
     pendulum ZMP leaves the support polygon on any sample gets reward 0 (it is discarded, as in

@@ -144,3 +144,22 @@ def test_controller_keeps_the_feet_and_takes_well_under_a_millisecond(h):
     com = pin.centerOfMass(m, d, controller.q)
     np.testing.assert_allclose(com[:2], controller.reference.position, atol=5e-3)
     assert per_step < 1e-3
+
+
+def test_controller_nullspace_part_moves_neither_the_com_nor_the_feet(h):
+    rng = np.random.default_rng(11)
+    controller = BalanceController(h, h.standing_qpos(h.stance_joints()))
+    dq = controller.nullspace_part(rng.normal(0.0, 1.0, h.njoints))
+    np.testing.assert_allclose(controller.nullspace_part(dq), dq, atol=1e-9)
+    m, d = h.pin_model, h.pin_model.createData()
+    primary, secondary = _frames(h)
+    eps = 1e-6
+    moved = _anchored(h, controller.q, controller.joints + eps * dq, primary)
+    pin.framesForwardKinematics(m, d, controller.q)
+    feet0 = d.oMf[primary].actInv(d.oMf[secondary])
+    com0 = pin.centerOfMass(m, d, controller.q)[:2]
+    pin.framesForwardKinematics(m, d, moved)
+    feet1 = d.oMf[primary].actInv(d.oMf[secondary])
+    com1 = pin.centerOfMass(m, d, moved)[:2]
+    assert np.linalg.norm(com1 - com0) < 1e-3 * eps * np.linalg.norm(dq)
+    assert np.linalg.norm(pin.log6(feet0.actInv(feet1)).vector) < 1e-3 * eps * np.linalg.norm(dq)
