@@ -7,6 +7,7 @@ worker would start its own studio with its own state.
 
 from __future__ import annotations
 
+import shutil
 from collections.abc import AsyncIterator, Mapping
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -54,6 +55,8 @@ def create_app(
         store = Store(settings.db_path)
         store.mark_interrupted()
         library = Library(store, settings.recordings_path, settings.data_dir / "uploads")
+        shutil.rmtree(settings.data_dir / "staging", ignore_errors=True)  # uploads cut short
+        library.clean_partial_writes()
         library.sync()
         runner = JobRunner(store, settings.max_concurrent_runs, settings.max_queued_runs,
                            experiments=experiments)

@@ -82,6 +82,7 @@ def run_worker(spec: ExperimentSpec, run_id: str, config: dict[str, Any], out: A
     """
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     os.environ.setdefault("MUJOCO_GL", "egl")
+    _exit_with_parent()
     try:
         exp = load_experiment(spec.name, {spec.name: spec})
         cfg = make_config(exp.config_type, config)
@@ -95,6 +96,19 @@ def run_worker(spec: ExperimentSpec, run_id: str, config: dict[str, Any], out: A
         detail = f"{type(exc).__name__}: {exc}"
         tb = traceback.format_exc(limit=8)
         out.send(("failed", run_id, {"error": detail, "traceback": tb}))
+
+
+def _exit_with_parent() -> None:
+    """End this worker when the server that started it is gone (even after a kill -9)."""
+    parent = os.getppid()
+
+    def watch() -> None:
+        while True:
+            time.sleep(0.5)
+            if os.getppid() != parent:
+                os._exit(3)
+
+    threading.Thread(target=watch, name="apprentice-parent-watch", daemon=True).start()
 
 
 @dataclass

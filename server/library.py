@@ -69,6 +69,21 @@ class Library:
         self._cache: OrderedDict[str, Recording] = OrderedDict()
         self._lock = threading.Lock()
 
+    def clean_partial_writes(self) -> list[Path]:
+        """Remove what a crash mid-write left: hidden temporary folders of the two roots.
+
+        Returns:
+            The paths removed.
+        """
+        removed = []
+        for root in (self.embedded, self.uploads):
+            if root.is_dir():
+                for p in root.iterdir():
+                    if p.name.startswith((".tmp-", ".old-")) and p.is_dir():
+                        shutil.rmtree(p, ignore_errors=True)
+                        removed.append(p)
+        return removed
+
     def sync(self) -> list[str]:
         """Index recordings on disk that the store lacks; forget rows whose folder is gone.
 
