@@ -19,10 +19,12 @@ import numpy as np
 from viser import uplot
 
 __all__ = ["Curve", "learning_curve", "with_cursor", "cursor_series", "cost_key",
-           "PHASE_NAMES", "COLORS", "frame_trajectory", "curve_chart"]
+           "PHASE_NAMES", "COLORS", "X_LINEAR", "Y_AXES", "frame_trajectory", "curve_chart"]
 
 PHASE_NAMES = {0: "knowledge base", 1: "ILC", 2: "random"}
 COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2")
+X_LINEAR: dict[str, uplot.Scale] = {"x": uplot.Scale(time=False)}  # seconds, not dates
+Y_AXES = (uplot.Axis(), uplot.Axis(size=64))  # room for long tick labels
 _COST_KEYS = ("cost_mean", "reward", "accuracy", "count")
 
 
@@ -48,7 +50,7 @@ def cursor_series() -> tuple[uplot.Series, dict[str, uplot.Scale]]:
     """The cursor series and its fixed 0..1 scale."""
     series = uplot.Series(label="now", stroke="#111", width=1.5, scale="cursor",
                           spanGaps=False, points=uplot.Series_Points(show=False))
-    return series, {"cursor": uplot.Scale(auto=False, range=(0.0, 1.0))}
+    return series, {"cursor": uplot.Scale(auto=False, range=(0.0, 1.0)), **X_LINEAR}
 
 
 def frame_trajectory(t: np.ndarray, position: np.ndarray, frames: int, fps: float

@@ -22,7 +22,7 @@ from core.io.recordings import Recording
 from core.sim.kitchen_demo import ACTIONS
 from server.library import Library
 from server.store import Segment
-from server.studio.charts import COLORS, cursor_series, with_cursor
+from server.studio.charts import COLORS, Y_AXES, cursor_series, with_cursor
 from server.studio.playback import Playback
 
 __all__ = ["LabelTab", "action_list", "segment_at", "timeline_rows"]
@@ -206,6 +206,7 @@ class LabelTab:
             for i, a in enumerate(self.actions)), cur)
         n = max(1, len(self.actions))
         self.timeline.scales = {**scales, "y": uplot.Scale(auto=False, range=(-0.7, n - 0.3))}
+        self.timeline.axes = Y_AXES
 
     def _draw(self, k: int) -> None:
         rec = self.rec

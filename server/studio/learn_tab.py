@@ -23,7 +23,7 @@ from core.errors import ApprenticeError
 from core.experiments.registry import config_fields, load_experiment
 from server.jobs import TERMINAL, JobRunner, RunUpdate
 from server.store import RunRow
-from server.studio.charts import COLORS, curve_chart, learning_curve
+from server.studio.charts import COLORS, X_LINEAR, Y_AXES, curve_chart, learning_curve
 
 __all__ = ["LearnTab", "MAIN_FIELDS", "QUICK"]
 
@@ -74,10 +74,11 @@ class LearnTab:
         buttons = gui.add_button_group("Run", ("Start", "Cancel"))
         self.run = gui.add_dropdown("Run", (NONE,), hint="newest first")
         self.run_status = gui.add_markdown("")
-        self.chart = gui.add_uplot(*self._empty("cost"), height=260, title="Learning curve",
-                                   aspect=1.3)
-        self.profiles = gui.add_uplot(*self._empty("sigma_dot"), height=200,
-                                      title="Speed profiles", visible=False)
+        self.chart = gui.add_uplot(*self._empty("cost"), height=280, title="Learning curve",
+                                   scales=X_LINEAR, axes=Y_AXES)
+        self.profiles = gui.add_uplot(*self._empty("sigma_dot"), height=200, axes=Y_AXES,
+                                      title="Speed profiles (Fig. 35)", visible=False,
+                                      scales=X_LINEAR)
         self.experiment.on_update(lambda _: self._build_params())
         buttons.on_click(lambda e: self.start() if e.target.value == "Start" else self.cancel())
         self.run.on_update(lambda _: self._follow(self._picked()))
@@ -151,6 +152,8 @@ class LearnTab:
                 self.run.value = _label(row)  # follow a run started elsewhere (REST)
             elif update.run_id == self.run_id:
                 self._dirty.set()
+                if row is not None and row.status in TERMINAL:
+                    self.status(f"Run {row.id} ({row.experiment}): {row.status}.")
             return
         with self._lock:
             if update.run_id != self.run_id or update.event is None:
@@ -188,7 +191,8 @@ class LearnTab:
             data, series, bands = curve_chart(curve, METHOD_NAMES.get(row.experiment, ()))
             with self.server.atomic():
                 self.chart.series, self.chart.bands = series, bands
-                self.chart.scales = {"y": uplot.Scale(distr=3)} if _log_scale(curve) else {}
+                log = {"y": uplot.Scale(distr=3)} if _log_scale(curve) else {}
+                self.chart.scales = {**X_LINEAR, **log}
                 self.chart.title = f"Learning curve: {curve.metric} ({row.experiment})"
                 self.chart.data = data
         self._draw_profiles(row)
@@ -207,6 +211,7 @@ class LearnTab:
             for i, it in enumerate(iters[: len(arr)])]
         with self.server.atomic():
             self.profiles.series = tuple(series)
+            self.profiles.scales = X_LINEAR
             self.profiles.data = (sigma, *arr[: len(iters)])
             self.profiles.visible = True
 

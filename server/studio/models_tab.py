@@ -26,6 +26,7 @@ from core.semantic.plots import psm_bar_figure
 from core.semantic.psm import PSM
 from server.library import Library
 from server.store import ModelRow
+from server.studio.charts import Y_AXES
 from server.training import KINDS, train_model
 
 __all__ = ["ModelsTab", "store_model", "confusion_counts", "figure_image"]
@@ -131,7 +132,7 @@ class ModelsTab:
             (np.zeros(1), np.full(1, np.nan)),
             (uplot.Series(label="phase x"), uplot.Series(label="sigma_dot")),
             height=160, title="AL-DMP speed profile", visible=False,
-            scales={"x": uplot.Scale(time=False, dir=-1)})
+            scales={"x": uplot.Scale(time=False, dir=-1)}, axes=Y_AXES)
         self.train_button.on_click(lambda _: self.train_async())
         self.refresh()
 

@@ -21,7 +21,7 @@ import viser
 from viser import uplot
 
 from core.io.recordings import Recording, read_frame
-from server.studio.charts import COLORS, cursor_series, frame_trajectory, with_cursor
+from server.studio.charts import COLORS, Y_AXES, cursor_series, frame_trajectory, with_cursor
 
 __all__ = ["Playback", "SPEEDS", "FrameSource"]
 
@@ -189,8 +189,8 @@ class Playback:
                       position=(0.0, 0.0, -0.02))
         if rec.position is not None and len(rec.position) > 1:
             path = rec.position[:: max(1, len(rec.position) // 400), :3]
-            scene.add_spline_catmull_rom("/recording/path", positions=path, color=(30, 110, 200),
-                                         line_width=2.5)
+            scene.add_spline_catmull_rom("/recording/path", points=path, color=(30, 110, 200),
+                                         thickness=2.5, thickness_units="screen")
         self.hand = scene.add_icosphere("/recording/hand", radius=0.025, color=(230, 80, 40),
                                         visible=self._traj is not None)
         if rec.object_position is not None and len(rec.object_position) >= 3:
@@ -216,6 +216,7 @@ class Playback:
                                                  width=1.5) for d, n in enumerate(names)),
                                   cur)
         self.traj_chart.scales = scales
+        self.traj_chart.axes = self.events_chart.axes = Y_AXES
 
     def _show(self, k: int) -> None:
         rec = self.rec

@@ -148,7 +148,6 @@ class Studio:
     def _build_tabs(self) -> None:
         assert self.server is not None
         gui = self.server.gui
-        gui.add_markdown("### Apprentice studio")
         self.status_line = gui.add_markdown("")
         group = gui.add_tab_group()
         for name in TAB_NAMES:
