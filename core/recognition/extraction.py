@@ -67,6 +67,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from core.errors import InvalidData, InvalidParameter, ShapeMismatch
+from core.recognition.scaled_forward import scaled_window_log_likelihoods
 from core.semantic.events import check_events, min_sequence_length
 from core.semantic.psm import PSM, train_psm
 from core.semantic.subsequence import SubsequenceScores, score_subsequences
@@ -90,6 +91,7 @@ __all__ = [
     "train_action_model",
     "prefix_log_likelihoods",
     "window_log_likelihoods",
+    "fast_window_log_likelihoods",
     "all_window_log_likelihoods",
     "extract_action",
     "extract_psm_only",
@@ -209,7 +211,9 @@ class Extraction:
         score: the winner's length-fair PHMM score [nats / sample], or its PSM L* [nats] for
             the PSM-only baseline.
         hypotheses: the windows the PSM passed on, best first (empty for PHMM-only).
-        hypothesis_scores: (K,) the PHMM score of each hypothesis [nats / sample].
+        hypothesis_scores: (K,) the PHMM score of each hypothesis [nats / sample]; NaN for a
+            hypothesis the scaled forward could not resolve and that provably scores below
+            the winner (:meth:`_Scorer.candidates`).
     """
 
     action: str
@@ -220,9 +224,9 @@ class Extraction:
     hypothesis_scores: NDArray[np.float64]
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-safe dict (hypotheses as [start, end, psm score, phmm score] rows)."""
+        """A JSON-safe dict (hypotheses as [start, end, psm score, phmm score or None] rows)."""
         rows = [
-            [int(s), int(e), float(v), float(p)]
+            [int(s), int(e), float(v), None if np.isnan(p) else float(p)]
             for s, e, v, p in zip(self.hypotheses.starts, self.hypotheses.ends,
                                   self.hypotheses.scores, self.hypothesis_scores, strict=True)
         ]
@@ -358,6 +362,18 @@ def _row_logsumexp(a: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.log(np.exp(a - m).sum(axis=1)) + m[:, 0]
 
 
+def _check_windows(
+    starts: ArrayLike, ends: ArrayLike, n: int
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    s = np.asarray(starts, dtype=np.int64)
+    e = np.asarray(ends, dtype=np.int64)
+    if s.shape != e.shape or s.ndim != 1:
+        raise ShapeMismatch(f"starts {s.shape} and ends {e.shape} must be equal (K,) arrays")
+    if s.size and (s.min() < 0 or np.any(e <= s) or e.max() > n):
+        raise InvalidData(f"windows must satisfy 0 <= start < end <= T = {n}")
+    return s, e
+
+
 def window_log_likelihoods(
     phmm: PHMM,
     log_emis: NDArray[np.float64],
@@ -370,12 +386,7 @@ def window_log_likelihoods(
     Raises:
         InvalidData: if a window is empty or leaves [0, T).
     """
-    s = np.asarray(starts, dtype=np.int64)
-    e = np.asarray(ends, dtype=np.int64)
-    if s.shape != e.shape or s.ndim != 1:
-        raise ShapeMismatch(f"starts {s.shape} and ends {e.shape} must be equal (K,) arrays")
-    if s.size and (s.min() < 0 or np.any(e <= s) or e.max() > log_emis.shape[0]):
-        raise InvalidData(f"windows must satisfy 0 <= start < end <= T = {log_emis.shape[0]}")
+    s, e = _check_windows(starts, ends, log_emis.shape[0])
     if s.size == 0:
         return np.zeros(0)
     unique, row = np.unique(s, return_inverse=True)
@@ -383,6 +394,32 @@ def window_log_likelihoods(
     record = [np.unique(row[lengths == step + 1]) for step in range(int(lengths.max()))]
     table = _forward_rows(phmm, log_emis, unique, record, final_state)
     return table[row, lengths - 1]
+
+
+def fast_window_log_likelihoods(
+    phmm: PHMM,
+    log_emis: NDArray[np.float64],
+    starts: ArrayLike,
+    ends: ArrayLike,
+    final_state: bool = False,
+) -> NDArray[np.float64]:
+    """:func:`window_log_likelihoods` by the scaled bidiagonal solves, equal to round-off.
+
+    A left-right A goes through :func:`core.recognition.scaled_forward
+    .scaled_window_log_likelihoods`; the windows it cannot resolve (underflow), and every
+    window of a general A, go through :func:`window_log_likelihoods`.
+
+    Raises:
+        InvalidData: if a window is empty or leaves [0, T).
+    """
+    s, e = _check_windows(starts, ends, log_emis.shape[0])
+    if s.size == 0 or not is_bidiagonal(phmm.transmat) or not np.all(np.isfinite(log_emis)):
+        return window_log_likelihoods(phmm, log_emis, s, e, final_state)
+    out, _ = scaled_window_log_likelihoods(phmm, log_emis, s, e, final_state)
+    missing = np.isnan(out)
+    if missing.any():
+        out[missing] = window_log_likelihoods(phmm, log_emis, s[missing], e[missing], final_state)
+    return out
 
 
 def all_window_log_likelihoods(
@@ -450,6 +487,27 @@ class _Scorer:
                                     self.model.final_state)
         return self.fair(ll, starts, ends)
 
+    def candidates(self, starts: NDArray, ends: NDArray, floor: float) -> NDArray[np.float64]:
+        """Length-fair scores of windows, exact where they could exceed ``floor``.
+
+        The scaled forward (:mod:`core.recognition.scaled_forward`) scores every window; one
+        it cannot resolve is scored exactly (log space) when its upper bound reaches ``floor``
+        or the best resolved score, whichever is lower, and is NaN otherwise: such a window is
+        provably below both, so neither an argmax nor a "does any beat floor" test needs it.
+        """
+        m = self.model
+        if not is_bidiagonal(m.phmm.transmat) or not np.all(np.isfinite(self.log_emis)):
+            return self.windows(starts, ends)
+        ll, bound = scaled_window_log_likelihoods(m.phmm, self.log_emis, starts, ends,
+                                                  m.final_state)
+        fair, upper = self.fair(ll, starts, ends), self.fair(bound, starts, ends)
+        resolved = ~np.isnan(fair)
+        level = min(floor, float(fair[resolved].max())) if resolved.any() else -np.inf
+        need = ~resolved & (upper >= level)
+        if need.any():
+            fair[need] = self.windows(starts[need], ends[need])
+        return fair
+
 
 def _iou(starts: NDArray, ends: NDArray, s: int, e: int) -> NDArray[np.float64]:
     inter = np.maximum(0, np.minimum(ends, e) - np.maximum(starts, s))
@@ -504,8 +562,40 @@ def _band_table(scorer: _Scorer, lo: int, hi: int) -> NDArray[np.float64]:
     return fair
 
 
+def _neighbours(
+    scorer: _Scorer, start: int, end: int
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Every allowed window whose start and end lie within one PSM bin of [start, end)."""
+    m, n = scorer.model, len(scorer.log_emis)
+    w = -(-(end - start) // m.psm.n_states)
+    ss, ee = np.meshgrid(np.arange(max(0, start - w), min(n - m.min_length, start + w) + 1),
+                         np.arange(end - w, end + w + 1), indexing="ij")
+    length = ee - ss
+    ok = (length >= m.min_length) & (length <= m.max_length) & (ee <= n)
+    return ss[ok], ee[ok]
+
+
 def _refine(scorer: _Scorer, start: int, end: int, value: float) -> tuple[int, int, float]:
     """Hill-climb over one-PSM-bin neighbourhoods (module docstring, "Refinement").
+
+    Each step scores the (2w + 1)^2 neighbours by :meth:`_Scorer.candidates` (the scaled
+    forward, exact for every neighbour that could beat the current window) and moves to the
+    best (ties: the earlier start, then the earlier end). :func:`_refine_reference` is the
+    plain version it is tested against.
+    """
+    while True:
+        ss, ee = _neighbours(scorer, start, end)
+        near = scorer.candidates(ss, ee, value)
+        k = int(np.nanargmax(near))
+        if not near[k] > value:
+            return start, end, value
+        start, end, value = int(ss[k]), int(ee[k]), float(near[k])
+
+
+def _refine_reference(
+    scorer: _Scorer, start: int, end: int, value: float
+) -> tuple[int, int, float]:
+    """The slow reference of :func:`_refine`: log-space batched passes.
 
     The scores of all windows starting within three bins of the current start come from one
     batched pass (:func:`_band_table`); the band is recomputed only when the climb leaves it.
@@ -560,8 +650,8 @@ def extract_action(
     every = score_subsequences(model.psm, e, model.min_length, model.max_length)
     top = select_hypotheses(every, n_hypotheses, selection)
     scorer = _Scorer.build(model, x, theta, score)
-    fair = scorer.windows(top.starts, top.ends)
-    best = int(np.argmax(fair))
+    fair = scorer.candidates(top.starts, top.ends, np.inf)
+    best = int(np.nanargmax(fair))
     start, end, value = int(top.starts[best]), int(top.ends[best]), float(fair[best])
     if refine:
         start, end, value = _refine(scorer, start, end, value)

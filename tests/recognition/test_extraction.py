@@ -16,11 +16,13 @@ from core.recognition import (
     extract_action,
     extract_phmm_only,
     extract_psm_only,
+    fast_window_log_likelihoods,
     prefix_log_likelihoods,
     select_hypotheses,
     train_action_model,
     window_log_likelihoods,
 )
+from core.recognition.scaled_forward import scaled_window_log_likelihoods
 from core.trajectory.phmm import PHMM, forward_log, sample_phmm
 
 S, D = 5, 3
@@ -126,9 +128,10 @@ def test_extraction_finds_a_planted_action(reach: ActionModel) -> None:
         found = extract_action(reach, events, x, theta)
         assert abs(found.start - s) <= 5 and abs(found.end - e) <= 5, (found.start, found.end, s, e)
         assert 1 <= len(found.hypotheses) <= 30
-        assert found.score >= found.hypothesis_scores.max()  # refinement only improves
+        assert found.score >= np.nanmax(found.hypothesis_scores)  # refinement only improves
         alone = extract_phmm_only(reach, events, x, theta)
-        assert alone.score >= found.score  # all windows include the 30 hypotheses
+        # all windows include the 30 hypotheses (to round-off: two forward algorithms)
+        assert alone.score >= found.score - 1e-10 * abs(found.score)
 
 
 def test_distinct_hypotheses_overlap_little_and_start_with_the_best(reach: ActionModel) -> None:
@@ -194,3 +197,39 @@ def test_background_with_competitors_is_the_equal_weight_mixture(reach: ActionMo
     back = ActionModel.from_dict(json.loads(json.dumps(mixed.to_dict())))
     np.testing.assert_array_equal(back.background_log_density(x, theta),
                                   mixed.background_log_density(x, theta))
+
+
+def test_fast_windows_equal_the_log_space_reference(reach: ActionModel) -> None:
+    """The scaled bidiagonal solves give the log-space forward's values (exact fast path),
+    including windows that underflow in the scaled pass (recomputed) and -inf ones."""
+    x, _, theta, _ = _recording(np.random.default_rng(10))
+    log_emis = reach.phmm.log_emissions(x, theta)
+    rng = np.random.default_rng(11)
+    starts = rng.integers(0, len(x) - 20, 60)
+    ends = np.minimum(starts + rng.integers(1, 120, 60), len(x))
+    for final_state in (False, True):
+        slow = window_log_likelihoods(reach.phmm, log_emis, starts, ends, final_state)
+        fast = fast_window_log_likelihoods(reach.phmm, log_emis, starts, ends, final_state)
+        assert np.array_equal(np.isfinite(fast), np.isfinite(slow))
+        finite = np.isfinite(slow)
+        np.testing.assert_allclose(fast[finite], slow[finite], rtol=1e-11)
+    _, bound = scaled_window_log_likelihoods(reach.phmm, log_emis, starts, ends, True)
+    assert np.all(bound >= slow - 1e-9)  # the upper bound holds for every window
+
+
+def test_fast_refinement_equals_the_reference_climb(reach: ActionModel) -> None:
+    from core.recognition.extraction import _refine, _refine_reference, _Scorer
+
+    rng = np.random.default_rng(12)
+    for _ in range(4):
+        x, events, theta, _ = _recording(rng)
+        found = extract_action(reach, events, x, theta, refine=False)
+        scorer = _Scorer.build(reach, x, theta, "background")
+        fast = _refine(scorer, found.start, found.end, found.score)
+        slow = _refine_reference(scorer, found.start, found.end, found.score)
+        assert fast[:2] == slow[:2]
+        assert fast[2] == pytest.approx(slow[2], rel=1e-11)
+        exact = scorer.windows(found.hypotheses.starts, found.hypotheses.ends)
+        known = ~np.isnan(found.hypothesis_scores)
+        np.testing.assert_allclose(found.hypothesis_scores[known], exact[known], rtol=1e-11)
+        assert np.all(exact[~known] < found.score)  # the skipped ones cannot win

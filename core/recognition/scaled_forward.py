@@ -1,0 +1,115 @@
+"""Window log-likelihoods of a left-right PHMM without a Python loop over time.
+
+For a bidiagonal A (stay a_jj or move on a_{j,j+1}) the forward recursion of state j is a
+first-order linear recurrence in time once state j - 1 is known:
+
+    alpha_t(j) = a_jj b_t(j) alpha_{t-1}(j) + a_{j-1,j} b_t(j) alpha_{t-1}(j-1),
+
+so the forward pass is S triangular (bidiagonal) solves over time, one per state, each with one
+right-hand side per window start (the coefficients a_jj b_t(j) depend on t only, not on the
+start). The solves run in LAPACK (``dtbtrs``), so the cost is S calls on (T, R) arrays instead
+of T Python steps.
+
+Scaling. Every frame is divided by its best state's density, b~_t(j) = b_t(j) / max_i b_t(i),
+and log alpha = log alpha~ + sum_{tau=s}^{t} log max_i b_tau(i). All coefficients are then in
+[0, 1] and every quantity is a sum of non-negative products, so relative rounding errors stay at
+a few hundred ulps and nothing overflows. Underflow is the only loss: a term below the smallest
+double (~2e-308) is dropped, which changes a read-out by less than (T S R) 2e-308 in absolute
+terms. A read-out of at least ``TINY`` = 1e-280 is therefore exact to round-off; smaller ones
+(windows the model explains more than ~645 nats worse than the per-frame best state) are
+returned as NaN with an upper bound log(2 TINY) + sum log max_i b, so a caller can tell whether
+such a window could still matter and compute it in log space if it could
+(:func:`core.recognition.extraction.fast_window_log_likelihoods`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg.lapack import dtbtrs
+
+from core.errors import InvalidParameter
+from core.trajectory.phmm import PHMM, is_bidiagonal
+
+__all__ = ["TINY", "scaled_window_log_likelihoods"]
+
+TINY = 1e-280
+
+
+def _solve_stay(stay: NDArray[np.float64], rhs: NDArray[np.float64]) -> NDArray[np.float64]:
+    """x_t = rhs_t + stay_t x_{t-1} along axis 0 (x_{-1} = 0), all columns at once."""
+    band = np.ones((2, stay.shape[0]))
+    band[1, :-1] = -stay[1:]
+    x, info = dtbtrs(band, rhs, uplo="L", diag="U")
+    if info != 0:
+        raise InvalidParameter(f"the bidiagonal solve failed (LAPACK info {info})")
+    return x
+
+
+def _scaled_alphas(
+    phmm: PHMM, emis: NDArray[np.float64], rows: NDArray[np.int64], final_state: bool
+) -> NDArray[np.float64]:
+    """Scaled forward variables summed over states (or the last state's), (n, R).
+
+    Args:
+        phmm: a model with a bidiagonal transmat.
+        emis: (n, S) scaled densities b~_t(j) of the frames spanned.
+        rows: (R,) each start's frame index in ``emis``.
+        final_state: keep the last state only.
+    """
+    n, n_states = emis.shape
+    cols = np.arange(rows.shape[0])
+    a = phmm.transmat
+    prev = np.zeros((n, rows.shape[0]))
+    total = np.zeros_like(prev)
+    for j in range(n_states):
+        rhs = np.zeros_like(prev)
+        if j > 0:
+            rhs[1:] = prev[:-1] * (a[j - 1, j] * emis[1:, j])[:, None]
+        rhs[rows, cols] += phmm.startprob[j] * emis[rows, j]
+        prev = _solve_stay(a[j, j] * emis[:, j], rhs)
+        if not final_state:
+            total += prev
+    return prev if final_state else total
+
+
+def scaled_window_log_likelihoods(
+    phmm: PHMM,
+    log_emis: NDArray[np.float64],
+    starts: NDArray[np.int64],
+    ends: NDArray[np.int64],
+    final_state: bool = False,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The log-likelihoods log p(X[s:e]) of K windows by S scaled bidiagonal solves.
+
+    Args:
+        phmm: the model; its transmat must be bidiagonal.
+        log_emis: (T, S) finite log b_i(x_t) of the whole recording.
+        starts: (K,) window starts; windows must be non-empty and inside [0, T).
+        ends: (K,) window ends (half-open).
+        final_state: take only paths ending in the last state.
+
+    Returns:
+        (K,) the log-likelihoods, NaN where the read-out fell below :data:`TINY` (not exact),
+        and (K,) an upper bound of each log-likelihood (valid for the NaN ones; the exact
+        value elsewhere).
+
+    Raises:
+        InvalidParameter: if the transmat is not bidiagonal or an emission is not finite.
+    """
+    if not is_bidiagonal(phmm.transmat):
+        raise InvalidParameter("the scaled forward needs a bidiagonal (left-right) transmat")
+    lo, hi = int(starts.min()), int(ends.max())
+    span = log_emis[lo:hi]
+    if not np.all(np.isfinite(span)):
+        raise InvalidParameter("the scaled forward needs finite log emissions")
+    best = span.max(axis=1)
+    log_scale = np.concatenate([[0.0], np.cumsum(best)])
+    unique, col = np.unique(starts, return_inverse=True)
+    alpha = _scaled_alphas(phmm, np.exp(span - best[:, None]), unique - lo, final_state)
+    value = alpha[ends - 1 - lo, col]
+    ok = value >= TINY
+    scale = log_scale[ends - lo] - log_scale[starts - lo]
+    out = np.full(starts.shape[0], np.nan)
+    out[ok] = np.log(value[ok]) + scale[ok]
+    return out, np.where(ok, out, np.log(2.0 * TINY) + scale)
