@@ -108,25 +108,21 @@ def create_app(
     return app
 
 
+ERROR_STATUS: dict[type[ApprenticeError], int] = {
+    NotFound: 404,
+    UploadTooLarge: 413,
+    QueueFull: 429,
+    StoreError: 503,
+    ApprenticeError: 422,  # any other bad input; the most specific class above wins
+}
+
+
 def _add_error_handlers(app: FastAPI) -> None:
-    """Map project errors to 4xx answers whose detail is the error's message."""
+    """Map project errors to answers whose detail is the error's message (ERROR_STATUS)."""
 
-    @app.exception_handler(NotFound)
-    async def not_found(_: Request, exc: NotFound) -> JSONResponse:
-        return JSONResponse({"detail": str(exc)}, status_code=404)
+    async def handler(_: Request, exc: Exception) -> JSONResponse:
+        status = next(code for kind, code in ERROR_STATUS.items() if isinstance(exc, kind))
+        return JSONResponse({"detail": str(exc)}, status_code=status)
 
-    @app.exception_handler(UploadTooLarge)
-    async def too_large(_: Request, exc: UploadTooLarge) -> JSONResponse:
-        return JSONResponse({"detail": str(exc)}, status_code=413)
-
-    @app.exception_handler(QueueFull)
-    async def queue_full(_: Request, exc: QueueFull) -> JSONResponse:
-        return JSONResponse({"detail": str(exc)}, status_code=429)
-
-    @app.exception_handler(StoreError)
-    async def store_error(_: Request, exc: StoreError) -> JSONResponse:
-        return JSONResponse({"detail": str(exc)}, status_code=503)
-
-    @app.exception_handler(ApprenticeError)
-    async def bad_input(_: Request, exc: ApprenticeError) -> JSONResponse:
-        return JSONResponse({"detail": str(exc)}, status_code=422)
+    for kind in ERROR_STATUS:
+        app.add_exception_handler(kind, handler)
