@@ -206,7 +206,9 @@ class LabelTab:
             for i, a in enumerate(self.actions)), cur)
         n = max(1, len(self.actions))
         self.timeline.scales = {**scales, "y": uplot.Scale(auto=False, range=(-0.7, n - 0.3))}
-        self.timeline.axes = Y_AXES
+        names = uplot.Axis(size=Y_AXES[1]["size"], splits=tuple(float(i) for i in range(n)),
+                           values=tuple(self.actions) or ("",), font="11px sans-serif")
+        self.timeline.axes = (Y_AXES[0], names)
 
     def _draw(self, k: int) -> None:
         rec = self.rec

@@ -22,14 +22,13 @@ from matplotlib.figure import Figure
 from viser import uplot
 
 from core.errors import ApprenticeError
-from core.semantic.plots import psm_bar_figure
 from core.semantic.psm import PSM
 from server.library import Library
 from server.store import ModelRow
 from server.studio.charts import Y_AXES
 from server.training import KINDS, train_model
 
-__all__ = ["ModelsTab", "store_model", "confusion_counts", "figure_image"]
+__all__ = ["ModelsTab", "store_model", "confusion_counts", "figure_image", "psm_bars_figure"]
 
 _BLANK = np.full((60, 200, 3), 245, np.uint8)
 
@@ -90,6 +89,26 @@ def figure_image(fig: Figure, dpi: int = 100) -> np.ndarray:
     return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
 
+def psm_bars_figure(models: Mapping[str, PSM]) -> Figure:
+    """P(O_i = 1) per state, one small panel per action, two panels a row (Fig. 9-15 style)."""
+    ncols = 1 if len(models) == 1 else 2
+    nrows = -(-len(models) // ncols)
+    fig = Figure(figsize=(5.0, 0.4 + 1.7 * nrows), layout="constrained")
+    axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
+    for ax, (name, psm) in zip(axes, models.items(), strict=False):
+        states = np.arange(1, psm.n_states + 1)
+        ax.bar(states, psm.p_event, color="tab:blue", width=0.8)
+        ax.set_ylim(0.0, 1.0)
+        ax.set_xticks(states[:: max(1, psm.n_states // 5)])
+        ax.set_title(f"{name} (N_ex = {psm.n_examples})", fontsize=9)
+        ax.tick_params(labelsize=7)
+    for ax in axes[len(models):]:
+        ax.set_visible(False)
+    fig.supylabel("P(O = 1)", fontsize=8)
+    fig.supxlabel("state", fontsize=8)
+    return fig
+
+
 def confusion_figure(names: Sequence[str], counts: np.ndarray) -> Figure:
     """Heat map of a confusion matrix with the counts written in the cells."""
     fig = Figure(figsize=(1.6 + 0.6 * len(names), 1.2 + 0.5 * len(names)), layout="constrained")
@@ -130,7 +149,8 @@ class ModelsTab:
             self.confusion = gui.add_image(_BLANK, format="png")
         self.speed = gui.add_uplot(
             (np.zeros(1), np.full(1, np.nan)),
-            (uplot.Series(label="phase x"), uplot.Series(label="sigma_dot")),
+            (uplot.Series(label="phase x"),
+             uplot.Series(label="sigma_dot", stroke="#1f77b4", width=2)),
             height=160, title="AL-DMP speed profile", visible=False,
             scales={"x": uplot.Scale(time=False, dir=-1)}, axes=Y_AXES)
         self.train_button.on_click(lambda _: self.train_async())
@@ -172,7 +192,7 @@ class ModelsTab:
         self.listing.content = _models_markdown(rows)
         psms = newest_psms(rows)
         if psms:
-            self.bars.image = figure_image(psm_bar_figure(psms))
+            self.bars.image = figure_image(psm_bars_figure(psms))
             names = list(psms)
             self.confusion.image = figure_image(
                 confusion_figure(names, confusion_counts(self.library, psms)))

@@ -8,6 +8,7 @@ stay under the test's tmp_path.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -119,6 +120,7 @@ def test_a_run_started_in_the_browser_grows_its_curve(browser, studio_settings,
 
         wait_until(grew, timeout=40, what="the learning curve to reach 12 iterations")
         assert len(set(sizes)) > 1, "the curve should grow in steps while the run runs"
+        page.get_by_text(re.compile(r"[1-9][0-9]* iterations reported")).wait_for(timeout=10_000)
         page.screenshot(path=str(tmp_path / "learn_running.png"))
         wait_until(lambda: client.get(f"/api/runs/{run_id}").json()["status"] == "done",
                    timeout=40, what="the run to finish")
