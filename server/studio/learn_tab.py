@@ -75,7 +75,7 @@ class LearnTab:
         self.run = gui.add_dropdown("Run", (NONE,), hint="newest first")
         self.run_status = gui.add_markdown("")
         self.chart = gui.add_uplot(*self._empty("cost"), height=280, title="Learning curve",
-                                   scales=X_LINEAR, axes=Y_AXES)
+                                   scales=X_LINEAR, axes=(Y_AXES[0], uplot.Axis(size=96)))
         self.profiles = gui.add_uplot(*self._empty("sigma_dot"), height=200, axes=Y_AXES,
                                       title="Speed profiles (Fig. 35)", visible=False,
                                       scales=X_LINEAR)
