@@ -18,6 +18,13 @@ Run: python bench/psm.py [--quick] [--plots DIR]
 3. KDE PSM against the binned PSM on the same synthetic data: five tasks x three actions with
    the thesis's counts (20, 23, 21, 20, 12), events from jittered "real" events plus uniform
    noise, random durations; accuracy of nearest-model classification on random 3/4 - 1/4 splits.
+4. PSM against the SEC classifier (the baseline of 2.1.1) on the embedded kitchen data set
+   (``recordings/``, 96 recordings x 3 labelled action segments, 15 task/action classes): one
+   seeded 3/4 - 1/4 split per class, the same for both. The PSM (N_s = 10, default eps) sees the
+   segment's events, the SEC classifier its relation-table slice, de-noised with fixed
+   settings (flicker under 3 frames merged, static rows dropped; a slice where no row changes
+   keeps its rows, one column). --quick uses the first 6 recordings of each task. Without the
+   data set this part is skipped and its JSON fields are null.
 """
 
 from __future__ import annotations
@@ -39,11 +46,16 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from core.io.recordings import list_recordings, load_recording  # noqa: E402
 from core.semantic import (  # noqa: E402
     PSM,
+    SECClassifier,
+    SemanticEventChain,
     classify,
     confusion_figure,
     cross_task_likelihoods,
+    denoise_relations,
+    event_chain,
     expected_log_likelihood,
     expected_log_likelihood_enumerated,
     leave_one_out_log_likelihood,
@@ -59,6 +71,9 @@ from core.semantic.psm import _hypergeometric_log_tables  # noqa: E402
 SEED = 20240601
 N_STATES = 10
 EPS = 0.01
+RECORDINGS = Path(__file__).resolve().parents[1] / "recordings"
+SEC_MIN_FRAMES = 3  # [frames] flicker merged by the SEC de-noising; fixed, not tuned
+QUICK_PER_TASK = 6
 
 
 def _best_ms(fn, repeats: int) -> tuple[float, object]:
@@ -219,11 +234,99 @@ def bench_kde(rng: np.random.Generator, quick: bool, plots: Path | None) -> dict
             "binned_accuracy": float(np.mean(acc["binned"]))}
 
 
+def _segment_chain(relations: np.ndarray, pairs: np.ndarray) -> SemanticEventChain:
+    """The de-noised SEC of one segment's relation slice (static rows kept if all are)."""
+    r, p = denoise_relations(relations, pairs, SEC_MIN_FRAMES)
+    return event_chain(r, p) if r.shape[1] > 0 else event_chain(relations, pairs)
+
+
+Segment = tuple[np.ndarray, SemanticEventChain]  # (events (T,), its SEC)
+
+
+def _kitchen_segments(root: Path, quick: bool) -> tuple[dict[str, list[Segment]], int]:
+    """Per class "task/action": every labelled segment, in recording order; and the recordings."""
+    data: dict[str, list[Segment]] = {}
+    per_task: dict[str, int] = {}
+    for path in list_recordings(root):
+        rec = load_recording(path, validate=False)
+        if rec.events is None or rec.relations is None or not rec.labels:
+            continue
+        if quick and per_task.get(rec.task, 0) >= QUICK_PER_TASK:
+            continue
+        per_task[rec.task] = per_task.get(rec.task, 0) + 1
+        for seg in rec.labels:
+            rel = rec.relations[seg.start : seg.end]
+            data.setdefault(f"{rec.task}/{seg.action}", []).append(
+                (rec.events[seg.start : seg.end], _segment_chain(rel, rec.pairs)))
+    return data, sum(per_task.values())
+
+
+def _split(
+    data: dict[str, list[Segment]], rng: np.random.Generator
+) -> tuple[dict[str, list[Segment]], list[tuple[str, Segment]]]:
+    """Per class a seeded 3/4 - 1/4 split (at least one example on each side)."""
+    train, test = {}, []
+    for a, items in data.items():
+        order = rng.permutation(len(items))
+        cut = min(max(round(0.75 * len(items)), 1), len(items) - 1)
+        train[a] = [items[i] for i in order[:cut]]
+        test += [(a, items[i]) for i in order[cut:]]
+    return train, test
+
+
+def _sign_test(a: int, b: int) -> float:
+    """Exact two-sided sign test of a against b discordant pairs (McNemar's exact test)."""
+    n = a + b
+    tail = sum(math.comb(n, k) for k in range(min(a, b) + 1)) / 2**n
+    return min(1.0, 2 * tail)
+
+
+_NO_DATA = {"psm_accuracy": None, "sec_accuracy": None, "n_test": None, "classes": None}
+
+
+def bench_psm_vs_sec(rng: np.random.Generator, quick: bool, root: Path) -> dict[str, dict]:
+    """PSM (events) against the SEC classifier (relation slices) on one split, same for both."""
+    segments, n_rec = _kitchen_segments(root, quick)
+    data = {a: v for a, v in segments.items() if len(v) >= 2}
+    if not data:
+        print(f"\nPSM vs SEC: no labelled recordings with relations under {root}: skipped "
+              "(build them with `apprentice generate kitchen`)")
+        return {"psm_vs_sec": dict(_NO_DATA)}
+    train, test = _split(data, rng)
+    psms = {a: train_psm([e for e, _ in items], N_STATES) for a, items in train.items()}
+    sec = SECClassifier({a: [c for _, c in items] for a, items in train.items()})
+    t0 = time.perf_counter()
+    psm_ok = np.array([classify(psms, e).label == a for a, (e, _) in test])
+    t1 = time.perf_counter()
+    sec_ok = np.array([sec.classify(c) == a for a, (_, c) in test])
+    t2 = time.perf_counter()
+    labels = np.array([a for a, _ in test])
+    print(f"\nPSM vs SEC classifier: kitchen data set, {n_rec} recordings, {len(data)} classes, "
+          f"one seeded 3/4-1/4 split per class, {len(test)} test segments (chance "
+          f"{1 / len(data):.3f})")
+    print(f"  {'class':<18}{'train':>6}{'test':>6}{'PSM':>8}{'SEC':>8}")
+    for a in data:
+        m = labels == a
+        print(f"  {a:<18}{len(train[a]):>6}{int(m.sum()):>6}{psm_ok[m].mean():>8.2f}"
+              f"{sec_ok[m].mean():>8.2f}")
+    print(f"  {'all':<18}{sum(map(len, train.values())):>6}{len(test):>6}{psm_ok.mean():>8.3f}"
+          f"{sec_ok.mean():>8.3f}")
+    only_psm, only_sec = int(np.sum(psm_ok & ~sec_ok)), int(np.sum(sec_ok & ~psm_ok))
+    print(f"  only PSM right: {only_psm}, only SEC right: {only_sec} (two-sided sign test "
+          f"p = {_sign_test(only_psm, only_sec):.2f}); classification time PSM "
+          f"{(t1 - t0) * 1e3:.0f} ms, SEC {(t2 - t1) * 1e3:.0f} ms")
+    return {"psm_vs_sec": {"psm_accuracy": round(float(psm_ok.mean()), 6),
+                           "sec_accuracy": round(float(sec_ok.mean()), 6),
+                           "n_test": len(test), "classes": len(data)}}
+
+
 def main() -> None:
-    """Run the three parts and print the JSON line last."""
+    """Run the four parts and print the JSON line last."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="short run, extrapolated timings")
     parser.add_argument("--plots", type=Path, default=None, help="write PNG figures here")
+    parser.add_argument("--recordings", type=Path, default=RECORDINGS,
+                        help="kitchen data set folder (part 4)")
     args = parser.parse_args()
     rng = np.random.default_rng(SEED)
     print(f"bench/psm.py  seed {SEED}  quick={args.quick}  OMP/OPENBLAS threads = 1")
@@ -231,6 +334,7 @@ def main() -> None:
     out.update(bench_cross_validation(rng, args.quick))
     out.update(bench_subsequences(rng, args.quick))
     out.update(bench_kde(rng, args.quick, args.plots))
+    out.update(bench_psm_vs_sec(np.random.default_rng([SEED, 4]), args.quick, args.recordings))
     print(f"\ntargets: |diff| <= 1e-9: {out['cv_max_abs_diff'] <= 1e-9}; "
           f"speed-up >= 1000: {out['cv_speedup'] >= 1000}; "
           f"subsequences <= 50 ms: {out['subseq_T600_ms'] <= 50}")
