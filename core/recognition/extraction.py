@@ -535,6 +535,12 @@ def select_hypotheses(
     if selection == "top":
         return scores.top(k)
     ranked = scores.top(len(scores))
+    idx = _suppress(ranked, k, max_overlap)
+    return SubsequenceScores(ranked.starts[idx], ranked.ends[idx], ranked.scores[idx])
+
+
+def _greedy_suppression(ranked: SubsequenceScores, k: int, max_overlap: float) -> NDArray:
+    """The slow reference: indices of greedy NMS over every window in rank order, at most k."""
     keep: list[int] = []
     alive = np.ones(len(ranked), dtype=bool)
     while len(keep) < k and alive.any():
@@ -542,8 +548,25 @@ def select_hypotheses(
         keep.append(i)
         alive[i] = False
         alive &= _iou(ranked.starts, ranked.ends, ranked.starts[i], ranked.ends[i]) <= max_overlap
-    idx = np.array(keep, dtype=np.int64)
-    return SubsequenceScores(ranked.starts[idx], ranked.ends[idx], ranked.scores[idx])
+    return np.array(keep, dtype=np.int64)
+
+
+def _suppress(ranked: SubsequenceScores, k: int, max_overlap: float) -> NDArray[np.int64]:
+    """Greedy NMS of windows in rank order, at most k indices (equals :func:`_greedy_suppression`).
+
+    Each kept window drops the later ones it overlaps, and only the survivors are tested
+    against the next, so the work shrinks as windows are suppressed.
+    """
+    idx = np.arange(len(ranked))
+    starts, ends = ranked.starts, ranked.ends
+    chosen: list[int] = []
+    while idx.size and len(chosen) < k:
+        i, idx = int(idx[0]), idx[1:]
+        chosen.append(i)
+        s, e = starts[idx], ends[idx]
+        inter = np.minimum(e, ends[i]) - np.maximum(s, starts[i])  # < 0: apart, test holds
+        idx = idx[inter / (np.maximum(e, ends[i]) - np.minimum(s, starts[i])) <= max_overlap]
+    return np.array(chosen, dtype=np.int64)
 
 
 def _check_hypotheses(n_hypotheses: int) -> None:

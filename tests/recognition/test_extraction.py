@@ -233,3 +233,18 @@ def test_fast_refinement_equals_the_reference_climb(reach: ActionModel) -> None:
         known = ~np.isnan(found.hypothesis_scores)
         np.testing.assert_allclose(found.hypothesis_scores[known], exact[known], rtol=1e-11)
         assert np.all(exact[~known] < found.score)  # the skipped ones cannot win
+
+
+def test_distinct_selection_equals_suppression_over_every_window(reach: ActionModel) -> None:
+    from core.recognition.extraction import _greedy_suppression
+    from core.semantic.subsequence import score_subsequences
+
+    for seed in (13, 14, 15):
+        _, events, _, _ = _recording(np.random.default_rng(seed))
+        every = score_subsequences(reach.psm, events, reach.min_length, reach.max_length)
+        for k in (1, 30, 200):
+            ranked = every.top(len(every))
+            idx = _greedy_suppression(ranked, k, 0.5)
+            fast = select_hypotheses(every, k, "distinct", 0.5)
+            assert np.array_equal(fast.starts, ranked.starts[idx])
+            assert np.array_equal(fast.ends, ranked.ends[idx])
