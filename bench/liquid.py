@@ -5,11 +5,22 @@
 1. Algorithm 1 (knowledge base -> ILC -> PI2), ``trials`` learning trials of 58 iterations:
    with the initial trial and the final evaluation, 60 rollouts per trial.
 2. The uniform speed-up limit: the demonstrated profile sigma_dot x c, bisection on c.
-3. The physical limit for the same path and speed parameterisation: CMA-ES (``cma``) over the
-   same theta, from the demonstration's profile, minimising T + 20 [spilled] + 2 (U_max - U_0)+
-   with many more rollouts (popsize 16, batched), two restarts; the shortest dry duration.
+3. The physical limit for the same path, speed parameterisation and spill criterion
+   (``LiquidTask.simulate``, max U_s > U_0): CMA-ES (``cma``) over the same theta, from the
+   demonstration's profile, minimising T + 20 [spilled] + 2 (U_max - U_0)+ with many more
+   rollouts (popsize 16, batched), two restarts; the shortest dry duration.
+4. The robust limit: the same search, but a profile counts as dry only if it is also dry with
+   its timing 1 % slower and 1 % faster (sigma_dot x 0.99 and x 1.01). The nominal limit is
+   knife-edge (its own x 0.99 or x 1.01 spills); both are reported, and the learned policies'
+   own +-1 % robustness too.
 Targets (issue 07): ratio <= 0.29 with no spill in any trial within 60 rollouts, and learned
-duration <= 1.10 x the limit.
+duration <= 1.10 x the limit (the nominal, brute-force limit; the robust one is reported beside).
+
+Seeds. The learner's settings (ILC gains, exploration std and decay, N_b) were chosen on
+two-trial runs with seed 0 and re-checked on four-trial runs with seed 100; the benchmark's
+trials use seed 1000 (trial s draws from SeedSequence([1000, s])), never used for choosing
+settings. The knowledge-base and ILC phases are deterministic (the same in every trial and every
+seed); only the random-exploration phase depends on the seed.
 """
 
 from __future__ import annotations
@@ -31,40 +42,77 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from core.experiments.liquid_transfer import (  # noqa: E402
     LiquidConfig,
+    LiquidResult,
     LiquidTask,
     run_liquid,
     uniform_speedup_limit,
 )
 
+EVAL_SEED = 1000
+"""Seed of the benchmark's learning trials; settings were chosen on seeds 0 and 100 only."""
 
-def brute_force_limit(task: LiquidTask, evaluations: int, seeds: tuple[int, ...]) -> dict:
-    """Shortest dry duration found by CMA-ES over theta (batched populations)."""
+TIMING_MARGIN = (0.99, 1.01)
+"""Uniform timing perturbations (factors on sigma_dot) a robust profile must survive dry."""
+
+
+def _evaluate(task: LiquidTask, x: np.ndarray, scales: tuple[float, ...]) -> tuple:
+    """Duration (K,), spilled at any scale (K,), worst (U_max - U_0)+ (K,), steps."""
+    runs = [task.simulate(x[:, None, :], s) for s in (1.0, *scales)]
+    wet = np.any([r.spilled for r in runs], axis=0)
+    over = np.max([np.maximum(r.max_voltage - task.config.threshold, 0.0) for r in runs], 0)
+    return runs[0].duration, wet, over, sum(r.steps for r in runs)
+
+
+def brute_force_limit(task: LiquidTask, evaluations: int, seeds: tuple[int, ...],
+                      scales: tuple[float, ...] = ()) -> dict:
+    """Shortest dry duration found by CMA-ES over theta (batched populations).
+
+    Args:
+        task: the task (same theta, same simulation, same spill criterion as the learner).
+        evaluations: CMA-ES evaluations per restart.
+        seeds: CMA-ES seeds, one restart each.
+        scales: extra sigma_dot factors at which a candidate must also stay dry (robust limit).
+
+    Returns:
+        "limit_s", its "theta" (1, M), "evaluations", "steps_per_s".
+    """
     import cma
 
-    u0 = task.config.threshold
-    best, steps, wall = np.inf, 0, 0.0
+    best, best_theta, steps, wall = np.inf, None, 0, 0.0
     for seed in seeds:
         es = cma.CMAEvolutionStrategy(task.theta0[0], 0.1, {
             "popsize": 16, "seed": seed, "verbose": -9, "maxfevals": evaluations})
         while not es.stop():
             x = np.asarray(es.ask())
             t0 = time.perf_counter()
-            r = task.simulate(x[:, None, :])
+            duration, wet, over, n = _evaluate(task, x, scales)
             wall += time.perf_counter() - t0
-            steps += r.steps
-            f = r.duration + 20.0 * r.spilled + 2.0 * np.maximum(r.max_voltage - u0, 0.0)
-            es.tell(list(x), list(f))
-            dry = ~r.spilled
-            if dry.any() and r.duration[dry].min() < best:
-                best = float(r.duration[dry].min())
-    return {"limit_s": best, "evaluations": evaluations * len(seeds),
+            steps += n
+            es.tell(list(x), list(duration + 20.0 * wet + 2.0 * over))
+            if (~wet).any() and duration[~wet].min() < best:
+                j = np.flatnonzero(~wet)[np.argmin(duration[~wet])]
+                best, best_theta = float(duration[j]), x[j][None].copy()
+    return {"limit_s": best, "theta": best_theta, "evaluations": evaluations * len(seeds),
             "steps_per_s": steps / wall}
+
+
+def dry_under_timing_margin(task: LiquidTask, thetas: np.ndarray) -> np.ndarray:
+    """(K,) whether each policy (K, 1, M) stays dry at sigma_dot x 0.99 and x 1.01."""
+    return ~np.any([task.simulate(thetas, s).spilled for s in TIMING_MARGIN], axis=0)
+
+
+def end_speeds(task: LiquidTask, theta: np.ndarray) -> tuple[float, float]:
+    """Cup speed [m/s] at the start and at the end of the path (a jump from / to rest)."""
+    p = task.profile(theta)
+    return float(p[0]), float(p[-1])
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="2 trials, a short CMA-ES")
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seed", type=int, default=EVAL_SEED,
+                    help=f"seed of the learning trials (default {EVAL_SEED}: never used for "
+                         "choosing settings; 0 and 100 were)")
     args = ap.parse_args()
     trials = 2 if args.quick else 8
     evals = 800 if args.quick else 4000
@@ -77,19 +125,14 @@ def main() -> None:
     uniform = uniform_speedup_limit(task)
     t0 = time.perf_counter()
     limit = brute_force_limit(task, evals, (1, 2))
+    robust = brute_force_limit(task, evals, (1, 2), TIMING_MARGIN)
     cma_wall = time.perf_counter() - t0
     learned = s["learned_duration_s"]
     ratio_limit = learned / limit["limit_s"]
-
-    print(f"liquid transfer, {trials} learning trials of {config.iterations} iterations "
-          f"(seed {args.seed}); fill {config.fill_height * 100:.1f} cm of "
-          f"{config.cup_height * 100:.0f} cm, R = {config.radius * 100:.0f} cm")
-    print(f"{'trial':>5} {'learned T [s]':>13} {'spilled':>8} {'best dry [s]':>12} "
-          f"{'switch it.':>10} {'rollouts':>8}")
-    for k in range(trials):
-        print(f"{k:>5} {res.final_duration[k]:>13.3f} {int(res.final_spilled[k]):>8d} "
-              f"{res.best_dry_duration[k]:>12.3f} {res.switch_iteration[k]:>10d} "
-              f"{res.rollouts[k]:>8d}")
+    ratio_robust = learned / robust["limit_s"]
+    limit_margin = bool(dry_under_timing_margin(task, limit["theta"][None])[0])
+    learned_margin = dry_under_timing_margin(task, res.final_theta)
+    _print_table(res, config, args.seed, learned_margin)
     print(f"demonstration                  {res.initial_duration:8.3f} s")
     print(f"knowledge base                 {np.round(res.knowledge_base_durations, 2)} s")
     print(f"learned (mean +- std)          {learned:8.3f} +- {s['learned_duration_std_s']:.3f} s"
@@ -97,12 +140,21 @@ def main() -> None:
     print(f"uniform speed-up limit         {uniform:8.3f} s")
     print(f"brute-force limit (CMA-ES)     {limit['limit_s']:8.3f} s   "
           f"({limit['evaluations']} rollouts)   learned / limit {ratio_limit:.3f} "
-          f"(target <= 1.10)")
+          f"(target <= 1.10); dry at +-1 % timing: {limit_margin}")
+    print(f"robust limit (dry at +-1 %)    {robust['limit_s']:8.3f} s   "
+          f"({robust['evaluations']} candidates x 3 rollouts)   learned / robust "
+          f"{ratio_robust:.3f}")
+    for name, theta in (("learned (trial 0)", res.final_theta[0]),
+                        ("brute-force limit", limit["theta"]), ("robust limit", robust["theta"])):
+        a, b = end_speeds(task, theta)
+        print(f"cup speed at start / end       {a:.3f} / {b:.3f} m/s   {name}")
     print(f"wall: learning {learn_wall:.1f} s, CMA-ES {cma_wall:.1f} s; "
           f"slosh sim {limit['steps_per_s']:.0f} steps/s (batches of 16)")
     out = {
         "bench": "liquid",
         "trials": trials,
+        "seed": args.seed,
+        "tuning_seeds": [0, 100],
         "demo_duration_s": round(res.initial_duration, 4),
         "learned_duration_s": round(learned, 4),
         "ratio": round(s["ratio"], 4),
@@ -110,10 +162,28 @@ def main() -> None:
         "rollouts": s["rollouts"],
         "limit_duration_s": round(limit["limit_s"], 4),
         "ratio_to_limit": round(ratio_limit, 4),
+        "limit_dry_at_1pct": limit_margin,
+        "robust_limit_duration_s": round(robust["limit_s"], 4),
+        "ratio_to_robust_limit": round(ratio_robust, 4),
+        "learned_dry_at_1pct_trials": int(np.sum(learned_margin)),
         "uniform_speedup_limit_s": round(uniform, 4),
         "sim_steps_per_s": round(limit["steps_per_s"]),
     }
     print(json.dumps(out))
+
+
+def _print_table(res: LiquidResult, config: LiquidConfig, seed: int, margin: np.ndarray) -> None:
+    """One row per learning trial."""
+    print(f"liquid transfer, {config.trials} learning trials of {config.iterations} iterations "
+          f"(evaluation seed {seed}; settings chosen on seeds 0 and 100); fill "
+          f"{config.fill_height * 100:.1f} cm of {config.cup_height * 100:.0f} cm, "
+          f"R = {config.radius * 100:.0f} cm")
+    print(f"{'trial':>5} {'learned T [s]':>13} {'spilled':>8} {'dry +-1%':>8} "
+          f"{'best dry [s]':>12} {'switch it.':>10} {'rollouts':>8}")
+    for k in range(config.trials):
+        print(f"{k:>5} {res.final_duration[k]:>13.3f} {int(res.final_spilled[k]):>8d} "
+              f"{int(margin[k]):>8d} {res.best_dry_duration[k]:>12.3f} "
+              f"{res.switch_iteration[k]:>10d} {res.rollouts[k]:>8d}")
 
 
 if __name__ == "__main__":

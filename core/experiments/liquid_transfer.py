@@ -549,6 +549,7 @@ class LiquidResult:
         profile_iterations: iterations whose rollout's profile is kept (0: theta_1).
         profiles: (S, len(profile_iterations), P) cup speed [m/s] of those rollouts.
         final_profile: (S, P) cup speed of the learned policy [m/s].
+        final_theta: (S, 1, M) the learned policies.
         knowledge_base_durations: (5,) durations of the knowledge-base profiles [s].
         ik_error_max: largest IK position error along the path [m].
         sim_steps: slosh integration steps simulated.
@@ -573,6 +574,7 @@ class LiquidResult:
     profile_iterations: tuple[int, ...]
     profiles: np.ndarray
     final_profile: np.ndarray
+    final_theta: np.ndarray
     knowledge_base_durations: np.ndarray
     ik_error_max: float
     sim_steps: int
@@ -627,6 +629,7 @@ class LiquidResult:
             "profile_iterations": list(self.profile_iterations),
             "profiles": self.profiles.tolist(),
             "final_profile": self.final_profile.tolist(),
+            "final_theta": self.final_theta.tolist(),
             "knowledge_base_durations": self.knowledge_base_durations.tolist(),
             "ik_error_max": self.ik_error_max,
             "sim_steps": self.sim_steps,
@@ -772,6 +775,7 @@ def _result(task: LiquidTask, runs: list[dict[str, Any]], cancelled: bool,
         rollouts=np.array([r["rollouts"] for r in runs]), profile_sigma=sigma,
         profile_iterations=its, profiles=profiles,
         final_profile=np.array([task.profile(r["theta"]) for r in runs]),
+        final_theta=np.array([r["theta"] for r in runs]),
         knowledge_base_durations=kb.duration, ik_error_max=float(ik_err.max()),
         sim_steps=int(sum(r["steps"] for r in runs)), cancelled=cancelled, wall_s=wall)
 
