@@ -42,8 +42,8 @@ from hmmlearn.hmm import GaussianHMM  # noqa: E402
 from core.experiments.kitchen_tasks import (  # noqa: E402
     DEFAULT_RECORDINGS,
     KitchenConfig,
-    _load_task_recordings,
     frame_positions,
+    load_task_recordings,
     plot_kitchen,
     run_kitchen,
     split_recordings,
@@ -79,7 +79,7 @@ def score30(config: KitchenConfig, root: Path) -> dict[str, float]:
     ours_ms, theirs_ms, naive_ms, diff = [], [], [], 0.0
     rng = np.random.default_rng(0)
     for task in config.tasks:
-        recs = _load_task_recordings(root, task)
+        recs = load_task_recordings(root, task)
         seq = np.random.SeedSequence([config.seed, KITCHEN_TASKS.index(task)])
         train, test = split_recordings(recs, config.train_fraction, np.random.default_rng(seq))
         models = train_task_models(train, tuple(s.action for s in train[0].labels), config)
@@ -110,6 +110,18 @@ def score30(config: KitchenConfig, root: Path) -> dict[str, float]:
     return {"score30_ms": float(np.mean(ours_ms)), "hmmlearn_score30_ms": float(np.mean(theirs_ms)),
             "phmm_vs_hmmlearn_max_abs_diff": diff,
             "phmm_only_per_window_ms": float(np.mean(naive_ms))}
+
+
+def paired(result, a: str = "hierarchical", b: str = "phmm_only") -> dict[str, float]:
+    """Per held-out recording accuracy a - b: mean, sd, wins, losses, ties, sign-test p."""
+    from scipy.stats import binomtest
+
+    d = np.array([o.accuracy[a] - o.accuracy[b] for t in result.tasks for o in t.recordings])
+    wins, losses = int(np.sum(d > 1e-12)), int(np.sum(d < -1e-12))
+    p = binomtest(wins, wins + losses).pvalue if wins + losses else 1.0
+    return {"n": int(d.size), "mean_diff": float(d.mean()), "sd_diff": float(d.std(ddof=1)),
+            "wins": wins, "losses": losses, "ties": int(d.size - wins - losses),
+            "sign_test_p": float(p)}
 
 
 def main() -> None:
@@ -158,6 +170,10 @@ def main() -> None:
           f"{timing['hmmlearn_score30_ms']:.2f} ms "
           f"({timing['hmmlearn_score30_ms'] / timing['score30_ms']:.1f}x), max |diff| "
           f"{timing['phmm_vs_hmmlearn_max_abs_diff']:.2e} nats")
+    pair = paired(result)
+    print(f"paired, per recording, hierarchical - PHMM only: mean {pair['mean_diff']:+.4f} "
+          f"(sd {pair['sd_diff']:.4f}, n {pair['n']}), wins {pair['wins']}, losses "
+          f"{pair['losses']}, ties {pair['ties']}, sign test p = {pair['sign_test_p']:.3f}")
     out = {
         "bench": "extraction",
         "accuracy": {t.task: round(t.accuracy["hierarchical"], 4) for t in result.tasks},
@@ -170,6 +186,8 @@ def main() -> None:
         "hmmlearn_score30_ms": round(timing["hmmlearn_score30_ms"], 3),
         "phmm_vs_hmmlearn_max_abs_diff": timing["phmm_vs_hmmlearn_max_abs_diff"],
         "phmm_only_per_window_ms": round(timing["phmm_only_per_window_ms"], 1),
+        "paired_hier_minus_phmm": {k: round(v, 4) if isinstance(v, float) else v
+                                   for k, v in pair.items()},
     }
     print(json.dumps(out))
 

@@ -54,6 +54,7 @@ __all__ = [
     "TaskOutcome",
     "KitchenResult",
     "frame_positions",
+    "load_task_recordings",
     "split_recordings",
     "train_task_models",
     "cross_validate",
@@ -323,7 +324,8 @@ def cross_validate(
     return best, scores
 
 
-def _load_task_recordings(root: Path, task: str) -> list[Recording]:
+def load_task_recordings(root: Path, task: str) -> list[Recording]:
+    """Every recording of ``task`` under ``root``, in listing order (not validated again)."""
     recs = [load_recording(p, validate=False) for p in list_recordings(root)]
     return [r for r in recs if r.task == task]
 
@@ -428,7 +430,7 @@ def run_kitchen(
     root = _recordings_root(config, on_progress)
     outcomes, all_models, tests, step, example = [], {}, {}, 0, {}
     for k, task in enumerate(config.tasks):
-        recs = _load_task_recordings(root, task)
+        recs = load_task_recordings(root, task)
         k_task = KITCHEN_TASKS.index(task)
         seq = np.random.SeedSequence([config.seed, k_task])
         rng = np.random.default_rng(seq)
