@@ -42,13 +42,25 @@ two similar tasks along other paths: three pick-and-place moves of a cube into a
 Fill level. R = 4 cm, H = 10 cm, h = 9.4 cm (6 mm freeboard; the sensor starts to read at 4 mm,
 counts a spill from 5 mm): the demonstrated profile, sped up uniformly, spills below 4.1 s,
 while a profile shaped along the path stays dry at 1.9 s (CMA-ES, 8000 rollouts; bench/liquid.py
-measures both).
+measures both). That 1.9 s profile is knife-edge: run 1 % slower or faster it spills (it cancels
+the slosh by precise timing); the shortest profile that stays dry at +-1 % timing takes about
+2.1 s (bench/liquid.py, "robust limit"). Both limits start and stop the cup at 0.3-0.5 m/s, a jump
+from and to rest within one step dt: the path starts with a vertical lift and ends with a vertical
+set-down, and a vertical jump does not excite the (antisymmetric) slosh mode. The learner starts
+and stops at about 0.15 m/s (the demonstrations' careful ends, which the knowledge base and the
+ILC keep), which costs most of its gap to the limits: raising only the first and the last speed
+weight of a learned 2.74 s policy by 0.45 1/s makes it 2.46 s and still dry.
 
 Gains. ILC: xi_nu = 0.1, xi_d = 0.05 1/(s V), nu_max = 1 1/s, eta = 0.1, kappa = 1,
 delta_t = 0.1 s: a dry trial gains about +0.03 1/s of sigma_dot per step (~15% at the
 knowledge base's best, 5.4 s), a fully wet bin loses about 0.015 1/s. Random exploration:
 std 0.02 1/s per parameter, decay 0.97 per iteration, N_b = 10. Chosen by hand from a few
-two-trial runs with seed 0 (whose first two trials the benchmark also runs).
+two-trial runs with seed 0, then re-checked on four-trial runs with seed 100: of 15 variants
+(std 0.01-0.08, decay 0.94-1, N_b 5, h 20, eta 0.05-0.2, delta_t 0.05-0.2 s, xi_nu 0.2-0.5,
+xi_d 0.1, nu_max 2, per-parameter noise scaled by the demonstration's speed) none learned more
+than 0.02 s shorter on average, so the gains stayed. bench/liquid.py evaluates on seed 1000,
+never used for choosing settings. The knowledge-base and ILC phases are deterministic (the same
+in every trial and seed); only the random phase depends on the seed.
 """
 
 from __future__ import annotations

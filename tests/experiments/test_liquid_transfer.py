@@ -123,6 +123,10 @@ def test_a_seeded_run_is_reproducible_and_reports_every_iteration(tmp_path):
     assert [m["phase"] for _, m in seen[:5]] == [0.0] * 5  # the knowledge base first
     assert a.profiles.shape == (2, 3, a.profile_sigma.size)
     assert a.rollouts.tolist() == [10, 10]  # initial + 8 iterations + final evaluation
+    task = LiquidTask(cfg)
+    again = task.simulate(a.final_theta)  # the reported policies are the ones evaluated
+    np.testing.assert_array_equal(again.duration, a.final_duration)
+    np.testing.assert_array_equal(again.spilled, a.final_spilled)
     paths = plot_liquid(a, tmp_path)
     assert all(p.exists() and p.stat().st_size > 0 for p in paths)
 
