@@ -248,3 +248,18 @@ def test_distinct_selection_equals_suppression_over_every_window(reach: ActionMo
             fast = select_hypotheses(every, k, "distinct", 0.5)
             assert np.array_equal(fast.starts, ranked.starts[idx])
             assert np.array_equal(fast.ends, ranked.ends[idx])
+
+
+def test_fast_windows_of_a_general_transmat_are_the_reference(reach: ActionModel) -> None:
+    from dataclasses import replace
+
+    x, _, theta, _ = _recording(np.random.default_rng(16))
+    a = np.full((S, S), 0.02) + np.eye(S) * (1.0 - 0.02 * S)
+    general = replace(reach.phmm, transmat=a, topology="ergodic")
+    log_emis = general.log_emissions(x, theta)
+    starts, ends = np.array([0, 30, 50]), np.array([40, 90, 60])
+    np.testing.assert_array_equal(
+        fast_window_log_likelihoods(general, log_emis, starts, ends),
+        window_log_likelihoods(general, log_emis, starts, ends))
+    with pytest.raises(InvalidParameter, match="bidiagonal"):
+        scaled_window_log_likelihoods(general, log_emis, starts, ends)
