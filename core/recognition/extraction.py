@@ -44,17 +44,23 @@ events fall into the same bins, so its best windows come in tied runs (Fig. 19),
 best may all sit a few samples off the action. After the PHMM picks the best hypothesis
 [s, e), it also scores every window whose start and end lie within one PSM bin, ceil((e - s) /
 N_s) samples, of s and e (the PSM's resolution), moves to the best, and repeats until no
-neighbour scores higher (a hill-climb; the score only rises, so it stops).
+neighbour scores higher (a hill-climb; the score only rises, so it stops). Each step scores only
+that neighbourhood, (2w + 1)^2 windows from 2w + 1 starts.
 
 Exactness. The batched forward pass is exact in log space (a left-right A has two terms per
 state, combined by logaddexp; a general A by a log-sum-exp over predecessors), so the last
 state's log alpha stays finite however far below the best state it falls.
 
 Speed. The PHMM's log emission matrix log b_i(x_t) (T, S) is computed once per recording and
-action (theta is known), and one batched forward pass per distinct window start reads slices
-of it; every window starting at s is a prefix of the pass from s, so its log-likelihood is read
-at step e - s - 1 (:func:`prefix_log_likelihoods`). The same code scores *all* windows for the
-PHMM-only baseline (one pass from every start, in parallel).
+action (theta is known). The hierarchical method scores its hypotheses and each refinement
+neighbourhood with the scaled left-right forward of :mod:`core.recognition.scaled_forward`
+(S bidiagonal LAPACK solves over time, one column per distinct start, no Python loop over
+time); a window that underflows there is scored in log space when its upper bound says it could
+still win, and left out (NaN in ``hypothesis_scores``) when it provably cannot
+(:meth:`_Scorer.candidates`). :func:`fast_window_log_likelihoods` is the same fast path with
+every window exact. The log-space reference, one batched forward pass per distinct window start
+reading slices of the emission matrix (every window starting at s is a prefix of the pass from
+s, :func:`prefix_log_likelihoods`), scores *all* windows for the PHMM-only baseline.
 """
 
 from __future__ import annotations
