@@ -169,7 +169,6 @@ class Library:
 
     def actions(self) -> list[str]:
         """The action names used in any label."""
-        rows = self.store._query('SELECT DISTINCT action FROM labels ORDER BY action')
-        return [r[0] for r in rows]
+        return self.store.actions()
 
 

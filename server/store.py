@@ -285,6 +285,10 @@ class Store:
         if cur.rowcount == 0:
             raise NotFound(f"recording {recording_id!r} does not exist")
 
+    def actions(self) -> list[str]:
+        """The action names used in any label, sorted."""
+        return [r[0] for r in self._query("SELECT DISTINCT action FROM labels ORDER BY action")]
+
     def labelled_ids(self) -> set[str]:
         """Ids of the recordings that have at least one label."""
         return {r[0] for r in self._query("SELECT DISTINCT recording_id FROM labels")}
