@@ -44,7 +44,7 @@ counts a spill from 5 mm): the demonstrated profile, sped up uniformly, spills b
 while a profile shaped along the path stays dry at 1.9 s (CMA-ES, 8000 rollouts; bench/liquid.py
 measures both). That 1.9 s profile is knife-edge: run 1 % slower or faster it spills (it cancels
 the slosh by precise timing); the shortest profile that stays dry at +-1 % timing takes about
-2.1 s (bench/liquid.py, "robust limit"). Both limits start and stop the cup at 0.3-0.5 m/s, a jump
+2.1 s (bench/liquid.py, "robust limit"). Both limits start and stop the cup at 0.2-0.5 m/s, a jump
 from and to rest within one step dt: the path starts with a vertical lift and ends with a vertical
 set-down, and a vertical jump does not excite the (antisymmetric) slosh mode. The learner starts
 and stops at about 0.15 m/s (the demonstrations' careful ends, which the knowledge base and the
