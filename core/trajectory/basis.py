@@ -15,6 +15,7 @@ most (N - 1) * cutoff relative to the row sum (<= 5e-11 for N = 50).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -92,12 +93,9 @@ class GaussianBasis:
             raise InvalidParameter(f"alpha_x must be finite and > 0, got {alpha_x!r}")
         if spacing not in _SPACINGS:
             raise InvalidParameter(f"spacing must be one of {_SPACINGS}, got {spacing!r}")
-        u = np.arange(n) / (n - 1) if n > 1 else np.zeros(1)
-        if spacing == "time":
-            c = np.exp(-alpha_x * u)
-        else:
-            c = 1.0 - u * (1.0 - np.exp(-alpha_x))
-        return cls(c, _widths_from_centers(c))
+        if cls is not GaussianBasis:
+            return cls(*_phase_basis_arrays(int(n), float(alpha_x), spacing))
+        return _phase_basis(int(n), float(alpha_x), spacing)
 
     @property
     def n(self) -> int:
@@ -239,6 +237,28 @@ class GaussianBasis:
         if set(data) != {"centers", "widths"}:
             raise InvalidData(f"basis dict needs keys ['centers', 'widths'], got {sorted(data)}")
         return cls(np.asarray(data["centers"], float), np.asarray(data["widths"], float))
+
+
+@functools.lru_cache(maxsize=128)
+def _phase_basis(n: int, alpha_x: float, spacing: str) -> GaussianBasis:
+    """The basis of :meth:`GaussianBasis.along_phase`, built once per (N, alpha_x, spacing).
+
+    A pure function of three scalars, so it is cached; its arrays are made read-only, so
+    sharing one instance between models is safe.
+    """
+    basis = GaussianBasis(*_phase_basis_arrays(n, alpha_x, spacing))
+    basis.centers.flags.writeable = False
+    basis.widths.flags.writeable = False
+    return basis
+
+
+def _phase_basis_arrays(n: int, alpha_x: float, spacing: str) -> tuple[np.ndarray, np.ndarray]:
+    u = np.arange(n) / (n - 1) if n > 1 else np.zeros(1)
+    if spacing == "time":
+        c = np.exp(-alpha_x * u)
+    else:
+        c = 1.0 - u * (1.0 - np.exp(-alpha_x))
+    return c, _widths_from_centers(c)
 
 
 def _shift_bound(c: np.ndarray, h: np.ndarray, x_min: float, x_max: float) -> float:
