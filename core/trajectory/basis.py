@@ -203,9 +203,9 @@ class GaussianBasis:
     def _band(self, x: np.ndarray, log_cutoff: float) -> np.ndarray | None:
         """First basis index of each block's band (nq, W) for non-increasing x, or None."""
         c, h = self.centers, self.widths
-        if c.size < 3 or not (c[1:] < c[:-1]).all() or (x[1:] > x[:-1]).any():
+        if c.size < 3 or not self._decreasing or (x[1:] > x[:-1]).any():
             return None
-        shift = _shift_bound(c, h, float(x[-1]), float(x[0]))
+        shift = _shift_bound(c, h, float(x[-1]), float(x[0]), self._inner_shift)
         if shift > _MAX_SHIFT:
             return None
         radius = np.sqrt((shift + log_cutoff) / h)
@@ -222,6 +222,17 @@ class GaussianBasis:
         if w >= c.size:
             return None
         return np.minimum(first, c.size - w)[:, None] + np.arange(w)
+
+    @functools.cached_property
+    def _decreasing(self) -> bool:
+        return bool((self.centers[1:] < self.centers[:-1]).all())
+
+    @functools.cached_property
+    def _inner_shift(self) -> float:
+        """The between-centre part of :func:`_shift_bound` (depends on the basis only)."""
+        a, b = self.widths[:-1], self.widths[1:]
+        gap = self.centers[:-1] - self.centers[1:]
+        return float(np.max(a * b * gap**2 / (np.sqrt(a) + np.sqrt(b)) ** 2))
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-safe form."""
@@ -261,16 +272,18 @@ def _phase_basis_arrays(n: int, alpha_x: float, spacing: str) -> tuple[np.ndarra
     return c, _widths_from_centers(c)
 
 
-def _shift_bound(c: np.ndarray, h: np.ndarray, x_min: float, x_max: float) -> float:
+def _shift_bound(c: np.ndarray, h: np.ndarray, x_min: float, x_max: float,
+                 inner: float | None = None) -> float:
     """Upper bound M on min_i h_i (x - c_i)^2 over x in [x_min, x_max], c decreasing.
 
     Between neighbours a = h_i, b = h_{i+1} at gap g the minimum is largest where the two
     exponents cross: a b g^2 / (sqrt(a) + sqrt(b))^2; beyond the end centres it is the
     distance term of the end centre.
     """
-    a, b = h[:-1], h[1:]
-    gap = c[:-1] - c[1:]
-    inner = float(np.max(a * b * gap**2 / (np.sqrt(a) + np.sqrt(b)) ** 2))
+    if inner is None:
+        a, b = h[:-1], h[1:]
+        gap = c[:-1] - c[1:]
+        inner = float(np.max(a * b * gap**2 / (np.sqrt(a) + np.sqrt(b)) ** 2))
     above = h[0] * max(x_max - c[0], 0.0) ** 2
     below = h[-1] * max(c[-1] - x_min, 0.0) ** 2
     return max(inner, above, below)

@@ -208,6 +208,8 @@ def central_differences(s: np.ndarray, y: np.ndarray) -> np.ndarray:
         (T, D) derivative.
     """
     h = s[1:] - s[:-1]
+    if h.max() - h.min() <= 1e-12 * h[0]:
+        return _uniform_central_differences(float(h.mean()), y)
     slope = (y[1:] - y[:-1]) / h[:, None]
     wr = (h[:-1] / (h[:-1] + h[1:]))[:, None]  # weight of the right slope
     out = np.empty_like(y)
@@ -218,6 +220,16 @@ def central_differences(s: np.ndarray, y: np.ndarray) -> np.ndarray:
     out[0] = slope[0] - a / (a + b) * (slope[1] - slope[0])
     a, b = h[-2], h[-1]
     out[-1] = slope[-1] + b / (a + b) * (slope[-1] - slope[-2])
+    return out
+
+
+def _uniform_central_differences(h: float, y: np.ndarray) -> np.ndarray:
+    """The stencils of :func:`central_differences` on a uniform grid of step h (cheaper)."""
+    out = np.empty_like(y)
+    np.subtract(y[2:], y[:-2], out=out[1:-1])
+    out[1:-1] *= 0.5 / h
+    out[0] = (-1.5 * y[0] + 2.0 * y[1] - 0.5 * y[2]) / h
+    out[-1] = (1.5 * y[-1] - 2.0 * y[-2] + 0.5 * y[-3]) / h
     return out
 
 
@@ -698,7 +710,12 @@ class DMP:
         ydd = central_differences(s, yd)
         g = y[-1]
         az, bz = gains.alpha_z, gains.beta_z
-        target = tau**2 * ydd + az * tau * yd - az * bz * (g - y)
+        # f_target = tau^2 ydd + az tau yd - az bz (g - y), Eq. (25), built in place
+        target = ydd
+        target *= tau**2
+        target += (az * tau) * yd
+        target += (az * bz) * y
+        target -= (az * bz) * g
         gram, rhs = basis.normal_equations(np.exp(-gains.alpha_x * s / tau), target)
         w = solve_normal_equations(gram, rhs, ridge)
         return cls(w, y[0].copy(), g.copy(), tau, basis, np.zeros(speed.n), speed, gains)
