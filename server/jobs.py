@@ -144,6 +144,7 @@ class JobRunner:
         self._pending: list[str] = []
         self._active: dict[str, _Active] = {}
         self._listeners: list[Listener] = []
+        self._closing: list[Any] = []
         self._lock = threading.RLock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -166,6 +167,7 @@ class JobRunner:
                 active.conn.close()
             self._active.clear()
             self._pending.clear()
+        self._close_cancelled()
         self.store.mark_interrupted()
 
     def submit(self, experiment: str, config: Mapping[str, Any]) -> RunRow:
@@ -204,7 +206,7 @@ class JobRunner:
             active = self._active.pop(run_id, None)
             if active is not None:
                 _terminate(active.process)
-                active.conn.close()
+                self._closing.append(active.conn)  # only the dispatcher closes pipes
             row = self.store.update_run(run_id, status="cancelled", finished_at=time.time(),
                                         error="cancelled by the user")
         self._notify(RunUpdate(run_id, "status", run=row))
@@ -239,12 +241,19 @@ class JobRunner:
     def _loop(self) -> None:
         while not self._stop.is_set():
             try:
+                self._close_cancelled()
                 self._launch_pending()
                 self._drain(timeout=0.1)
                 self._reap()
             except Exception:  # the dispatcher must survive anything a run does
                 traceback.print_exc()
                 time.sleep(0.5)
+
+    def _close_cancelled(self) -> None:
+        with self._lock:
+            closing, self._closing = self._closing, []
+        for conn in closing:
+            conn.close()
 
     def _launch_pending(self) -> None:
         with self._lock:
