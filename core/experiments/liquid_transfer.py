@@ -75,6 +75,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from core.errors import ExperimentError, InvalidParameter, ShapeMismatch
+from core.experiments.progress import ProgressCounter
 from core.learning import (
     PHASE_ILC,
     PHASE_KNOWLEDGE_BASE,
@@ -740,13 +741,7 @@ def run_liquid(
     """
     start = time.perf_counter()
     task = LiquidTask(config)
-    count = 0
-
-    def emit(metrics: dict[str, float]) -> None:
-        nonlocal count
-        count += 1
-        if on_progress is not None:
-            on_progress(count, metrics)
+    emit = ProgressCounter(on_progress)
 
     runs, cancelled = [], False
     for s in range(config.trials):

@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from core.errors import ExperimentError, InvalidParameter
+from core.experiments.progress import ProgressCounter
 from core.learning import (
     PHASE_RANDOM,
     DirectedExplorationConfig,
@@ -513,13 +514,7 @@ def run_via_point(
     """
     start = time.perf_counter()
     task = ViaPointTask(config)
-    step = 0
-
-    def emit(metrics: dict[str, float]) -> None:
-        nonlocal step
-        step += 1
-        if on_progress is not None:
-            on_progress(step, metrics)
+    emit = ProgressCounter(on_progress)
 
     curves, cancelled = [], False
     for mi, name in enumerate(config.methods):
