@@ -239,6 +239,13 @@ class Store:
             except sqlite3.Error as exc:
                 raise StoreError(f"store read failed: {exc}") from exc
 
+    def _one(self, table: str, kind: str, key: str) -> sqlite3.Row:
+        """The row of ``table`` with id ``key``; NotFound naming the ``kind`` otherwise."""
+        rows = self._query(f"SELECT * FROM {table} WHERE id = ?", (key,))
+        if not rows:
+            raise NotFound(f"{kind} {key!r} does not exist")
+        return rows[0]
+
     # -- recordings ----------------------------------------------------------------------------
 
     def add_recording(self, row: RecordingRow) -> RecordingRow:
@@ -258,10 +265,7 @@ class Store:
         Raises:
             NotFound: no recording has this id.
         """
-        rows = self._query("SELECT * FROM recordings WHERE id = ?", (recording_id,))
-        if not rows:
-            raise NotFound(f"recording {recording_id!r} does not exist")
-        return _recording(rows[0])
+        return _recording(self._one("recordings", "recording", recording_id))
 
     def list_recordings(
         self, task: str | None = None, source: str | None = None, limit: int = 100, offset: int = 0
@@ -333,10 +337,7 @@ class Store:
         Raises:
             NotFound: no model has this id.
         """
-        rows = self._query("SELECT * FROM models WHERE id = ?", (model_id,))
-        if not rows:
-            raise NotFound(f"model {model_id!r} does not exist")
-        return _model(rows[0])
+        return _model(self._one("models", "model", model_id))
 
     def list_models(self, kind: str | None = None, action: str | None = None) -> list[ModelRow]:
         """Return the models, newest first."""
@@ -382,10 +383,7 @@ class Store:
         Raises:
             NotFound: no run has this id.
         """
-        rows = self._query("SELECT * FROM runs WHERE id = ?", (run_id,))
-        if not rows:
-            raise NotFound(f"run {run_id!r} does not exist")
-        return _run(rows[0])
+        return _run(self._one("runs", "run", run_id))
 
     def list_runs(self, status: str | None = None, limit: int = 100) -> list[RunRow]:
         """Return runs, newest first."""

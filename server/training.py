@@ -112,9 +112,11 @@ def _train_dmp(segments, p) -> Trained:
     t, y = _path(rec, seg)
     dmp = DMP.fit(t, y, n_basis=p["n_basis"])
     roll = dmp.rollout(dt=float(np.median(np.diff(t))), t_end=float(t[-1]))
-    rmse = float(np.sqrt(np.mean((np.interp(t, roll.t, roll.position[0, :, 0]) - y[:, 0]) ** 2)))
+    replay = np.stack([np.interp(t, roll.t, roll.position[0, :, d]) for d in range(y.shape[1])],
+                      axis=1)
+    rmse = float(np.sqrt(np.mean((replay - y) ** 2)))
     return Trained({"dmp": dmp.to_dict()},
-                   {"duration_s": float(t[-1]), "dofs": int(y.shape[1]), "rmse_x": rmse,
+                   {"duration_s": float(t[-1]), "dofs": int(y.shape[1]), "rmse_m": rmse,
                     "source": {"recording": rec.id, "start": seg.start, "end": seg.end}}, p)
 
 

@@ -22,7 +22,7 @@ import stat
 import uuid
 import zipfile
 from collections.abc import Iterable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
 import cv2
@@ -35,6 +35,7 @@ from core.io.recordings import (
     CameraIntrinsics,
     Recording,
     RecordingLimits,
+    adopt_recording,
     load_recording,
     save_recording,
     validate_recording,
@@ -218,27 +219,18 @@ def _from_folder(by_name: dict[str, Path], task: str | None, new_id: str, root: 
     meta = validate_recording(by_name, limits=limits, tasks=KNOWN_TASKS)
     if task is not None and task != meta["task"]:
         raise InvalidData(f"task {task!r} disagrees with recording.json's {meta['task']!r}")
-    folder = by_name["recording.json"].parent
-    if any(p.parent != folder for p in by_name.values()):
-        folder = _gather(by_name)
-    rec = load_recording(folder, validate=False)
-    rec = replace(rec, id=new_id, source="uploaded")
-    if rec.has_video and "rgb.mp4" in rec.files:
-        rec = replace(rec, rgb=_read_video(folder / "rgb.mp4", limits))
-    if "depth.npz" in rec.files or "rgbd.npz" in rec.files:
-        from core.io.recordings import read_depth, read_rgb
-
-        rec = replace(rec, depth=read_depth(rec), rgb=rec.rgb if rec.rgb is not None
-                      else read_rgb(rec))
-    return _save(rec, root)
+    listed = {"recording.json", *meta["files"]}
+    folder = _gather({k: v for k, v in by_name.items() if k in listed})
+    target = adopt_recording(folder, root, new_id, limits=limits, tasks=KNOWN_TASKS)
+    return load_recording(target, validate=False), target
 
 
 def _gather(by_name: dict[str, Path]) -> Path:
+    """The files in one fresh folder of the staging area (moved, not copied)."""
     folder = by_name["recording.json"].parent.parent / f"gather-{uuid.uuid4().hex[:8]}"
     folder.mkdir()
     for name, path in by_name.items():
         shutil.move(str(path), folder / name)
-        by_name[name] = folder / name
     return folder
 
 

@@ -56,6 +56,7 @@ __all__ = [
     "RecordingLimits",
     "Recording",
     "save_recording",
+    "adopt_recording",
     "load_recording",
     "validate_recording",
     "list_recordings",
@@ -912,6 +913,42 @@ def _swap_into_place(tmp: Path, target: Path) -> None:
         os.close(fd)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+def adopt_recording(
+    folder: str | os.PathLike,
+    root: str | os.PathLike,
+    rec_id: str,
+    *,
+    source: str = "uploaded",
+    limits: RecordingLimits = RecordingLimits(),
+    tasks: Collection[str] | None = KNOWN_TASKS,
+) -> Path:
+    """Move a complete recording folder into ``root/<rec_id>`` as it is, atomically.
+
+    For uploads: the files are kept byte for byte (no video re-encoding); only
+    ``recording.json`` gets the new id and source. ``folder`` must be on the same filesystem
+    as ``root`` (the last step is a rename).
+
+    Raises:
+        InvalidParameter: a bad id.
+        RecordingFormatError: the folder does not validate (it is left where it was).
+        StoreError: the target exists.
+    """
+    if not _ID_RE.match(rec_id):
+        raise InvalidParameter(f"recording id {rec_id!r} must match {_ID_RE.pattern}")
+    folder, target = Path(folder), Path(root) / rec_id
+    if target.exists():
+        raise StoreError(f"recording {target} exists")
+    meta = validate_recording(folder, limits=limits, tasks=tasks)
+    meta.update(id=rec_id, source=source)
+    tmp_meta = folder / f".{META_FILE}.tmp"
+    tmp_meta.write_text(json.dumps(meta, indent=1), encoding="utf-8")
+    os.replace(tmp_meta, folder / META_FILE)
+    _fsync_tree(folder)
+    Path(root).mkdir(parents=True, exist_ok=True)
+    _swap_into_place(folder, target)
+    return target
 
 
 def with_path(rec: Recording, path: Path, files: tuple[str, ...]) -> Recording:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import contextlib
 from collections.abc import AsyncIterator
 from typing import Annotated
 
@@ -87,31 +88,24 @@ async def run_events(
         if update.run_id == run_id:
             loop.call_soon_threadsafe(queue.put_nowait, update)
 
-    unsubscribe = runner.subscribe(listener)
+    unsubscribe = runner.subscribe(listener)  # before the first read: no update is missed
     try:
         seen = last_event_id or 0
-        for event in store.run_events(run_id, after=seen):
-            seen = event.seq
-            yield _progress(event.seq, event.step, event.metrics)
         while True:
+            # Status first: a run's progress is stored before its final status, so once the
+            # status read here is final, the events read next are all there will be.
             row = store.get_run(run_id)
+            for event in store.run_events(run_id, after=seen):
+                seen = event.seq
+                yield _progress(event.seq, event.step, event.metrics)
             if row.status in TERMINAL:
-                for event in store.run_events(run_id, after=seen):
-                    seen = event.seq
-                    yield _progress(event.seq, event.step, event.metrics)
                 yield ServerSentEvent(event="end", data={"status": row.status,
                                                           "error": row.error, "events": seen})
                 return
             if await request.is_disconnected():
                 return
-            try:
-                update = await asyncio.wait_for(queue.get(), timeout=1.0)
-            except TimeoutError:
-                continue
-            if update.kind == "progress":  # read from the store: ordered, with no gap
-                for event in store.run_events(run_id, after=seen):
-                    seen = event.seq
-                    yield _progress(event.seq, event.step, event.metrics)
+            with contextlib.suppress(TimeoutError):  # updates only wake the loop
+                await asyncio.wait_for(queue.get(), timeout=1.0)
     finally:
         unsubscribe()
 

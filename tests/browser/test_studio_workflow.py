@@ -86,11 +86,15 @@ def test_two_pages_see_the_same_label(browser, studio_settings, tmp_path: Path) 
         wait_until(lambda: {"action": "insert", "start": 40, "end": 50} in _segments(
             client, "peg-00"), what="the segment over REST")
         second.get_by_text("insert [40, 50)").first.wait_for(timeout=10_000)
+        assert "insert [40, 50)" in second.inner_text("body")
         # And REST -> studio: labels replaced over REST reach both pages.
         client.put("/api/recordings/peg-00/labels",
                    json={"segments": [{"action": "reach", "start": 1, "end": 9}]})
         first.get_by_text("reach [1, 9)").first.wait_for(timeout=10_000)
         second.get_by_text("reach [1, 9)").first.wait_for(timeout=10_000)
+        assert _segments(client, "peg-00") == [{"action": "reach", "start": 1, "end": 9}]
+        for page in (first, second):
+            assert "reach [1, 9)" in page.inner_text("body")
         second.screenshot(path=str(tmp_path / "second_page.png"))
         first.close()
         second.close()

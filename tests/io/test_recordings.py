@@ -209,9 +209,10 @@ def test_bad_labels_fail_with_the_reason(saved, labels, message):
 
 
 def test_labels_of_different_actions_may_overlap(saved):
-    _edit_meta(saved, labels=[{"action": "reach", "start": 0, "end": 10},
-                              {"action": "grasp", "start": 5, "end": 12}])
-    validate_recording(saved)
+    labels = [{"action": "reach", "start": 0, "end": 10},
+              {"action": "grasp", "start": 5, "end": 12}]
+    _edit_meta(saved, labels=labels)
+    assert validate_recording(saved)["labels"] == labels
 
 
 def test_unknown_task_fails_listing_known_tasks(saved):

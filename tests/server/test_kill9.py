@@ -5,33 +5,21 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
 
 import httpx
 
-from tests.conftest import free_port
+from tests.server.serving import serve_command, wait_for_health
 
 
 def _serve(tmp_path: Path, data: Path) -> tuple[subprocess.Popen, str]:
-    port = free_port()
-    exe = Path(sys.executable).with_name("apprentice")
-    proc = subprocess.Popen(
-        [str(exe), "serve", "--port", str(port), "--studio-port", str(free_port()), "--data",
-         str(data), "--recordings", str(tmp_path / "rec"), "--no-build-data"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    cmd, port = serve_command(data, tmp_path / "rec")
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     base = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        try:
-            if httpx.get(f"{base}/api/health", timeout=1).status_code == 200:
-                return proc, base
-        except httpx.HTTPError:
-            time.sleep(0.2)
-    proc.kill()
-    raise AssertionError("server did not start")
+    wait_for_health(base, proc)
+    return proc, base
 
 
 def _workers_of(pid: int) -> list[int]:

@@ -72,6 +72,8 @@ def test_upload_a_zipped_folder(client: TestClient, tmp_path: Path, settings) ->
     assert [s["action"] for s in labels] == ["reach", "pour", "withdraw"]
     stored = load_recording(settings.data_dir / "uploads" / body["id"])
     np.testing.assert_array_equal(stored.events, make_recording("x", seed=4).events)
+    for name in ("rgb.mp4", "trajectory.npz", "events.npz"):  # kept byte for byte
+        assert (stored.path / name).read_bytes() == (folder / name).read_bytes()
     assert not (settings.data_dir / "staging").exists() or not any(
         (settings.data_dir / "staging").iterdir())
 

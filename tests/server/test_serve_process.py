@@ -5,27 +5,9 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
-import time
 from pathlib import Path
 
-import httpx
-
-from tests.conftest import free_port
-
-
-def _wait_for_health(url: str, proc: subprocess.Popen, timeout: float = 60.0) -> dict:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        assert proc.poll() is None, "the server exited early"
-        try:
-            r = httpx.get(url, timeout=1.0)
-            if r.status_code == 200:
-                return r.json()
-        except httpx.HTTPError:
-            pass
-        time.sleep(0.2)
-    raise AssertionError(f"no answer from {url} within {timeout} s")
+from tests.server.serving import serve_command, wait_for_health
 
 
 def _children(pid: int) -> list[int]:
@@ -34,17 +16,13 @@ def _children(pid: int) -> list[int]:
 
 
 def test_serve_answers_and_stops_on_sigterm(tmp_path: Path) -> None:
-    port, studio_port = free_port(), free_port()
-    exe = Path(sys.executable).with_name("apprentice")
+    cmd, port = serve_command(tmp_path / "data", tmp_path / "rec")
     proc = subprocess.Popen(
-        [str(exe), "serve", "--port", str(port), "--studio-port", str(studio_port),
-         "--data", str(tmp_path / "data"), "--recordings", str(tmp_path / "rec"),
-         "--no-build-data"],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
     )
     try:
-        body = _wait_for_health(f"http://127.0.0.1:{port}/api/health", proc)
+        body = wait_for_health(f"http://127.0.0.1:{port}", proc)
         assert body["status"] == "ok"
         assert body["studio_url"].startswith("http://127.0.0.1:")
         assert (tmp_path / "data" / "apprentice.sqlite3").exists()
