@@ -4,23 +4,37 @@ Each experiment module follows one contract: a frozen ``<Name>Config`` dataclass
 all have JSON-safe defaults, ``run_<name>(config, on_progress=None) -> <Name>Result`` (a frozen
 dataclass with ``to_dict()``), and ``plot_<name>(result, out_dir) -> list[Path]``. The registry
 imports a module only when its experiment is asked for.
+
+An experiment made of independent learning series (via-point: 15 per method, liquid: 8 trials)
+also takes ``map_series`` (a :data:`SeriesMap`): how the series are mapped, the builtin ``map``
+by default, or a distributed map (``server.ray_executor.ray_map``) that runs them elsewhere.
+Every series draws from its own seed, derived from the config, so the results do not depend on
+the map.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import importlib
+import inspect
 import typing
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from core.errors import InvalidParameter, NotFound
 
-__all__ = ["ExperimentSpec", "EXPERIMENTS", "experiment_names", "load_experiment", "make_config",
-           "config_fields"]
+__all__ = ["ExperimentSpec", "EXPERIMENTS", "SeriesMap", "experiment_names", "load_experiment",
+           "make_config", "config_fields"]
 
 ProgressFn = Callable[[int, dict[str, float]], None]
+
+SeriesMap = Callable[[Callable[[Any], Any], Iterable[Any]], Iterable[Any]]
+"""``map_series(fn, items)``: ``fn`` applied to every item, results in the order of ``items``.
+
+The builtin ``map`` qualifies. ``fn`` and the items are picklable (module-level functions and
+plain values), so a map may run them in other processes or on other machines.
+"""
 
 
 @dataclass(frozen=True)
@@ -62,6 +76,11 @@ class LoadedExperiment:
     config_type: type
     run: Callable[..., Any]
     plot: Callable[..., Any]
+
+    @property
+    def maps_series(self) -> bool:
+        """Whether ``run`` takes ``map_series`` (its learning series can be fanned out)."""
+        return "map_series" in inspect.signature(self.run).parameters
 
 
 def experiment_names() -> list[str]:

@@ -35,6 +35,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +43,7 @@ import numpy as np
 
 from core.errors import ExperimentError, InvalidParameter
 from core.experiments.progress import ProgressCounter
+from core.experiments.registry import SeriesMap
 from core.learning import (
     PHASE_RANDOM,
     DirectedExplorationConfig,
@@ -469,6 +471,23 @@ def _run_series(
     )
 
 
+def _series_job(
+    config: ViaPointConfig,
+    job: tuple[int, int],
+    emit: Callable[[dict[str, float]], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> tuple[DirectedResult, list[dict[str, float]]]:
+    """One series (method index, series index), self-contained so it can run in any process.
+
+    Returns:
+        The series' result and, when ``emit`` is None, its progress rows (else they were
+        emitted as they came, and the list is empty).
+    """
+    rows: list[dict[str, float]] = []
+    res = _run_series(ViaPointTask(config), *job, emit or rows.append, should_stop)
+    return res, rows
+
+
 def _curves(task: ViaPointTask, name: str, runs: list[DirectedResult]) -> MethodCurves:
     i = task.config.iterations
     n, m = task.config.n_links, task.config.n_basis
@@ -495,6 +514,7 @@ def run_via_point(
     on_progress: Callable[[int, dict[str, float]], None] | None = None,
     *,
     should_stop: Callable[[], bool] | None = None,
+    map_series: SeriesMap = map,
 ) -> ViaPointResult:
     """Learn the via-point task with plain PI2 and with directed exploration.
 
@@ -503,8 +523,14 @@ def run_via_point(
         on_progress: called once per learning iteration, in order, with a running step count
             and {"iteration", "cost_mean" (policy cost after the update), "trial_cost",
             "best_cost", "policy_cost", "phase" (1 ILC, 2 random), "rollouts", "method"
-            (index into ``config.methods``), "series"}.
-        should_stop: polled between iterations; True cancels (whole series are kept).
+            (index into ``config.methods``), "series"}. With the builtin ``map`` the calls
+            come as each iteration ends; with another map, a series' calls come when it has
+            finished (in series order, the same calls).
+        should_stop: polled between iterations; True cancels (whole series are kept). Only
+            with the builtin ``map``; a distributed map cancels its own tasks.
+        map_series: how the ``len(methods) * series`` series are mapped (a
+            :data:`~core.experiments.registry.SeriesMap`); each seeds itself from the config,
+            so any map gives the same result.
 
     Returns:
         The learning curves, the paths before and after learning, and a summary.
@@ -515,19 +541,21 @@ def run_via_point(
     start = time.perf_counter()
     task = ViaPointTask(config)
     emit = ProgressCounter(on_progress)
+    live = map_series is map
+    job = partial(_series_job, config, emit=emit if live else None,
+                  should_stop=should_stop if live else None)
+    jobs = [(mi, s) for mi in range(len(config.methods)) for s in range(config.series)]
 
-    curves, cancelled = [], False
-    for mi, name in enumerate(config.methods):
-        runs = []
-        for s in range(config.series):
-            res = _run_series(task, mi, s, emit, should_stop)
-            if res.phase.size < config.iterations:
-                cancelled = True
-                break
-            runs.append(res)
-        curves.append(_curves(task, name, runs))
-        if cancelled:
+    runs: list[list[DirectedResult]] = [[] for _ in config.methods]
+    cancelled, ran = False, len(config.methods)
+    for (mi, _), (res, rows) in zip(jobs, map_series(job, jobs), strict=False):
+        for row in rows:
+            emit(row)
+        if res.phase.size < config.iterations:
+            cancelled, ran = True, mi + 1
             break
+        runs[mi].append(res)
+    curves = [_curves(task, name, runs[mi]) for mi, name in enumerate(config.methods[:ran])]
     if not any(c.policy_cost.size for c in curves):
         raise ExperimentError("via-point run was cancelled before any learning series finished")
     last = next(c for c in reversed(curves) if c.final_theta.size)
