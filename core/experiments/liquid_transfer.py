@@ -68,6 +68,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -76,6 +77,7 @@ from scipy.interpolate import CubicSpline
 
 from core.errors import ExperimentError, InvalidParameter, ShapeMismatch
 from core.experiments.progress import ProgressCounter
+from core.experiments.registry import SeriesMap
 from core.learning import (
     PHASE_ILC,
     PHASE_KNOWLEDGE_BASE,
@@ -717,11 +719,21 @@ def _run_trial(task: LiquidTask, s: int, emit: Callable[[dict[str, float]], None
             "steps": rec.steps + final.steps, "rollouts": len(rec.thetas) + 1}
 
 
+def _trial_job(config: LiquidConfig, s: int,
+               emit: Callable[[dict[str, float]], None] | None = None,
+               should_stop: Callable[[], bool] | None = None
+               ) -> tuple[dict[str, Any], list[dict[str, float]]]:
+    """Trial ``s``, self-contained for any process; its progress rows if ``emit`` is None."""
+    rows: list[dict[str, float]] = []
+    return _run_trial(LiquidTask(config), s, emit or rows.append, should_stop), rows
+
+
 def run_liquid(
     config: LiquidConfig,
     on_progress: Callable[[int, dict[str, float]], None] | None = None,
     *,
     should_stop: Callable[[], bool] | None = None,
+    map_series: SeriesMap = map,
 ) -> LiquidResult:
     """Learn the speed profile of the liquid transfer with Algorithm 1, ``config.trials`` times.
 
@@ -731,7 +743,11 @@ def run_liquid(
             and {"iteration", "trial", "cost_mean" (total cost of the iteration's rollout),
             "best_cost", "duration_s", "phase" (0 KB, 1 ILC, 2 RL), "spilled" (0/1),
             "max_voltage", "rollouts"}.
-        should_stop: polled between iterations; True cancels (whole trials are kept).
+        should_stop: polled between iterations; True cancels (whole trials are kept). Only
+            with the builtin ``map``; a distributed map cancels its own tasks.
+        map_series: how the trials are mapped (a :data:`~core.experiments.registry.SeriesMap`);
+            each seeds itself from the config, so any map gives the same result. With a map
+            other than the builtin one, a trial's progress calls come when it has finished.
 
     Returns:
         Learning curves, speed profiles (Fig. 35), durations, spills.
@@ -743,9 +759,13 @@ def run_liquid(
     task = LiquidTask(config)
     emit = ProgressCounter(on_progress)
 
+    live = map_series is map
+    job = partial(_trial_job, config, emit=emit if live else None,
+                  should_stop=should_stop if live else None)
     runs, cancelled = [], False
-    for s in range(config.trials):
-        run = _run_trial(task, s, emit, should_stop)
+    for run, rows in map_series(job, range(config.trials)):
+        for row in rows:
+            emit(row)
         if len(run["rows"]) < config.iterations:
             cancelled = True
             break
