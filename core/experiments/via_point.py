@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -44,6 +44,7 @@ import numpy as np
 from core.errors import ExperimentError, InvalidParameter
 from core.experiments.progress import ProgressCounter
 from core.experiments.registry import SeriesMap
+from core.experiments.replay import RolloutTap, check_replay_every, planar_arm_replay, replay_due
 from core.learning import (
     PHASE_RANDOM,
     DirectedExplorationConfig,
@@ -100,6 +101,8 @@ class ViaPointConfig:
         ilc_eta: ILC gain eta.
         ilc_lead: samples the ILC error is read ahead (Eq. (68): 1).
         ik_iterations: Gauss-Newton steps per sample of the pseudo-inverse IK.
+        replay_every: add the policy's joint path to the progress report of iteration 1,
+            of every k-th and of the last iteration (:mod:`core.experiments.replay`; 0: never).
     """
 
     seed: int = 0
@@ -127,8 +130,10 @@ class ViaPointConfig:
     ilc_eta: float = 0.4
     ilc_lead: int = 1
     ik_iterations: int = 3
+    replay_every: int = 0
 
     def __post_init__(self) -> None:
+        check_replay_every(self.replay_every)
         unknown = [m for m in self.methods if m not in METHODS]
         if unknown or not self.methods:
             raise InvalidParameter(
@@ -450,19 +455,18 @@ def _run_series(
     c = task.config
     rng = np.random.default_rng(np.random.SeedSequence([c.seed, method_index, series]))
     ilc = task.ilc_step if c.methods[method_index] == "directed" else None
+    tap = RolloutTap(task.costs)  # evaluate_policy: its last trial is the updated policy
 
-    def on_iteration(i: int, row: dict[str, float]) -> None:
-        emit(
-            {
-                **row,
-                "cost_mean": row["policy_cost"],
-                "method": float(method_index),
-                "series": float(series),
-            }
-        )
+    def on_iteration(i: int, row: dict[str, Any]) -> None:
+        metrics = {**row, "cost_mean": row["policy_cost"], "method": float(method_index),
+                   "series": float(series)}
+        if replay_due(c.replay_every, i, c.iterations) and tap.last is not None:
+            q, _ = task.joints(tap.last[None])
+            metrics["replay"] = planar_arm_replay(task.t, q[0], c.link_length).to_dict()
+        emit(metrics)
 
     return directed_exploration(
-        task.problem(),
+        replace(task.problem(), rollout=tap),
         c.learner_config(),
         rng,
         ilc_step=ilc,
@@ -523,7 +527,8 @@ def run_via_point(
         on_progress: called once per learning iteration, in order, with a running step count
             and {"iteration", "cost_mean" (policy cost after the update), "trial_cost",
             "best_cost", "policy_cost", "phase" (1 ILC, 2 random), "rollouts", "method"
-            (index into ``config.methods``), "series"}. With the builtin ``map`` the calls
+            (index into ``config.methods``), "series"}, and "replay" (the policy's joint path)
+            when ``config.replay_every`` asks for it. With the builtin ``map`` the calls
             come as each iteration ends; with another map, a series' calls come when it has
             finished (in series order, the same calls).
         should_stop: polled between iterations; True cancels (whole series are kept). Only
