@@ -66,6 +66,7 @@ from core.balance.zmp import (
     polygon_radius,
 )
 from core.errors import ExperimentError, InvalidParameter
+from core.experiments.replay import check_replay_every, g1_replay, replay_due
 from core.learning.power import PoWER
 from core.sim.humanoid import G1_JOINTS, Humanoid
 from core.trajectory.dmp import DMP
@@ -109,6 +110,9 @@ class HumanoidConfig:
         position_noise: tracker position noise [m].
         angle_noise: tracker orientation noise [rad].
         filter_cutoff: low-pass cut-off of the retargeted joints [Hz].
+        replay_every: add the current policy's commanded joints (base held standing) to the
+            progress report of a motion's iteration 1, every k-th and the last one
+            (:mod:`core.experiments.replay`; 0: never).
     """
 
     seed: int = 0
@@ -129,6 +133,7 @@ class HumanoidConfig:
     position_noise: float = 0.01
     angle_noise: float = 0.035
     filter_cutoff: float = 3.0
+    replay_every: int = 0
 
     def __post_init__(self) -> None:
         unknown = [m for m in self.motions if m not in MOTIONS]
@@ -148,6 +153,7 @@ class HumanoidConfig:
         if ratio < 1 or abs(ratio - round(ratio)) > 1e-9:
             raise InvalidParameter(f"control_rate {self.control_rate} Hz must be a whole "
                                    f"multiple of the tracker's {TRACKER_FPS:.0f} Hz")
+        check_replay_every(self.replay_every)
         if self.exploration <= 0:
             raise InvalidParameter(f"exploration {self.exploration} rad must be > 0")
 
@@ -469,7 +475,7 @@ def _policy(scene: _Scene, balanced: np.ndarray, null: np.ndarray, n_basis: int,
 
 
 def _learn(scene: _Scene, balanced: np.ndarray, null: np.ndarray, cfg: HumanoidConfig,
-           rng: np.random.Generator, report: Callable[[Measures], None]
+           rng: np.random.Generator, report: Callable[[Measures, np.ndarray], None]
            ) -> tuple[Measures, Measures, tuple[Measures, ...], np.ndarray]:
     policy = _policy(scene, balanced, null, cfg.n_basis, cfg.n_blend)
     preroll = balanced[: scene.start]
@@ -500,7 +506,7 @@ def _learn(scene: _Scene, balanced: np.ndarray, null: np.ndarray, cfg: HumanoidC
             theta = learner.update(theta, np.array(history_theta), np.array(history_reward),
                                    policy.psi)
         curve.append(trial(theta))
-        report(curve[-1])
+        report(curve[-1], policy.references(preroll, theta)[scene.start::scene.up])
     learned_ref = policy.references(preroll, theta)
     learned, _ = _play(scene, learned_ref)
     return initial, learned, tuple(curve), learned_ref[scene.start::scene.up]
@@ -515,7 +521,8 @@ def run_humanoid(config: HumanoidConfig = HumanoidConfig(),
     Args:
         config: the experiment configuration.
         on_progress: called once per learning iteration (over all motions, in order) with a
-            running step index from 0 and that iteration's current-policy measures.
+            running step index from 0 and that iteration's current-policy measures (and
+            its "replay" when ``config.replay_every`` asks for it).
 
     Returns:
         The result (JSON via ``to_dict``).
@@ -526,12 +533,16 @@ def run_humanoid(config: HumanoidConfig = HumanoidConfig(),
     results, step_times = [], []
 
     def report(motion_index: int) -> Callable[[Measures], None]:
-        def call(m: Measures) -> None:
+        def call(m: Measures, q_cmd: np.ndarray) -> None:
             nonlocal step
             if on_progress is not None:
-                on_progress(step, {"motion": float(motion_index), "delta_d": m.delta_d,
-                                   "delta_zmp": m.delta_zmp, "reward": m.reward,
-                                   "fell": float(m.fell)})
+                metrics: dict[str, Any] = {"motion": float(motion_index), "delta_d": m.delta_d,
+                                           "delta_zmp": m.delta_zmp, "reward": m.reward,
+                                           "fell": float(m.fell)}
+                if replay_due(config.replay_every, step % config.iterations + 1,
+                              config.iterations):
+                    metrics["replay"] = g1_replay(q_cmd, TRACKER_FPS, scene.qpos0[:7]).to_dict()
+                on_progress(step, metrics)
             step += 1
         return call
 

@@ -160,7 +160,7 @@ def cup_arm_replay(t_of_sigma: np.ndarray, sigma: np.ndarray, path: np.ndarray,
     return Replay("cup_arm", tf, q)
 
 
-def g1_replay(q: np.ndarray, rate: float, base: np.ndarray, fps: float = 10.0) -> Replay:
+def g1_replay(q: np.ndarray, rate: float, base: np.ndarray, fps: float = 5.0) -> Replay:
     """The G1's commanded joints q (T, 23) sampled at ``rate`` [Hz], downsampled to ``fps``."""
     q = np.asarray(q, float)
     idx = frame_indices(len(q), int(np.ceil(len(q) / rate * fps)) + 1)
