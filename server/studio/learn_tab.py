@@ -7,12 +7,19 @@ from :meth:`JobRunner.subscribe` on the dispatcher thread; it only marks the cha
 iteration, mean +- std over series when there are several, phases of Algorithm 1 as markers.
 For the liquid task the finished run's speed profiles (Fig. 35) are drawn at the iterations
 the experiment kept.
+
+Runs started here ask for policy replays (``replay_every``, :mod:`core.experiments.replay`):
+the newest one of the run shown loops on the experiment's robot in the 3-D scene
+(:class:`PolicyReplay`), and when the run is done its last policy stays there. The status line
+shows the run's way through queued -> running -> done / failed / cancelled with the times, and
+a table lists the latest runs with their status.
 """
 
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -21,11 +28,13 @@ from viser import uplot
 
 from core.errors import ApprenticeError
 from core.experiments.registry import config_fields, load_experiment
+from core.experiments.replay import Replay
 from server.jobs import TERMINAL, JobRunner, RunUpdate
 from server.store import RunRow
 from server.studio.charts import COLORS, X_LINEAR, Y_AXES, curve_chart, learning_curve
+from server.studio.policy_replay import PolicyReplay
 
-__all__ = ["LearnTab", "MAIN_FIELDS", "QUICK"]
+__all__ = ["LearnTab", "MAIN_FIELDS", "QUICK", "REPLAY_EVERY"]
 
 MAIN_FIELDS: dict[str, tuple[str, ...]] = {
     "via-point": ("series", "iterations", "rollouts_per_iteration", "n_best", "exploration_std",
@@ -40,6 +49,8 @@ QUICK: dict[str, dict[str, Any]] = {  # a demo-sized first run: seconds, not min
 }
 METHOD_NAMES: dict[str, tuple[str, ...]] = {"via-point": ("pi2", "directed")}
 NONE = "(no runs)"
+REPLAY_EVERY = 5  # runs started here send their policy's joint path every 5th iteration
+_TABLE_ROWS = 5
 
 
 def _numeric_fields(config_type: type, experiment: str) -> dict[str, Any]:
@@ -74,11 +85,23 @@ class LearnTab:
         buttons = gui.add_button_group("Run", ("Start", "Cancel"))
         self.run = gui.add_dropdown("Run", (NONE,), hint="newest first")
         self.run_status = gui.add_markdown("")
+        self.runs_table = gui.add_markdown("")
         self.chart = gui.add_uplot(*self._empty("cost"), height=280, title="Learning curve",
                                    scales=X_LINEAR, axes=(Y_AXES[0], uplot.Axis(size=96)))
         self.profiles = gui.add_uplot(*self._empty("sigma_dot"), height=200, axes=Y_AXES,
                                       title="Speed profiles (Fig. 35)", visible=False,
                                       scales=X_LINEAR)
+        self.replay = PolicyReplay(server)
+        self._look_for: str | None = None  # a run started here: look at its robot once
+        with gui.add_folder("Replay in 3-D"):
+            self.replay_info = gui.add_markdown("No replay yet.")
+            self.replay_play = gui.add_checkbox("Play", initial_value=True)
+            self.replay_frame = gui.add_slider("Frame", min=0, max=1, step=1, initial_value=0)
+            look = gui.add_button("Look at the robot")
+        self.replay_play.on_update(lambda e: setattr(self.replay, "playing", e.target.value))
+        self.replay_frame.on_update(self._scrub)
+        look.on_click(lambda _: self.replay.look())
+        self.replay.start()
         self.experiment.on_update(lambda _: self._build_params())
         buttons.on_click(lambda e: self.start() if e.target.value == "Start" else self.cancel())
         self.run.on_update(lambda _: self._follow(self._picked()))
@@ -95,12 +118,16 @@ class LearnTab:
 
     def start(self) -> RunRow | None:
         """Queue a run of the chosen experiment with the parameters shown."""
-        config = {k: h.value for k, h in self.params.items()}
+        config: dict[str, Any] = {k: h.value for k, h in self.params.items()}
         try:
+            exp = load_experiment(self.experiment.value, self.runner.experiments)
+            if "replay_every" in config_fields(exp.config_type):
+                config["replay_every"] = REPLAY_EVERY
             row = self.runner.submit(self.experiment.value, config)
         except ApprenticeError as exc:
             self.status(f"Run not started: {exc}")
             return None
+        self._look_for = row.id
         self.status(f"Run {row.id} ({row.experiment}) queued.")
         self._refresh_runs()
         self.run.value = _label(row)
@@ -124,8 +151,9 @@ class LearnTab:
             self._draw(run_id, events)
 
     def close(self) -> None:
-        """Stop listening to the runner."""
+        """Stop listening to the runner and stop the replay."""
         self._unsubscribe()
+        self.replay.stop()
 
     # -- internals ---------------------------------------------------------------------------
 
@@ -158,8 +186,31 @@ class LearnTab:
         with self._lock:
             if update.run_id != self.run_id or update.event is None:
                 return
-            self.events.append((update.event.step, update.event.metrics))
+            self.events.append((update.event.step, _without_replay(update.event.metrics)))
+        if "replay" in update.event.metrics:
+            self._show_replay(update.run_id, update.event.step, update.event.metrics)
         self._dirty.set()
+
+    def _show_replay(self, run_id: str, step: int, metrics: Mapping[str, Any]) -> None:
+        """Hand a progress report's replay to the 3-D scene and say what it shows."""
+        try:
+            replay = Replay.from_dict(metrics["replay"])
+        except ApprenticeError as exc:
+            self.replay_info.content = f"Replay of run {run_id} unreadable: {exc}"
+            return
+        self.replay.show(replay)
+        self.replay_frame.max = max(1, len(replay.t) - 1)
+        self.replay_info.content = _replay_note(run_id, step, metrics, replay)
+        if self._look_for == run_id:
+            self._look_for = None
+            self.replay.look()
+
+    def _scrub(self, event: viser.GuiEvent) -> None:
+        """A frame picked on the slider (by a person, not by the code) pauses the replay."""
+        if event.client is None or self.replay.replay is None:
+            return
+        self.replay_play.value = False
+        self.replay.show_frame(min(int(event.target.value), len(self.replay.replay.t) - 1))
 
     def _terminal(self, run_id: str) -> bool:
         return self.runner.store.get_run(run_id).status in TERMINAL
@@ -169,6 +220,7 @@ class LearnTab:
         labels = tuple(_label(r) for r in rows) or (NONE,)
         if tuple(self.run.options) != labels:
             self.run.options = labels
+        self.runs_table.content = _runs_table(rows[:_TABLE_ROWS])
 
     def _picked(self) -> str | None:
         value = self.run.value
@@ -177,9 +229,16 @@ class LearnTab:
     def _follow(self, run_id: str | None) -> None:
         if run_id is None:
             return
-        events = [(e.step, e.metrics) for e in self.runner.store.run_events(run_id)]
+        stored = self.runner.store.run_events(run_id)
+        events = [(e.step, _without_replay(e.metrics)) for e in stored]
         with self._lock:
             self.run_id, self.events = run_id, events
+        last = next((e for e in reversed(stored) if "replay" in e.metrics), None)
+        if last is not None:
+            self._show_replay(run_id, last.step, last.metrics)
+        elif self.replay.replay is not None:
+            self.replay.clear()
+            self.replay_info.content = f"Run {run_id} sent no replay."
         self._dirty.set()
         self.flush()
 
@@ -225,8 +284,49 @@ def _label(row: RunRow) -> str:
     return f"{row.id} · {row.experiment}"
 
 
+def _without_replay(metrics: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in metrics.items() if k != "replay"}
+
+
+def _clock(t: float | None) -> str:
+    return time.strftime("%H:%M:%S", time.localtime(t)) if t is not None else "?"
+
+
+def _stages(row: RunRow) -> str:
+    """The run's way so far: queued hh:mm:ss -> running hh:mm:ss -> done hh:mm:ss (n s)."""
+    parts = [f"queued {_clock(row.created_at)}"]
+    if row.started_at is not None:
+        parts.append(f"running {_clock(row.started_at)}")
+    if row.status in TERMINAL:
+        took = (f" ({row.finished_at - row.started_at:.1f} s)"
+                if row.finished_at is not None and row.started_at is not None else "")
+        parts.append(f"{row.status} {_clock(row.finished_at)}{took}")
+    return " → ".join(parts)
+
+
+def _runs_table(rows: list[RunRow]) -> str:
+    if not rows:
+        return ""
+    lines = ["| run | experiment | status | since |", "|---|---|---|---|"]
+    for r in rows:
+        since = r.finished_at or r.started_at or r.created_at
+        lines.append(f"| {r.id} | {r.experiment} | {r.status} | {_clock(since)} |")
+    return "\n".join(lines)
+
+
+def _replay_note(run_id: str, step: int, metrics: Mapping[str, Any], replay: Replay) -> str:
+    where = (f"iteration {int(metrics['iteration'])}" if "iteration" in metrics
+             else f"report {step}")
+    for key in ("series", "trial", "motion"):
+        if isinstance(metrics.get(key), int | float):
+            where += f", {key} {int(metrics[key])}"
+    return (f"Run **{run_id}**: the policy of {where} on the {replay.robot.replace('_', ' ')}, "
+            f"{len(replay.t)} frames over {replay.duration:.2f} s.")
+
+
 def _status_line(row: RunRow, n_events: int) -> str:
-    text = f"**{row.id}** {row.experiment}: **{row.status}**, {n_events} iterations reported"
+    text = (f"**{row.id}** {row.experiment}: **{row.status}**, {n_events} iterations reported"
+            f"  \n{_stages(row)}")
     if row.error:
         text += f"  \n{row.error}"
     summary = (row.result or {}).get("summary")

@@ -68,11 +68,13 @@ class MujocoScene:
             scene.add_frame(f"{root}/{name}", show_axes=False) for name in self.body_names
         ]
         self.geom_nodes: list[str] = []
+        self.geom_node_of: dict[int, str] = {}  # geom index -> its node, for drawn geoms
         self._geom_handles: dict[str, viser.SceneNodeHandle] = {}
         for g in range(model.ngeom):
             added = self._add_geom(scene, g)
             if added is not None:
                 self.geom_nodes.append(added[0])
+                self.geom_node_of[g] = added[0]
                 self._geom_handles[added[0]] = added[1]
         self.update(mujoco.MjData(model))
 
