@@ -59,7 +59,8 @@ def create_app(
         library.clean_partial_writes()
         library.sync()
         runner = JobRunner(store, settings.max_concurrent_runs, settings.max_queued_runs,
-                           experiments=experiments)
+                           experiments=experiments, executor=settings.executor,
+                           ray_address=settings.ray_address)
         studio = (Studio(settings.studio_bind, settings.studio_port, library=library,
                          runner=runner, settings=settings) if settings.studio else None)
         app.state.settings, app.state.store, app.state.studio = settings, store, studio

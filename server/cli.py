@@ -7,14 +7,19 @@ JSON and PNG files.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from core.errors import ApprenticeError
+
+if TYPE_CHECKING:
+    from core.experiments.registry import LoadedExperiment
 
 __all__ = ["main", "build_parser"]
 
@@ -78,6 +83,8 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
         e.add_argument("--seed", type=int, default=None, help="random seed")
         e.add_argument("--executor", choices=("local", "ray"), default="local",
                        help="run learning series locally or as Ray tasks")
+        e.add_argument("--ray-address", default=None,
+                       help="Ray cluster address (auto|HOST:PORT; default: start a local one)")
         e.add_argument("--show-config", action="store_true",
                        help="print the config fields and their defaults, then exit")
         e.set_defaults(func=_experiment)
@@ -91,7 +98,7 @@ def _serve(args: argparse.Namespace) -> int:
 
     settings = Settings.from_env(
         host=args.host, port=args.port, studio_port=args.studio_port, data_dir=args.data,
-        recordings_dir=args.recordings, executor=args.executor,
+        recordings_dir=args.recordings, executor=args.executor, ray_address=args.ray_address,
         build_data=not args.no_build_data,
     )
     app = create_app(settings)
@@ -126,11 +133,9 @@ def _experiment(args: argparse.Namespace) -> int:
     values = dict(_parse_override(o) for o in args.overrides)
     if args.seed is not None:
         values["seed"] = args.seed
-    if args.executor != "local":
-        values["executor"] = args.executor
     config = make_config(exp.config_type, values)
-    with _ProgressBar(args.experiment) as bar:
-        result = exp.run(config, on_progress=bar)
+    with _ProgressBar(args.experiment) as bar, _series_map(exp, args) as extra:
+        result = exp.run(config, on_progress=bar, **extra)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "result.json").write_text(json.dumps(result.to_dict(), indent=2))
     plots = exp.plot(result, args.out)
@@ -138,6 +143,35 @@ def _experiment(args: argparse.Namespace) -> int:
     for path in plots:
         print(f"plot:   {path}")
     return 0
+
+
+@contextlib.contextmanager
+def _series_map(exp: LoadedExperiment, args: argparse.Namespace) -> Iterator[dict[str, Any]]:
+    """The ``map_series`` argument for ``--executor`` (none for local), Ray connected meanwhile.
+
+    Raises:
+        ApprenticeError: ``--executor ray`` for an experiment without learning series to fan
+            out, or ``--ray-address`` without ``--executor ray``.
+    """
+    if args.executor == "local":
+        if args.ray_address is not None:
+            raise ApprenticeError("--ray-address needs --executor ray")
+        yield {}
+        return
+    if not exp.maps_series:
+        raise ApprenticeError(
+            f"experiment {exp.spec.name!r} has no learning series to fan out; --executor ray "
+            "applies to via-point and liquid (or serve it: `apprentice serve --executor ray`)")
+    from server.ray_executor import check_address, connect, ray_map
+
+    owns = connect(check_address(args.ray_address))
+    try:
+        yield {"map_series": ray_map}
+    finally:
+        if owns:
+            import ray
+
+            ray.shutdown()
 
 
 def _parse_override(text: str) -> tuple[str, str]:

@@ -45,6 +45,8 @@ class Settings:
         max_concurrent_runs: learning runs executing at once; more wait in the queue.
         max_queued_runs: runs allowed to wait; more get HTTP 429.
         executor: ``"local"`` (process pool) or ``"ray"``.
+        ray_address: with the Ray executor, the cluster to join (``auto`` or ``HOST:PORT``);
+            ``None`` starts a local Ray instance with the server.
         token: access token; required whenever ``host`` is not a loopback address.
         build_data: build the embedded demonstration data on start when it is missing.
         studio: start the viser studio (tests of the REST API alone may switch it off).
@@ -61,6 +63,7 @@ class Settings:
     max_concurrent_runs: int = 2
     max_queued_runs: int = 32
     executor: str = "local"
+    ray_address: str | None = None
     token: str | None = field(default=None, repr=False)
     build_data: bool = False
     studio: bool = True
@@ -73,6 +76,9 @@ class Settings:
                 raise InvalidParameter(f"{name}={value} is not a TCP port; use 0..65535")
         if self.executor not in EXECUTORS:
             raise InvalidParameter(f"executor={self.executor!r} is unknown; use one of {EXECUTORS}")
+        if self.ray_address is not None and self.executor != "ray":
+            raise InvalidParameter(
+                f"ray_address={self.ray_address!r} needs executor='ray' (got {self.executor!r})")
         for name in ("max_upload_bytes", "max_frames", "max_concurrent_runs", "max_queued_runs"):
             if getattr(self, name) < 1:
                 raise InvalidParameter(f"{name}={getattr(self, name)} must be >= 1")

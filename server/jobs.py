@@ -12,8 +12,10 @@ dies without a final message (killed, segfault, out of memory) marks its run fai
 exit code. Cancelling terminates the worker. Runs still queued or running when the server
 stops are marked interrupted (and, should the process be killed, at the next start).
 
-Executors: ``local`` starts one spawned process per run (a pool bounded by ``max_concurrent``).
-``ray`` submits the same worker function as a Ray task (see :mod:`server.ray_executor`).
+Executors (:class:`Executor`): ``local`` starts one spawned process per run (a pool bounded by
+``max_concurrent``). ``ray`` submits the same worker function as a Ray task and fans the run's
+learning series out as Ray tasks too (see :mod:`server.ray_executor`); its messages come back
+through a channel actor instead of a pipe. The dispatcher is the same for both.
 """
 
 from __future__ import annotations
@@ -29,20 +31,33 @@ import traceback
 import uuid
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 from core.errors import ApprenticeError, InvalidParameter
-from core.experiments.registry import EXPERIMENTS, ExperimentSpec, load_experiment, make_config
+from core.experiments.registry import (
+    EXPERIMENTS,
+    ExperimentSpec,
+    SeriesMap,
+    load_experiment,
+    make_config,
+)
 from server.store import RunEvent, RunRow, Store
 
-__all__ = ["JobRunner", "QueueFull", "RunUpdate", "TERMINAL", "run_worker", "jsonable",
-           "check_run_status"]
+__all__ = ["JobRunner", "QueueFull", "ExecutorError", "RunUpdate", "TERMINAL", "Executor",
+           "LocalExecutor", "make_executor", "run_worker", "jsonable", "check_run_status"]
 
 TERMINAL = ("done", "failed", "cancelled", "interrupted")
+
+Message = tuple[str, str, Any]
+"""What a worker sends: ``(kind, run_id, payload)``, kind "progress", "done" or "failed"."""
 
 
 class QueueFull(ApprenticeError):
     """Too many runs are waiting already."""
+
+
+class ExecutorError(ApprenticeError, RuntimeError):
+    """The executor cannot run anything (for example, no Ray cluster at the address given)."""
 
 
 @dataclass(frozen=True)
@@ -71,14 +86,18 @@ def jsonable(value: Any) -> Any:
     return value
 
 
-def run_worker(spec: ExperimentSpec, run_id: str, config: dict[str, Any], out: Any) -> None:
-    """Run one experiment in a worker process and report on ``out`` (a queue).
+def run_worker(spec: ExperimentSpec, run_id: str, config: dict[str, Any], out: Any,
+               map_series: SeriesMap | None = None) -> None:
+    """Run one experiment in a worker process and report on ``out``.
 
     Args:
         spec: where the experiment lives.
         run_id: the run's id, sent back with every message.
         config: the config fields (already validated by the server).
-        out: the sending end of a pipe receiving ``(kind, run_id, payload)`` tuples.
+        out: anything with ``send(message)`` receiving :data:`Message` tuples (the sending end
+            of a pipe, or the Ray channel's sender).
+        map_series: how an experiment with learning series maps them (None: its default,
+            the builtin ``map``); ignored by experiments without series.
     """
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -90,7 +109,8 @@ def run_worker(spec: ExperimentSpec, run_id: str, config: dict[str, Any], out: A
         def on_progress(step: int, metrics: dict[str, float]) -> None:
             out.send(("progress", run_id, (int(step), jsonable(metrics))))
 
-        result = exp.run(cfg, on_progress=on_progress)
+        extra = {"map_series": map_series} if map_series is not None and exp.maps_series else {}
+        result = exp.run(cfg, on_progress=on_progress, **extra)
         out.send(("done", run_id, jsonable(result.to_dict())))
     except BaseException as exc:  # report everything, including SystemExit, then exit
         detail = f"{type(exc).__name__}: {exc}"
@@ -98,8 +118,17 @@ def run_worker(spec: ExperimentSpec, run_id: str, config: dict[str, Any], out: A
         out.send(("failed", run_id, {"error": detail, "traceback": tb}))
 
 
+_watching = threading.Event()
+
+
 def _exit_with_parent() -> None:
-    """End this worker when the server that started it is gone (even after a kill -9)."""
+    """End this worker when the process that started it is gone (even after a kill -9).
+
+    Started once per process: a Ray worker runs many runs one after another.
+    """
+    if _watching.is_set():
+        return
+    _watching.set()
     parent = os.getppid()
 
     def watch() -> None:
@@ -111,11 +140,128 @@ def _exit_with_parent() -> None:
     threading.Thread(target=watch, name="apprentice-parent-watch", daemon=True).start()
 
 
+class Executor(Protocol):
+    """Where runs execute. Only the dispatcher thread calls ``receive``, ``drain``, ``release``.
+
+    A handle is whatever ``launch`` returns for one run.
+    """
+
+    def start(self) -> None:
+        """Get ready to launch (connect to a cluster, ...)."""
+
+    def launch(self, run_id: str, spec: ExperimentSpec, config: dict[str, Any]) -> Any:
+        """Start :func:`run_worker` for one run; return its handle."""
+
+    def receive(self, handles: list[Any], timeout: float) -> list[Message]:
+        """Messages that arrived (waiting at most ``timeout`` seconds), in order per run."""
+
+    def drain(self, handle: Any) -> list[Message]:
+        """Everything still waiting for an ended run (and possibly for others)."""
+
+    def ended(self, handle: Any) -> bool:
+        """Whether the run's worker has ended (normally or not)."""
+
+    def death(self, handle: Any) -> str:
+        """Why an ended worker sent no final message."""
+
+    def terminate(self, handle: Any) -> None:
+        """End the run's worker now."""
+
+    def release(self, handle: Any) -> None:
+        """Free what the handle holds (pipes)."""
+
+    def shutdown(self) -> None:
+        """Free the executor's own resources."""
+
+
+@dataclass
+class _LocalWorker:
+    process: Any
+    conn: Any
+
+
+class LocalExecutor:
+    """One spawned process per run, reporting on a pipe of its own."""
+
+    def __init__(self) -> None:
+        self._ctx = mp.get_context("spawn")
+
+    def start(self) -> None:
+        """Nothing to prepare."""
+
+    def launch(self, run_id: str, spec: ExperimentSpec, config: dict[str, Any]) -> _LocalWorker:
+        """Start a worker process."""
+        receiver, sender = self._ctx.Pipe(duplex=False)
+        process = self._ctx.Process(target=run_worker, args=(spec, run_id, config, sender),
+                                    name=f"apprentice-run-{run_id}", daemon=True)
+        process.start()
+        sender.close()  # the child holds the only sending end: EOF when it dies
+        return _LocalWorker(process, receiver)
+
+    def receive(self, handles: list[_LocalWorker], timeout: float) -> list[Message]:
+        """Read the pipes that have data."""
+        conns = {h.conn: h for h in handles if not h.conn.closed}
+        if not conns:
+            time.sleep(timeout)
+            return []
+        ready = mp_connection.wait(list(conns), timeout=timeout)
+        return [m for conn in ready for m in self.drain(conns[conn])]
+
+    def drain(self, handle: _LocalWorker) -> list[Message]:
+        """Read every message waiting on one worker's pipe."""
+        messages = []
+        while not handle.conn.closed:
+            try:
+                if not handle.conn.poll():
+                    break
+                messages.append(handle.conn.recv())
+            except (EOFError, OSError, pickle.UnpicklingError):
+                handle.conn.close()  # the worker ended (or died mid-message)
+        return messages
+
+    def ended(self, handle: _LocalWorker) -> bool:
+        """Whether the process has exited."""
+        return not handle.process.is_alive()
+
+    def death(self, handle: _LocalWorker) -> str:
+        """The exit code of a process that died."""
+        handle.process.join(timeout=1)
+        return f"the worker process died (exit code {handle.process.exitcode})"
+
+    def terminate(self, handle: _LocalWorker) -> None:
+        """SIGTERM, then SIGKILL."""
+        _terminate(handle.process)
+
+    def release(self, handle: _LocalWorker) -> None:
+        """Reap the process and close the pipe."""
+        handle.process.join(timeout=1)
+        handle.conn.close()
+
+    def shutdown(self) -> None:
+        """Nothing to free."""
+
+
+def make_executor(name: str, ray_address: str | None = None) -> Executor:
+    """The executor called ``name`` (``server.config.EXECUTORS``).
+
+    Raises:
+        InvalidParameter: an unknown name, or a Ray address for the local executor.
+    """
+    if name == "local":
+        if ray_address is not None:
+            raise InvalidParameter(f"ray_address={ray_address!r} needs executor='ray'")
+        return LocalExecutor()
+    if name == "ray":
+        from server.ray_executor import RayExecutor
+
+        return RayExecutor(ray_address)
+    raise InvalidParameter(f"executor={name!r} is unknown; use 'local' or 'ray'")
+
+
 @dataclass
 class _Active:
     run_id: str
-    process: Any
-    conn: Any
+    handle: Any
     final_seen: bool = False
 
 
@@ -127,6 +273,11 @@ class JobRunner:
         max_concurrent: runs executing at once.
         max_queued: runs allowed to wait.
         experiments: the experiment table (tests may add their own).
+        executor: ``"local"`` or ``"ray"`` (see :func:`make_executor`).
+        ray_address: the Ray cluster (``auto`` or ``HOST:PORT``); None starts a local one.
+
+    Raises:
+        InvalidParameter: an unknown executor or a bad Ray address.
     """
 
     def __init__(
@@ -135,12 +286,14 @@ class JobRunner:
         max_concurrent: int = 2,
         max_queued: int = 32,
         experiments: Mapping[str, ExperimentSpec] | None = None,
+        executor: str = "local",
+        ray_address: str | None = None,
     ) -> None:
         self.store = store
         self.max_concurrent = max_concurrent
         self.max_queued = max_queued
         self.experiments = dict(EXPERIMENTS if experiments is None else experiments)
-        self._ctx = mp.get_context("spawn")
+        self.executor = make_executor(executor, ray_address)
         self._pending: list[str] = []
         self._active: dict[str, _Active] = {}
         self._listeners: list[Listener] = []
@@ -152,7 +305,12 @@ class JobRunner:
     # -- public API ------------------------------------------------------------------------
 
     def start(self) -> None:
-        """Start the dispatcher thread."""
+        """Start the executor and the dispatcher thread.
+
+        Raises:
+            ExecutorError: the executor cannot start (say, no Ray cluster at the address).
+        """
+        self.executor.start()
         self._thread = threading.Thread(target=self._loop, name="apprentice-jobs", daemon=True)
         self._thread.start()
 
@@ -163,11 +321,12 @@ class JobRunner:
             self._thread.join(timeout=10)
         with self._lock:
             for active in self._active.values():
-                _terminate(active.process)
-                active.conn.close()
+                self.executor.terminate(active.handle)
+                self.executor.release(active.handle)
             self._active.clear()
             self._pending.clear()
         self._close_cancelled()
+        self.executor.shutdown()
         self.store.mark_interrupted()
 
     def submit(self, experiment: str, config: Mapping[str, Any]) -> RunRow:
@@ -205,8 +364,8 @@ class JobRunner:
                 self._pending.remove(run_id)
             active = self._active.pop(run_id, None)
             if active is not None:
-                _terminate(active.process)
-                self._closing.append(active.conn)  # only the dispatcher closes pipes
+                self.executor.terminate(active.handle)
+                self._closing.append(active.handle)  # only the dispatcher closes pipes
             row = self.store.update_run(run_id, status="cancelled", finished_at=time.time(),
                                         error="cancelled by the user")
         self._notify(RunUpdate(run_id, "status", run=row))
@@ -252,8 +411,8 @@ class JobRunner:
     def _close_cancelled(self) -> None:
         with self._lock:
             closing, self._closing = self._closing, []
-        for conn in closing:
-            conn.close()
+        for handle in closing:
+            self.executor.release(handle)
 
     def _launch_pending(self) -> None:
         with self._lock:
@@ -261,35 +420,15 @@ class JobRunner:
                 run_id = self._pending.pop(0)
                 run = self.store.get_run(run_id)
                 spec = self.experiments[run.experiment]
-                receiver, sender = self._ctx.Pipe(duplex=False)
-                process = self._ctx.Process(
-                    target=run_worker, args=(spec, run_id, run.config, sender),
-                    name=f"apprentice-run-{run_id}", daemon=True)
-                process.start()
-                sender.close()  # the child holds the only sending end: EOF when it dies
-                self._active[run_id] = _Active(run_id, process, receiver)
+                handle = self.executor.launch(run_id, spec, run.config)
+                self._active[run_id] = _Active(run_id, handle)
                 row = self.store.update_run(run_id, status="running", started_at=time.time())
                 self._notify(RunUpdate(run_id, "status", run=row))
 
     def _drain(self, timeout: float) -> None:
         with self._lock:
-            conns = {a.conn: a for a in self._active.values() if not a.conn.closed}
-        if not conns:
-            time.sleep(timeout)
-            return
-        for conn in mp_connection.wait(list(conns), timeout=timeout):
-            self._read(conns[conn])
-
-    def _read(self, active: _Active) -> None:
-        """Read every message waiting on one worker's pipe."""
-        while not active.conn.closed:
-            try:
-                if not active.conn.poll():
-                    return
-                message = active.conn.recv()
-            except (EOFError, OSError, pickle.UnpicklingError):
-                active.conn.close()  # the worker ended (or died mid-message)
-                return
+            handles = [a.handle for a in self._active.values()]
+        for message in self.executor.receive(handles, timeout):
             self._handle(*message)
 
     def _handle(self, kind: str, run_id: str, payload: Any) -> None:
@@ -316,20 +455,19 @@ class JobRunner:
 
     def _reap(self) -> None:
         with self._lock:
-            dead = [a for a in self._active.values() if not a.process.is_alive()]
+            dead = [a for a in self._active.values() if self.executor.ended(a.handle)]
         for active in dead:
-            if not active.final_seen:
-                self._read(active)  # a final message may still be in the pipe
+            if not active.final_seen:  # a final message may still be on its way
+                for message in self.executor.drain(active.handle):
+                    self._handle(*message)
             with self._lock:
                 if self._active.pop(active.run_id, None) is None:
                     continue
-                active.process.join(timeout=1)
-                active.conn.close()
-                if not active.final_seen:
-                    code = active.process.exitcode
+                reason = None if active.final_seen else self.executor.death(active.handle)
+                self.executor.release(active.handle)
+                if reason is not None:
                     row = self.store.update_run(
-                        active.run_id, status="failed", finished_at=time.time(),
-                        error=f"the worker process died (exit code {code})")
+                        active.run_id, status="failed", finished_at=time.time(), error=reason)
                     update = RunUpdate(active.run_id, "status", run=row)
                 else:
                     update = None
