@@ -87,7 +87,7 @@ from core.learning import (
     directed_exploration,
     speed_ilc_update,
 )
-from core.sim.cup_arm import CupArm
+from core.sim.cup_arm import IIWA14_VELOCITY_LIMIT, ArmRun, CupArm, PathDynamics, ServoGains
 from core.sim.slosh import SloshParams, simulate_slosh
 from core.trajectory.aldmp import ALDMP
 from core.trajectory.dmp import fit_weights
@@ -140,6 +140,9 @@ class LiquidConfig:
         settle_steps: bins of the settle time in the per-step cost.
         settle: simulated time after arrival [s].
         dt: slosh simulation step [s].
+        arm_substeps: MuJoCo arm steps per slosh step (arm step dt / arm_substeps = 1 ms).
+        ik_points: samples of the joint path solved by IK (a cubic spline in sigma between).
+        servo_bandwidth_hz: natural frequency of the arm's joint servos [Hz].
         radius: cup radius R [m].
         fill_height: liquid depth h [m].
         cup_height: cup inner height H [m].
@@ -175,6 +178,9 @@ class LiquidConfig:
     settle_steps: int = 20
     settle: float = 1.0
     dt: float = 0.005
+    arm_substeps: int = 5
+    ik_points: int = 201
+    servo_bandwidth_hz: float = 10.0
     radius: float = 0.04
     fill_height: float = 0.094
     cup_height: float = 0.10
@@ -193,7 +199,7 @@ class LiquidConfig:
 
     def __post_init__(self) -> None:
         for name in ("trials", "iterations", "n_best", "n_basis", "n_speed_basis",
-                     "cost_steps", "settle_steps", "profile_every"):
+                     "cost_steps", "settle_steps", "profile_every", "arm_substeps"):
             if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
                 raise InvalidParameter(f"{name} must be an integer >= 1, got "
                                        f"{getattr(self, name)!r}")
@@ -205,6 +211,8 @@ class LiquidConfig:
                 raise InvalidParameter(f"{name} must be > 0, got {getattr(self, name)}")
         if not self.dt <= 0.02:
             raise InvalidParameter(f"dt must be <= 0.02 s (slosh period ~0.3 s), got {self.dt}")
+        if not isinstance(self.ik_points, int) or self.ik_points < 20:
+            raise InvalidParameter(f"ik_points must be an integer >= 20, got {self.ik_points!r}")
         if not self.exploration_std >= 0:
             raise InvalidParameter(f"exploration_std must be >= 0, got {self.exploration_std}")
         self.slosh()  # checks the cup
@@ -303,7 +311,15 @@ class CupTrials:
         max_voltage: (K,) max U_s over the whole trial [V].
         max_wall: (K,) highest surface elevation at the wall [m].
         spilled: (K,) max U_s > U_0.
-        steps: number of slosh integration steps simulated, summed over K.
+        steps: MuJoCo arm steps simulated, summed over K (the slosh takes one step per
+            ``arm_substeps`` of them).
+        velocity_ratio: (K,) max |q'| / the iiwa 14's joint velocity limit of the executed motion.
+        torque_ratio: (K,) max |tau| / the torque limit (1: a motor saturated).
+        tracking_error: (K,) largest distance of the executed cup from the commanded one [m]
+            (up to a safety stop).
+        max_tilt: (K,) largest tilt of the cup's axis from the vertical [rad].
+        stopped: (K,) a joint exceeded its velocity limit and the arm made a safety stop
+            (counted as a spill: the sensor reads U_max from then on).
     """
 
     duration: np.ndarray
@@ -312,6 +328,11 @@ class CupTrials:
     max_wall: np.ndarray
     spilled: np.ndarray
     steps: int
+    velocity_ratio: np.ndarray
+    torque_ratio: np.ndarray
+    tracking_error: np.ndarray
+    max_tilt: np.ndarray
+    stopped: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -327,6 +348,10 @@ class LiquidTask:
         path: (J + 1, 3) AL-DMP path y(sigma) [m].
         tangent: (J + 1, 3) dy/dsigma [m].
         knowledge_base: five theta (1, M) from the knowledge-base demonstrations.
+        arm: the arm (MuJoCo plant, pinocchio IK).
+        joints: (J + 1, 7) joint path q(sigma) carrying the cup upright along ``path`` [rad].
+        joints_ds: (J + 1, 7) dq/dsigma [rad].
+        dynamics: the inverse-dynamics terms along the joint path.
     """
 
     config: LiquidConfig
@@ -337,6 +362,10 @@ class LiquidTask:
     path: np.ndarray = field(init=False)
     tangent: np.ndarray = field(init=False)
     knowledge_base: tuple[np.ndarray, ...] = field(init=False)
+    arm: CupArm = field(init=False)
+    joints: np.ndarray = field(init=False)
+    joints_ds: np.ndarray = field(init=False)
+    dynamics: PathDynamics = field(init=False)
 
     def __post_init__(self) -> None:
         c = self.config
@@ -354,6 +383,21 @@ class LiquidTask:
         kb = [ALDMP.fit(tk, yk, c.n_basis, n_speed_basis=c.n_speed_basis).speed_weights
               for tk, yk in knowledge_base_demos()]
         set_(self, "knowledge_base", tuple(self.theta_from_v(v) for v in kb))
+        arm = CupArm(ServoGains(c.servo_bandwidth_hz))
+        spline = self._joint_spline(arm, sigma, path)
+        q, dq, ddq = spline(sigma), spline(sigma, 1), spline(sigma, 2)
+        set_(self, "arm", arm)
+        set_(self, "joints", q)
+        set_(self, "joints_ds", dq)
+        set_(self, "dynamics", arm.path_dynamics(q, dq, ddq))
+
+    def _joint_spline(self, arm: CupArm, sigma: np.ndarray, path: np.ndarray) -> CubicSpline:
+        """q(sigma): IK at ``ik_points`` samples of the path, a cubic spline in sigma between."""
+        idx = np.linspace(0, sigma.size - 1, self.config.ik_points).round().astype(int)
+        res = arm.ik(path[idx], iterations=200, damping=1e-8, tol=1e-20)
+        if res.position_error.max() > 1e-5:
+            raise ExperimentError(f"IK misses the cup path by {res.position_error.max():.2e} m")
+        return CubicSpline(sigma[idx], res.q)
 
     # ------------------------------------------------------------ parameterisation
     @property
@@ -427,28 +471,117 @@ class LiquidTask:
         accel = np.diff(vel, axis=1, prepend=0.0) / c.dt
         return {"t": t, "sigma": sig, "velocity": vel, "accel": accel, "duration": duration}
 
+    def arm_reference(self, thetas: np.ndarray, scale: float = 1.0) -> dict[str, np.ndarray]:
+        """The commanded joint motion on the arm's time grid (what the servos are given).
+
+        Arm step i (i = 0 .. n S - 1, S = ``arm_substeps``, h = dt / S) ends at
+        tau_i = (i + 1) h - dt, so the S steps of slosh step k end at t_k (the cup rests
+        before t = 0 and after arrival, as in :meth:`cup_motion`).
+
+        Returns:
+            "q" (K, n S, 7) [rad], "qd" (K, n S, 7) [rad/s], "tau_ff" (K, n S, 7) [N m], the
+            commanded "cup" position (K, n S, 3) [m], the "gravity" torques there (K, n S, 7)
+            [N m], "duration" (K,) [s], "t_sigma" (K, J + 1) the time t(sigma) [s].
+        """
+        c = self.config
+        tn, rate = self.timing(thetas, scale)
+        duration = tn[:, -1]
+        n = int(np.ceil((duration.max() + c.settle) / c.dt)) + 1
+        h = c.dt / c.arm_substeps
+        tau = (np.arange(n * c.arm_substeps) + 1) * h - c.dt
+        sig = np.empty((len(tn), tau.size))
+        sd = np.zeros_like(sig)
+        for i in range(len(tn)):
+            sig[i] = np.interp(tau, tn[i], self.sigma)  # 0 before the start, 1 after arrival
+            moving = (tau >= 0) & (tau <= duration[i])
+            sd[i, moving] = np.interp(sig[i, moving], self.sigma, rate[i])
+        sdd = np.diff(sd, axis=1, prepend=0.0) / h
+        j, w = self._grid_weights(sig)
+        at = lambda a: a[j] * (1.0 - w) + a[j + 1] * w  # noqa: E731 (linear in sigma)
+        d = self.dynamics
+        tau_ff = at(d.a) * sdd[..., None] + at(d.b) * sd[..., None] ** 2 \
+            + at(d.d) * sd[..., None] + at(d.g)
+        return {"q": at(self.joints), "qd": at(self.joints_ds) * sd[..., None], "tau_ff": tau_ff,
+                "cup": at(self.path), "gravity": at(d.g), "duration": duration, "t_sigma": tn}
+
+    def _grid_weights(self, sig: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Left sample index and weight of sigma values on the uniform sigma grid."""
+        x = np.clip(sig, 0.0, 1.0) * (self.sigma.size - 1)
+        j = np.minimum(x.astype(int), self.sigma.size - 2)
+        return j, (x - j)[..., None]
+
     def simulate(self, thetas: np.ndarray, scale: float = 1.0) -> CupTrials:
-        """Run K transfers through the slosh model and read the spill sensor.
+        """Run K transfers: the arm executes the motion, the liquid feels the cup's accelerometer.
+
+        The commanded joint motion (:meth:`arm_reference`) goes to the arm's torque-limited
+        servos (:meth:`CupArm.execute`, MuJoCo); the cup's specific force, averaged over each
+        slosh step, drives the slosh model (:func:`simulate_slosh`, g_eff = -(a - g) in the
+        cup's frame); the spill sensor reads its wall height.
 
         Args:
             thetas: (K, 1, M) policies.
             scale: uniform speed-up factor on sigma_dot (1: as parameterised).
 
         Returns:
-            Durations, per-step sensor peaks, spill flags.
+            Durations, per-step sensor peaks, spill flags, what the arm did.
         """
         c = self.config
-        motion = self.cup_motion(thetas, scale)
+        ref = self.arm_reference(thetas, scale)
+        run, stop = self._execute(ref)
+        k, steps = run.specific_force.shape[:2]
+        force = run.specific_force.reshape(k, steps // c.arm_substeps, c.arm_substeps, 3)
+        accel = force.mean(axis=2)
         params = c.slosh()
-        trace = simulate_slosh(motion["accel"], c.dt, params)
+        accel[..., 2] -= params.gravity  # simulate_slosh's g_eff = -accel - g e_z = -(a - g)
+        trace = simulate_slosh(accel, c.dt, params)
         u = trace.voltage[:, 1:]  # the state after each held acceleration
-        step = self._step_index(motion["t"], motion["sigma"], motion["duration"])
+        t = np.arange(u.shape[1]) * c.dt
+        sigma = np.array([np.interp(t, tn, self.sigma) for tn in ref["t_sigma"]])
+        step = self._step_index(t, sigma, ref["duration"])
         per_step = np.zeros((len(u), c.cost_steps + c.settle_steps))
         for i in range(len(u)):
+            stopped = np.arange(u.shape[1]) * c.arm_substeps >= stop[i]
+            u[i, stopped] = params.u_max  # an aborted transfer is a failed one (see _execute)
             np.maximum.at(per_step[i], step[i], u[i])
         peak = u.max(axis=1)
-        return CupTrials(motion["duration"], per_step, peak, trace.wall.max(axis=1),
-                         peak > params.threshold, int(u.size))
+        track = np.linalg.norm(run.cup_position[:, 1:] - ref["cup"][:, :-1], axis=2)
+        track[np.arange(track.shape[1])[None] >= stop[:, None]] = 0.0
+        return CupTrials(ref["duration"], per_step, peak, trace.wall.max(axis=1),
+                         peak > params.threshold, int(k * steps + np.sum(stop < steps) * steps),
+                         run.velocity_ratio, run.torque_ratio, track.max(axis=1),
+                         run.tilt.max(axis=1), stop < steps)
+
+    def _execute(self, ref: dict[str, np.ndarray]) -> tuple[ArmRun, np.ndarray]:
+        """The arm runs the reference; a joint over its velocity limit triggers a safety stop.
+
+        The iiwa monitors its axis speeds and stops when one exceeds its limit; here the
+        servos then hold the commanded pose of that instant (q'_ref = 0, gravity feed-forward)
+        with whatever torque they have, i.e. the arm brakes as hard as its motors allow, and
+        the rollout is simulated again with that reference from the start (the same motion up
+        to the stop). The cup never arrives, so :meth:`simulate` counts the trial as failed
+        (the sensor read as U_max from the stop on); the braking alone spills too.
+
+        Returns:
+            The executed motions and, per rollout (K,), the arm step of the safety stop
+            (the number of steps if none).
+        """
+        run = self.arm.execute(ref["q"], ref["qd"], ref["tau_ff"], self.joints[0])
+        over = np.any(np.abs(run.qd) > IIWA14_VELOCITY_LIMIT, axis=2)
+        steps = over.shape[1]
+        stop = np.where(over.any(axis=1), np.argmax(over, axis=1) + 1, steps)
+        hit = np.flatnonzero(stop < steps)
+        if hit.size == 0:
+            return run, stop
+        q, qd, tau = (ref[key][hit].copy() for key in ("q", "qd", "tau_ff"))
+        for j, i in enumerate(stop[hit]):
+            q[j, i:], qd[j, i:], tau[j, i:] = q[j, i], 0.0, ref["gravity"][hit[j], i]
+        again = self.arm.execute(q, qd, tau, self.joints[0])
+        fields = {}
+        for name in ("q", "qd", "torque", "specific_force", "cup_position", "cup_axis"):
+            a = getattr(run, name).copy()
+            a[hit] = getattr(again, name)
+            fields[name] = a
+        return ArmRun(**fields), stop
 
     def _step_index(self, t: np.ndarray, sigma: np.ndarray, duration: np.ndarray) -> np.ndarray:
         """Cost step of every time sample (K, n): sigma bin while moving, then settle bin."""
@@ -504,7 +637,7 @@ class LiquidTask:
     def arm_path(self, n: int = 200) -> tuple[np.ndarray, np.ndarray]:
         """Joint path (n, 7) [rad] carrying the cup along the AL-DMP path, and its IK error [m]."""
         idx = np.linspace(0, self.sigma.size - 1, n).round().astype(int)
-        res = CupArm().ik(self.path[idx])
+        res = self.arm.ik(self.path[idx])
         return res.q, res.position_error
 
 

@@ -148,3 +148,37 @@ def test_bad_config_is_rejected():
         LiquidConfig(trials=0)
     with pytest.raises(InvalidParameter, match="fill_height"):
         LiquidConfig(fill_height=0.2)
+
+
+def test_the_arm_executes_the_commanded_cup_path_at_the_demonstrations_speed(task):
+    trials = task.simulate(task.theta0[None])
+    assert trials.tracking_error[0] < 1e-3  # [m], torque-limited servos with feed-forward
+    assert trials.max_tilt[0] < 1e-3  # [rad], the cup stays upright
+    assert trials.velocity_ratio[0] < 1.0 and not trials.stopped[0]
+
+
+def test_the_slosh_sees_the_executed_acceleration_not_the_commanded_one(task):
+    # a start at speed: commanded, the cup's velocity jumps within one arm step; executed, the
+    # torque limits spread the jump, so the accelerometer's peak is far below the reference's
+    theta = task.theta0.copy()
+    theta[0, 0] += 1.0  # x = 1 at sigma = 0: the first basis function shapes the start
+    a = task.arm_reference(theta[None])
+    h = task.config.dt / task.config.arm_substeps
+    vel = np.diff(a["cup"][0], axis=0) / h
+    commanded = np.linalg.norm(np.diff(vel, axis=0), axis=1).max() / h  # [m/s^2]
+    assert np.linalg.norm(vel[5]) > 0.3  # it does start at speed
+    run = task.arm.execute(a["q"], a["qd"], a["tau_ff"], task.joints[0])
+    executed = np.linalg.norm(run.specific_force[0] - run.specific_force[0, :1], axis=1).max()
+    assert executed < 0.5 * commanded
+    # the executed cup lags behind the commanded one at the start
+    trials = task.simulate(theta[None])
+    assert trials.tracking_error[0] > 1e-3  # the lag at the start
+
+
+def test_over_the_joint_velocity_limit_the_arm_stops_and_the_trial_fails(task):
+    fast = task.simulate(task.theta0[None], 6.0)
+    assert fast.stopped[0] and fast.spilled[0]
+    assert fast.velocity_ratio[0] > 1.0
+    assert fast.velocity_ratio[0] < 1.05  # the stop comes at the first excess
+    slow = task.simulate(task.theta0[None], 2.0)
+    assert not slow.stopped[0] and slow.velocity_ratio[0] < 1.0

@@ -2,11 +2,13 @@
      Built for this project (no iiwa ships in the installed packages): the iiwa 14's link
      lengths (base to shoulder 0.36 m, shoulder to elbow 0.42 m, elbow to wrist 0.40 m, wrist
      to flange 0.126 m), joint axes z, y, z, -y, z, y, z, its joint limits and approximate link
-     masses. The cup (radius 0.04 m, height 0.10 m) hangs 0.10 m in front of the flange with its
-     axis along the flange's -x; site "cup" is its bottom centre, "rim" its top centre. -->
+     masses. Actuators: torque-limited joint servos (the iiwa 14's torque limits); sensors: the
+     cup's accelerometer, position and axis, the joint torques. The cup (radius 0.04 m, height
+     0.10 m) hangs 0.10 m in front of the flange with its axis along the flange's -x; site "cup"
+     is its bottom centre, "rim" its top centre. -->
 <mujoco model="cup_arm">
   <compiler angle="radian"/>
-  <option timestep="0.002" integrator="RK4"/>
+  <option timestep="0.001" integrator="implicitfast"/>
   <default>
     <joint damping="0.5" armature="0.1"/>
     <geom contype="0" conaffinity="0" rgba="0.85 0.45 0.1 1"/>
@@ -53,6 +55,11 @@
                       <geom type="cylinder" size="0.04 0.05" pos="0 0 0.05" rgba="0.8 0.9 1 0.4"/>
                       <geom type="capsule" fromto="0.05 0 0.05 0.1 0 0.05" size="0.012"
                             rgba="0.3 0.3 0.3 1"/>
+                      <body name="liquid" pos="0 0 0.047">
+                        <!-- water, R = 0.04 m, 0.094 m deep: rho pi R^2 h = 0.47 kg, held rigidly
+                             (the sloshing part, about 20 %, is the slosh model's business) -->
+                        <inertial pos="0 0 0" mass="0.47" diaginertia="0.00054 0.00054 0.00038"/>
+                      </body>
                       <site name="cup" pos="0 0 0" size="0.01"/>
                       <site name="rim" pos="0 0 0.1" size="0.01"/>
                     </body>
@@ -65,4 +72,29 @@
       </body>
     </body>
   </worldbody>
+  <!-- Joint servos: torque = ctrl - kp q - kd q' (clipped at the iiwa 14's torque limits), so
+       ctrl = tau_ff + kp q_ref + kd q'_ref gives feed-forward plus PD tracking. kp and kd are
+       set in core/sim/cup_arm.py (ServoGains) from the joint inertias. -->
+  <actuator>
+    <general name="m1" joint="a1" gaintype="fixed" biastype="affine" forcelimited="true" forcerange="-320 320"/>
+    <general name="m2" joint="a2" gaintype="fixed" biastype="affine" forcelimited="true" forcerange="-320 320"/>
+    <general name="m3" joint="a3" gaintype="fixed" biastype="affine" forcelimited="true" forcerange="-176 176"/>
+    <general name="m4" joint="a4" gaintype="fixed" biastype="affine" forcelimited="true" forcerange="-176 176"/>
+    <general name="m5" joint="a5" gaintype="fixed" biastype="affine" forcelimited="true" forcerange="-110 110"/>
+    <general name="m6" joint="a6" gaintype="fixed" biastype="affine" forcelimited="true" forcerange="-40 40"/>
+    <general name="m7" joint="a7" gaintype="fixed" biastype="affine" forcelimited="true" forcerange="-40 40"/>
+  </actuator>
+  <sensor>
+    <!-- specific force (a - g) at the cup's bottom centre, in the cup's frame [m/s^2] -->
+    <accelerometer name="cup_accel" site="cup"/>
+    <framepos name="cup_pos" objtype="site" objname="cup"/>
+    <framezaxis name="cup_axis" objtype="site" objname="cup"/>
+    <actuatorfrc name="tau1" actuator="m1"/>
+    <actuatorfrc name="tau2" actuator="m2"/>
+    <actuatorfrc name="tau3" actuator="m3"/>
+    <actuatorfrc name="tau4" actuator="m4"/>
+    <actuatorfrc name="tau5" actuator="m5"/>
+    <actuatorfrc name="tau6" actuator="m6"/>
+    <actuatorfrc name="tau7" actuator="m7"/>
+  </sensor>
 </mujoco>
