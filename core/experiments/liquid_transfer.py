@@ -78,6 +78,7 @@ from scipy.interpolate import CubicSpline
 from core.errors import ExperimentError, InvalidParameter, ShapeMismatch
 from core.experiments.progress import ProgressCounter
 from core.experiments.registry import SeriesMap
+from core.experiments.replay import check_replay_every, cup_arm_replay, replay_due
 from core.learning import (
     PHASE_ILC,
     PHASE_KNOWLEDGE_BASE,
@@ -159,6 +160,9 @@ class LiquidConfig:
         ilc_nu_min: lower bound on the ILC's new sigma_dot [1/s] (Eq. (70) alone can drive it
             below zero where the error is large and the speed small; a stated deviation).
         profile_every: record the speed profile every this many iterations (Fig. 35).
+        replay_every: add the arm's joint path, timed by the iteration's rollout, to the
+            progress report of iteration 1, every k-th and the last one
+            (:mod:`core.experiments.replay`; 0: never).
     """
 
     seed: int = 0
@@ -196,6 +200,7 @@ class LiquidConfig:
     ilc_dt: float = 0.1
     ilc_nu_min: float = 0.05
     profile_every: int = 10
+    replay_every: int = 0
 
     def __post_init__(self) -> None:
         for name in ("trials", "iterations", "n_best", "n_basis", "n_speed_basis",
@@ -211,6 +216,7 @@ class LiquidConfig:
                 raise InvalidParameter(f"{name} must be > 0, got {getattr(self, name)}")
         if not self.dt <= 0.02:
             raise InvalidParameter(f"dt must be <= 0.02 s (slosh period ~0.3 s), got {self.dt}")
+        check_replay_every(self.replay_every)
         if not isinstance(self.ik_points, int) or self.ik_points < 20:
             raise InvalidParameter(f"ik_points must be an integer >= 20, got {self.ik_points!r}")
         if not self.exploration_std >= 0:
@@ -833,9 +839,14 @@ def _run_trial(task: LiquidTask, s: int, emit: Callable[[dict[str, float]], None
     def on_iteration(i: int, row: dict[str, float]) -> None:
         duration, spilled, peak = rec.last()
         rows.append({**row, "duration_s": duration, "spilled": float(spilled)})
-        emit({"iteration": float(i), "trial": float(s), "cost_mean": row["trial_cost"],
-              "best_cost": row["best_cost"], "duration_s": duration, "phase": row["phase"],
-              "spilled": float(spilled), "max_voltage": peak, "rollouts": row["rollouts"]})
+        metrics: dict[str, Any] = {
+            "iteration": float(i), "trial": float(s), "cost_mean": row["trial_cost"],
+            "best_cost": row["best_cost"], "duration_s": duration, "phase": row["phase"],
+            "spilled": float(spilled), "max_voltage": peak, "rollouts": row["rollouts"]}
+        if replay_due(c.replay_every, i, c.iterations):
+            t_sigma, _ = task.timing(rec.thetas[-1][None])
+            metrics["replay"] = cup_arm_replay(t_sigma[0], task.sigma, task.joints).to_dict()
+        emit(metrics)
 
     res = directed_exploration(
         problem, c.learner_config(), rng,
@@ -875,7 +886,8 @@ def run_liquid(
         on_progress: called once per learning iteration, in order, with a running step count
             and {"iteration", "trial", "cost_mean" (total cost of the iteration's rollout),
             "best_cost", "duration_s", "phase" (0 KB, 1 ILC, 2 RL), "spilled" (0/1),
-            "max_voltage", "rollouts"}.
+            "max_voltage", "rollouts"}, and "replay" (the arm timed by that rollout) when
+            ``config.replay_every`` asks for it.
         should_stop: polled between iterations; True cancels (whole trials are kept). Only
             with the builtin ``map``; a distributed map cancels its own tasks.
         map_series: how the trials are mapped (a :data:`~core.experiments.registry.SeriesMap`);

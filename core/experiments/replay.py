@@ -133,30 +133,23 @@ def planar_arm_replay(t: np.ndarray, q: np.ndarray, link_length: float,
                   {"n_links": int(q.shape[1]), "link_length": float(link_length)})
 
 
-def cup_arm_replay(t_of_sigma: np.ndarray, sigma: np.ndarray, path: np.ndarray,
-                   fps: float = 10.0, frames: int = 60, knots: int = 40) -> Replay:
-    """The cup arm carrying the cup along ``path`` with the timing t(sigma) of one policy.
-
-    The arm's joints at ``knots`` points of the path come from :meth:`CupArm.ik` (the cup kept
-    upright); frames at ``fps`` (at most ``frames``) interpolate them in sigma.
+def cup_arm_replay(t_of_sigma: np.ndarray, sigma: np.ndarray, joints: np.ndarray,
+                   fps: float = 10.0, frames: int = 60) -> Replay:
+    """The cup arm along its joint path q(sigma), timed by one policy's t(sigma).
 
     Args:
         t_of_sigma: (P,) time at which the cup reaches sigma [s] (non-decreasing).
-        sigma: (P,) path parameter, 0 .. 1.
-        path: (P, 3) cup positions [m].
+        sigma: (P,) path parameter, 0 .. 1, increasing.
+        joints: (P, 7) joint path q(sigma) [rad], joints as :data:`CUP_ARM_JOINTS`.
         fps: frames per second of the replay.
         frames: most frames.
-        knots: IK solutions along the path.
     """
-    from core.sim.cup_arm import CupArm
-
-    idx = frame_indices(len(sigma), knots)
-    q_knots = CupArm().ik(np.asarray(path, float)[idx]).q
+    joints = np.asarray(joints, float)
     duration = float(t_of_sigma[-1])
     n = int(np.clip(np.ceil(duration * fps) + 1, 2, frames))
     tf = np.linspace(0.0, duration, n)
     s = np.interp(tf, t_of_sigma, sigma)
-    q = np.stack([np.interp(s, sigma[idx], q_knots[:, j]) for j in range(q_knots.shape[1])], 1)
+    q = np.stack([np.interp(s, sigma, joints[:, j]) for j in range(joints.shape[1])], 1)
     return Replay("cup_arm", tf, q)
 
 

@@ -149,9 +149,9 @@ def test_a_cup_arm_replay_carries_the_cup_along_its_path(bare_replay) -> None:
     server, player = bare_replay
     sigma = np.linspace(0.0, 1.0, 101)
     path = np.stack([0.7 + 0.0 * sigma, -0.3 + 0.6 * sigma, 0.2 + 0.1 * np.sin(np.pi * sigma)], 1)
-    replay = cup_arm_replay(3.0 * sigma**2, sigma, path)  # starts slowly
-    player.show(replay)
     arm = CupArm()
+    replay = cup_arm_replay(3.0 * sigma**2, sigma, arm.ik(path).q)  # starts slowly
+    player.show(replay)
     for k in (0, len(replay.t) - 1):
         player.show_frame(k)
         cup, _ = arm.cup_pose_mujoco(replay.q[k])
