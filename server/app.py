@@ -24,6 +24,7 @@ from server.config import Settings
 from server.databuild import DataBuilder, dataset_complete
 from server.jobs import JobRunner, QueueFull
 from server.library import Library
+from server.response_cache import ResponseCache
 from server.routes import health, models, recordings, runs
 from server.store import Store
 from server.studio import Studio
@@ -65,6 +66,7 @@ def create_app(
                          runner=runner, settings=settings) if settings.studio else None)
         app.state.settings, app.state.store, app.state.studio = settings, store, studio
         app.state.library, app.state.runner = library, runner
+        app.state.response_cache = ResponseCache(store)
         builder = None
         if settings.build_data and not dataset_complete(settings.recordings_path):
             builder = DataBuilder(settings.recordings_path, library,

@@ -4,6 +4,11 @@ Arrays stay in files (the recording format of DESIGN.md); the store keeps what i
 list, find and join them. The database runs in WAL mode, so readers never block the writer, and
 its schema is versioned: :data:`MIGRATIONS` is applied in order, each in one transaction, and
 ``schema_version`` records how far a file has come.
+
+Writes go through one connection under a lock; reads use one connection per thread, so a read
+never waits for a writer (WAL) nor for another reader's Python work. Every write bumps a
+*generation* of what it changed (``"recordings"``, which includes labels, or ``"run:<id>"``),
+so callers can cache answers built from the store and know when they are stale.
 """
 
 from __future__ import annotations
@@ -153,7 +158,7 @@ class RunEvent:
 
 
 class Store:
-    """The SQLite store. Thread-safe: one connection guarded by a lock.
+    """The SQLite store. Thread-safe: a locked write connection, one read connection a thread.
 
     Args:
         path: the database file; its folder is created if missing.
@@ -165,6 +170,10 @@ class Store:
     def __init__(self, path: Path) -> None:
         self.path = Path(path)
         self._lock = threading.RLock()
+        self._local = threading.local()
+        self._readers: dict[threading.Thread, sqlite3.Connection] = {}
+        self._generations: dict[str, int] = {}
+        self._closed = False
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._db = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None)
@@ -180,8 +189,12 @@ class Store:
     # -- lifecycle ---------------------------------------------------------------------------
 
     def close(self) -> None:
-        """Close the connection (checkpointing the WAL)."""
+        """Close the connections (checkpointing the WAL)."""
         with self._lock:
+            self._closed = True
+            for reader in self._readers.values():
+                reader.close()
+            self._readers.clear()
             self._db.close()
 
     def __enter__(self) -> Store:
@@ -233,11 +246,42 @@ class Store:
                 raise
 
     def _query(self, sql: str, args: Sequence[Any] = ()) -> list[sqlite3.Row]:
+        try:
+            return self._reader().execute(sql, args).fetchall()
+        except sqlite3.Error as exc:
+            raise StoreError(f"store read failed: {exc}") from exc
+
+    def _reader(self) -> sqlite3.Connection:
+        """This thread's read connection (autocommit: each SELECT sees the last commit)."""
+        db = getattr(self._local, "db", None)
+        if db is None:
+            with self._lock:
+                if self._closed:
+                    raise sqlite3.ProgrammingError("the store is closed")
+                db = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None)
+                db.row_factory = sqlite3.Row
+                db.execute("PRAGMA busy_timeout=5000")
+                db.execute("PRAGMA query_only=ON")
+                for thread in [t for t in self._readers if not t.is_alive()]:
+                    self._readers.pop(thread).close()  # thread pools retire idle threads
+                self._readers[threading.current_thread()] = db
+            self._local.db = db
+        return db
+
+    # -- generations ---------------------------------------------------------------------------
+
+    def generation(self, topic: str) -> int:
+        """How many writes changed ``topic`` so far (``"recordings"`` or ``"run:<id>"``).
+
+        Read it *before* reading the data a cached answer is built from: a write bumps it after
+        its commit, so an answer stored under the generation read is never newer than it claims.
+        """
+        return self._generations.get(topic, 0) + self._generations.get("*", 0)
+
+    def _bump(self, topic: str) -> None:
+        """Count one committed write of ``topic`` (``"*"``: everything)."""
         with self._lock:
-            try:
-                return self._db.execute(sql, args).fetchall()
-            except sqlite3.Error as exc:
-                raise StoreError(f"store read failed: {exc}") from exc
+            self._generations[topic] = self._generations.get(topic, 0) + 1
 
     def _one(self, table: str, kind: str, key: str) -> sqlite3.Row:
         """The row of ``table`` with id ``key``; NotFound naming the ``kind`` otherwise."""
@@ -257,6 +301,7 @@ class Store:
                 (row.id, row.task, row.source, row.fps, row.frames, row.path, created,
                  json.dumps(row.meta)),
             )
+        self._bump("recordings")
         return self.get_recording(row.id)
 
     def get_recording(self, recording_id: str) -> RecordingRow:
@@ -286,6 +331,7 @@ class Store:
         """
         with self._transaction() as db:
             cur = db.execute("DELETE FROM recordings WHERE id = ?", (recording_id,))
+        self._bump("recordings")
         if cur.rowcount == 0:
             raise NotFound(f"recording {recording_id!r} does not exist")
 
@@ -308,6 +354,7 @@ class Store:
                 "INSERT INTO labels VALUES (?,?,?,?)",
                 [(recording_id, s.action, s.start, s.end) for s in segments],
             )
+        self._bump("recordings")
         return self.get_labels(recording_id)
 
     def get_labels(self, recording_id: str) -> list[Segment]:
@@ -354,6 +401,7 @@ class Store:
                 "INSERT INTO runs (id, experiment, status, config, created_at) VALUES (?,?,?,?,?)",
                 (run_id, experiment, "queued", json.dumps(config), time.time()),
             )
+        self._bump(f"run:{run_id}")
         return self.get_run(run_id)
 
     def update_run(self, run_id: str, **fields: Any) -> RunRow:
@@ -373,6 +421,7 @@ class Store:
         sets = ", ".join(f"{k} = ?" for k in fields)
         with self._transaction() as db:
             cur = db.execute(f"UPDATE runs SET {sets} WHERE id = ?", [*fields.values(), run_id])
+        self._bump(f"run:{run_id}")
         if cur.rowcount == 0:
             raise NotFound(f"run {run_id!r} does not exist")
         return self.get_run(run_id)
@@ -403,6 +452,7 @@ class Store:
                 "WHERE status IN ('queued', 'running')",
                 (time.time(),),
             )
+        self._bump("*")
         return ids
 
     def add_run_event(self, run_id: str, step: int, metrics: dict[str, Any]) -> RunEvent:
@@ -415,6 +465,7 @@ class Store:
                 "INSERT INTO run_events VALUES (?,?,?,?,?)",
                 (run_id, seq, step, json.dumps(metrics), time.time()),
             )
+        self._bump(f"run:{run_id}")
         return RunEvent(run_id, int(seq), step, metrics)
 
     def run_event_summary(self, run_id: str) -> tuple[int, RunEvent | None]:

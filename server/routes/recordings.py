@@ -12,6 +12,7 @@ from fastapi import APIRouter, File, Form, Query, Response, UploadFile
 from core.errors import InvalidData
 from core.io.recordings import RecordingLimits, read_frame
 from server.deps import LibraryDep, SettingsDep
+from server.response_cache import CacheDep
 from server.schemas import LabelsIn, LabelsOut, Problem, RecordingOut, RecordingPage, SegmentOut
 from server.store import RecordingRow, Segment
 from server.uploads import StagedFile, Staging, assemble_recording
@@ -74,25 +75,35 @@ def _receive(upload: UploadFile, path, staging: Staging) -> None:
 
 
 @router.get("/recordings", response_model=RecordingPage)
-def list_recordings(
-    library: LibraryDep,
+async def list_recordings(
+    cache: CacheDep,
     task: Annotated[str | None, Query(max_length=64)] = None,
     source: Annotated[str | None, Query(pattern="^(generated|uploaded)$")] = None,
     offset: Annotated[int, Query(ge=0, le=1_000_000_000)] = 0,
     limit: Annotated[int, Query(ge=1, le=500)] = 50,
-) -> RecordingPage:
+) -> Response:
     """A page of recordings, filtered by task and source."""
-    rows, total = library.store.list_recordings(task, source, limit, offset)
-    labelled = library.store.labelled_ids()
-    return RecordingPage(items=[recording_out(r, r.id in labelled) for r in rows], total=total,
-                         offset=offset, limit=limit)
+
+    def build() -> bytes:
+        rows, total = cache.store.list_recordings(task, source, limit, offset)
+        labelled = cache.store.labelled_ids()
+        page = RecordingPage(items=[recording_out(r, r.id in labelled) for r in rows],
+                             total=total, offset=offset, limit=limit)
+        return page.model_dump_json().encode()
+
+    return await cache.get("recordings", ("page", task, source, offset, limit), build)
 
 
 @router.get("/recordings/{recording_id}", response_model=RecordingOut, responses=_ERRORS)
-def get_recording(recording_id: str, library: LibraryDep) -> RecordingOut:
+async def get_recording(recording_id: str, cache: CacheDep) -> Response:
     """One recording."""
-    row = library.store.get_recording(recording_id)
-    return recording_out(row, recording_id in library.store.labelled_ids())
+
+    def build() -> bytes:
+        row = cache.store.get_recording(recording_id)
+        out = recording_out(row, recording_id in cache.store.labelled_ids())
+        return out.model_dump_json().encode()
+
+    return await cache.get("recordings", ("one", recording_id), build)
 
 
 @router.delete("/recordings/{recording_id}", status_code=204, responses=_ERRORS)

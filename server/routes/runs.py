@@ -7,12 +7,13 @@ import contextlib
 from collections.abc import AsyncIterator
 from typing import Annotated
 
-from fastapi import APIRouter, Depends, Header, Query, Request
+from fastapi import APIRouter, Depends, Header, Query, Request, Response
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 
 from core.errors import InvalidParameter, NotFound
 from server.deps import RunnerDep, StoreDep
 from server.jobs import TERMINAL, RunUpdate, check_run_status
+from server.response_cache import CacheDep
 from server.schemas import Problem, RunIn, RunOut
 from server.store import RunRow, Store
 
@@ -54,9 +55,13 @@ def list_runs(
 
 
 @router.get("/runs/{run_id}", response_model=RunOut, responses=_ERRORS)
-def get_run(run_id: str, store: StoreDep) -> RunOut:
+async def get_run(run_id: str, cache: CacheDep) -> Response:
     """One run: status, metrics so far, and the result when done."""
-    return run_out(store, store.get_run(run_id))
+
+    def build() -> bytes:
+        return run_out(cache.store, cache.store.get_run(run_id)).model_dump_json().encode()
+
+    return await cache.get(f"run:{run_id}", "run", build)
 
 
 @router.delete("/runs/{run_id}", response_model=RunOut, responses=_ERRORS)
