@@ -180,7 +180,7 @@ class LearnTab:
                 self.run.value = _label(row)  # follow a run started elsewhere (REST)
             elif update.run_id == self.run_id:
                 self._dirty.set()
-                if row is not None and row.status in TERMINAL:
+                if row is not None:
                     self.status(f"Run {row.id} ({row.experiment}): {row.status}.")
             return
         with self._lock:

@@ -78,8 +78,8 @@ def _robot(robot: str, n_links: int, link_length: float) -> ReplayRobot:
         arm = PlanarArm(n_links, link_length)
         reach = n_links * link_length
         return ReplayRobot(arm.mj_model, _qpos_index(arm.mj_model, arm.joint_names), -1,
-                           _UPRIGHT, 0.05, ((0.35 * reach, -1.6 * reach, 0.45 * reach),
-                                            (0.35 * reach, 0.0, 0.3 * reach)))
+                           _UPRIGHT, 0.05, ((0.55 * reach, -1.4 * reach, 0.75 * reach),
+                                            (0.55 * reach, 0.0, 0.3 * reach)))
     if robot == "cup_arm":
         model = mujoco.MjModel.from_xml_path(str(cup_arm_mjcf_path()))
         return ReplayRobot(model, _qpos_index(model, CUP_ARM_JOINTS), -1, (1.0, 0.0, 0.0, 0.0),
