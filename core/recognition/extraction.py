@@ -52,15 +52,28 @@ state, combined by logaddexp; a general A by a log-sum-exp over predecessors), s
 state's log alpha stays finite however far below the best state it falls.
 
 Speed. The PHMM's log emission matrix log b_i(x_t) (T, S) is computed once per recording and
-action (theta is known). The hierarchical method scores its hypotheses and each refinement
-neighbourhood with the scaled left-right forward of :mod:`core.recognition.scaled_forward`
-(S bidiagonal LAPACK solves over time, one column per distinct start, no Python loop over
-time); a window that underflows there is scored in log space when its upper bound says it could
-still win, and left out (NaN in ``hypothesis_scores``) when it provably cannot
-(:meth:`_Scorer.candidates`). :func:`fast_window_log_likelihoods` is the same fast path with
-every window exact. The log-space reference, one batched forward pass per distinct window start
-reading slices of the emission matrix (every window starting at s is a prefix of the pass from
-s, :func:`prefix_log_likelihoods`), scores *all* windows for the PHMM-only baseline.
+action (theta is known). The hierarchical method scores its hypotheses with the scaled
+left-right forward of :mod:`core.recognition.scaled_forward` (S bidiagonal LAPACK solves over
+time, one column per distinct start, no Python loop over time); a window that underflows there
+is scored in log space when its upper bound says it could still win, and left out (NaN in
+``hypothesis_scores``) when it provably cannot (:meth:`_Scorer.candidates`). The refinement
+reads its neighbourhoods from one scaled table of every window starting within three bins of
+the current start (:class:`_Band`), resolved the same way. :func:`fast_window_log_likelihoods`
+is the same fast path with every window exact. The log-space reference, one batched forward
+pass per distinct window start reading slices of the emission matrix (every window starting at
+s is a prefix of the pass from s, :func:`prefix_log_likelihoods`), is what the fast paths are
+tested against.
+
+The PHMM-only baseline computes what the hierarchical method computes for each hypothesis (the
+same known theta, emission matrix, length-fair score and end condition), for every window of
+allowed length, with the same fast kernel: one scaled table over all starts (:class:`_Band`,
+every window from s a prefix of the pass from s), exact wherever a window could win;
+:func:`_phmm_only_reference` is its log-space reference. Neither method estimates theta per
+window: the object position is known per recording. So the two differ only in which windows
+the PHMM sees. With prefixes shared, the PHMM costs O(S) per (start, length) cell, the same
+order as the PSM's O(N_s) per window, so the semantic filter can save at most a constant
+factor here; against a PHMM that scores each window on its own (O(L S) per window, as the
+thesis's evaluation does), it saves a factor of about L.
 """
 
 from __future__ import annotations
@@ -73,7 +86,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from core.errors import InvalidData, InvalidParameter, ShapeMismatch
-from core.recognition.scaled_forward import scaled_window_log_likelihoods
+from core.recognition.scaled_forward import (
+    scaled_prefix_log_likelihoods,
+    scaled_window_log_likelihoods,
+)
 from core.semantic.events import check_events, min_sequence_length
 from core.semantic.psm import PSM, train_psm
 from core.semantic.subsequence import SubsequenceScores, score_subsequences
@@ -493,6 +509,10 @@ class _Scorer:
                                     self.model.final_state)
         return self.fair(ll, starts, ends)
 
+    def scaled(self) -> bool:
+        """Whether the scaled forward applies (left-right A, finite emissions)."""
+        return is_bidiagonal(self.model.phmm.transmat) and bool(np.all(np.isfinite(self.log_emis)))
+
     def candidates(self, starts: NDArray, ends: NDArray, floor: float) -> NDArray[np.float64]:
         """Length-fair scores of windows, exact where they could exceed ``floor``.
 
@@ -502,7 +522,7 @@ class _Scorer:
         provably below both, so neither an argmax nor a "does any beat floor" test needs it.
         """
         m = self.model
-        if not is_bidiagonal(m.phmm.transmat) or not np.all(np.isfinite(self.log_emis)):
+        if not self.scaled():
             return self.windows(starts, ends)
         ll, bound = scaled_window_log_likelihoods(m.phmm, self.log_emis, starts, ends,
                                                   m.final_state)
@@ -513,6 +533,59 @@ class _Scorer:
         if need.any():
             fair[need] = self.windows(starts[need], ends[need])
         return fair
+
+
+class _Band:
+    """Length-fair scores of every window from the starts first..last, resolved on demand.
+
+    The scaled forward (:func:`scaled_prefix_log_likelihoods`) fills the table once; a window
+    it cannot resolve (NaN) is scored exactly in log space the first time a caller needs it
+    (:meth:`scores`) and stored. A private cache of the refinement and the PHMM-only baseline.
+    """
+
+    def __init__(self, scorer: _Scorer, first: int, last: int) -> None:
+        m = scorer.model
+        self.scorer, self.first, self.last = scorer, first, last
+        ll, bound = scaled_prefix_log_likelihoods(m.phmm, scorer.log_emis, first, last,
+                                                  m.max_length, m.final_state)
+        starts = np.arange(first, last + 1)[:, None]
+        ends = np.minimum(starts + np.arange(1, m.max_length + 1)[None], len(scorer.log_emis))
+        self.fair = scorer.fair(ll, starts, ends)
+        self.upper = scorer.fair(bound, starts, ends)
+        self.fair[:, : m.min_length - 1] = -np.inf
+        self.upper[:, : m.min_length - 1] = -np.inf
+
+    def covers(self, first: int, last: int) -> bool:
+        """Whether every start in [first, last] is in the band."""
+        return self.first <= first and last <= self.last
+
+    def scores(self, starts: NDArray, ends: NDArray, floor: float) -> NDArray[np.float64]:
+        """Length-fair scores of windows in the band, exact where they could exceed ``floor``.
+
+        As :meth:`_Scorer.candidates`: a window left unresolved (NaN) is below both ``floor``
+        and the best resolved score.
+        """
+        r, c = starts - self.first, ends - starts - 1
+        fair = self.fair[r, c]
+        resolved = ~np.isnan(fair)
+        level = min(floor, float(fair[resolved].max())) if resolved.any() else -np.inf
+        need = ~resolved & (self.upper[r, c] >= level)
+        if need.any():
+            fair[need] = self.scorer.windows(starts[need], ends[need])
+            self.fair[r[need], c[need]] = fair[need]
+        return fair
+
+    def best(self) -> tuple[int, int, float]:
+        """The best window of the band (ties: the earlier start, then the earlier end)."""
+        resolved = ~np.isnan(self.fair)
+        level = float(self.fair[resolved].max()) if resolved.any() else -np.inf
+        r, c = np.nonzero(~resolved & (self.upper >= level))
+        if r.size:
+            starts = r + self.first
+            self.fair[r, c] = self.scorer.windows(starts, starts + c + 1)
+        k = int(np.nanargmax(self.fair))
+        r0, c0 = divmod(k, self.fair.shape[1])
+        return r0 + self.first, r0 + self.first + c0 + 1, float(self.fair[r0, c0])
 
 
 def _iou(starts: NDArray, ends: NDArray, s: int, e: int) -> NDArray[np.float64]:
@@ -540,9 +613,8 @@ def select_hypotheses(
         raise InvalidParameter(f"max_overlap must lie in [0, 1), got {max_overlap!r}")
     if selection == "top":
         return scores.top(k)
-    ranked = scores.top(len(scores))
-    idx = _suppress(ranked, k, max_overlap)
-    return SubsequenceScores(ranked.starts[idx], ranked.ends[idx], ranked.scores[idx])
+    ranked = scores.take(scores.order())
+    return ranked.take(_suppress(ranked, k, max_overlap))
 
 
 def _greedy_suppression(ranked: SubsequenceScores, k: int, max_overlap: float) -> NDArray:
@@ -560,18 +632,23 @@ def _greedy_suppression(ranked: SubsequenceScores, k: int, max_overlap: float) -
 def _suppress(ranked: SubsequenceScores, k: int, max_overlap: float) -> NDArray[np.int64]:
     """Greedy NMS of windows in rank order, at most k indices (equals :func:`_greedy_suppression`).
 
-    Each kept window drops the later ones it overlaps, and only the survivors are tested
-    against the next, so the work shrinks as windows are suppressed.
+    Each kept window drops the later ones it overlaps (itself included: IoU 1), and only the
+    survivors, carried as compact int32 arrays, are tested against the next, so the work
+    shrinks as windows are suppressed.
     """
-    idx = np.arange(len(ranked))
-    starts, ends = ranked.starts, ranked.ends
+    small = np.int32 if len(ranked) < 2**31 and ranked.ends.max(initial=0) < 2**31 else np.int64
+    idx = np.arange(len(ranked), dtype=small)
+    starts, ends = ranked.starts.astype(small), ranked.ends.astype(small)
     chosen: list[int] = []
     while idx.size and len(chosen) < k:
-        i, idx = int(idx[0]), idx[1:]
-        chosen.append(i)
-        s, e = starts[idx], ends[idx]
-        inter = np.minimum(e, ends[i]) - np.maximum(s, starts[i])  # < 0: apart, test holds
-        idx = idx[inter / (np.maximum(e, ends[i]) - np.minimum(s, starts[i])) <= max_overlap]
+        chosen.append(int(idx[0]))
+        s, e = starts[0], ends[0]
+        inter = np.minimum(ends, e)
+        inter -= np.maximum(starts, s)  # < 0: apart, the test holds
+        union = np.maximum(ends, e)
+        union -= np.minimum(starts, s)
+        keep = inter / union <= max_overlap
+        idx, starts, ends = idx[keep], starts[keep], ends[keep]
     return np.array(chosen, dtype=np.int64)
 
 
@@ -607,14 +684,23 @@ def _neighbours(
 def _refine(scorer: _Scorer, start: int, end: int, value: float) -> tuple[int, int, float]:
     """Hill-climb over one-PSM-bin neighbourhoods (module docstring, "Refinement").
 
-    Each step scores the (2w + 1)^2 neighbours by :meth:`_Scorer.candidates` (the scaled
-    forward, exact for every neighbour that could beat the current window) and moves to the
-    best (ties: the earlier start, then the earlier end). :func:`_refine_reference` is the
-    plain version it is tested against.
+    The scores of every window starting within three bins of the current start come from one
+    scaled pass (:class:`_Band`), exact for every neighbour that could beat the current window;
+    the band is recomputed only when the climb leaves it. Each step moves to the best of the
+    (2w + 1)^2 neighbours (ties: the earlier start, then the earlier end).
+    :func:`_refine_reference` is the plain log-space version it is tested against.
     """
+    if not scorer.scaled():
+        return _refine_reference(scorer, start, end, value)
+    m, n = scorer.model, len(scorer.log_emis)
+    band: _Band | None = None
     while True:
+        w = -(-(end - start) // m.psm.n_states)
+        if band is None or not band.covers(max(0, start - w), min(n - m.min_length, start + w)):
+            band = _Band(scorer, max(0, start - 3 * w),
+                         max(0, min(n - m.min_length, start + 3 * w)))
         ss, ee = _neighbours(scorer, start, end)
-        near = scorer.candidates(ss, ee, value)
+        near = band.scores(ss, ee, value)
         k = int(np.nanargmax(near))
         if not near[k] > value:
             return start, end, value
@@ -704,13 +790,26 @@ def extract_phmm_only(
 ) -> Extraction:
     """Baseline: the best length-fair PHMM score over all windows (no semantic filter)."""
     _, x = _check_recording(events, positions, model.phmm)
+    n = x.shape[0]
+    if n < model.min_length:
+        raise InvalidData(f"the recording has {n} samples, fewer than min_length="
+                          f"{model.min_length}")
     scorer = _Scorer.build(model, x, theta, score)
-    every = all_window_log_likelihoods(model.phmm, scorer.log_emis, model.min_length,
-                                       model.max_length, model.final_state)
-    fair = scorer.fair(every.scores, every.starts, every.ends)
-    best = int(np.argmax(fair))
-    if not np.isfinite(fair[best]):
+    if scorer.scaled():
+        start, end, value = _Band(scorer, 0, n - model.min_length).best()
+    else:
+        start, end, value = _phmm_only_reference(scorer)
+    if not np.isfinite(value):
         raise InvalidData(f"no window of {model.name!r} has a finite PHMM likelihood")
     empty = SubsequenceScores(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
-    return Extraction(model.name, int(every.starts[best]), int(every.ends[best]),
-                      float(fair[best]), empty, np.zeros(0))
+    return Extraction(model.name, start, end, value, empty, np.zeros(0))
+
+
+def _phmm_only_reference(scorer: _Scorer) -> tuple[int, int, float]:
+    """The best window over all windows by the log-space forward (the slow reference)."""
+    m = scorer.model
+    every = all_window_log_likelihoods(m.phmm, scorer.log_emis, m.min_length, m.max_length,
+                                       m.final_state)
+    fair = scorer.fair(every.scores, every.starts, every.ends)
+    best = int(np.argmax(fair))
+    return int(every.starts[best]), int(every.ends[best]), float(fair[best])

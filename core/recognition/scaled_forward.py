@@ -20,6 +20,11 @@ terms. A read-out of at least ``TINY`` = 1e-280 is therefore exact to round-off;
 returned as NaN with an upper bound log(2 TINY) + sum log max_i b, so a caller can tell whether
 such a window could still matter and compute it in log space if it could
 (:func:`core.recognition.extraction.fast_window_log_likelihoods`).
+
+Two read-outs of the same solves: :func:`scaled_window_log_likelihoods` (K given windows, one
+column per distinct start) and :func:`scaled_prefix_log_likelihoods` (every window from a run
+of consecutive starts up to a maximum length: the refinement's neighbourhoods and the PHMM-only
+baseline over all windows).
 """
 
 from __future__ import annotations
@@ -31,7 +36,7 @@ from scipy.linalg.lapack import dtbtrs
 from core.errors import InvalidParameter
 from core.trajectory.phmm import PHMM, is_bidiagonal
 
-__all__ = ["TINY", "scaled_window_log_likelihoods"]
+__all__ = ["TINY", "scaled_prefix_log_likelihoods", "scaled_window_log_likelihoods"]
 
 TINY = 1e-280
 
@@ -97,12 +102,9 @@ def scaled_window_log_likelihoods(
     Raises:
         InvalidParameter: if the transmat is not bidiagonal or an emission is not finite.
     """
-    if not is_bidiagonal(phmm.transmat):
-        raise InvalidParameter("the scaled forward needs a bidiagonal (left-right) transmat")
     lo, hi = int(starts.min()), int(ends.max())
     span = log_emis[lo:hi]
-    if not np.all(np.isfinite(span)):
-        raise InvalidParameter("the scaled forward needs finite log emissions")
+    _check_scaled(phmm, span)
     best = span.max(axis=1)
     log_scale = np.concatenate([[0.0], np.cumsum(best)])
     unique, col = np.unique(starts, return_inverse=True)
@@ -113,3 +115,68 @@ def scaled_window_log_likelihoods(
     out = np.full(starts.shape[0], np.nan)
     out[ok] = np.log(value[ok]) + scale[ok]
     return out, np.where(ok, out, np.log(2.0 * TINY) + scale)
+
+
+def _check_scaled(phmm: PHMM, span: NDArray[np.float64]) -> None:
+    if not is_bidiagonal(phmm.transmat):
+        raise InvalidParameter("the scaled forward needs a bidiagonal (left-right) transmat")
+    if not np.all(np.isfinite(span)):
+        raise InvalidParameter("the scaled forward needs finite log emissions")
+
+
+def scaled_prefix_log_likelihoods(
+    phmm: PHMM,
+    log_emis: NDArray[np.float64],
+    first: int,
+    last: int,
+    max_length: int,
+    final_state: bool = False,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The log-likelihoods log p(X[s : s + l + 1]), every start first <= s <= last, l < max_length.
+
+    The same solves as :func:`scaled_window_log_likelihoods`, one column per start, read at
+    every length: the scaled counterpart of
+    :func:`core.recognition.extraction.prefix_log_likelihoods`.
+
+    Args:
+        phmm: the model; its transmat must be bidiagonal.
+        log_emis: (T, S) log b_i(x_t); finite over the frames spanned.
+        first: the first start, 0 <= first <= last < T.
+        last: the last start.
+        max_length: the longest window [samples], >= 1.
+        final_state: take only paths ending in the last state.
+
+    Returns:
+        (R, max_length) log-likelihoods (R = last - first + 1), NaN where the read-out fell
+        below :data:`TINY` and -inf where s + l >= T (no such window), and (R, max_length)
+        upper bounds (the exact value where resolved).
+
+    Raises:
+        InvalidParameter: if the transmat is not bidiagonal, an emission spanned is not
+            finite, or the starts or max_length are out of range.
+    """
+    n = log_emis.shape[0]
+    if not 0 <= first <= last < n or max_length < 1:
+        raise InvalidParameter(
+            f"need 0 <= first = {first} <= last = {last} < T = {n} and max_length >= 1, "
+            f"got max_length = {max_length}"
+        )
+    stop = min(n, last + max_length)
+    span = log_emis[first:stop]
+    _check_scaled(phmm, span)
+    best = span.max(axis=1)
+    log_scale = np.concatenate([[0.0], np.cumsum(best)])
+    rows = np.arange(last - first + 1)
+    alpha = _scaled_alphas(phmm, np.exp(span - best[:, None]), rows, final_state)
+    t = rows[:, None] + np.arange(max_length)[None]  # the window's last frame, in the span
+    inside = t < stop - first
+    t = np.minimum(t, stop - first - 1)
+    value = alpha[t, rows[:, None]]
+    scale = log_scale[t + 1] - log_scale[rows][:, None]
+    ok = inside & (value >= TINY)
+    out = np.full(value.shape, np.nan)
+    out[ok] = np.log(value[ok]) + scale[ok]
+    out[~inside] = -np.inf
+    bound = np.where(ok, out, np.log(2.0 * TINY) + scale)
+    bound[~inside] = -np.inf
+    return out, bound

@@ -4,8 +4,23 @@ A window is a half-open sample range [start, end) of length L = end - start, pha
 Eq. (3): its sample start + k lies in bin floor(k N_s / (L - 1)), the last sample in the last
 bin, exactly as :func:`core.semantic.events.observations` bins a sequence of its own. So bin i
 covers the offsets [b_i, b_{i+1}) with b_i = ceil(i (L - 1) / N_s) for i < N_s and b_{N_s} = L,
-and O_i = 1 when the prefix sum of events rises over that range. Windows of one length share
-their bin offsets, so each length costs one gather over all its starts.
+and O_i = 1 when the prefix sum of events rises over that range.
+
+Speed. L* = sum_i O_i (log p_i - log(1 - p_i)) + sum_i log(1 - p_i) (Eq. (15)) depends on the
+window only through its observation vector O, written as the bit code c = sum_i O_i 2^i. Bin i
+of a length-L window is the width-d_i run of samples from start + b_i, and "an event in a
+width-d run from t" is one boolean table per width (only a few widths occur), so for one length
+and one bin the O_i of *all* starts is one contiguous row of that table (a strided view, no
+per-window gather). The codes of every window come from one gather of such rows (N_s per
+length); L* is then read from a
+table of the scores of the codes, computed once by the formula above. Equal codes get equal
+scores bit for bit, and so do codes whose scores agree to round-off (:data:`TIE`: the same
+weights summed in another order), so the PSM's tied runs (Fig. 19) are exact ties and
+:attr:`SubsequenceScores.rank` (the dense rank of the score) orders the windows by one small
+integer key. (Summing per window, as the references do, can split a tie by one ulp and so
+order tied windows by round-off.) :func:`score_subsequences_by_length` (one gather per length,
+the earlier fast path) and :func:`score_subsequences_naive` (Eq. (15) on each sliced window)
+are the references it is tested against.
 
 Windows shorter than max(2, N_s) samples are rejected (``min_length`` below that raises): with
 fewer samples than bins some bin would hold no sample, and its O_i would mean nothing.
@@ -13,9 +28,10 @@ fewer samples than bins some bin would hold no sample, and its O_i would mean no
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import ArrayLike, NDArray
 
 from core.errors import InvalidData, InvalidParameter
@@ -23,11 +39,19 @@ from core.semantic.events import check_events, min_sequence_length
 from core.semantic.psm import PSM, log_likelihood
 
 __all__ = [
+    "MAX_CODE_STATES",
+    "TIE",
     "SubsequenceScores",
     "score_subsequences",
+    "score_subsequences_by_length",
     "score_subsequences_naive",
     "window_bin_bounds",
+    "window_codes",
 ]
+
+MAX_CODE_STATES = 62  # O fits an int64 bit code; larger N_s take score_subsequences_by_length
+TIE = 1e-10  # [nats] scores of different codes closer than this are one score (round-off)
+_SMALL = np.iinfo(np.int16).max  # keys below this sort by radix (int16)
 
 
 @dataclass(frozen=True)
@@ -38,15 +62,32 @@ class SubsequenceScores:
         starts: (W,) first sample of each window.
         ends: (W,) one past the last sample (half-open, as recording labels are).
         scores: (W,) L* of the window [nats].
+        rank: (W,) optional integer key with the order of ``scores`` reversed: equal scores
+            share a key and a higher score has a smaller one (dense rank). None: derived from
+            ``scores`` when needed.
     """
 
     starts: NDArray[np.int64]
     ends: NDArray[np.int64]
     scores: NDArray[np.float64]
+    rank: NDArray[np.int64] | None = field(default=None, compare=False, repr=False)
 
     def __len__(self) -> int:
         """W, the number of windows."""
         return int(self.starts.shape[0])
+
+    def order(self) -> NDArray[np.int64]:
+        """(W,) indices of every window, best first; ties: the earlier start, then end."""
+        key = self.rank
+        if key is None:
+            key = np.unique(-self.scores, return_inverse=True)[1].reshape(-1)
+        return np.lexsort((_small(self.ends), _small(self.starts), _small(key)))
+
+    def take(self, index: ArrayLike) -> SubsequenceScores:
+        """The windows at ``index`` (an integer array), in that order."""
+        i = np.asarray(index, dtype=np.int64)
+        rank = None if self.rank is None else self.rank[i]
+        return SubsequenceScores(self.starts[i], self.ends[i], self.scores[i], rank)
 
     def top(self, k: int) -> SubsequenceScores:
         """The k best windows, best first; ties go to the earlier start, then the earlier end.
@@ -56,8 +97,7 @@ class SubsequenceScores:
         """
         if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 1:
             raise InvalidParameter(f"k must be an integer >= 1, got {k!r}")
-        order = np.lexsort((self.ends, self.starts, -self.scores))[:k]
-        return SubsequenceScores(self.starts[order], self.ends[order], self.scores[order])
+        return self.take(self.order()[:k])
 
     def as_tuples(self) -> list[tuple[int, int, float]]:
         """The windows as (start, end, score) tuples, in stored order."""
@@ -65,6 +105,13 @@ class SubsequenceScores:
             (int(s), int(e), float(v))
             for s, e, v in zip(self.starts, self.ends, self.scores, strict=True)
         ]
+
+
+def _small(a: NDArray) -> NDArray:
+    """``a`` as int16 when its values allow it (numpy sorts int16 by radix), else unchanged."""
+    if a.size and 0 <= a.min() and a.max() < _SMALL:
+        return a.astype(np.int16)
+    return a
 
 
 def window_bin_bounds(length: int, n_states: int) -> NDArray[np.int64]:
@@ -83,9 +130,14 @@ def window_bin_bounds(length: int, n_states: int) -> NDArray[np.int64]:
         raise InvalidParameter(
             f"window length {length} is below max(2, N_s) = {min_sequence_length(n_states)}"
         )
+    return _bin_bounds(np.array([length]), n_states)[0]
+
+
+def _bin_bounds(lengths: NDArray[np.int64], n_states: int) -> NDArray[np.int64]:
+    """Bin edges of windows of each length, (n_lengths, N_s + 1) (:func:`window_bin_bounds`)."""
     i = np.arange(n_states + 1, dtype=np.int64)
-    b = -((-i * (length - 1)) // n_states)  # ceil(i (L - 1) / N_s)
-    b[-1] = length
+    b = -((-i[None] * (lengths[:, None] - 1)) // n_states)  # ceil(i (L - 1) / N_s)
+    b[:, -1] = lengths
     return b
 
 
@@ -102,6 +154,66 @@ def _check_lengths(n_samples: int, n_states: int, min_length: int, max_length: i
         raise InvalidData(f"the sequence has {n_samples} samples, fewer than min_length")
 
 
+def _windows(n: int, lengths: NDArray[np.int64]) -> tuple[NDArray, NDArray, NDArray]:
+    """Mask (n_lengths, T) of valid (length, start) cells, and the starts and ends kept."""
+    cells = np.arange(n, dtype=np.int64)[None]
+    valid = cells <= (n - lengths)[:, None]
+    starts = np.broadcast_to(cells, valid.shape)[valid]
+    return valid, starts, (cells + lengths[:, None])[valid]
+
+
+def window_codes(
+    events: NDArray[np.uint8], lengths: NDArray[np.int64], n_states: int
+) -> NDArray[np.int64]:
+    """The bit code sum_i O_i 2^i of every window of the given lengths (module docstring).
+
+    Args:
+        events: (T,) checked events.
+        lengths: (n_L,) window lengths, each in [max(2, N_s), T].
+        n_states: N_s <= :data:`MAX_CODE_STATES`.
+
+    Returns:
+        (n_L, T) codes; cell [l, s] is the window [s, s + lengths[l]) and cells with
+        s > T - lengths[l] (no such window) hold arbitrary values.
+    """
+    n = events.shape[0]
+    prefix = np.concatenate([[0], np.cumsum(events, dtype=np.int64)])
+    bounds = _bin_bounds(lengths, n_states)
+    widths, column = np.unique(np.diff(bounds, axis=1), return_inverse=True)
+    column = column.reshape(len(lengths), n_states)
+    t = np.arange(n + int(bounds[:, :-1].max()), dtype=np.int64)
+    ahead = prefix[np.minimum(t[None] + widths[:, None], n)] - prefix[np.minimum(t, n)][None]
+    dtype = np.int32 if n_states < 31 else np.int64
+    bits = (ahead > 0).astype(dtype)[None] << np.arange(n_states, dtype=dtype)[:, None, None]
+    runs = sliding_window_view(bits, n, axis=2)  # runs[i, u, b, s]: 2^i if an event in the run
+    codes = runs[np.arange(n_states)[None], column, bounds[:, :-1]].sum(axis=1, dtype=dtype)
+    return codes.astype(np.int64, copy=False)
+
+
+def _code_table(psm: PSM, codes: NDArray[np.int64]) -> tuple[NDArray, NDArray, NDArray]:
+    """L* of each code, Eq. (15), as (table, index of each code in it, dense rank of entries).
+
+    Codes whose L* agree to :data:`TIE` (the same sum of weights added in another order, e.g.
+    two bins with equal p_i) get one value, the largest of the group, and one rank.
+    """
+    n = psm.n_states
+    if (1 << n) <= max(codes.size, 1024):
+        present, index = np.arange(1 << n, dtype=np.int64), codes
+    else:
+        present, index = np.unique(codes, return_inverse=True)
+    obs = ((present[:, None] >> np.arange(n)) & 1).astype(bool)
+    weight = np.log(psm.p_event) - np.log1p(-psm.p_event)
+    table = obs @ weight + float(np.log1p(-psm.p_event).sum())
+    order = np.argsort(-table, kind="stable")
+    value = table[order]
+    first = np.concatenate([[True], value[:-1] - value[1:] > TIE])
+    group = np.cumsum(first) - 1
+    rank = np.empty(table.shape[0], dtype=np.int64)
+    rank[order] = group
+    table[order] = value[first][group]
+    return table, index.reshape(-1), rank
+
+
 def score_subsequences(
     psm: PSM, events: ArrayLike, min_length: int, max_length: int
 ) -> SubsequenceScores:
@@ -114,11 +226,25 @@ def score_subsequences(
         max_length: longest window [samples]; lengths beyond T have no windows.
 
     Returns:
-        All windows, ordered by length, then start.
+        All windows, ordered by length, then start, with their :attr:`SubsequenceScores.rank`.
 
     Raises:
         InvalidParameter: on bad lengths; InvalidData: on bad events or T < min_length.
     """
+    e = check_events(events)
+    _check_lengths(e.shape[0], psm.n_states, min_length, max_length)
+    if psm.n_states > MAX_CODE_STATES:
+        return score_subsequences_by_length(psm, e, min_length, max_length)
+    lengths = np.arange(min_length, min(max_length, e.shape[0]) + 1, dtype=np.int64)
+    valid, starts, ends = _windows(e.shape[0], lengths)
+    table, index, rank = _code_table(psm, window_codes(e, lengths, psm.n_states)[valid])
+    return SubsequenceScores(starts, ends, table[index], rank[index])
+
+
+def score_subsequences_by_length(
+    psm: PSM, events: ArrayLike, min_length: int, max_length: int
+) -> SubsequenceScores:
+    """:func:`score_subsequences` by one gather of prefix sums per window length (no rank)."""
     e = check_events(events)
     n = psm.n_states
     _check_lengths(e.shape[0], n, min_length, max_length)

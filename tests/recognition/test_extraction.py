@@ -263,3 +263,57 @@ def test_fast_windows_of_a_general_transmat_are_the_reference(reach: ActionModel
         window_log_likelihoods(general, log_emis, starts, ends))
     with pytest.raises(InvalidParameter, match="bidiagonal"):
         scaled_window_log_likelihoods(general, log_emis, starts, ends)
+
+
+def test_scaled_prefixes_equal_the_log_space_prefixes(reach: ActionModel) -> None:
+    """Every (start, length) of the scaled prefix table equals the log-space batched pass where
+    it is resolved, bounds it where not, and is -inf exactly where the window leaves [0, T)."""
+    from core.recognition.scaled_forward import scaled_prefix_log_likelihoods
+
+    x, _, theta, _ = _recording(np.random.default_rng(17))
+    log_emis = reach.phmm.log_emissions(x, theta)
+    first, last, longest = 5, len(x) - 3, 90
+    for final_state in (False, True):
+        slow = prefix_log_likelihoods(reach.phmm, log_emis, np.arange(first, last + 1), longest,
+                                      final_state)
+        fast, bound = scaled_prefix_log_likelihoods(reach.phmm, log_emis, first, last, longest,
+                                                    final_state)
+        assert fast.shape == slow.shape
+        np.testing.assert_array_equal(np.isneginf(fast), np.isneginf(slow) & ~np.isnan(fast))
+        known = np.isfinite(fast)
+        assert known.sum() > 500  # the comparison is not vacuous
+        np.testing.assert_allclose(fast[known], slow[known], rtol=1e-11)
+        finite = np.isfinite(slow)
+        assert np.all(bound[finite] >= slow[finite] - 1e-9)
+        assert np.all(np.isneginf(bound[~np.isfinite(slow) & np.isneginf(fast)]))
+    with pytest.raises(InvalidParameter):
+        scaled_prefix_log_likelihoods(reach.phmm, log_emis, 10, 5, longest)
+
+
+def test_phmm_only_equals_the_log_space_search_over_every_window(reach: ActionModel) -> None:
+    """The fast PHMM-only baseline (scaled band, exact where it could win) returns the window
+    and score of the plain log-space search over every window."""
+    from core.recognition.extraction import _phmm_only_reference, _Scorer
+
+    rng = np.random.default_rng(18)
+    for score in ("background", "per_sample"):
+        for _ in range(3):
+            x, events, theta, _ = _recording(rng)
+            fast = extract_phmm_only(reach, events, x, theta, score)
+            start, end, value = _phmm_only_reference(_Scorer.build(reach, x, theta, score))
+            assert (fast.start, fast.end) == (start, end)
+            assert fast.score == pytest.approx(value, rel=1e-11, abs=1e-9)
+
+
+def test_phmm_only_of_a_general_transmat_uses_the_reference(reach: ActionModel) -> None:
+    from dataclasses import replace
+
+    from core.recognition.extraction import _phmm_only_reference, _Scorer
+
+    a = np.full((S, S), 0.02) + np.eye(S) * (1.0 - 0.02 * S)
+    general = replace(reach, phmm=replace(reach.phmm, transmat=a, topology="ergodic"),
+                      final_state=False)
+    x, events, theta, _ = _recording(np.random.default_rng(19))
+    found = extract_phmm_only(general, events, x, theta)
+    ref = _phmm_only_reference(_Scorer.build(general, x, theta, "background"))
+    assert (found.start, found.end, found.score) == ref
