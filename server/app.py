@@ -28,6 +28,7 @@ from server.response_cache import ResponseCache
 from server.routes import health, models, recordings, runs
 from server.store import Store
 from server.studio import Studio
+from server.time_limits import TimeLimitMiddleware
 from server.uploads import UploadTooLarge
 
 __all__ = ["create_app", "STATIC_DIR"]
@@ -91,6 +92,8 @@ def create_app(
                   max_body_size=settings.max_upload_bytes)
     for module in (health, recordings, models, runs):
         app.include_router(module.router, prefix="/api")
+    app.add_middleware(TimeLimitMiddleware, limit_s=settings.request_timeout_s,
+                       upload_limit_s=settings.upload_timeout_s)
     required = token_required(settings.host, settings.token)
     if required is not None:
         app.add_middleware(TokenMiddleware, token=required)

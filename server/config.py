@@ -44,6 +44,9 @@ class Settings:
         max_frames: most frames one recording may have (an hour at 30 Hz by default).
         max_concurrent_runs: learning runs executing at once; more wait in the queue.
         max_queued_runs: runs allowed to wait; more get HTTP 429.
+        request_timeout_s: time a request may take until its answer starts [s]; past it the
+            answer is HTTP 503 (SSE streams and the studio's websocket have no limit).
+        upload_timeout_s: the same for multipart uploads, which take longer to send [s].
         executor: ``"local"`` (process pool) or ``"ray"``.
         ray_address: with the Ray executor, the cluster to join (``auto`` or ``HOST:PORT``);
             ``None`` starts a local Ray instance with the server.
@@ -62,6 +65,8 @@ class Settings:
     max_frames: int = 108_000
     max_concurrent_runs: int = 2
     max_queued_runs: int = 32
+    request_timeout_s: float = 30.0
+    upload_timeout_s: float = 900.0
     executor: str = "local"
     ray_address: str | None = None
     token: str | None = field(default=None, repr=False)
@@ -82,6 +87,10 @@ class Settings:
         for name in ("max_upload_bytes", "max_frames", "max_concurrent_runs", "max_queued_runs"):
             if getattr(self, name) < 1:
                 raise InvalidParameter(f"{name}={getattr(self, name)} must be >= 1")
+        for name in ("request_timeout_s", "upload_timeout_s"):
+            if not 0 < getattr(self, name) < float("inf"):
+                raise InvalidParameter(f"{name}={getattr(self, name)} must be a positive, "
+                                       "finite number of seconds")
         if not is_loopback(self.host) and not self.token:
             raise InvalidParameter(
                 f"host={self.host!r} is not a loopback address: set APPRENTICE_TOKEN "
@@ -137,6 +146,11 @@ def _parse(name: str, raw: str, default: object) -> object:
             return int(raw)
         except ValueError:
             raise InvalidParameter(f"APPRENTICE_{name.upper()}={raw!r} is not an integer") from None
+    if isinstance(default, float):
+        try:
+            return float(raw)
+        except ValueError:
+            raise InvalidParameter(f"APPRENTICE_{name.upper()}={raw!r} is not a number") from None
     if isinstance(default, Path) or name.endswith("_dir"):
         return Path(raw)
     return raw
