@@ -195,10 +195,10 @@ class LearnTab:
         """Hand a progress report's replay to the 3-D scene and say what it shows."""
         try:
             replay = Replay.from_dict(metrics["replay"])
+            self.replay.show(replay)
         except ApprenticeError as exc:
-            self.replay_info.content = f"Replay of run {run_id} unreadable: {exc}"
+            self.replay_info.content = f"Replay of run {run_id} not shown: {exc}"
             return
-        self.replay.show(replay)
         self.replay_frame.max = max(1, len(replay.t) - 1)
         self.replay_info.content = _replay_note(run_id, step, metrics, replay)
         if self._look_for == run_id:
