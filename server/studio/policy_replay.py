@@ -83,7 +83,7 @@ def _robot(robot: str, n_links: int, link_length: float) -> ReplayRobot:
     if robot == "cup_arm":
         model = mujoco.MjModel.from_xml_path(str(cup_arm_mjcf_path()))
         return ReplayRobot(model, _qpos_index(model, CUP_ARM_JOINTS), -1, (1.0, 0.0, 0.0, 0.0),
-                           0.0, ((1.9, -1.7, 1.2), (0.45, 0.0, 0.35)))
+                           0.0, ((1.45, -1.35, 0.95), (0.45, 0.0, 0.3)))
     if robot != "g1":
         raise InvalidParameter(f"no replay robot {robot!r}")
     model = build_scene_spec().compile()
