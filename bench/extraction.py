@@ -12,10 +12,18 @@ Run: python bench/extraction.py [--quick] [--recordings DIR] [--plots DIR]
    one batched forward pass per distinct start) against hmmlearn's GaussianHMM.score called on
    each of the 30 windows (the same pi, A, Sigma and means mu_i(theta)); both give the plain
    log-likelihood (no final-state condition) and must agree.
-3. PHMM only, evaluated window by window (each window's own emissions and forward pass, as a
-   system without shared prefixes would): the time of 40 random windows per (recording,
-   action), scaled to the number of windows searched (``phmm_only_per_window_ms``). The
-   experiment's PHMM-only baseline (``phmm_only_ms``) shares prefixes: one pass per start.
+3. PHMM only, three implementations of the same search (every window of allowed length, the
+   same known theta, emission matrix, length-fair score and end condition the hierarchical
+   method applies to each hypothesis; no per-window theta estimation in either):
+   ``phmm_only_ms`` the experiment's baseline, on the hierarchy's own fast kernel (scaled
+   bidiagonal solves over blocks of starts, every window from a start a prefix of its pass,
+   exact wherever a window could win); ``phmm_only_logspace_ms`` the log-space batched pass
+   per start (the earlier baseline; same windows chosen, tested); ``phmm_only_per_window_ms``
+   window by window (each window's own emissions and forward pass, as a system without
+   shared prefixes would: 40 random windows per (recording, action), scaled to the number of
+   windows searched). With prefixes shared the PHMM costs O(S) per (start, length) cell, the
+   order of the PSM's own O(N_s) per window, so the filter can save only a constant factor
+   there; against window-by-window scoring it saves about a factor L.
 
 The PHMM's number of states and covariance regulariser are chosen per task by 3-fold
 cross-validation inside the training split (the config's default); --quick uses the quick data
@@ -50,7 +58,11 @@ from core.experiments.kitchen_tasks import (  # noqa: E402
     train_task_models,
 )
 from core.io.recordings import KITCHEN_TASKS  # noqa: E402
-from core.recognition import select_hypotheses, window_log_likelihoods  # noqa: E402
+from core.recognition import (  # noqa: E402
+    extract_phmm_only,
+    select_hypotheses,
+    window_log_likelihoods,
+)
 from core.semantic.subsequence import score_subsequences  # noqa: E402
 
 REPEATS = 5
@@ -76,7 +88,7 @@ def _best_of(fn, repeats: int = REPEATS) -> float:
 
 def score30(config: KitchenConfig, root: Path) -> dict[str, float]:
     """Time ours vs hmmlearn on the 30 hypotheses of every held-out (recording, action)."""
-    ours_ms, theirs_ms, naive_ms, diff = [], [], [], 0.0
+    ours_ms, theirs_ms, naive_ms, log_ms, diff = [], [], [], [], 0.0
     rng = np.random.default_rng(0)
     for task in config.tasks:
         recs = load_task_recordings(root, task)
@@ -107,9 +119,12 @@ def score30(config: KitchenConfig, root: Path) -> dict[str, float]:
                 naive_ms.append(1e3 * (time.perf_counter() - t0) * len(every) / len(pick))
                 ours_ms.append(_best_of(ours))
                 theirs_ms.append(_best_of(theirs))
+                log_ms.append(_best_of(lambda m=model, x=x, rec=rec: extract_phmm_only(
+                    m, rec.events, x, rec.object_position, config.score, kernel="log"), 3))
     return {"score30_ms": float(np.mean(ours_ms)), "hmmlearn_score30_ms": float(np.mean(theirs_ms)),
             "phmm_vs_hmmlearn_max_abs_diff": diff,
-            "phmm_only_per_window_ms": float(np.mean(naive_ms))}
+            "phmm_only_per_window_ms": float(np.mean(naive_ms)),
+            "phmm_only_logspace_ms": float(np.mean(log_ms))}
 
 
 def paired(result, a: str = "hierarchical", b: str = "phmm_only") -> dict[str, float]:
@@ -165,7 +180,8 @@ def main() -> None:
           f"{ms['psm_only']:.1f}, PHMM only {ms['phmm_only']:.1f} "
           f"(speed-up {ms['phmm_only'] / ms['hierarchical']:.1f}x); PHMM only window by window "
           f"{timing['phmm_only_per_window_ms']:.0f} ms "
-          f"({timing['phmm_only_per_window_ms'] / ms['hierarchical']:.0f}x)")
+          f"({timing['phmm_only_per_window_ms'] / ms['hierarchical']:.0f}x); log-space "
+          f"PHMM only {timing['phmm_only_logspace_ms']:.1f} ms (best of 3, not interleaved)")
     print(f"30 hypotheses: ours {timing['score30_ms']:.2f} ms, hmmlearn "
           f"{timing['hmmlearn_score30_ms']:.2f} ms "
           f"({timing['hmmlearn_score30_ms'] / timing['score30_ms']:.1f}x), max |diff| "
@@ -186,6 +202,9 @@ def main() -> None:
         "hmmlearn_score30_ms": round(timing["hmmlearn_score30_ms"], 3),
         "phmm_vs_hmmlearn_max_abs_diff": timing["phmm_vs_hmmlearn_max_abs_diff"],
         "phmm_only_per_window_ms": round(timing["phmm_only_per_window_ms"], 1),
+        "phmm_only_logspace_ms": round(timing["phmm_only_logspace_ms"], 3),
+        "speedup_vs_phmm_only": round(ms["phmm_only"] / ms["hierarchical"], 2),
+        "speedup_vs_per_window": round(timing["phmm_only_per_window_ms"] / ms["hierarchical"], 1),
         "paired_hier_minus_phmm": {k: round(v, 4) if isinstance(v, float) else v
                                    for k, v in pair.items()},
     }

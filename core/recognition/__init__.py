@@ -5,6 +5,7 @@ Notation follows :mod:`core.trajectory.phmm` (S, D, P, theta) and :mod:`core.sem
 """
 
 from core.recognition.extraction import (
+    KERNELS,
     MAX_OVERLAP,
     N_HYPOTHESES,
     SCORES,
@@ -38,6 +39,7 @@ from core.recognition.metrics import (
 )
 
 __all__ = [
+    "KERNELS",
     # extraction
     "N_HYPOTHESES",
     "MAX_OVERLAP",

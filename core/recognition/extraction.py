@@ -105,6 +105,7 @@ __all__ = [
     "N_HYPOTHESES",
     "SCORES",
     "SELECTIONS",
+    "KERNELS",
     "MAX_OVERLAP",
     "Background",
     "select_hypotheses",
@@ -123,6 +124,7 @@ __all__ = [
 N_HYPOTHESES = 30
 SCORES = ("background", "per_sample")
 SELECTIONS = ("distinct", "top")
+KERNELS = ("scaled", "log")
 MAX_OVERLAP = 0.5
 
 
@@ -215,10 +217,14 @@ class ActionModel:
                    tuple(PHMM.from_dict(c) for c in data.get("competitors", [])))
 
     def background_log_density(self, X: NDArray, theta: ArrayLike) -> NDArray[np.float64]:  # noqa: N803
-        """Per-frame log g(x_t), (T,): the broad Gaussian mixed with the competitors' states."""
-        parts = [self.background.log_density(X)[:, None]]
-        parts += [c.log_emissions(X, theta) for c in self.competitors]
-        table = np.concatenate(parts, axis=1)
+        """Per-frame log g(x_t), (T,): the broad Gaussian mixed with the competitors' states.
+
+        One batched emission call for the broad Gaussian and every competitor state.
+        """
+        others = self.competitors
+        means = np.concatenate([self.background.mean[None]] + [c.means(theta) for c in others])
+        covars = np.concatenate([self.background.covar[None]] + [c.covars for c in others])
+        table = gaussian_log_emissions(np.asarray(X, dtype=np.float64), means, covars)
         return logsumexp(table, axis=1) - np.log(table.shape[1])
 
 
@@ -353,15 +359,18 @@ def _forward_rows(
     bidiagonal = is_bidiagonal(phmm.transmat)
     stay, move = np.diag(log_trans)[None], np.diag(log_trans, 1)[None]
     index = np.minimum(starts[None] + np.arange(len(record))[:, None], n - 1)  # (L, R)
-    alpha = _log(phmm.startprob)[None] + log_emis[index[0]]
+    emis = log_emis[index]  # (L, R, S), gathered once
+    alpha = _log(phmm.startprob)[None] + emis[0]
+    new, moved = np.empty_like(alpha), np.empty_like(alpha[:, 1:])
     for step, rows in enumerate(record):
         if step > 0 and bidiagonal:
-            new = alpha + stay
-            np.logaddexp(new[:, 1:], alpha[:, :-1] + move, out=new[:, 1:])
-            alpha = new
-            alpha += log_emis[index[step]]
+            np.add(alpha, stay, out=new)
+            np.add(alpha[:, :-1], move, out=moved)
+            np.logaddexp(new[:, 1:], moved, out=new[:, 1:])
+            new += emis[step]
+            alpha, new = new, alpha
         elif step > 0:
-            alpha = _general_step(alpha, log_trans) + log_emis[index[step]]
+            alpha = _general_step(alpha, log_trans) + emis[step]
         if rows.size:
             a = alpha[rows]
             out[rows, step] = a[:, -1] if final_state else _row_logsumexp(a)
@@ -787,15 +796,34 @@ def extract_phmm_only(
     positions: ArrayLike,
     theta: ArrayLike,
     score: str = "background",
+    kernel: str = "scaled",
 ) -> Extraction:
-    """Baseline: the best length-fair PHMM score over all windows (no semantic filter)."""
+    """Baseline: the best length-fair PHMM score over all windows (no semantic filter).
+
+    Args:
+        model: the action's models.
+        events: (T,) E(t) of the recording (checked, not used).
+        positions: (T, D) hand positions [m].
+        theta: (P,) the object position [m].
+        score: the length-fair score, one of :data:`SCORES`.
+        kernel: ``"scaled"`` (default: the hierarchical method's kernel, one scaled table over
+            all starts, exact where a window could win) or ``"log"`` (the log-space batched
+            pass per start, :func:`all_window_log_likelihoods`); one of :data:`KERNELS`. Both
+            return the same window (tested).
+
+    Raises:
+        InvalidParameter: on an unknown score or kernel; InvalidData: if no window fits or
+        none has a finite likelihood; ShapeMismatch on bad inputs.
+    """
+    if kernel not in KERNELS:
+        raise InvalidParameter(f"kernel={kernel!r} is unknown; allowed: {KERNELS}")
     _, x = _check_recording(events, positions, model.phmm)
     n = x.shape[0]
     if n < model.min_length:
         raise InvalidData(f"the recording has {n} samples, fewer than min_length="
                           f"{model.min_length}")
     scorer = _Scorer.build(model, x, theta, score)
-    if scorer.scaled():
+    if kernel == "scaled" and scorer.scaled():
         start, end, value = _Band(scorer, 0, n - model.min_length).best()
     else:
         start, end, value = _phmm_only_reference(scorer)

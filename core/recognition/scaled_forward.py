@@ -36,9 +36,10 @@ from scipy.linalg.lapack import dtbtrs
 from core.errors import InvalidParameter
 from core.trajectory.phmm import PHMM, is_bidiagonal
 
-__all__ = ["TINY", "scaled_prefix_log_likelihoods", "scaled_window_log_likelihoods"]
+__all__ = ["BLOCK", "TINY", "scaled_prefix_log_likelihoods", "scaled_window_log_likelihoods"]
 
 TINY = 1e-280
+BLOCK = 64  # starts per solve in scaled_prefix_log_likelihoods (measured: 32-64 is fastest)
 
 
 def _solve_stay(stay: NDArray[np.float64], rhs: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -131,12 +132,15 @@ def scaled_prefix_log_likelihoods(
     last: int,
     max_length: int,
     final_state: bool = False,
+    block: int = BLOCK,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The log-likelihoods log p(X[s : s + l + 1]), every start first <= s <= last, l < max_length.
 
     The same solves as :func:`scaled_window_log_likelihoods`, one column per start, read at
     every length: the scaled counterpart of
-    :func:`core.recognition.extraction.prefix_log_likelihoods`.
+    :func:`core.recognition.extraction.prefix_log_likelihoods`. Starts go in blocks of
+    ``block``, each solved over its own frames only (block + max_length - 1 of them), so the
+    work is about T (block + max_length) S per pass instead of T^2 S for all starts at once.
 
     Args:
         phmm: the model; its transmat must be bidiagonal.
@@ -145,6 +149,7 @@ def scaled_prefix_log_likelihoods(
         last: the last start.
         max_length: the longest window [samples], >= 1.
         final_state: take only paths ending in the last state.
+        block: starts per solve, >= 1.
 
     Returns:
         (R, max_length) log-likelihoods (R = last - first + 1), NaN where the read-out fell
@@ -153,14 +158,29 @@ def scaled_prefix_log_likelihoods(
 
     Raises:
         InvalidParameter: if the transmat is not bidiagonal, an emission spanned is not
-            finite, or the starts or max_length are out of range.
+            finite, or the starts, max_length or block are out of range.
     """
     n = log_emis.shape[0]
-    if not 0 <= first <= last < n or max_length < 1:
+    if not 0 <= first <= last < n or max_length < 1 or block < 1:
         raise InvalidParameter(
-            f"need 0 <= first = {first} <= last = {last} < T = {n} and max_length >= 1, "
-            f"got max_length = {max_length}"
+            f"need 0 <= first = {first} <= last = {last} < T = {n}, max_length >= 1 and "
+            f"block >= 1, got max_length = {max_length}, block = {block}"
         )
+    parts = [_prefix_block(phmm, log_emis, a, min(last, a + block - 1), max_length, final_state)
+             for a in range(first, last + 1, block)]
+    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+
+def _prefix_block(
+    phmm: PHMM,
+    log_emis: NDArray[np.float64],
+    first: int,
+    last: int,
+    max_length: int,
+    final_state: bool,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`scaled_prefix_log_likelihoods` for one block of starts, in one set of solves."""
+    n = log_emis.shape[0]
     stop = min(n, last + max_length)
     span = log_emis[first:stop]
     _check_scaled(phmm, span)

@@ -272,7 +272,7 @@ def test_scaled_prefixes_equal_the_log_space_prefixes(reach: ActionModel) -> Non
 
     x, _, theta, _ = _recording(np.random.default_rng(17))
     log_emis = reach.phmm.log_emissions(x, theta)
-    first, last, longest = 5, len(x) - 3, 90
+    first, last, longest = 5, len(x) - 3, 90  # three blocks of 64 starts or fewer
     for final_state in (False, True):
         slow = prefix_log_likelihoods(reach.phmm, log_emis, np.arange(first, last + 1), longest,
                                       final_state)
@@ -286,6 +286,11 @@ def test_scaled_prefixes_equal_the_log_space_prefixes(reach: ActionModel) -> Non
         finite = np.isfinite(slow)
         assert np.all(bound[finite] >= slow[finite] - 1e-9)
         assert np.all(np.isneginf(bound[~np.isfinite(slow) & np.isneginf(fast)]))
+        whole, _ = scaled_prefix_log_likelihoods(reach.phmm, log_emis, first, last, longest,
+                                                 final_state, block=10 ** 6)
+        both = np.isfinite(whole) & known
+        assert both.sum() > 0.9 * known.sum()  # blocks resolve what one solve does
+        np.testing.assert_allclose(fast[both], whole[both], rtol=1e-11)
     with pytest.raises(InvalidParameter):
         scaled_prefix_log_likelihoods(reach.phmm, log_emis, 10, 5, longest)
 
@@ -303,6 +308,10 @@ def test_phmm_only_equals_the_log_space_search_over_every_window(reach: ActionMo
             start, end, value = _phmm_only_reference(_Scorer.build(reach, x, theta, score))
             assert (fast.start, fast.end) == (start, end)
             assert fast.score == pytest.approx(value, rel=1e-11, abs=1e-9)
+            slow = extract_phmm_only(reach, events, x, theta, score, kernel="log")
+            assert (slow.start, slow.end, slow.score) == (start, end, value)
+    with pytest.raises(InvalidParameter, match="kernel"):
+        extract_phmm_only(reach, events, x, theta, kernel="fast")
 
 
 def test_phmm_only_of_a_general_transmat_uses_the_reference(reach: ActionModel) -> None:
