@@ -13,12 +13,13 @@ from contextlib import asynccontextmanager
 from pathlib import Path
 
 from fastapi import FastAPI, Request
-from fastapi.responses import FileResponse, JSONResponse, RedirectResponse
+from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
 import core
 from core.errors import ApprenticeError, NotFound, StoreError
 from core.experiments.registry import ExperimentSpec
+from server import studio_proxy
 from server.access import TokenMiddleware, token_required
 from server.config import Settings
 from server.databuild import DataBuilder, dataset_complete
@@ -84,6 +85,8 @@ def create_app(
                 builder.stop()
             if studio is not None:
                 studio.stop()
+            if getattr(app.state, "studio_client", None) is not None:
+                await app.state.studio_client.aclose()
             runner.stop()
             store.close()
 
@@ -92,6 +95,7 @@ def create_app(
                   max_body_size=settings.max_upload_bytes)
     for module in (health, recordings, models, runs):
         app.include_router(module.router, prefix="/api")
+    app.include_router(studio_proxy.router)
     app.add_middleware(TimeLimitMiddleware, limit_s=settings.request_timeout_s,
                        upload_limit_s=settings.upload_timeout_s)
     required = token_required(settings.host, settings.token)
@@ -103,13 +107,6 @@ def create_app(
     @app.get("/", include_in_schema=False)
     def index() -> FileResponse:
         return FileResponse(STATIC_DIR / "index.html")
-
-    @app.get("/studio", include_in_schema=False, response_model=None)
-    def studio_redirect(request: Request) -> RedirectResponse | JSONResponse:
-        studio = request.app.state.studio
-        if studio is None or studio.server is None:
-            return JSONResponse({"detail": "the studio is switched off"}, status_code=404)
-        return RedirectResponse(studio.url)
 
     return app
 

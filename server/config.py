@@ -36,7 +36,9 @@ class Settings:
     Attributes:
         host: interface of the REST API (and of the studio unless ``studio_host`` is set).
         port: TCP port of the REST API; 0 picks a free one.
-        studio_host: interface of the viser studio; ``None`` means the same as ``host``.
+        studio_host: interface of the viser studio; ``None`` means the same as ``host`` when
+            that is loopback, else 127.0.0.1 (the studio is then proxied at ``/studio/``). It
+            must be a loopback address: viser cannot check a token.
         studio_port: first port viser tries; viser moves to the next free one if it is taken.
         data_dir: where the SQLite store, uploads and run outputs live.
         recordings_dir: the embedded default data set; ``None`` means ``<repo>/recordings``.
@@ -91,6 +93,11 @@ class Settings:
             if not 0 < getattr(self, name) < float("inf"):
                 raise InvalidParameter(f"{name}={getattr(self, name)} must be a positive, "
                                        "finite number of seconds")
+        if self.studio_host is not None and not is_loopback(self.studio_host):
+            raise InvalidParameter(
+                f"studio_host={self.studio_host!r} is not a loopback address: viser cannot check "
+                "an access token; set host (with APPRENTICE_TOKEN) and open the studio at "
+                "/studio/ on the API port")
         if not is_loopback(self.host) and not self.token:
             raise InvalidParameter(
                 f"host={self.host!r} is not a loopback address: set APPRENTICE_TOKEN "
@@ -102,8 +109,14 @@ class Settings:
 
     @property
     def studio_bind(self) -> str:
-        """The interface the studio binds to."""
-        return self.studio_host or self.host
+        """The interface the studio binds to: loopback whenever the API is not.
+
+        viser cannot check a token, so beyond loopback the studio is served through the API's
+        token check (``/studio/``, :mod:`server.studio_proxy`) and viser itself stays local.
+        """
+        if self.studio_host is not None:
+            return self.studio_host
+        return self.host if is_loopback(self.host) else "127.0.0.1"
 
     @property
     def recordings_path(self) -> Path:

@@ -9,6 +9,7 @@ from fastapi import APIRouter, Request
 from pydantic import BaseModel
 
 import core
+from server.studio_proxy import studio_url
 
 __all__ = ["router", "Health"]
 
@@ -37,11 +38,10 @@ class Health(BaseModel):
 def health(request: Request) -> Health:
     """Report that the server runs, with versions and the studio's URL."""
     state = request.app.state
-    studio = state.studio
     return Health(
         status="ok",
         versions=Versions(apprentice=core.__version__, mujoco=mujoco.__version__,
                           pinocchio=pinocchio.__version__, viser=viser.__version__),
-        studio_url=studio.url if studio is not None and studio.server is not None else None,
+        studio_url=studio_url(request),
         schema_version=state.store.version,
     )

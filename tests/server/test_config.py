@@ -24,7 +24,7 @@ def test_default_binds_loopback() -> None:
 def test_public_host_without_token_is_refused() -> None:
     with pytest.raises(InvalidParameter, match="APPRENTICE_TOKEN"):
         Settings(host="0.0.0.0")
-    assert Settings(host="0.0.0.0", token="secret").studio_bind == "0.0.0.0"
+    assert Settings(host="0.0.0.0", token="secret").studio_bind == "127.0.0.1"  # proxied
 
 
 @pytest.mark.parametrize(("field", "value"), [("port", 70000), ("executor", "dask"),

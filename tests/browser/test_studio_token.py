@@ -1,0 +1,39 @@
+"""Chromium reaches a public server's studio only through the token-checked proxy."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from server.app import create_app
+from server.studio import TAB_NAMES
+from tests.browser.conftest import wait_until
+from tests.server.live_server import live_server
+
+
+def test_the_studio_loads_through_the_proxy_with_a_token(browser, settings,
+                                                         tmp_path: Path) -> None:
+    app = create_app(settings.replace(host="0.0.0.0", token="s3cret"))
+    with live_server(app) as base:
+        studio = app.state.studio
+        assert studio.server.get_host() == "127.0.0.1"
+        page = browser.new_page(viewport={"width": 1280, "height": 800})
+        sockets: list[str] = []
+        page.on("websocket", lambda ws: sockets.append(ws.url))
+
+        refused = page.goto(f"{base}/studio/")
+        assert refused is not None and refused.status == 401
+        assert "access token" in page.content()
+        assert len(studio.server.get_clients()) == 0
+
+        page.goto(f"{base}/studio/?token=s3cret")
+        wait_until(lambda: len(studio.server.get_clients()) == 1, what="the studio connection")
+        for name in TAB_NAMES:
+            page.get_by_role("tab", name=name).wait_for(timeout=15_000)
+        page.get_by_role("tab", name="Learn").click()
+        page.get_by_text("Start a learning run").wait_for(timeout=10_000)
+        page.screenshot(path=str(tmp_path / "studio_through_proxy.png"))
+
+        assert page.url.startswith(f"{base}/studio/") and "token=" not in page.url
+        assert sockets and all(url == base.replace("http", "ws") + "/studio" for url in sockets)
+        assert "s3cret" not in page.evaluate("document.cookie")  # HttpOnly
+        page.close()
