@@ -99,10 +99,11 @@ def _rss_mb(pid: int) -> float:
     raise SystemExit(f"cannot read the memory of process {pid}")
 
 
-def _start_server(data: Path, recordings: Path, executor: str) -> tuple[subprocess.Popen, str]:
+def _start_server(data: Path, recordings: Path, executor: str,
+                  log_path: Path) -> tuple[subprocess.Popen, str]:
     port = _free_port()
     exe = Path(sys.executable).with_name("apprentice")
-    log = open(data.parent / "server.log", "wb")  # noqa: SIM115 (closed with the process)
+    log = open(log_path, "wb")  # noqa: SIM115 (closed with the process)
     proc = subprocess.Popen(
         [str(exe), "serve", "--port", str(port), "--studio-port", str(_free_port()),
          "--data", str(data), "--recordings", str(recordings), "--no-build-data",
@@ -113,7 +114,7 @@ def _start_server(data: Path, recordings: Path, executor: str) -> tuple[subproce
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
         if proc.poll() is not None:
-            raise SystemExit(f"the server exited: {(data.parent / 'server.log').read_text()}")
+            raise SystemExit(f"the server exited: {log_path.read_text()}")
         try:
             if httpx.get(f"{base}/api/health", timeout=1).status_code == 200:
                 return proc, base
@@ -228,7 +229,8 @@ async def _runner(base: str, until: float, tally: Tally) -> None:
             if r is not None:
                 run = r.json()
                 tally.check("run_get", run["status"] == "done" and run["events"] == len(steps)
-                            and run["result"] is not None, f"{run_id}: {run['status']}")
+                            and run["result"] is not None,
+                            f"{run_id}: {run['status']} {run['error']}")
 
 
 async def _follow(client: httpx.AsyncClient, run_id: str, tally: Tally) -> tuple[list[int], str]:
@@ -257,13 +259,21 @@ async def _follow(client: httpx.AsyncClient, run_id: str, tally: Tally) -> tuple
     return steps, end
 
 
+async def _sample_rss(pid: int, until: float, every: float, out: list[float]) -> None:
+    while time.monotonic() < until:
+        await asyncio.sleep(every)
+        out.append(_rss_mb(pid))
+
+
 async def _phase(base: str, zips: list[bytes], seconds: float, tally: Tally,
-                 uploaders: int, readers: int, runners: int) -> None:
+                 uploaders: int, readers: int, runners: int, pid: int,
+                 rss: list[float]) -> None:
     until = time.monotonic() + seconds
     await asyncio.gather(
         *(_uploader(base, zips, until, tally, k) for k in range(uploaders)),
         *(_reader(base, until, tally) for _ in range(readers)),
-        *(_runner(base, until, tally) for _ in range(runners)))
+        *(_runner(base, until, tally) for _ in range(runners)),
+        _sample_rss(pid, until, max(seconds / 12, 1.0), rss))
 
 
 def _run_outcomes(base: str, run_ids: list[str]) -> dict[str, int]:
@@ -282,6 +292,7 @@ def main() -> None:
     ap.add_argument("--uploaders", type=int, default=3)
     ap.add_argument("--readers", type=int, default=2)
     ap.add_argument("--runners", type=int, default=2)
+    ap.add_argument("--log", type=Path, default=None, help="keep the server's log here")
     args = ap.parse_args()
     seconds = 30.0 if args.quick else args.seconds
     warmup = min(20.0, 0.2 * seconds)
@@ -289,14 +300,15 @@ def main() -> None:
         root = Path(tmp)
         (root / "recordings").mkdir()
         zips = _zips(root / "sources", 6)
-        proc, base = _start_server(root / "data", root / "recordings", args.executor)
+        log = args.log or root / "server.log"
+        proc, base = _start_server(root / "data", root / "recordings", args.executor, log)
         try:
-            warm, tally = Tally(), Tally()
-            workers = (args.uploaders, args.readers, args.runners)
-            asyncio.run(_phase(base, zips, warmup, warm, *workers))
+            warm, tally, timeline = Tally(), Tally(), []
+            workers = (args.uploaders, args.readers, args.runners, proc.pid)
+            asyncio.run(_phase(base, zips, warmup, warm, *workers, []))
             rss0 = _rss_mb(proc.pid)
             t0 = time.monotonic()
-            asyncio.run(_phase(base, zips, seconds - warmup, tally, *workers))
+            asyncio.run(_phase(base, zips, seconds - warmup, tally, *workers, timeline))
             elapsed = time.monotonic() - t0
             rss1 = _rss_mb(proc.pid)
             outcomes = _run_outcomes(base, warm.runs + tally.runs)
@@ -305,11 +317,12 @@ def main() -> None:
         finally:
             proc.send_signal(signal.SIGTERM)
             proc.wait(timeout=60)
-    _print(warm, tally, elapsed, rss0, rss1, outcomes, left)
+    _print(warm, tally, elapsed, [rss0, *timeline, rss1], outcomes, left)
 
 
-def _print(warm: Tally, tally: Tally, elapsed: float, rss0: float, rss1: float,
+def _print(warm: Tally, tally: Tally, elapsed: float, rss: list[float],
            outcomes: dict[str, int], left: int) -> None:
+    rss0, rss1 = rss[0], rss[-1]
     print(f"{'operation':>12} {'requests':>9} {'errors':>7} {'p50 ms':>8} {'p99 ms':>9}")
     for op in sorted(set(tally.latency) | set(tally.errors)):
         lat = np.asarray(tally.latency[op]) * 1000
@@ -325,6 +338,7 @@ def _print(warm: Tally, tally: Tally, elapsed: float, rss0: float, rss1: float,
     print(f"measured {elapsed:.0f} s after a warm-up; {tally.requests / elapsed:.1f} requests/s")
     print(f"server RSS after warm-up {rss0:.1f} MB, at the end {rss1:.1f} MB "
           f"(growth {rss1 - rss0:+.1f} MB)")
+    print("server RSS over the measured time [MB]: " + " ".join(f"{v:.0f}" for v in rss))
     print(f"runs: started {started}, done {done}, failed {failed}, not finished {lost}; "
           f"uploaded recordings left {left}")
     errors = warm.error_count + tally.error_count + lost + (left != 0)

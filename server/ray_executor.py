@@ -99,11 +99,25 @@ def ray_map(fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
     read = 0
     try:
         for ref in refs:
-            yield ray.get(ref)
-            read += 1
+            value = ray.get(ref)
+            read += 1  # before the yield: a consumer that stops after the last item cancels none
+            yield value
     finally:
-        for ref in refs[read:]:
-            ray.cancel(ref)
+        _cancel_unfinished(refs[read:])
+
+
+def _cancel_unfinished(refs: list[Any], **options: bool) -> None:
+    """Cancel the tasks of ``refs`` that have not finished.
+
+    Cancelling a task that has just finished can race with Ray's own bookkeeping of its
+    completion and abort the owning process (Ray 2.61: "Tried to complete task that was not
+    pending"), so finished tasks are left alone.
+    """
+    if not refs:
+        return
+    _, unfinished = ray.wait(refs, num_returns=len(refs), timeout=0)
+    for ref in unfinished:
+        ray.cancel(ref, **options)
 
 
 @ray.remote(num_cpus=0)
@@ -122,12 +136,16 @@ class _Channel:
 
 
 class _Sender:
-    """``out`` of :func:`run_worker` in a Ray task: progress batched, final messages awaited."""
+    """``out`` of :func:`run_worker` in a Ray task: progress batched, final messages awaited.
+
+    Its flushing thread ends with the final message (Ray reuses worker processes).
+    """
 
     def __init__(self, channel: Any) -> None:
         self._channel = channel
         self._buffer: list[Message] = []
         self._lock = threading.Lock()
+        self._closed = threading.Event()
         threading.Thread(target=self._flush_loop, name="apprentice-ray-sender",
                          daemon=True).start()
 
@@ -135,6 +153,7 @@ class _Sender:
         with self._lock:
             self._buffer.append(message)
         if message[0] != "progress":
+            self._closed.set()
             ref = self._flush()
             if ref is not None:
                 ray.get(ref)  # the actor ran every batch before this one too
@@ -147,8 +166,7 @@ class _Sender:
             return self._channel.put.remote(batch)
 
     def _flush_loop(self) -> None:
-        while True:
-            time.sleep(FLUSH_PERIOD_S)
+        while not self._closed.wait(FLUSH_PERIOD_S):
             self._flush()
 
 
@@ -217,8 +235,8 @@ class RayExecutor:
         return "the Ray task ended without reporting a result"
 
     def terminate(self, handle: _RayRun) -> None:
-        """Kill the run task and its series tasks."""
-        ray.cancel(handle.ref, force=True, recursive=True)
+        """Kill the run task and its series tasks (unless it has just finished)."""
+        _cancel_unfinished([handle.ref], force=True, recursive=True)
 
     def release(self, handle: _RayRun) -> None:
         """Nothing is held per run."""
