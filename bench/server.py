@@ -63,6 +63,7 @@ class Phase:
     seconds: float
     p50_ms: float
     p99_ms: float
+    p99_sent_ms: float  # p99 counted from the moment a request really went out [ms]
     errors: int
     client_cpu: float  # client process CPU time / wall time [cores]
     server_cpu: float  # server process CPU time / wall time [cores]
@@ -134,7 +135,8 @@ def _wait_done(base: str, run_id: str, timeout: float = 120.0) -> dict:
 
 
 async def _client(base: str, paths: list[str], ready: asyncio.Barrier, seconds: float,
-                  period: float, lat: list[float], errors: list[str], k: int) -> None:
+                  period: float, lat: list[tuple[float, float]], errors: list[str], k: int
+                  ) -> None:
     async with httpx.AsyncClient(base_url=base, timeout=10, verify=_TLS) as client:
         await client.get(paths[0])  # connect before the window opens
         if await ready.wait() == 0:
@@ -144,13 +146,14 @@ async def _client(base: str, paths: list[str], ready: asyncio.Barrier, seconds: 
 
 
 async def _requests(client: httpx.AsyncClient, paths: list[str], window: tuple[float, float],
-                    period: float, lat: list[float], errors: list[str], k: int) -> None:
+                    period: float, lat: list[tuple[float, float]], errors: list[str], k: int
+                    ) -> None:
     i, until = k, window[1]
     due = window[0] + period * (k * 0.618034 % 1.0)  # paced clients start staggered
     while due < until:
         if period:
             await asyncio.sleep(max(0.0, due - time.perf_counter()))
-        sent = due if period else time.perf_counter()
+        sent = time.perf_counter()
         path = paths[i % len(paths)]
         i += 1
         try:
@@ -159,14 +162,15 @@ async def _requests(client: httpx.AsyncClient, paths: list[str], window: tuple[f
                 errors.append(f"{path}: {r.status_code}")
         except httpx.HTTPError as exc:
             errors.append(f"{path}: {type(exc).__name__}")
-        else:
-            lat.append(time.perf_counter() - sent)
+        else:  # from when it was due (paced) or sent (closed loop), and from when it was sent
+            now = time.perf_counter()
+            lat.append((now - (due if period else sent), now - sent))
         due = due + period if period else time.perf_counter()
 
 
 async def _load(base: str, paths: list[str], clients: int, seconds: float, rate: float
                 ) -> tuple[np.ndarray, list[str]]:
-    lat: list[float] = []
+    lat: list[tuple[float, float]] = []
     errors: list[str] = []
     period = 1.0 / rate if rate else 0.0
     ready = asyncio.Barrier(clients)  # every client connected, then the window opens
@@ -180,8 +184,9 @@ def _phase(model: str, base: str, pid: int, paths: list[str], clients: int, seco
     c0, s0, t0 = time.process_time(), _cpu_seconds(pid), time.perf_counter()
     lat, errors = asyncio.run(_load(base, paths, clients, seconds, rate))
     wall, server = time.perf_counter() - t0, _cpu_seconds(pid) - s0
-    p50, p99 = (float(np.percentile(lat, q) * 1000) for q in (50, 99))
-    return Phase(model, len(lat), seconds, p50, p99, len(errors),
+    p50, p99 = (float(np.percentile(lat[:, 0], q) * 1000) for q in (50, 99))
+    p99_sent = float(np.percentile(lat[:, 1], 99) * 1000)
+    return Phase(model, len(lat), seconds, p50, p99, p99_sent, len(errors),
                  (time.process_time() - c0) / wall, server / wall, 1000 * server / len(lat))
 
 
@@ -213,19 +218,22 @@ def _spread(phases: list[Phase], name: str) -> str:
 
 def _table(groups: dict[str, list[Phase]], clients: int) -> None:
     print(f"{'client model':<34} {'n':>2} {'requests':>9} {'p50 ms':>8} {'p50 range':>12} "
-          f"{'p99 ms':>8} {'p99 range':>13} {'rps':>7} {'rps range':>13} {'errors':>6} "
+          f"{'p99 ms':>8} {'p99 range':>13} {'p99 sent':>8} {'rps':>7} {'rps range':>13} "
+          f"{'errors':>6} "
           f"{'client cpu':>10} {'server cpu':>10} {'server ms/req':>13}")
     for label, phases in groups.items():
         print(f"{label:<34} {len(phases):>2} {sum(p.requests for p in phases):>9} "
               f"{_median(phases, 'p50_ms'):>8.1f} {_spread(phases, 'p50_ms'):>12} "
               f"{_median(phases, 'p99_ms'):>8.1f} {_spread(phases, 'p99_ms'):>13} "
+              f"{_median(phases, 'p99_sent_ms'):>8.1f} "
               f"{_median(phases, 'rps'):>7.0f} {_spread(phases, 'rps'):>13} "
               f"{sum(p.errors for p in phases):>6} {_median(phases, 'client_cpu'):>10.2f} "
               f"{_median(phases, 'server_cpu'):>10.2f} {_median(phases, 'server_ms'):>13.3f}")
     print(f"({clients} clients, one httpx AsyncClient and connection each, all on one asyncio "
           "loop in the bench process; cpu = CPU seconds per wall second of the client process "
           "and of the server process, on 2 shared cores; server ms/req = server CPU time per "
-          "answered request)")
+          "answered request; p99 sent = p99 from the moment the request went out, which for "
+          "the paced model leaves out how late the starved client loop sent it)")
 
 
 def main() -> None:
@@ -271,6 +279,8 @@ def main() -> None:
     _table(groups, args.clients)
     print(f"SSE of a running via-point run: {sse:.1f} events/s, {received} received of "
           f"{stored} stored; {n_rec} recordings listed; load average before: {load_before:.2f}")
+    print(f"The JSON line's p50_ms, p99_ms and rps are the medians of the {paced_label} rows; "
+          "closed_* are the closed-loop ones.")
     closed, paced = groups[closed_label], groups[paced_label]
     errors = sum(p.errors for ps in groups.values() for p in ps)
     print(json.dumps({
@@ -281,7 +291,9 @@ def main() -> None:
         "closed_p99_ms": round(_median(closed, "p99_ms"), 2),
         "closed_rps": round(_median(closed, "rps"), 1),
         "server_cpu_ms_per_request": round(_median(closed, "server_ms"), 3),
-        "p99_ms_range": _spread(paced, "p99_ms"), "closed_p99_ms_range": _spread(closed, "p99_ms"),
+        "p99_ms_range": _spread(paced, "p99_ms"),
+        "p99_from_send_ms": round(_median(paced, "p99_sent_ms"), 2),
+        "closed_p99_ms_range": _spread(closed, "p99_ms"),
         "closed_rps_range": _spread(closed, "rps"), "repeats": repeats, "clients": args.clients,
         "seconds": seconds, "recordings": n_rec, "sse_received": received,
         "sse_stored": stored}))
