@@ -2,17 +2,23 @@
 
     python bench/liquid.py [--quick]
 
+Every rollout runs the plant of :mod:`core.sim.cup_arm`: the arm's dynamics in MuJoCo under
+torque-limited joint servos (the iiwa 14 R820's torques), a safety stop (a failed, spilled trial)
+when a joint exceeds the iiwa's velocity limit, and the slosh driven by the cup's accelerometer.
+The learner and both limits see the same plant, so no profile the arm cannot execute counts.
+
 1. Algorithm 1 (knowledge base -> ILC -> PI2), ``trials`` learning trials of 58 iterations:
    with the initial trial and the final evaluation, 60 rollouts per trial.
 2. The uniform speed-up limit: the demonstrated profile sigma_dot x c, bisection on c.
 3. The physical limit for the same path, speed parameterisation and spill criterion
    (``LiquidTask.simulate``, max U_s > U_0): CMA-ES (``cma``) over the same theta, from the
    demonstration's profile, minimising T + 20 [spilled] + 2 (U_max - U_0)+ with many more
-   rollouts (popsize 16, batched), two restarts; the shortest dry duration.
+   rollouts (popsize 16, batched), two restarts of ``LIMIT_EVALUATIONS`` each; the shortest
+   dry duration.
 4. The robust limit: the same search, but a profile counts as dry only if it is also dry with
    its timing 1 % slower and 1 % faster (sigma_dot x 0.99 and x 1.01). The nominal limit is
    knife-edge (its own x 0.99 or x 1.01 spills); both are reported, and the learned policies'
-   own +-1 % robustness too.
+   own +-1 % robustness too. One restart of ``ROBUST_EVALUATIONS`` candidates (3 rollouts each).
 Targets (issue 07): ratio <= 0.29 with no spill in any trial within 60 rollouts, and learned
 duration <= 1.10 x the limit (the nominal, brute-force limit; the robust one is reported beside).
 
@@ -50,6 +56,12 @@ from core.experiments.liquid_transfer import (  # noqa: E402
 
 EVAL_SEED = 1000
 """Seed of the benchmark's learning trials; settings were chosen on seeds 0 and 100 only."""
+
+LIMIT_EVALUATIONS = 3000
+"""CMA-ES rollouts per restart of the brute-force limit (two restarts: 100x the learner's 60)."""
+
+ROBUST_EVALUATIONS = 1000
+"""CMA-ES candidates of the robust limit (one restart; each candidate is 3 rollouts)."""
 
 TIMING_MARGIN = (0.99, 1.01)
 """Uniform timing perturbations (factors on sigma_dot) a robust profile must survive dry."""
@@ -115,7 +127,8 @@ def main() -> None:
                          "choosing settings; 0 and 100 were)")
     args = ap.parse_args()
     trials = 2 if args.quick else 8
-    evals = 800 if args.quick else 4000
+    evals = 400 if args.quick else LIMIT_EVALUATIONS
+    robust_evals = 300 if args.quick else ROBUST_EVALUATIONS
     config = LiquidConfig(seed=args.seed, trials=trials)
     t0 = time.perf_counter()
     res = run_liquid(config)
@@ -125,7 +138,7 @@ def main() -> None:
     uniform = uniform_speedup_limit(task)
     t0 = time.perf_counter()
     limit = brute_force_limit(task, evals, (1, 2))
-    robust = brute_force_limit(task, evals, (1, 2), TIMING_MARGIN)
+    robust = brute_force_limit(task, robust_evals, (1,), TIMING_MARGIN)
     cma_wall = time.perf_counter() - t0
     learned = s["learned_duration_s"]
     ratio_limit = learned / limit["limit_s"]
@@ -144,10 +157,15 @@ def main() -> None:
     print(f"robust limit (dry at +-1 %)    {robust['limit_s']:8.3f} s   "
           f"({robust['evaluations']} candidates x 3 rollouts)   learned / robust "
           f"{ratio_robust:.3f}")
+    plant = {}
     for name, theta in (("learned (trial 0)", res.final_theta[0]),
                         ("brute-force limit", limit["theta"]), ("robust limit", robust["theta"])):
         a, b = end_speeds(task, theta)
-        print(f"cup speed at start / end       {a:.3f} / {b:.3f} m/s   {name}")
+        tr = task.simulate(theta[None])
+        plant[name] = tr
+        print(f"{name:<18} cup speed at start / end {a:.3f} / {b:.3f} m/s; max |q'| / limit "
+              f"{tr.velocity_ratio[0]:.2f}, max |tau| / limit {tr.torque_ratio[0]:.2f}, "
+              f"tracking error {tr.tracking_error[0] * 1e3:.1f} mm")
     print(f"wall: learning {learn_wall:.1f} s, CMA-ES {cma_wall:.1f} s; "
           f"slosh sim {limit['steps_per_s']:.0f} steps/s (batches of 16)")
     out = {
@@ -167,6 +185,10 @@ def main() -> None:
         "ratio_to_robust_limit": round(ratio_robust, 4),
         "learned_dry_at_1pct_trials": int(np.sum(learned_margin)),
         "uniform_speedup_limit_s": round(uniform, 4),
+        "limit_evaluations": limit["evaluations"],
+        "robust_limit_rollouts": robust["evaluations"] * (1 + len(TIMING_MARGIN)),
+        "limit_joint_speed_ratio": round(float(plant["brute-force limit"].velocity_ratio[0]), 3),
+        "limit_torque_ratio": round(float(plant["brute-force limit"].torque_ratio[0]), 3),
         "sim_steps_per_s": round(limit["steps_per_s"]),
     }
     print(json.dumps(out))

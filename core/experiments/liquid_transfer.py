@@ -16,11 +16,18 @@ theta_j moves sigma_dot by about as much as itself [1/s]. This is the same funct
 near-end weights v_j are otherwise ~100x larger than the first ones (x = 0.01 at sigma = 1).
 
 Trial (rollout). theta -> sigma_dot on a fine sigma grid (clamped at the AL-DMP's speed floor)
--> t(sigma) by quadrature -> the cup's velocity y'(sigma) sigma_dot on a time grid dt, at rest
-before the start and after arrival -> its acceleration (first differences, so a start or stop
-at speed is an impulse) -> the slosh pendulum (:mod:`core.sim.slosh`, vectorised RK4 in numpy;
-checked against MuJoCo in tests/sim/test_slosh.py) -> spill-sensor voltage U_s(t). The
-simulation runs ``settle`` seconds past arrival, so liquid that spills after a hard stop counts.
+-> t(sigma) by quadrature -> the commanded joint motion q(sigma(t)), q'(sigma) sigma_dot and
+its inverse-dynamics torques on the arm's 1 ms grid (at rest before the start and after
+arrival; the joint path q(sigma) is the IK of the path at ``ik_points`` samples, a cubic spline
+between) -> the arm executes it in MuJoCo under its torque-limited servos
+(:meth:`CupArm.execute`: the iiwa 14's joint torques; a joint over the iiwa's velocity limit
+triggers a safety stop, and the trial counts as failed) -> the cup's accelerometer (a - g in
+the cup's frame), averaged over each slosh step dt -> the slosh pendulum (:mod:`core.sim.slosh`,
+vectorised RK4 in numpy; checked against MuJoCo in tests/sim/test_slosh.py) -> spill-sensor
+voltage U_s(t). The simulation runs ``settle`` seconds past arrival, so liquid that spills
+after a hard stop counts. A commanded start or stop at speed is therefore not an impulse: the
+motors spread it over the few milliseconds their torque allows, and the liquid feels that.
+(:meth:`LiquidTask.cup_motion` keeps the commanded, kinematic cup motion for comparison.)
 
 Costs (Eqs. (73)-(74), (80)). Steps n = 1 .. N are N equal bins of sigma and then
 ``settle_steps`` equal bins of the settle time; b_n = max U_s over step n - U_0, r(n) = b_n;
@@ -40,27 +47,30 @@ two similar tasks along other paths: three pick-and-place moves of a cube into a
 (1.8-2.3 s, one bell) and two cup placings (5.5 and 6.5 s, careful ends).
 
 Fill level. R = 4 cm, H = 10 cm, h = 9.4 cm (6 mm freeboard; the sensor starts to read at 4 mm,
-counts a spill from 5 mm): the demonstrated profile, sped up uniformly, spills below 4.1 s,
-while a profile shaped along the path stays dry at 1.9 s (CMA-ES, 8000 rollouts; bench/liquid.py
-measures both). That 1.9 s profile is knife-edge: run 1 % slower or faster it spills (it cancels
-the slosh by precise timing); the shortest profile that stays dry at +-1 % timing takes about
-2.1 s (bench/liquid.py, "robust limit"). Both limits start and stop the cup at 0.2-0.5 m/s, a jump
-from and to rest within one step dt: the path starts with a vertical lift and ends with a vertical
-set-down, and a vertical jump does not excite the (antisymmetric) slosh mode. The learner starts
-and stops at about 0.15 m/s (the demonstrations' careful ends, which the knowledge base and the
-ILC keep), which costs most of its gap to the limits: raising only the first and the last speed
-weight of a learned 2.74 s policy by 0.45 1/s makes it 2.46 s and still dry.
+counts a spill from 5 mm): the demonstrated profile, sped up uniformly, spills below 5.0 s,
+while a profile shaped along the path stays dry at 2.17 s (CMA-ES, 2 x 3000 rollouts of the same
+plant; bench/liquid.py measures both). That profile is knife-edge: run 1 % slower or faster it
+spills (it cancels the slosh by precise timing); bench/liquid.py also reports the shortest
+profile that stays dry at +-1 % timing ("robust limit"). The limit moves the cup at a nearly
+constant 0.4-0.6 m/s and starts and stops at that speed: the path starts with a vertical lift
+and ends with a vertical set-down, a vertical jump does not excite the (antisymmetric) slosh
+mode, and the arm executes the jump at its torque limits in about 10 ms (6 mm lag). The joint
+speed limits do not bind there (max |q'| / limit 0.85); they would below about 0.9 s.
+Before the arm was simulated (the cup moving exactly as commanded, the jump an impulse) the
+same search found 1.9 s.
 
-Gains. ILC: xi_nu = 0.1, xi_d = 0.05 1/(s V), nu_max = 1 1/s, eta = 0.1, kappa = 1,
-delta_t = 0.1 s: a dry trial gains about +0.03 1/s of sigma_dot per step (~15% at the
-knowledge base's best, 5.4 s), a fully wet bin loses about 0.015 1/s. Random exploration:
-std 0.02 1/s per parameter, decay 0.97 per iteration, N_b = 10. Chosen by hand from a few
-two-trial runs with seed 0, then re-checked on four-trial runs with seed 100: of 15 variants
-(std 0.01-0.08, decay 0.94-1, N_b 5, h 20, eta 0.05-0.2, delta_t 0.05-0.2 s, xi_nu 0.2-0.5,
-xi_d 0.1, nu_max 2, per-parameter noise scaled by the demonstration's speed) none learned more
-than 0.02 s shorter on average, so the gains stayed. bench/liquid.py evaluates on seed 1000,
-never used for choosing settings. The knowledge-base and ILC phases are deterministic (the same
-in every trial and seed); only the random phase depends on the seed.
+Gains. ILC: xi_nu = 0.1, xi_d = 0.05 1/(s V), nu_max = 1 1/s, eta = 0.08, kappa = 1,
+delta_t = 0.1 s. Random exploration: std 0.02 1/s per parameter, decay 0.97 per iteration,
+N_b = 5. The knowledge-base and ILC phases are deterministic (the same in every trial and
+seed), so the ILC gains were chosen on the ILC sequence itself: from the knowledge base's best
+(5.4 s), eta = 0.05, 0.08, 0.12 reach 2.98, 2.83, 2.95 s dry before the first ILC trial that
+does not lower C ends the ILC phase (eta = 0.1 ends it at 4.2 s: its second step spills a
+little, C rises by 2, though its third and fourth steps would be dry at 3.2 and 2.8 s);
+eta >= 0.15 or nu_max 0.5-0.8 with eta 0.2-0.5 overshoot into spills the xi_d term does not
+recover. The random phase was chosen on two-trial runs with seeds 0 and 100: N_b 5 learned
+2.75 s on average, N_b 10 2.79 s, std 0.04 2.79 s. bench/liquid.py evaluates on seed 1000,
+never used for choosing settings. Random exploration around the ILC's result gains only about
+0.1 s in 46 rollouts: the knife-edge limit's timing is not found by 46 noisy trials.
 """
 
 from __future__ import annotations
@@ -168,7 +178,7 @@ class LiquidConfig:
     seed: int = 0
     trials: int = 8
     iterations: int = 58
-    n_best: int = 10
+    n_best: int = 5
     exploration_std: float = 0.02
     std_decay: float = 0.97
     h: float = 10.0
@@ -195,7 +205,7 @@ class LiquidConfig:
     xi_nu: float = 0.1
     xi_d: float = 0.05
     nu_max: float = 1.0
-    ilc_eta: float = 0.1
+    ilc_eta: float = 0.08
     ilc_kappa: float = 1.0
     ilc_dt: float = 0.1
     ilc_nu_min: float = 0.05
