@@ -78,7 +78,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
-from functools import partial
+from functools import lru_cache, partial
 from pathlib import Path
 from typing import Any
 
@@ -879,7 +879,13 @@ def _trial_job(config: LiquidConfig, s: int,
                ) -> tuple[dict[str, Any], list[dict[str, float]]]:
     """Trial ``s``, self-contained for any process; its progress rows if ``emit`` is None."""
     rows: list[dict[str, float]] = []
-    return _run_trial(LiquidTask(config), s, emit or rows.append, should_stop), rows
+    return _run_trial(_task(config), s, emit or rows.append, should_stop), rows
+
+
+@lru_cache(maxsize=2)
+def _task(config: LiquidConfig) -> LiquidTask:
+    """The task of ``config``, built once per process (seconds) and shared by its trials."""
+    return LiquidTask(config)
 
 
 def run_liquid(
@@ -911,7 +917,7 @@ def run_liquid(
         ExperimentError: if the run was cancelled before any trial finished.
     """
     start = time.perf_counter()
-    task = LiquidTask(config)
+    task = _task(config)
     emit = ProgressCounter(on_progress)
 
     live = map_series is map

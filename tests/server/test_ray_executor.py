@@ -17,6 +17,7 @@ import pytest
 import ray
 
 from core.errors import ApprenticeError, InvalidParameter
+from core.experiments.liquid_transfer import LiquidConfig, run_liquid
 from core.experiments.registry import EXPERIMENTS
 from core.experiments.via_point import ViaPointConfig, run_via_point
 from server.cli import main
@@ -77,6 +78,19 @@ def test_ray_map_gives_the_local_results_and_progress_for_the_same_seeds(cluster
     np.testing.assert_array_equal(local.q_after, remote.q_after)
     assert ray_rows == local_rows
     assert [s for s, _ in ray_rows] == list(range(1, 2 * 2 * 8 + 1))
+
+
+def test_liquid_trials_on_ray_equal_the_local_ones(cluster) -> None:
+    config = LiquidConfig(trials=2, iterations=3, profile_every=3)
+    local_rows: list = []
+    ray_rows: list = []
+    local = run_liquid(config, on_progress=lambda s, m: local_rows.append((s, m)))
+    remote = run_liquid(config, on_progress=lambda s, m: ray_rows.append((s, m)),
+                        map_series=ray_map)
+    for name in ("final_theta", "cost", "best_cost", "duration", "spilled", "profiles",
+                 "final_duration", "final_cost", "rollouts"):
+        np.testing.assert_array_equal(getattr(local, name), getattr(remote, name))
+    assert ray_rows == local_rows and len(ray_rows) == 2 * 3
 
 
 def test_a_via_point_run_on_ray_completes_in_order_with_the_local_result(runner) -> None:
