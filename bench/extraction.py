@@ -7,11 +7,16 @@ Run: python bench/extraction.py [--quick] [--recordings DIR] [--plots DIR]
    every held-out recording extracted by the hierarchical method (PSM's 30 -> PHMM), PSM only
    and PHMM only (all windows); accuracy of Eq. (76) per task. Nothing is tuned on the
    held-out recordings: every setting is the config's default, fixed before this run.
-   Timings are per (recording, action) extraction, wall clock, one thread.
-2. Scoring the 30 hypotheses with the PHMM: ours (the per-recording log emission matrix, then
-   one batched forward pass per distinct start) against hmmlearn's GaussianHMM.score called on
-   each of the 30 windows (the same pi, A, Sigma and means mu_i(theta)); both give the plain
-   log-likelihood (no final-state condition) and must agree.
+   Timings are per (recording, action) extraction, wall clock, one thread, one call each
+   (``hierarchical_ms``, ``phmm_only_ms``: the experiment's own means, noisy on a shared
+   machine), and again best of 3 per (recording, action), the methods interleaved
+   (``hierarchical_best_ms``, ``phmm_only_best_ms``, ``phmm_only_logspace_ms``), on the
+   models the experiment used (its cross-validated S and c per task).
+2. Scoring the 30 hypotheses with the PHMM (the same models): ours (the per-recording log
+   emission matrix, then one batched log-space forward pass per distinct start) against
+   hmmlearn's GaussianHMM.score called on each of the 30 windows (the same pi, A, Sigma and
+   means mu_i(theta)); both give the plain log-likelihood (no final-state condition) and must
+   agree.
 3. PHMM only, three implementations of the same search (every window of allowed length, the
    same known theta, emission matrix, length-fair score and end condition the hierarchical
    method applies to each hypothesis; no per-window theta estimation in either):
@@ -42,6 +47,7 @@ os.environ["OPENBLAS_NUM_THREADS"] = "1"
 import argparse  # noqa: E402
 import json  # noqa: E402
 import time  # noqa: E402
+from dataclasses import replace  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -59,6 +65,7 @@ from core.experiments.kitchen_tasks import (  # noqa: E402
 )
 from core.io.recordings import KITCHEN_TASKS  # noqa: E402
 from core.recognition import (  # noqa: E402
+    extract_action,
     extract_phmm_only,
     select_hypotheses,
     window_log_likelihoods,
@@ -86,15 +93,22 @@ def _best_of(fn, repeats: int = REPEATS) -> float:
     return 1e3 * best
 
 
-def score30(config: KitchenConfig, root: Path) -> dict[str, float]:
-    """Time ours vs hmmlearn on the 30 hypotheses of every held-out (recording, action)."""
+def score30(config: KitchenConfig, root: Path, result) -> dict[str, float]:
+    """Time ours vs hmmlearn on the 30 hypotheses of every held-out (recording, action), and
+    the three extractions best of 3, interleaved per (recording, action), on the models the
+    experiment used (its cross-validated S and c per task)."""
     ours_ms, theirs_ms, naive_ms, log_ms, diff = [], [], [], [], 0.0
+    hier_ms, phmm_ms = [], []
     rng = np.random.default_rng(0)
-    for task in config.tasks:
+    for task, outcome in zip(config.tasks, result.tasks, strict=True):
         recs = load_task_recordings(root, task)
         seq = np.random.SeedSequence([config.seed, KITCHEN_TASKS.index(task)])
         train, test = split_recordings(recs, config.train_fraction, np.random.default_rng(seq))
-        models = train_task_models(train, tuple(s.action for s in train[0].labels), config)
+        chosen = config
+        if outcome.chosen:
+            chosen = replace(config, n_phmm_states=int(outcome.chosen["n_phmm_states"]),
+                             covar_reg=float(outcome.chosen["covar_reg"]))
+        models = train_task_models(train, tuple(s.action for s in train[0].labels), chosen)
         for rec in test:
             x, theta = frame_positions(rec), rec.object_position
             for model in models.values():
@@ -119,12 +133,23 @@ def score30(config: KitchenConfig, root: Path) -> dict[str, float]:
                 naive_ms.append(1e3 * (time.perf_counter() - t0) * len(every) / len(pick))
                 ours_ms.append(_best_of(ours))
                 theirs_ms.append(_best_of(theirs))
-                log_ms.append(_best_of(lambda m=model, x=x, rec=rec: extract_phmm_only(
-                    m, rec.events, x, rec.object_position, config.score, kernel="log"), 3))
+                for out, kernel in ((hier_ms, None), (phmm_ms, "scaled"), (log_ms, "log")):
+                    out.append(_best_of(lambda m=model, x=x, rec=rec, c=chosen, k=kernel:
+                                        _extract(m, rec, x, c, k), 3))
     return {"score30_ms": float(np.mean(ours_ms)), "hmmlearn_score30_ms": float(np.mean(theirs_ms)),
             "phmm_vs_hmmlearn_max_abs_diff": diff,
             "phmm_only_per_window_ms": float(np.mean(naive_ms)),
-            "phmm_only_logspace_ms": float(np.mean(log_ms))}
+            "phmm_only_logspace_ms": float(np.mean(log_ms)),
+            "hierarchical_best_ms": float(np.mean(hier_ms)),
+            "phmm_only_best_ms": float(np.mean(phmm_ms))}
+
+
+def _extract(model, rec, x, config: KitchenConfig, kernel: str | None):
+    """The experiment's hierarchical call (kernel None) or its PHMM-only call on ``kernel``."""
+    if kernel is None:
+        return extract_action(model, rec.events, x, rec.object_position, config.n_hypotheses,
+                              config.score, config.selection, config.refine)
+    return extract_phmm_only(model, rec.events, x, rec.object_position, config.score, kernel)
 
 
 def paired(result, a: str = "hierarchical", b: str = "phmm_only") -> dict[str, float]:
@@ -158,7 +183,7 @@ def main() -> None:
     t0 = time.perf_counter()
     result = run_kitchen(config)
     wall = time.perf_counter() - t0
-    timing = score30(config, Path(root))
+    timing = score30(config, Path(root), result)
     if args.plots:
         plot_kitchen(result, Path(args.plots))
 
@@ -180,8 +205,12 @@ def main() -> None:
           f"{ms['psm_only']:.1f}, PHMM only {ms['phmm_only']:.1f} "
           f"(speed-up {ms['phmm_only'] / ms['hierarchical']:.1f}x); PHMM only window by window "
           f"{timing['phmm_only_per_window_ms']:.0f} ms "
-          f"({timing['phmm_only_per_window_ms'] / ms['hierarchical']:.0f}x); log-space "
-          f"PHMM only {timing['phmm_only_logspace_ms']:.1f} ms (best of 3, not interleaved)")
+          f"({timing['phmm_only_per_window_ms'] / ms['hierarchical']:.0f}x)")
+    best_h, best_p = timing["hierarchical_best_ms"], timing["phmm_only_best_ms"]
+    best_log = timing["phmm_only_logspace_ms"]
+    print(f"best of 3, interleaved: hierarchical {best_h:.2f} ms, PHMM only {best_p:.2f} ms "
+          f"({best_p / best_h:.2f}x), PHMM only log-space {best_log:.2f} ms "
+          f"({best_log / best_h:.2f}x)")
     print(f"30 hypotheses: ours {timing['score30_ms']:.2f} ms, hmmlearn "
           f"{timing['hmmlearn_score30_ms']:.2f} ms "
           f"({timing['hmmlearn_score30_ms'] / timing['score30_ms']:.1f}x), max |diff| "
@@ -203,7 +232,11 @@ def main() -> None:
         "phmm_vs_hmmlearn_max_abs_diff": timing["phmm_vs_hmmlearn_max_abs_diff"],
         "phmm_only_per_window_ms": round(timing["phmm_only_per_window_ms"], 1),
         "phmm_only_logspace_ms": round(timing["phmm_only_logspace_ms"], 3),
+        "hierarchical_best_ms": round(timing["hierarchical_best_ms"], 3),
+        "phmm_only_best_ms": round(timing["phmm_only_best_ms"], 3),
         "speedup_vs_phmm_only": round(ms["phmm_only"] / ms["hierarchical"], 2),
+        "speedup_best_vs_phmm_only": round(best_p / best_h, 2),
+        "speedup_best_vs_logspace": round(timing["phmm_only_logspace_ms"] / best_h, 2),
         "speedup_vs_per_window": round(timing["phmm_only_per_window_ms"] / ms["hierarchical"], 1),
         "paired_hier_minus_phmm": {k: round(v, 4) if isinstance(v, float) else v
                                    for k, v in pair.items()},

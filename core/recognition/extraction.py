@@ -422,7 +422,9 @@ def window_log_likelihoods(
         return np.zeros(0)
     unique, row = np.unique(s, return_inverse=True)
     lengths = e - s
-    record = [np.unique(row[lengths == step + 1]) for step in range(int(lengths.max()))]
+    key = np.unique((lengths - 1) * unique.size + row)  # (step, start row), sorted
+    cuts = np.searchsorted(key, np.arange(1, int(lengths.max())) * unique.size)
+    record = np.split(key % unique.size, cuts)  # rows whose window ends at each step
     table = _forward_rows(phmm, log_emis, unique, record, final_state)
     return table[row, lengths - 1]
 
@@ -547,9 +549,10 @@ class _Scorer:
 class _Band:
     """Length-fair scores of every window from the starts first..last, resolved on demand.
 
-    The scaled forward (:func:`scaled_prefix_log_likelihoods`) fills the table once; a window
-    it cannot resolve (NaN) is scored exactly in log space the first time a caller needs it
-    (:meth:`scores`) and stored. A private cache of the refinement and the PHMM-only baseline.
+    The scaled forward (:func:`scaled_prefix_log_likelihoods`) fills the table once; the
+    windows it cannot resolve (NaN) and that could exceed a caller's floor are scored exactly
+    in log space, all in one batched call (:meth:`resolve_above`), and stored. A private cache
+    of the refinement and the PHMM-only baseline.
     """
 
     def __init__(self, scorer: _Scorer, first: int, last: int) -> None:
@@ -568,34 +571,27 @@ class _Band:
         """Whether every start in [first, last] is in the band."""
         return self.first <= first and last <= self.last
 
-    def scores(self, starts: NDArray, ends: NDArray, floor: float) -> NDArray[np.float64]:
-        """Length-fair scores of windows in the band, exact where they could exceed ``floor``.
+    def resolve_above(self, floor: float) -> None:
+        """Score exactly every unresolved window whose upper bound exceeds ``floor``.
 
-        As :meth:`_Scorer.candidates`: a window left unresolved (NaN) is below both ``floor``
-        and the best resolved score.
+        One batched log-space call; afterwards a NaN entry provably scores <= floor.
         """
-        r, c = starts - self.first, ends - starts - 1
-        fair = self.fair[r, c]
-        resolved = ~np.isnan(fair)
-        level = min(floor, float(fair[resolved].max())) if resolved.any() else -np.inf
-        need = ~resolved & (self.upper[r, c] >= level)
-        if need.any():
-            fair[need] = self.scorer.windows(starts[need], ends[need])
-            self.fair[r[need], c[need]] = fair[need]
-        return fair
+        r, c = np.nonzero(np.isnan(self.fair) & (self.upper > floor))
+        if r.size:
+            starts = r + self.first
+            self.fair[r, c] = self.scorer.windows(starts, starts + c + 1)
+
+    def scores(self, starts: NDArray, ends: NDArray) -> NDArray[np.float64]:
+        """Length-fair scores of windows in the band (NaN: at most the last resolve floor)."""
+        return self.fair[starts - self.first, ends - starts - 1]
 
     def best(self) -> tuple[int, int, float]:
         """The best window of the band (ties: the earlier start, then the earlier end)."""
         resolved = ~np.isnan(self.fair)
-        level = float(self.fair[resolved].max()) if resolved.any() else -np.inf
-        r, c = np.nonzero(~resolved & (self.upper >= level))
-        if r.size:
-            starts = r + self.first
-            self.fair[r, c] = self.scorer.windows(starts, starts + c + 1)
-        k = int(np.nanargmax(self.fair))
+        self.resolve_above(float(self.fair[resolved].max()) if resolved.any() else -np.inf)
+        k = int(np.nanargmax(np.where(np.isnan(self.fair), -np.inf, self.fair)))
         r0, c0 = divmod(k, self.fair.shape[1])
         return r0 + self.first, r0 + self.first + c0 + 1, float(self.fair[r0, c0])
-
 
 def _iou(starts: NDArray, ends: NDArray, s: int, e: int) -> NDArray[np.float64]:
     inter = np.maximum(0, np.minimum(ends, e) - np.maximum(starts, s))
@@ -694,9 +690,11 @@ def _refine(scorer: _Scorer, start: int, end: int, value: float) -> tuple[int, i
     """Hill-climb over one-PSM-bin neighbourhoods (module docstring, "Refinement").
 
     The scores of every window starting within three bins of the current start come from one
-    scaled pass (:class:`_Band`), exact for every neighbour that could beat the current window;
-    the band is recomputed only when the climb leaves it. Each step moves to the best of the
-    (2w + 1)^2 neighbours (ties: the earlier start, then the earlier end).
+    scaled pass (:class:`_Band`), made exact, in one log-space call, for every window of the
+    band that could beat the current one (the value only rises, so that stays true while the
+    climb is in the band); the band is recomputed only when the climb leaves it. Each step
+    moves to the best of the (2w + 1)^2 neighbours (ties: the earlier start, then the earlier
+    end).
     :func:`_refine_reference` is the plain log-space version it is tested against.
     """
     if not scorer.scaled():
@@ -708,9 +706,11 @@ def _refine(scorer: _Scorer, start: int, end: int, value: float) -> tuple[int, i
         if band is None or not band.covers(max(0, start - w), min(n - m.min_length, start + w)):
             band = _Band(scorer, max(0, start - 3 * w),
                          max(0, min(n - m.min_length, start + 3 * w)))
+            band.resolve_above(value)  # the climb only rises: NaN entries can never be chosen
         ss, ee = _neighbours(scorer, start, end)
-        near = band.scores(ss, ee, value)
-        k = int(np.nanargmax(near))
+        near = band.scores(ss, ee)
+        near = np.where(np.isnan(near), -np.inf, near)
+        k = int(np.argmax(near))
         if not near[k] > value:
             return start, end, value
         start, end, value = int(ss[k]), int(ee[k]), float(near[k])
