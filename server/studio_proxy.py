@@ -79,12 +79,15 @@ async def studio_page(path: str, request: Request) -> Response:
         return login
     headers = {"accept-encoding": request.headers.get("accept-encoding", "identity")}
     client = _client(request)
-    upstream = await client.send(client.build_request("GET", f"{studio.url}/{path}",
-                                                      headers=headers), stream=True)
     try:
-        body = b"".join([chunk async for chunk in upstream.aiter_raw()])
-    finally:
-        await upstream.aclose()
+        upstream = await client.send(client.build_request("GET", f"{studio.url}/{path}",
+                                                          headers=headers), stream=True)
+        try:
+            body = b"".join([chunk async for chunk in upstream.aiter_raw()])
+        finally:
+            await upstream.aclose()
+    except httpx.HTTPError as exc:
+        return JSONResponse({"detail": f"the studio does not answer: {exc}"}, status_code=502)
     kept = {k: v for k, v in upstream.headers.items() if k.lower() in _FORWARDED}
     return Response(body, status_code=upstream.status_code, headers=kept)
 
