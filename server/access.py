@@ -2,11 +2,13 @@
 
 A client sends the token as ``Authorization: Bearer <token>``, as ``X-Apprentice-Token``, as
 the ``token`` query parameter (for links and ``EventSource``, which cannot set headers), or as
-the ``apprentice_token`` cookie that a visit to ``/studio/?token=<token>`` sets (for the
-studio's websocket, which cannot carry headers either). Websockets are checked like HTTP
-requests; one that offers the token only as a cookie must also come from a page of the same
-origin (no cross-site websocket). Bound to a loopback address (the default), no token is asked
-for. The comparison is constant in time.
+the ``apprentice_token`` cookie. An HTTP request that brings the token in its query gets that
+cookie (HttpOnly, SameSite=Strict), so one link such as ``/?token=<token>`` or
+``/studio/?token=<token>`` logs a browser in: the page's styles, its REST calls and the
+studio's websocket (which cannot carry headers) then carry the cookie. Websockets are checked
+like HTTP requests; one that offers the token only as a cookie must also come from a page of
+the same origin (no cross-site websocket). Bound to a loopback address (the default), no token
+is asked for. The comparison is constant in time.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import hmac
 from http.cookies import CookieError, SimpleCookie
 from urllib.parse import unquote_to_bytes, urlsplit
 
-from starlette.types import ASGIApp, Receive, Scope, Send
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from server.config import is_loopback
 
@@ -24,6 +26,7 @@ __all__ = ["TokenMiddleware", "token_required", "TOKEN_COOKIE"]
 TOKEN_COOKIE = "apprentice_token"
 _DETAIL = b'{"detail":"an access token is required (Authorization: Bearer <token>)"}'
 _HEADERS = [(b"content-type", b"application/json"), (b"www-authenticate", b"Bearer")]
+_COOKIE_ATTRIBUTES = b"; HttpOnly; SameSite=Strict; Path=/"
 
 
 class TokenMiddleware:
@@ -41,8 +44,11 @@ class TokenMiddleware:
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         """Check the token of an HTTP request or a websocket, then pass it on."""
         kind = scope["type"]
-        if kind not in ("http", "websocket") or self.token is None or self._allowed(scope):
+        if kind not in ("http", "websocket") or self.token is None:
             await self.app(scope, receive, send)
+        elif self._allowed(scope):
+            login = kind == "http" and self._by_query(scope) and not self._by_cookie(scope)
+            await self.app(scope, receive, self._with_cookie(send) if login else send)
         elif kind == "http":
             await send({"type": "http.response.start", "status": 401, "headers": _HEADERS})
             await send({"type": "http.response.body", "body": _DETAIL})
@@ -50,7 +56,30 @@ class TokenMiddleware:
             await _refuse_websocket(scope, receive, send)
 
     def _allowed(self, scope: Scope) -> bool:
-        return any(hmac.compare_digest(o, self.token) for o in _offered(scope))
+        return any(self._is_token(o) for o in _offered(scope))
+
+    def _is_token(self, offered: bytes) -> bool:
+        assert self.token is not None
+        return hmac.compare_digest(offered, self.token)
+
+    def _by_query(self, scope: Scope) -> bool:
+        return any(self._is_token(o) for o in _from_query(scope))
+
+    def _by_cookie(self, scope: Scope) -> bool:
+        cookie = _cookie(dict(scope.get("headers", [])).get(b"cookie", b""))
+        return cookie is not None and self._is_token(cookie)
+
+    def _with_cookie(self, send: Send) -> Send:
+        """``send`` that adds the token cookie to the answer's headers."""
+        assert self.token is not None
+        header = (b"set-cookie", TOKEN_COOKIE.encode() + b"=" + self.token + _COOKIE_ATTRIBUTES)
+
+        async def sender(message: Message) -> None:
+            if message["type"] == "http.response.start":
+                message = {**message, "headers": [*message.get("headers", []), header]}
+            await send(message)
+
+        return sender
 
 
 def _offered(scope: Scope) -> list[bytes]:
@@ -62,13 +91,16 @@ def _offered(scope: Scope) -> list[bytes]:
         offered.append(auth[7:].strip())
     if b"x-apprentice-token" in headers:
         offered.append(headers[b"x-apprentice-token"])
-    for part in scope.get("query_string", b"").split(b"&"):
-        if part.startswith(b"token="):
-            offered.append(unquote_to_bytes(part[6:]))
+    offered += _from_query(scope)
     cookie = _cookie(headers.get(b"cookie", b""))
     if cookie is not None and (scope["type"] == "http" or _same_origin(headers)):
         offered.append(cookie)
     return offered
+
+
+def _from_query(scope: Scope) -> list[bytes]:
+    parts = scope.get("query_string", b"").split(b"&")
+    return [unquote_to_bytes(p[6:]) for p in parts if p.startswith(b"token=")]
 
 
 def _cookie(header: bytes) -> bytes | None:

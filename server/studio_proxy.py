@@ -11,9 +11,9 @@ URL with the query and the last slash stripped (``ws://host:8000/studio`` for a 
 forwards ``GET /studio/<path>`` to viser's ``/<path>`` and pipes the websocket ``/studio``
 to viser's, message for message, with viser's subprotocol (``viser-v<version>``).
 
-A link ``/studio/?token=<token>`` logs a browser in: it is answered by a redirect to
-``/studio/`` that sets the token as an HttpOnly, SameSite=Strict cookie, which the page's
-websocket then carries (browsers cannot set headers on a websocket).
+A link ``/studio/?token=<token>`` logs a browser in: the token middleware sets its cookie on
+the answer, a redirect to ``/studio/`` (the token leaves the address bar), and the page's
+websocket then carries the cookie (browsers cannot set headers on a websocket).
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from fastapi import APIRouter, Request, WebSocket
 from fastapi.responses import JSONResponse, RedirectResponse, Response
 from starlette.websockets import WebSocketDisconnect
 
-from server.access import TOKEN_COOKIE, token_required
+from server.access import token_required
 
 __all__ = ["router", "studio_url", "STUDIO_PATH"]
 
@@ -72,11 +72,8 @@ async def studio_page(path: str, request: Request) -> Response:
     studio = request.app.state.studio
     if studio is None or studio.server is None:
         return JSONResponse({"detail": "the studio is switched off"}, status_code=404)
-    token = request.query_params.get("token")
-    if token is not None and _proxied(request):  # valid: the middleware checked it
-        login = RedirectResponse(f"{STUDIO_PATH}/{path}", status_code=303)
-        login.set_cookie(TOKEN_COOKIE, token, httponly=True, samesite="strict", path="/")
-        return login
+    if "token" in request.query_params and _proxied(request):  # valid: the middleware checked
+        return RedirectResponse(f"{STUDIO_PATH}/{path}", status_code=303)  # and set the cookie
     headers = {"accept-encoding": request.headers.get("accept-encoding", "identity")}
     client = _client(request)
     try:

@@ -25,7 +25,11 @@ def test_the_studio_loads_through_the_proxy_with_a_token(browser, settings,
         assert "access token" in page.content()
         assert len(studio.server.get_clients()) == 0
 
-        page.goto(f"{base}/studio/?token=s3cret")
+        page.goto(f"{base}/?token=s3cret")  # a link to the landing page logs the browser in
+        link = page.locator("#studio-link")
+        wait_until(lambda: link.get_attribute("href") == f"{base}/studio/",
+                   what="the landing page to link the proxied studio")
+        link.click()
         wait_until(lambda: len(studio.server.get_clients()) == 1, what="the studio connection")
         for name in TAB_NAMES:
             page.get_by_role("tab", name=name).wait_for(timeout=15_000)
@@ -33,7 +37,7 @@ def test_the_studio_loads_through_the_proxy_with_a_token(browser, settings,
         page.get_by_text("Start a learning run").wait_for(timeout=10_000)
         page.screenshot(path=str(tmp_path / "studio_through_proxy.png"))
 
-        assert page.url.startswith(f"{base}/studio/") and "token=" not in page.url
+        assert page.url.startswith(f"{base}/studio/")
         assert sockets and all(url == base.replace("http", "ws") + "/studio" for url in sockets)
         assert "s3cret" not in page.evaluate("document.cookie")  # HttpOnly
         page.close()

@@ -23,8 +23,27 @@ def test_non_loopback_server_needs_the_token(settings) -> None:
                           ).status_code == 200
         assert client.get("/api/health", headers={"X-Apprentice-Token": "s3cret"}
                           ).status_code == 200
-        assert client.get("/api/health?token=s3cret").status_code == 200
         assert client.get("/").status_code == 401
+        assert client.get("/api/health?token=s3cret").status_code == 200
+
+
+def test_a_link_with_the_token_logs_a_browser_in(settings) -> None:
+    app = create_app(settings.replace(host="0.0.0.0", token="s3cret", studio=False))
+    with TestClient(app) as client:
+        assert client.get("/static/style.css").status_code == 401
+        landing = client.get("/?token=s3cret")
+        assert landing.status_code == 200
+        cookie = landing.headers["set-cookie"]
+        assert cookie.startswith("apprentice_token=s3cret;")
+        assert "HttpOnly" in cookie and "SameSite=Strict" in cookie and "Path=/" in cookie
+        # The page's styles and its REST calls now carry the cookie (TestClient keeps it).
+        assert client.get("/static/style.css").status_code == 200
+        again = client.get("/api/health")
+        assert again.status_code == 200 and "set-cookie" not in again.headers
+        client.cookies.clear()
+        client.cookies.set("apprentice_token", "wrong")
+        assert client.get("/api/health").status_code == 401
+        assert client.get("/api/health?token=wrong").status_code == 401
 
 
 def test_loopback_server_asks_for_no_token(settings) -> None:
@@ -65,7 +84,7 @@ def test_the_proxied_studio_page_needs_the_token(public_studio) -> None:
     assert login.status_code == 303 and login.headers["location"] == "/studio/"
     cookie = login.headers["set-cookie"]
     assert "apprentice_token=s3cret" in cookie and "HttpOnly" in cookie
-    assert "samesite=strict" in cookie.lower()
+    assert "SameSite=Strict" in cookie
     page = httpx.get(f"{base}/studio/", cookies={"apprentice_token": "s3cret"})
     assert page.status_code == 200 and page.headers["content-type"].startswith("text/html")
     direct = httpx.get(app_studio_url(public_studio))
