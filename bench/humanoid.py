@@ -4,7 +4,9 @@ Runs core.experiments.humanoid_imitation for boxing and waving while squatting a
 targets: the balanced transfer never falls and keeps the ZMP inside the support polygon on every
 sample; the direct copy falls or leaves it on at least one motion; learning lowers Delta_d by at
 least 30 % without raising Delta_ZMP (and lowers Delta_ZMP by 30 % for waving); one controller
-step takes at most 1 ms.
+step takes at most 1 ms. Delta_d is Eq. (66) on the joints the robot executed in MuJoCo (the
+same rollout whose sole sensors give Delta_ZMP); the commanded joints' Delta_d is printed beside it
+("delta_d_command"). Settings were chosen on seeds 1 and 2; the benchmark evaluates seed 0.
 
 Usage: python bench/humanoid.py [--quick] [--seed N] [--out DIR]
 """
@@ -49,13 +51,15 @@ def main() -> None:
     print(f"humanoid imitation, G1 in MuJoCo, seed {args.seed}, {config.iterations} PoWER "
           f"iterations x {config.rollouts} trials, lambda waving {config.zmp_weight_waving} / "
           f"boxing {config.zmp_weight_boxing}, scale pairing '{config.scale_pairing}'")
+    print("Delta_d: Eq. (66) on the executed (measured) joints; Delta_d cmd: on the commanded")
     print(f"{'motion':14s} {'run':9s} {'fell':>5s} {'ZMP in':>7s} {'Delta_d':>10s} "
-          f"{'Delta_ZMP':>10s} {'max|CoP-MSP|':>13s}")
+          f"{'Delta_d cmd':>11s} {'Delta_ZMP':>10s} {'max|CoP-MSP|':>13s}")
     for m in result.motions:
         for name in ("direct", "balanced", "initial", "learned"):
             r = getattr(m, name)
             print(f"{m.motion:14s} {name:9s} {str(r.fell):>5s} {r.zmp_inside_fraction:7.3f} "
-                  f"{r.delta_d:10.5f} {r.delta_zmp:10.6f} {r.max_zmp_distance:13.4f}")
+                  f"{r.delta_d:10.5f} {r.delta_d_command:11.5f} {r.delta_zmp:10.6f} "
+                  f"{r.max_zmp_distance:13.4f}")
         d_change = m.learned.delta_d / m.initial.delta_d - 1
         z_change = m.learned.delta_zmp / m.initial.delta_zmp - 1
         print(f"{'':14s} learning: Delta_d {d_change:+.1%}, Delta_ZMP {z_change:+.1%} "
@@ -68,9 +72,12 @@ def main() -> None:
                "delta_zmp": _per_motion(result, "learned", "delta_zmp"),
                "initial_delta_d": _per_motion(result, "initial", "delta_d"),
                "initial_delta_zmp": _per_motion(result, "initial", "delta_zmp"),
+               "delta_d_command": _per_motion(result, "learned", "delta_d_command"),
+               "initial_delta_d_command": _per_motion(result, "initial", "delta_d_command"),
                "iterations": config.iterations}
     balanced = {k: _per_motion(result, "balanced", k)
-                for k in ("fell", "zmp_inside_fraction", "delta_d", "delta_zmp")}
+                for k in ("fell", "zmp_inside_fraction", "delta_d", "delta_d_command",
+                          "delta_zmp")}
     direct = {k: _per_motion(result, "direct", k) for k in ("fell", "zmp_inside_fraction")}
     targets = {
         "balanced_never_falls_zmp_always_inside": all(

@@ -121,6 +121,18 @@ class BalanceController:
         j_a = augmented_jacobian(jac.com[:2], jac.feet)
         return dq - np.linalg.pinv(j_a, rcond=1e-6) @ (j_a @ dq)
 
+    def com_shift_map(self) -> np.ndarray:
+        """J_a^+ restricted to the CoG rows (23, 2), Eqs. (61)-(62), at the current configuration.
+
+        ``com_shift_map() @ dc`` is the smallest joint change [rad] that moves the horizontal CoG
+        by ``dc`` (2,) [m] while the feet keep their relative pose (to first order): the
+        controller's own way of moving the CoG, reused to shift its reference.
+        """
+        jac = feet_fixed_jacobians(self.model, self.data, self.q, self.h.pin_v_index,
+                                   self.primary, self.secondary)
+        j_a = augmented_jacobian(jac.com[:2], jac.feet)
+        return np.linalg.pinv(j_a, rcond=1e-6)[:, :2]
+
     def _com_velocity(self, com: np.ndarray, dt: float) -> np.ndarray:
         height = com[2] - self.anchor.translation[2]
         velocity = self.reference.step(height, dt)

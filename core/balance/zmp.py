@@ -8,12 +8,14 @@ is the largest distance from the MSP to the polygon's boundary (Section 3.1.2).
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import solve_banded
 
 from core.errors import InvalidData, InvalidParameter, ShapeMismatch
 
 __all__ = [
     "GRAVITY",
     "pendulum_zmp",
+    "pendulum_inverse",
     "center_of_pressure",
     "support_polygon",
     "polygon_center",
@@ -58,6 +60,39 @@ def pendulum_zmp(com: np.ndarray, com_acc: np.ndarray, z_ground: float = 0.0,
     zmp = com[:, :2] - com_acc[:, :2] / omega2[:, None]
     zmp[~valid] = np.nan
     return zmp
+
+
+def pendulum_inverse(zmp: np.ndarray, period: float, rate: float) -> np.ndarray:
+    """The CoG path whose inverted-pendulum ZMP is ``zmp``: solves x - T^2 x'' = zmp.
+
+    Eqs. (55)-(57) with the CoG at a constant height z (z'' = 0) read x_ZMP = x - T^2 x'',
+    T^2 = z / g. For a known ZMP path the CoG path follows by inverting this operator over the
+    whole path (non-causally, as a preview controller does); here exactly in its discrete form
+    x_k - T^2 (x_{k+1} - 2 x_k + x_{k-1}) / dt^2 = zmp_k with x = 0 just beyond both ends.
+    Its response to a constant is the constant (away from the ends); to a sinusoid of angular
+    frequency w it is the sinusoid divided by 1 + (w T)^2: no amplification of noise.
+
+    Args:
+        zmp: ZMP path (T, D) or (T,) [m], sampled at ``rate`` (offsets from any fixed point).
+        period: T = sqrt(z_CoG / g) [s], > 0.
+        rate: sample rate [Hz], > 0.
+
+    Returns:
+        CoG path, the shape of ``zmp`` [m].
+
+    Raises:
+        InvalidParameter: period or rate not positive.
+        InvalidData: a non-finite ZMP sample.
+    """
+    if not (period > 0 and rate > 0):
+        raise InvalidParameter(f"period {period} s and rate {rate} Hz must both be > 0")
+    z = np.asarray(zmp, dtype=float)
+    if not np.isfinite(z).all():
+        raise InvalidData("the ZMP path has non-finite samples")
+    a = (period * rate) ** 2
+    bands = np.zeros((3, len(z)))
+    bands[0, 1:], bands[1], bands[2, :-1] = -a, 1.0 + 2.0 * a, -a
+    return solve_banded((1, 1), bands, z)
 
 
 def center_of_pressure(points: np.ndarray, forces: np.ndarray, min_force: float = 1e-6

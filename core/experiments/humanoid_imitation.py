@@ -9,28 +9,50 @@ low-pass filtered (q_d). Then, each in MuJoCo from the same standing start:
     least-squares fit of the DMP's exact rollout, which is linear in them, to q_r; the forcing
     regression of ``DMP.fit`` left a 2-15 times larger fit error) and improved by PoWER under
     reward (64): r = lambda / (1 + alpha Delta_ZMP) + (1 - lambda) / (1 + beta Delta_d).
-    PoWER's parameters are the DMP's shape parameters restricted to three directions per joint
-    group (legs, waist, right arm, left arm), each modulated in time by ``n_blend`` coarse
-    parameters: towards the demonstration's own DMP fit; towards q_r + (I - J_a^+ J_a)(q_d - q_r),
-    the part of the fidelity gap in the balance task's null space (it moves neither the CoG nor
-    the feet to first order: 40 % of boxing's Delta_d, 13 % of waving's); and scaling the
-    motion's amplitude (see ``_Policy``). Of the rest of the gap, about 40 % (both motions,
-    seed 1) would move the feet relative to each other (unreachable in double support), the
-    remainder moves the CoG away from the MSP. Tried and dropped: a direction shifting the CoG
-    by the pendulum inverse of the measured CoP error (it raised Delta_ZMP with either sign).
-    Exploring all 23 x N weights directly was tried: in 20 iterations of 4
-    trials the search in ~10^3 dimensions did not lower Delta_d at all.
+    PoWER's parameters are the DMP's shape parameters restricted to fixed directions in weight
+    space, each modulated in time by ``n_blend`` coarse parameters (see ``_Policy``). Per joint
+    group (legs, waist, right arm, left arm): towards the demonstration's own DMP fit; towards
+    q_r + (I - J_a^+ J_a)(q_d - q_r), the part of the fidelity gap in the balance task's null
+    space (it moves neither the CoG nor the feet to first order); scaling the motion's
+    amplitude; and feed-forward, the initial rollout's servo error q_r - q_exec added to the
+    command (one step of iterative learning control; not for the legs, whose servo error is
+    the torque that carries the body). Then four CoG shifts over all joints (J_a^+, feet kept):
+    the pendulum inverse of the initial rollout's CoP error and of the error that the
+    feed-forward adds, each with its 90-degree lead (``_cog_shifts``, ``_cog_directions``).
     Each trial plays the DMP open loop (no balance controller); a trial that falls or whose
     pendulum ZMP leaves the support polygon on any sample gets reward 0 (it is discarded, as in
     Section 4.2). PoWER gets per-step rewards: Eq. (64) evaluated on each sample's squared
     errors, divided by the number of samples (their sum is the per-sample mean of (64)). As in
     Algorithm 1, the policy stays at its start until N_b trials exist.
 
+Why fidelity and stability were opposed, and what changed. Delta_d used to be taken on the
+commanded joints while Delta_ZMP came from the executed rollout's sensors. But the position
+servos lag: on waving the arms executed 20 times farther from q_d than they were commanded
+(seed 1: 0.0105 vs 0.0005 rad^2; the executed Delta_d is 0.0186), so the commands were already
+at the demonstration and every ZMP gain had to cost commanded fidelity (the previous result:
+waving Delta_d +135 %). Eq. (64) scores one trajectory zeta with both terms, so both are now
+measured on it: Delta_d on the joints the robot executed (``delta_d``; the commanded one is kept
+as ``delta_d_command``). The ZMP error of waving is 84 % in 0.6-1.5 Hz (seed 1): the stance is
+an oscillator (ankle servos, 2 x 400 N m/rad, against m g h ~ 210 N m/rad and m h^2 ~ 13 kg m^2:
+about 1 Hz, damping ratio ~0.15) that the 1 Hz waving drives at resonance; a 5 mm CoG command at
+1 Hz moved the CoG 12 mm, 125 degrees late. A CoG preview shift with the right phase cancels
+most of it for mm of leg motion, almost free in fidelity; feed-forward on the arms buys
+fidelity but, arms then waving fully, excites the stance more, which the second CoG pair
+cancels. On seeds 1 and 2 the amplitude direction, which trades fidelity for stability, is
+not needed and is off by default (``amplitude_exploration = 0``). Tried and dropped: exploring
+all 23 x N weights directly (in 20 iterations of 4 trials the search in ~10^3 dimensions did not
+lower Delta_d at all); a CoG shift by the pendulum inverse alone (the resonance's lag made it
+raise Delta_ZMP with either sign).
+
 Measures, on the tracker's samples of the motion (after a 0.5 s stand and a 1 s blend-in):
 ``zmp_inside_fraction`` (pendulum ZMP, Eqs. (55)-(57), inside the stance support polygon; a
 sample after a fall counts as outside), Delta_ZMP (Eq. (65), CoP of the sole sensors (Eq. (67))
-minus the MSP, squared) and Delta_d (Eq. (66), commanded joints minus q_d, squared, summed over
-the 23 joints).
+minus the MSP, squared) and Delta_d (Eq. (66), executed joints minus q_d, squared, summed over
+the 23 joints), all from the same MuJoCo rollout.
+
+Settings (lambda, exploration) were chosen on seeds 1 and 2; ``bench/humanoid.py`` evaluates
+seed 0. lambda = 0.6 for waving (more weight on the ZMP) and 0.2 for boxing (more on fidelity),
+as in Section 4.2 (Fig. 27-28).
 
 Scale factors (INDEX.md's doubt). The text pairs alpha = 1/|q_max - q_min|^2 with Delta_ZMP and
 beta = 1/d(MSP)^2 with Delta_d; the units say the reverse. On the G1, |q_max - q_min|^2 summed
@@ -59,8 +81,10 @@ from core.balance.playback import Rollout, com_acceleration, play_references
 from core.balance.retarget import Retargeter, smooth_joints
 from core.balance.skeleton import MOTIONS, TRACKER_FPS, demonstrate
 from core.balance.zmp import (
+    GRAVITY,
     center_of_pressure,
     inside_polygon,
+    pendulum_inverse,
     pendulum_zmp,
     polygon_center,
     polygon_radius,
@@ -102,7 +126,12 @@ class HumanoidConfig:
             neither the CoG nor the feet, so the legs explore it too).
         amplitude_exploration: factor on ``exploration`` for the amplitude blends of every
             group, for motions with lambda > 0.5 only: shrinking a motion trades fidelity for
-            stability, so a fidelity-weighted motion explores only towards the demonstration.
+            stability (0 by default: the CoG shifts give stability without that trade).
+        feedforward_exploration: factor on ``exploration`` for the feed-forward blends of the
+            waist and arms (never the legs: a stance leg's servo error is the torque that holds
+            the body up, "compensating" it moves the base and the CoP, not the limb).
+        cog_exploration: factor on ``exploration`` for the four CoG-shift blends (their unit
+            shifts the CoG by the whole pendulum inverse of the measured CoP error).
         zmp_weight_waving: lambda of Eq. (64) for ``waving_squat`` (more weight on the ZMP).
         zmp_weight_boxing: lambda of Eq. (64) for ``boxing`` (more weight on fidelity).
         scale_pairing: "initial", "msp", "units" or "text", see the module docstring.
@@ -124,9 +153,11 @@ class HumanoidConfig:
     n_best: int = 10
     exploration: float = 0.5
     leg_exploration: float = 0.0
-    amplitude_exploration: float = 0.5
+    amplitude_exploration: float = 0.0
     null_exploration: float = 1.0
-    zmp_weight_waving: float = 0.8
+    feedforward_exploration: float = 1.0
+    cog_exploration: float = 0.3
+    zmp_weight_waving: float = 0.6
     zmp_weight_boxing: float = 0.2
     scale_pairing: str = "initial"
     control_rate: float = 120.0
@@ -156,6 +187,10 @@ class HumanoidConfig:
         check_replay_every(self.replay_every)
         if self.exploration <= 0:
             raise InvalidParameter(f"exploration {self.exploration} rad must be > 0")
+        for name in ("leg_exploration", "null_exploration", "amplitude_exploration",
+                     "feedforward_exploration", "cog_exploration"):
+            if getattr(self, name) < 0:
+                raise InvalidParameter(f"{name} = {getattr(self, name)} must be >= 0")
 
     def zmp_weight(self, motion: str) -> float:
         """Lambda of Eq. (64) for ``motion``."""
@@ -170,7 +205,8 @@ class Measures:
         fell: the robot fell.
         zmp_inside_fraction: share of samples with the pendulum ZMP inside the polygon.
         delta_zmp: Eq. (65) with the sensors' CoP [m^2].
-        delta_d: Eq. (66) [rad^2].
+        delta_d: Eq. (66) with the joints the robot executed (measured in MuJoCo) [rad^2].
+        delta_d_command: Eq. (66) with the joints commanded to the servos instead [rad^2].
         max_zmp_distance: largest |CoP - MSP| [m].
         reward: Eq. (64) (0 for a discarded trial).
     """
@@ -179,6 +215,7 @@ class Measures:
     zmp_inside_fraction: float
     delta_zmp: float
     delta_d: float
+    delta_d_command: float
     max_zmp_distance: float
     reward: float
 
@@ -305,12 +342,16 @@ def _measure(scene: _Scene, rollout: Rollout, q_cmd: np.ndarray) -> Measures:
 
 def _measure_steps(scene: _Scene, rollout: Rollout, q_cmd: np.ndarray
                    ) -> tuple[Measures, np.ndarray]:
-    """Measures and per-step rewards (T,): Eq. (64) on each sample / T (0 if discarded)."""
+    """Measures and per-step rewards (T,): Eq. (64) on each sample / T (0 if discarded).
+
+    Both criteria come from the same executed rollout: Delta_ZMP from its sole sensors, Delta_d
+    from its measured joints (samples after a fall are missing; such a trial is discarded).
+    """
     idx = np.arange(scene.start, rollout.planned, scene.up)
     ok = idx[idx < len(rollout.t)]
     n = len(idx)
     inside = np.zeros(n, dtype=bool)
-    cop_d2 = np.full(n, np.nan)
+    cop_d2, d2 = np.full(n, np.nan), np.full(n, np.nan)
     if len(ok) >= 2:
         acc = com_acceleration(rollout.com_vel[ok], scene.rate / scene.up)
         zmp = pendulum_zmp(rollout.com[ok], acc)
@@ -318,15 +359,16 @@ def _measure_steps(scene: _Scene, rollout: Rollout, q_cmd: np.ndarray
         cop = center_of_pressure(rollout.sole_points[ok].reshape(len(ok), 8, 3),
                                  rollout.sole_forces[ok].reshape(len(ok), 8))
         cop_d2[: len(ok)] = np.sum((cop - scene.msp) ** 2, axis=1)
+        d2[: len(ok)] = np.sum((rollout.q[ok] - scene.q_d[: len(ok)]) ** 2, axis=1)
     delta_zmp = float(np.nanmean(cop_d2)) if np.isfinite(cop_d2).any() else float("inf")
-    d2 = np.sum((q_cmd - scene.q_d) ** 2, axis=1)
-    delta_d = float(np.mean(d2))
+    delta_d = float(np.nanmean(d2)) if np.isfinite(d2).any() else float("inf")
+    delta_d_command = float(np.mean(np.sum((q_cmd - scene.q_d) ** 2, axis=1)))
     stable = not rollout.fell and bool(inside.all()) and bool(np.isfinite(cop_d2).all())
     reward = _reward(scene, delta_zmp, delta_d) if stable else 0.0
     steps = _reward(scene, cop_d2, d2) / n if stable else np.zeros(n)
     far = float(np.sqrt(np.nanmax(cop_d2))) if np.isfinite(cop_d2).any() else float("inf")
-    measures = Measures(bool(rollout.fell), float(inside.mean()), delta_zmp, delta_d, far,
-                        float(reward))
+    measures = Measures(bool(rollout.fell), float(inside.mean()), delta_zmp, delta_d,
+                        delta_d_command, far, float(reward))
     return measures, steps
 
 
@@ -359,22 +401,27 @@ def _direct(scene: _Scene) -> tuple[Measures, Rollout]:
     return _measure(scene, rollout, ref[scene.start::scene.up]), rollout
 
 
-def _balanced_references(scene: _Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Controller output q_r (T_c, 23), its null-space target (T_c, 23), step wall times [s].
+def _balanced_references(scene: _Scene
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Controller output q_r, its null-space target, CoG shift maps and step wall times.
 
+    Shapes: q_r and the target (T_c, 23) [rad], the maps (T_c, 23, 2) [rad / m], times (T_c,) [s].
     The null-space target is q_r + (I - J_a^+ J_a)(q_d - q_r): the part of the fidelity gap
-    that moves neither the horizontal CoG nor the feet (to first order, Eq. (63)).
+    that moves neither the horizontal CoG nor the feet (to first order, Eq. (63)). The CoG shift
+    map is J_a^+'s CoG columns (:meth:`BalanceController.com_shift_map`) at each step.
     """
     q_d = _with_preroll(scene.h.stance_joints(), _upsample(scene.q_d, scene.up), scene.rate)
     qdot_d = np.gradient(q_d, 1.0 / scene.rate, axis=0)
     controller = BalanceController(scene.h, scene.qpos0)
     out, null, times = np.empty_like(q_d), np.empty_like(q_d), np.empty(len(q_d))
+    shift = np.empty((len(q_d), q_d.shape[1], 2))
     for k in range(len(q_d)):
         tic = time.perf_counter()
         out[k] = controller.step(q_d[k], qdot_d[k], 1.0 / scene.rate)
         times[k] = time.perf_counter() - tic
         null[k] = out[k] + controller.nullspace_part(q_d[k] - out[k])
-    return out, null, times
+        shift[k] = controller.com_shift_map()
+    return out, null, shift, times
 
 
 def _play(scene: _Scene, ref: np.ndarray) -> tuple[Measures, Rollout]:
@@ -396,6 +443,8 @@ def _zmp_path(scene: _Scene, rollout: Rollout) -> np.ndarray:
 _RIDGE = 1e-7  # relative ridge of the position least-squares fit of the DMP weights
 _GROUPS = ("_leg_", "torso", "r_shoulder|r_elbow", "l_shoulder|l_elbow")
 """Joint groups of the policy: legs, waist, right arm, left arm."""
+_KINDS = ("towards", "null", "amplitude", "feedforward")
+"""Per-group policy directions, in the order of theta's rows (then the two CoG rows)."""
 
 
 def _group_of(name: str) -> int:
@@ -415,41 +464,42 @@ def _bumps(t: np.ndarray, n: int, duration: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class _Policy:
-    """DMP shape parameters as two time-varying blends per joint group.
+    """DMP shape parameters as time-varying blends of fixed directions in weight space.
 
-    w(theta) = w_b + (w_d - w_b) * B theta_d + (w_b - w_m) * B theta_a  (per joint's group),
-    with w_b the balanced DMP, w_d the demonstration's, w_m a still posture at the balanced
-    motion's mean; theta = [theta_d; theta_a] (2G, M): theta_d moves towards the demonstration,
-    theta_a scales the motion's amplitude. ``blend`` B (N, M) spreads the M coarse parameters over
-    the DMP's N basis functions by their peak times; ``psi`` (T, M) is B at the tracker samples.
+    w(theta) = w_b + sum_r D_r * (B theta_r)  (B theta_r (N,) scales basis function n's column),
+    with w_b (23, N) the balanced DMP and D_r (23, N) the directions (see ``_directions``);
+    theta (R, M). ``blend`` B (N, M) spreads the M coarse parameters over the DMP's N basis
+    functions by their peak times; ``psi`` (T, M) is B at the tracker samples.
     """
 
     dmp: DMP
     balanced_weights: np.ndarray  # (23, N)
     position_matrix: np.ndarray  # (T_c, N)
     position_offset: np.ndarray  # (T_c, 23)
+    gram: np.ndarray  # (N, N), ridge-regularised M^T M
     psi: np.ndarray  # (T, M)
-    demo_weights: np.ndarray  # (23, N)
-    null_weights: np.ndarray  # (23, N)
-    still_weights: np.ndarray  # (23, N)
-    groups: np.ndarray  # (23,)
     blend: np.ndarray  # (N, M)
+    directions: np.ndarray  # (R, 23, N)
+
+    def fit(self, y: np.ndarray) -> np.ndarray:
+        """Weights (23, N) whose rollout fits y (T_c, 23) best (ridge least squares)."""
+        return self.fit_change(y - self.position_offset)
+
+    def fit_change(self, dy: np.ndarray) -> np.ndarray:
+        """Weight change (23, N) whose rollout change fits dy (T_c, 23) best (linear)."""
+        return np.linalg.solve(self.gram, self.position_matrix.T @ dy).T
 
     def weights(self, theta: np.ndarray) -> np.ndarray:
-        w_b = self.balanced_weights
-        g = len(theta) // 3
-        towards, null, amplitude = ((theta[k * g:(k + 1) * g] @ self.blend.T)[self.groups]
-                                    for k in range(3))
-        return (w_b + (self.demo_weights - w_b) * towards + (self.null_weights - w_b) * null
-                + (w_b - self.still_weights) * amplitude)
+        return self.balanced_weights + np.einsum("rjn,rn->jn", self.directions,
+                                                 theta @ self.blend.T)
 
     def references(self, preroll: np.ndarray, theta: np.ndarray) -> np.ndarray:
         motion = self.position_offset + self.position_matrix @ self.weights(theta).T
         return np.vstack([preroll, motion])
 
 
-def _policy(scene: _Scene, balanced: np.ndarray, null: np.ndarray, n_basis: int, n_blend: int
-            ) -> _Policy:
+def _policy(scene: _Scene, balanced: np.ndarray, n_basis: int, n_blend: int) -> _Policy:
+    """The balanced DMP and its linear rollout map; no directions yet."""
     motion = balanced[scene.start:]
     t = np.arange(len(motion)) / scene.rate
     dmp = DMP.fit(t, motion, n_basis)
@@ -460,52 +510,141 @@ def _policy(scene: _Scene, balanced: np.ndarray, null: np.ndarray, n_basis: int,
     m = lin.position_matrix
     gram = m.T @ m
     gram += _RIDGE * np.trace(gram) / len(gram) * np.eye(len(gram))
-
-    def fit(y: np.ndarray) -> np.ndarray:
-        """Weights (23, N) whose rollout fits y (T_c, 23) best (ridge least squares)."""
-        return np.linalg.solve(gram, m.T @ (y - lin.position_offset)).T
-
-    still = np.broadcast_to(motion.mean(axis=0), motion.shape)
-    groups = np.array([_group_of(n) for n in G1_JOINTS])
     peaks = t[np.argmax(dmp.activations(t), axis=0)]
-    return _Policy(dmp, fit(motion), m, lin.position_offset, _bumps(t[:: scene.up], n_blend, t[-1]),
-                   fit(_upsample(scene.q_d, scene.up)), fit(null[scene.start:]), fit(still),
-                   groups,
-                   _bumps(peaks, n_blend, t[-1]))
+    policy = _Policy(dmp, np.zeros((len(G1_JOINTS), n_basis)), m, lin.position_offset, gram,
+                     _bumps(t[:: scene.up], n_blend, t[-1]), _bumps(peaks, n_blend, t[-1]),
+                     np.zeros((0, len(G1_JOINTS), n_basis)))
+    return replace(policy, balanced_weights=policy.fit(motion))
 
 
-def _learn(scene: _Scene, balanced: np.ndarray, null: np.ndarray, cfg: HumanoidConfig,
-           rng: np.random.Generator, report: Callable[[Measures, np.ndarray], None]
+def _cop_error(scene: _Scene, rollout: Rollout, length: int) -> np.ndarray:
+    """x_CoP - x_MSP (length, 2) [m] of a rollout at the control samples of the motion.
+
+    Eq. (67) from the sole sensors; 0 before the motion and after a fall (none for the trials
+    this is used on: the balanced DMP and its feed-forward probe).
+    """
+    n = len(rollout.t)
+    cop = np.zeros((length, 2))
+    if n:
+        cop[:n] = center_of_pressure(rollout.sole_points.reshape(n, 8, 3),
+                                     rollout.sole_forces.reshape(n, 8)) - scene.msp
+    cop[: scene.start] = 0.0
+    return np.nan_to_num(cop)
+
+
+def _cog_shifts(scene: _Scene, error: np.ndarray, shift: np.ndarray, height: float
+                ) -> np.ndarray:
+    """Joint changes (2, T_c, 23) [rad] moving the CoG against a CoP error (T_c, 2) [m].
+
+    The CoP error e(t) of an executed rollout (Eq. (67)) is turned into a CoG shift by
+    inverting the pendulum (55)-(57) over the whole motion
+    (:func:`~core.balance.zmp.pendulum_inverse`, T^2 = z_CoG / g, ``height`` = z_CoG [m]):
+    dc - T^2 dc'' = -e would cancel e if the robot were that pendulum (a preview of the known
+    motion, as in Kajita's ZMP preview control, ref. [95] of Section 3.1). The servos and the
+    stance make the robot a lightly damped oscillator instead (ankle servos against the body's
+    inertia and gravity: about 1 Hz on the G1, where the waving excites it) whose phase lag the
+    pendulum does not know, so two shifts are returned, dc and T d(dc)/dt (90 degrees ahead),
+    and PoWER learns their mix. Each is mapped to the joints by the controller's J_a^+ (CoG
+    columns), so the feet keep their relative pose.
+    """
+    period = float(np.sqrt(height / GRAVITY))
+    dc = -pendulum_inverse(error, period, scene.rate)
+    lead = period * np.gradient(dc, 1.0 / scene.rate, axis=0)
+    return np.stack([np.einsum("tjk,tk->tj", shift, u) for u in (dc, lead)])
+
+
+def _directions(scene: _Scene, policy: _Policy, balanced: np.ndarray, null: np.ndarray,
+                rollout: Rollout) -> np.ndarray:
+    """The per-group directions (4 G, 23, N), rows in ``_KINDS`` order per group.
+
+    Per joint group: towards the demonstration's own DMP fit; towards the null-space target
+    q_r + (I - J_a^+ J_a)(q_d - q_r) (fidelity that moves neither the CoG nor the feet, to first
+    order); the motion's amplitude (w_b minus a still posture at its mean); and feed-forward,
+    q_r - q_exec of the initial rollout added to the command (one step of iterative learning
+    control: the servos lag and sag, so the robot executes less than it is told).
+    """
+    motion = balanced[scene.start:]
+    groups = np.array([_group_of(name) for name in G1_JOINTS])
+    masks = [(groups == g)[:, None] for g in range(len(_GROUPS))]
+    w_b = policy.balanced_weights
+    executed = motion.copy()
+    done = len(rollout.t) - scene.start
+    if done > 0:
+        executed[:done] = rollout.q[scene.start:]
+    whole = {"towards": policy.fit(_upsample(scene.q_d, scene.up)) - w_b,
+             "null": policy.fit(null[scene.start:]) - w_b,
+             "amplitude": w_b - policy.fit(np.broadcast_to(motion.mean(axis=0), motion.shape)),
+             "feedforward": policy.fit_change(motion - executed)}
+    return np.array([whole[kind] * mask for mask in masks for kind in _KINDS])
+
+
+def _cog_directions(scene: _Scene, policy: _Policy, shift: np.ndarray, initial: Rollout,
+                    probe: Rollout) -> np.ndarray:
+    """The CoG-shift directions (4, 23, N): two against each of two measured CoP errors.
+
+    The errors: the initial rollout's, and the one the feed-forward adds (the rollout of the
+    feed-forward probe minus the initial one). Each pair is :func:`_cog_shifts` (pendulum
+    inverse, and 90 degrees ahead). Arms executed as demonstrated excite the stance more than
+    lagging ones; the second pair lets PoWER cancel that too, so fidelity need not cost balance.
+    """
+    length = len(shift)
+    e0 = _cop_error(scene, initial, length)
+    e1 = _cop_error(scene, probe, length)
+    height = float(np.mean(initial.com[:, 2]))
+    rows = [*_cog_shifts(scene, e0, shift, height), *_cog_shifts(scene, e1 - e0, shift, height)]
+    return np.array([policy.fit_change(dq[scene.start:]) for dq in rows])
+
+
+def _exploration(cfg: HumanoidConfig, zmp_weight: float) -> np.ndarray:
+    """Standard deviation (4 G + 4,) of each theta row: per group ``_KINDS``, then the CoG rows."""
+    amplitude = cfg.amplitude_exploration if zmp_weight > 0.5 else 0.0
+    per_group = [{"towards": cfg.leg_exploration if g == 0 else 1.0,
+                  "null": cfg.null_exploration, "amplitude": amplitude,
+                  "feedforward": 0.0 if g == 0 else cfg.feedforward_exploration}
+                 for g in range(len(_GROUPS))]
+    factors = [p[kind] for p in per_group for kind in _KINDS] + [cfg.cog_exploration] * 4
+    return cfg.exploration * np.array(factors)
+
+
+def _learn(scene: _Scene, balanced: np.ndarray, null: np.ndarray, shift: np.ndarray,
+           cfg: HumanoidConfig, rng: np.random.Generator,
+           report: Callable[[Measures, np.ndarray], None]
            ) -> tuple[Measures, Measures, tuple[Measures, ...], np.ndarray]:
-    policy = _policy(scene, balanced, null, cfg.n_basis, cfg.n_blend)
+    policy = _policy(scene, balanced, cfg.n_basis, cfg.n_blend)
     preroll = balanced[: scene.start]
-    theta = np.zeros((3 * len(_GROUPS), cfg.n_blend))
-    towards = np.array([cfg.leg_exploration, 1.0, 1.0, 1.0])
-    amplitude = cfg.amplitude_exploration if scene.zmp_weight > 0.5 else 0.0
-    sigma = cfg.exploration * np.concatenate([towards, np.full(4, cfg.null_exploration),
-                                              np.full(4, amplitude)])
-    learner = PoWER(n_best=cfg.n_best)
     history_theta: list[np.ndarray] = []
     history_reward: list[np.ndarray] = []
-    curve: list[Measures] = []
 
-    def trial(params: np.ndarray) -> Measures:
+    def trial(params: np.ndarray) -> tuple[Measures, Rollout]:
         ref = policy.references(preroll, params)
         rollout = play_references(scene.h, scene.qpos0, ref, scene.rate)
         measures, steps = _measure_steps(scene, rollout, ref[scene.start::scene.up])
         history_theta.append(params)
         history_reward.append(np.append(steps, 0.0))
-        return measures
+        return measures, rollout
 
-    initial = trial(theta)
-    curve.append(initial)
+    sigma = _exploration(cfg, scene.zmp_weight)
+    theta = np.zeros((len(sigma), cfg.n_blend))
+    policy = replace(policy, directions=np.zeros((len(sigma), *policy.balanced_weights.shape)))
+    initial, initial_rollout = trial(theta)  # theta = 0: the balanced DMP, any directions
+    per_group = _directions(scene, policy, balanced, null, initial_rollout)
+    w_shape = per_group.shape[1:]
+    probe = np.zeros_like(theta)
+    probe[[g * len(_KINDS) + _KINDS.index("feedforward") for g in range(1, len(_GROUPS))]] = 1.0
+    policy = replace(policy, directions=np.concatenate([per_group, np.zeros((4, *w_shape))]))
+    probe_rollout = play_references(scene.h, scene.qpos0, policy.references(preroll, probe),
+                                    scene.rate)
+    policy = replace(policy, directions=np.concatenate(
+        [per_group, _cog_directions(scene, policy, shift, initial_rollout, probe_rollout)]))
+    learner = PoWER(n_best=cfg.n_best)
+    curve = [initial]
     for _ in range(cfg.iterations):
         for _ in range(cfg.rollouts):
             trial(theta + rng.normal(0.0, 1.0, theta.shape) * sigma[:, None])
         if len(history_theta) >= cfg.n_best:  # as Algorithm 1: wait for N_b trials
             theta = learner.update(theta, np.array(history_theta), np.array(history_reward),
                                    policy.psi)
-        curve.append(trial(theta))
+        curve.append(trial(theta)[0])
         report(curve[-1], policy.references(preroll, theta)[scene.start::scene.up])
     learned_ref = policy.references(preroll, theta)
     learned, _ = _play(scene, learned_ref)
@@ -549,14 +688,14 @@ def run_humanoid(config: HumanoidConfig = HumanoidConfig(),
     for i, motion in enumerate(config.motions):
         scene = _scene(h, motion, config, rng)
         direct, direct_rollout = _direct(scene)
-        balanced_ref, null_ref, times = _balanced_references(scene)
+        balanced_ref, null_ref, shift, times = _balanced_references(scene)
         step_times.append(times)
         balanced, balanced_rollout = _play(scene, balanced_ref)
         if config.scale_pairing == "initial":
             scene = replace(scene, alpha=1.0 / balanced.delta_zmp, beta=1.0 / balanced.delta_d)
             balanced = _measure(scene, balanced_rollout, balanced_ref[scene.start::scene.up])
-        initial, learned, curve, q_learned = _learn(scene, balanced_ref, null_ref, config, rng,
-                                                     report(i))
+        initial, learned, curve, q_learned = _learn(scene, balanced_ref, null_ref, shift, config,
+                                                     rng, report(i))
         cols = [G1_JOINTS.index(n) for n in PLOT_JOINTS]
         results.append(MotionResult(
             motion=motion, zmp_weight=scene.zmp_weight, alpha=scene.alpha, beta=scene.beta,

@@ -6,13 +6,14 @@ from core.balance.zmp import (
     center_of_pressure,
     distance_outside,
     inside_polygon,
+    pendulum_inverse,
     pendulum_zmp,
     polygon_center,
     polygon_radius,
     project_to_polygon,
     support_polygon,
 )
-from core.errors import InvalidData, ShapeMismatch
+from core.errors import InvalidData, InvalidParameter, ShapeMismatch
 
 SQUARE = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
 
@@ -77,3 +78,34 @@ def test_projection_keeps_inside_points_and_moves_outside_ones_onto_the_boundary
     np.testing.assert_allclose(project_to_polygon(np.array([2.0, 0.5]), SQUARE), [1.0, 0.5])
     projected = project_to_polygon(np.array([2.0, 0.5]), SQUARE, margin=0.1)
     assert inside_polygon(projected[None], SQUARE)[0]
+
+
+def test_pendulum_inverse_gives_a_cog_path_whose_pendulum_zmp_is_the_asked_one():
+    rng = np.random.default_rng(3)
+    rate, height = 120.0, 0.6
+    period = np.sqrt(height / GRAVITY)
+    zmp = np.cumsum(rng.normal(0.0, 1e-3, (300, 2)), axis=0)
+    cog = pendulum_inverse(zmp, period, rate)
+    acc = np.zeros((298, 3))
+    acc[:, :2] = (cog[2:] - 2 * cog[1:-1] + cog[:-2]) * rate**2
+    com = np.column_stack([cog[1:-1], np.full(298, height)])
+    np.testing.assert_allclose(pendulum_zmp(com, acc), zmp[1:-1], atol=1e-12)
+
+
+def test_pendulum_inverse_keeps_a_constant_and_attenuates_a_sinusoid_by_1_plus_w2_t2():
+    rate, period, w = 120.0, 0.25, 2 * np.pi
+    t = np.arange(2400) / rate
+    mid = slice(600, 1800)  # far from the ends, where x = 0 is imposed
+    np.testing.assert_allclose(pendulum_inverse(np.full(2400, 0.01), period, rate)[mid], 0.01,
+                               rtol=1e-6)
+    out = pendulum_inverse(np.sin(w * t), period, rate)
+    discrete = 1 + (2 * period * rate * np.sin(w / (2 * rate))) ** 2
+    np.testing.assert_allclose(out[mid], np.sin(w * t[mid]) / discrete, atol=1e-9)
+    assert discrete == pytest.approx(1 + (w * period) ** 2, rel=1e-3)
+
+
+def test_pendulum_inverse_rejects_bad_arguments():
+    with pytest.raises(InvalidParameter):
+        pendulum_inverse(np.zeros(5), 0.0, 120.0)
+    with pytest.raises(InvalidData):
+        pendulum_inverse(np.array([0.0, np.nan]), 0.25, 120.0)

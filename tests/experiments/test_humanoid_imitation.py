@@ -9,6 +9,7 @@ from core.experiments.humanoid_imitation import HumanoidConfig, plot_humanoid, r
 @pytest.mark.parametrize("change", [
     {"motions": ("dance",)}, {"motions": ()}, {"scale_pairing": "other"},
     {"control_rate": 100.0}, {"iterations": 0}, {"zmp_weight_waving": 1.5},
+    {"cog_exploration": -0.1}, {"feedforward_exploration": -1.0},
 ])
 def test_config_rejects_bad_values(change):
     with pytest.raises(InvalidParameter):
@@ -54,3 +55,29 @@ def test_result_is_json_and_plots_are_png(run, tmp_path):
     assert len(paths) == 3
     for path in paths:
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_delta_d_is_measured_on_the_executed_joints_and_the_command_is_kept_apart():
+    from dataclasses import replace
+
+    import numpy as np
+
+    from core.experiments import humanoid_imitation as hi
+    from core.sim.humanoid import Humanoid
+
+    config = HumanoidConfig(motions=("boxing",))
+    scene = hi._scene(Humanoid(), "boxing", config, np.random.default_rng(5))
+    balanced, _, _, _ = hi._balanced_references(scene)
+    measured, rollout = hi._play(scene, balanced)
+    command = balanced[scene.start::scene.up]
+    idx = np.arange(scene.start, rollout.planned, scene.up)
+    executed = np.mean(np.sum((rollout.q[idx] - scene.q_d) ** 2, axis=1))
+    assert measured.delta_d == pytest.approx(executed, rel=1e-12)
+    assert measured.delta_d_command == pytest.approx(
+        np.mean(np.sum((command - scene.q_d) ** 2, axis=1)), rel=1e-12)
+    q = rollout.q.copy()
+    q[idx] = scene.q_d
+    perfect = hi._measure(scene, replace(rollout, q=q), command)
+    assert perfect.delta_d == 0.0
+    assert perfect.delta_d_command == measured.delta_d_command
+    assert perfect.delta_zmp == measured.delta_zmp
