@@ -167,7 +167,7 @@ def main() -> None:
               f"{tr.velocity_ratio[0]:.2f}, max |tau| / limit {tr.torque_ratio[0]:.2f}, "
               f"tracking error {tr.tracking_error[0] * 1e3:.1f} mm")
     print(f"wall: learning {learn_wall:.1f} s, CMA-ES {cma_wall:.1f} s; "
-          f"slosh sim {limit['steps_per_s']:.0f} steps/s (batches of 16)")
+          f"arm + slosh {limit['steps_per_s']:.0f} arm steps/s (batches of 16)")
     out = {
         "bench": "liquid",
         "trials": trials,

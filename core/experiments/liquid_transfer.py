@@ -60,17 +60,25 @@ Before the arm was simulated (the cup moving exactly as commanded, the jump an i
 same search found 1.9 s.
 
 Gains. ILC: xi_nu = 0.1, xi_d = 0.05 1/(s V), nu_max = 1 1/s, eta = 0.08, kappa = 1,
-delta_t = 0.1 s. Random exploration: std 0.02 1/s per parameter, decay 0.97 per iteration,
-N_b = 5. The knowledge-base and ILC phases are deterministic (the same in every trial and
-seed), so the ILC gains were chosen on the ILC sequence itself: from the knowledge base's best
-(5.4 s), eta = 0.05, 0.08, 0.12 reach 2.98, 2.83, 2.95 s dry before the first ILC trial that
-does not lower C ends the ILC phase (eta = 0.1 ends it at 4.2 s: its second step spills a
-little, C rises by 2, though its third and fourth steps would be dry at 3.2 and 2.8 s);
-eta >= 0.15 or nu_max 0.5-0.8 with eta 0.2-0.5 overshoot into spills the xi_d term does not
-recover. The random phase was chosen on two-trial runs with seeds 0 and 100: N_b 5 learned
-2.75 s on average, N_b 10 2.79 s, std 0.04 2.79 s. bench/liquid.py evaluates on seed 1000,
-never used for choosing settings. Random exploration around the ILC's result gains only about
-0.1 s in 46 rollouts: the knife-edge limit's timing is not found by 46 noisy trials.
+delta_t = 0.1 s, floor ilc_nu_min = 0.3 1/s. Random exploration: std 0.02 1/s per parameter,
+decay 0.97 per iteration, N_b = 5. The knowledge-base and ILC phases are deterministic (the
+same in every trial and seed), so the ILC gains were chosen on the ILC sequence itself: from
+the knowledge base's best (5.4 s, careful ends), with the old floor 0.05 1/s, eta = 0.05, 0.08,
+0.12 reach 2.98, 2.83, 2.95 s dry before the first ILC trial that does not lower C ends the ILC
+phase (eta = 0.1 ends it at 4.2 s: its second step spills a little and C rises by 2); eta >=
+0.15, or nu_max 0.5-0.8 with eta 0.2-0.5, overshoot into spills the xi_d term does not recover.
+The end speeds cost most of the rest: a learned 2.81 s policy with only its first and last
+weight raised by 0.3 1/s (0.35 m/s at the ends) is dry at 2.59 s. Eq. (70) adds about
+eta xi_nu (nu_max - nu) = 0.008 1/s per ILC step, so the careful ends of the knowledge base stay
+slow; a floor on the ILC's sigma_dot starts and stops the cup at speed at once. With the arm
+simulated, such a start is what the motors make of it (the liquid feels the executed
+acceleration), not an impulse. Floor 0.3 1/s: the ILC reaches 2.72, 2.55 s dry, then spills;
+0.4 spills at once. On two-trial runs with seeds 0 and 100: floor 0.05 learned 2.75 s on
+average (N_b 5; N_b 10: 2.79 s, std 0.04: 2.79 s), floor 0.3 2.48 s (all dry), floor 0.35
+2.36 s but one of the four learned policies spilled, so 0.3. bench/liquid.py evaluates on seed
+1000, never used for choosing settings. Random exploration around the ILC's result gains about
+0.05-0.1 s in the remaining rollouts: the knife-edge limit's timing is not found by a few dozen
+noisy trials.
 """
 
 from __future__ import annotations
@@ -167,8 +175,10 @@ class LiquidConfig:
         ilc_eta: ILC gain eta.
         ilc_kappa: ILC forgetting factor kappa.
         ilc_dt: ILC prediction step delta_t [s].
-        ilc_nu_min: lower bound on the ILC's new sigma_dot [1/s] (Eq. (70) alone can drive it
-            below zero where the error is large and the speed small; a stated deviation).
+        ilc_nu_min: lower bound on the ILC's new sigma_dot [1/s] before the fit (Eq. (70) alone
+            can drive it below zero where the error is large and the speed small; a stated
+            deviation). 0.3 1/s is 0.26 m/s along the path: the ILC does not keep the
+            demonstrations' careful starts and stops (module docstring, "Gains").
         profile_every: record the speed profile every this many iterations (Fig. 35).
         replay_every: add the arm's joint path, timed by the iteration's rollout, to the
             progress report of iteration 1, every k-th and the last one
@@ -208,7 +218,7 @@ class LiquidConfig:
     ilc_eta: float = 0.08
     ilc_kappa: float = 1.0
     ilc_dt: float = 0.1
-    ilc_nu_min: float = 0.05
+    ilc_nu_min: float = 0.3
     profile_every: int = 10
     replay_every: int = 0
 
@@ -716,7 +726,7 @@ class LiquidResult:
         final_theta: (S, 1, M) the learned policies.
         knowledge_base_durations: (5,) durations of the knowledge-base profiles [s].
         ik_error_max: largest IK position error along the path [m].
-        sim_steps: slosh integration steps simulated.
+        sim_steps: MuJoCo arm steps simulated (1 ms each; the slosh takes one per arm_substeps).
         cancelled: True if ``should_stop`` ended the run early (whole trials are kept).
         wall_s: wall time [s].
     """

@@ -74,7 +74,9 @@ def test_dry_steps_cost_minus_u0_and_the_terminal_cost_is_xi_t_times_t(task):
     assert costs[0, -1] == pytest.approx(c.xi_t * task.simulate(task.theta0[None]).duration[0])
 
 
-def test_ilc_speeds_up_a_dry_trial_and_slows_down_a_wet_one(task):
+def test_ilc_speeds_up_a_dry_trial_and_slows_down_a_wet_one():
+    # the demonstration is slower than the default ILC floor, so check the sign with a low one
+    task = LiquidTask(LiquidConfig(**SMALL, ilc_nu_min=0.02))
     c = task.config
     th = task.theta0
     n = c.cost_steps + c.settle_steps
