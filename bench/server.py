@@ -30,7 +30,6 @@ import asyncio
 import json
 import os
 import signal
-import socket
 import ssl
 import subprocess
 import sys
@@ -44,6 +43,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import httpx  # noqa: E402
 import numpy as np  # noqa: E402
+from serving import free_port, wait_healthy  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 SHORT_RUN = {"experiment": "via-point",
@@ -92,28 +92,15 @@ def _serve(port: int, studio_port: int, data: Path) -> None:
                 loop="uvloop", access_log=False, log_level="warning")
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 def _start_server(data: Path) -> tuple[subprocess.Popen, str]:
-    port = _free_port()
+    port = free_port()
     proc = subprocess.Popen(
-        [sys.executable, __file__, "--serve", str(port), str(_free_port()), str(data)],
+        [sys.executable, __file__, "--serve", str(port), str(free_port()), str(data)],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=REPO,
         env={**os.environ, "MUJOCO_GL": "egl", "PYTHONPATH": str(REPO)})
     base = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        try:
-            if httpx.get(f"{base}/api/health", timeout=1).status_code == 200:
-                return proc, base
-        except httpx.HTTPError:
-            time.sleep(0.2)
-    proc.kill()
-    raise SystemExit("the server did not start")
+    wait_healthy(proc, base)
+    return proc, base
 
 
 def _cpu_seconds(pid: int) -> float:

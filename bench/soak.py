@@ -26,7 +26,6 @@ import json
 import os
 import random
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -40,6 +39,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import httpx  # noqa: E402
 import numpy as np  # noqa: E402
+from serving import free_port, wait_healthy  # noqa: E402
 
 from core.io.recordings import Recording, Segment, save_recording  # noqa: E402
 
@@ -47,12 +47,6 @@ RUN_CONFIG = {"series": 1, "iterations": 20, "rollouts_per_iteration": 4, "n_bes
 TASKS = ("milk", "cereal", "box", "bottle", "peg")
 KEEP = 4  # recordings an uploader keeps before deleting its oldest
 FRAMES = 60
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _recording(seed: int) -> Recording:
@@ -101,27 +95,18 @@ def _rss_mb(pid: int) -> float:
 
 def _start_server(data: Path, recordings: Path, executor: str,
                   log_path: Path) -> tuple[subprocess.Popen, str]:
-    port = _free_port()
+    port = free_port()
     exe = Path(sys.executable).with_name("apprentice")
     log = open(log_path, "wb")  # noqa: SIM115 (closed with the process)
     proc = subprocess.Popen(
-        [str(exe), "serve", "--port", str(port), "--studio-port", str(_free_port()),
+        [str(exe), "serve", "--port", str(port), "--studio-port", str(free_port()),
          "--data", str(data), "--recordings", str(recordings), "--no-build-data",
          "--executor", executor],
         stdout=log, stderr=subprocess.STDOUT,
         env={**os.environ, "MUJOCO_GL": "egl", "APPRENTICE_STUDIO": "0"})
     base = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            raise SystemExit(f"the server exited: {log_path.read_text()}")
-        try:
-            if httpx.get(f"{base}/api/health", timeout=1).status_code == 200:
-                return proc, base
-        except httpx.HTTPError:
-            time.sleep(0.2)
-    proc.kill()
-    raise SystemExit("the server did not start")
+    wait_healthy(proc, base, log_path)
+    return proc, base
 
 
 class Tally:
