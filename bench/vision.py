@@ -8,7 +8,9 @@ MuJoCo within +-3 frames.
     python bench/vision.py [--quick] [--per-task N] [--seed S]
 
 Figures: process_fps (vision only, one core, 320x240), render_fps (physics + RGB-D rendering +
-depth noise, frames per second of wall time), event precision and recall, overall and per task.
+depth noise, frames per second of wall time), event precision and recall, overall and per task,
+and the same figures for as many events placed at random frames (``chance_*``): the pipeline's
+events carry timing information only as far as they beat that.
 """
 
 import os
@@ -56,8 +58,24 @@ def run_one(task: str, index: int, seed: int) -> dict:
     hand = np.array(["hand" in p for p in clip.contact_pairs[:, 0]])
     m_hand = match_events(det, event_frames(clip.contacts[:, hand]), TOLERANCE)
     m_obj = match_events(det, event_frames(clip.contacts[:, ~hand]), TOLERANCE)
+    chance = chance_match(det.size, rgb.shape[0], event_frames(clip.contacts),
+                          np.random.default_rng([seed, index, KITCHEN_TASKS.index(task)]))
     return {"frames": int(rgb.shape[0]), "render_s": render_s, "process_s": process_s,
-            "match": np.array(m), "hand": np.array(m_hand), "objects": np.array(m_obj)}
+            "match": np.array(m), "hand": np.array(m_hand), "objects": np.array(m_obj),
+            "chance": chance}
+
+
+def chance_match(n_events: int, n_frames: int, truth: np.ndarray, rng: np.random.Generator,
+                 draws: int = 200) -> np.ndarray:
+    """Mean match counts of ``n_events`` event frames drawn uniformly at random (no repeats).
+
+    The yardstick for recall and precision: a detector that fires as often as ours but at random
+    times. Recall near this figure would mean the events carry no timing information.
+    """
+    n = min(n_events, n_frames - 1)
+    counts = [match_events(rng.choice(np.arange(1, n_frames), n, replace=False), truth,
+                           TOLERANCE) for _ in range(draws)]
+    return np.mean(np.array(counts, float), axis=0)
 
 
 def main() -> None:
@@ -68,7 +86,7 @@ def main() -> None:
     args = ap.parse_args()
     per_task = 1 if args.quick else args.per_task
     zero = {"frames": 0, "render_s": 0.0, "process_s": 0.0, "match": np.zeros(4),
-            "hand": np.zeros(4), "objects": np.zeros(4)}
+            "hand": np.zeros(4), "objects": np.zeros(4), "chance": np.zeros(4)}
     rows, total = {}, dict(zero)
     for task in KITCHEN_TASKS:
         acc = dict(zero)
@@ -81,15 +99,17 @@ def main() -> None:
     print(f"vision benchmark: seed {args.seed}, {per_task} demonstration(s) per task, "
           f"320x240, events matched within +-{TOLERANCE} frames")
     print(f"{'task':8s} {'frames':>7s} {'gt ev':>6s} {'det ev':>7s} {'prec':>6s} {'recall':>7s}"
-          f" {'proc fps':>9s} {'rend fps':>9s}")
+          f" {'chance r':>9s} {'proc fps':>9s} {'rend fps':>9s}")
     per = {}
     for task, a in rows.items():
-        m = a["match"]
+        m, ch = a["match"], a["chance"]
         p, r = m[0] / max(m[1], 1), m[2] / max(m[3], 1)
         per[task] = {"precision": round(float(p), 3), "recall": round(float(r), 3),
+                     "chance_recall": round(float(ch[2] / max(ch[3], 1)), 3),
                      "detected": int(m[1]), "true": int(m[3])}
         print(f"{task:8s} {a['frames']:7d} {int(m[3]):6d} {int(m[1]):7d} {p:6.2f} {r:7.2f}"
-              f" {a['frames'] / a['process_s']:9.1f} {a['frames'] / a['render_s']:9.1f}")
+              f" {ch[2] / max(ch[3], 1):9.2f} {a['frames'] / a['process_s']:9.1f}"
+              f" {a['frames'] / a['render_s']:9.1f}")
     m = total["match"]
     out = {
         "bench": "vision",
@@ -98,6 +118,8 @@ def main() -> None:
         "event_precision": round(float(m[0] / max(m[1], 1)), 3),
         "event_recall": round(float(m[2] / max(m[3], 1)), 3),
         "per_task": per,
+        "chance_precision": round(float(total["chance"][0] / max(total["chance"][1], 1)), 3),
+        "chance_recall": round(float(total["chance"][2] / max(total["chance"][3], 1)), 3),
         "recall_hand_object": round(float(total["hand"][2] / max(total["hand"][3], 1)), 3),
         "recall_object_object": round(float(total["objects"][2] / max(total["objects"][3], 1)),
                                       3),

@@ -19,8 +19,10 @@ The pipeline of thesis 2.1.1 and 4.1 (after Aksoy et al.), built from OpenCV pri
    objects, e.g. a hand in front of a bowl).
 4. De-noising in time (the thesis's raw vision is noisy too; this only removes flicker):
    presence of each track and each touching relation is median-filtered over
-   ``temporal_window`` frames; tracks present in fewer than ``min_track_frames`` frames are
-   dropped.
+   ``temporal_window`` frames; tracks present in fewer than ``min_track_frames`` frames (1 s)
+   are dropped. The ends of each touching interval are then moved to where its close-pair count
+   crosses ``edge_level`` x its median count (border pixels come within ``touch_distance`` a
+   few frames before surfaces meet; without this, touches are seen early and untouches late).
 5. Events (2.1.1): E(t) = 1 when, between frames t-1 and t, a track appears or disappears or a
    pair starts or stops touching; E(0) = 0. The relation table (T, P) uses the SEC codes
    1 touching, 2 not touching, 9 either segment absent, for every pair of tracks that touched
@@ -60,14 +62,16 @@ _KERNEL = np.ones((3, 3), np.uint8)
 class VisionParams:
     """Parameters of the pipeline (module docstring); lengths in metres, sizes in pixels.
 
-    The defaults were chosen on development clips (seed 0, quick set), not on the benchmark's.
+    The defaults were chosen on development clips (seed 0, 3 per task), not on the benchmark's
+    (seed 1000); ``bench/vision.py`` reports recall and precision beside what as many events at
+    random frames would score.
     """
 
     colour_edge: float = 12.0
     lightness_weight: float = 0.25
     depth_edge_abs: float = 0.012  # [m]
     depth_edge_rel: float = 0.015  # [1]
-    min_area: int = 50  # [px]
+    min_area: int = 20  # [px]
     fill_iterations: int = 3
     touch_distance: float = 0.008  # [m]
     min_touch_pixels: int = 3
@@ -75,7 +79,8 @@ class VisionParams:
     track_overlap: float = 0.3
     colour_tolerance: float = 40.0  # Lab units
     temporal_window: int = 5  # [frames], odd
-    min_track_frames: int = 3  # [frames]
+    min_track_frames: int = 30  # [frames]
+    edge_level: float = 0.85  # [1] of a touch's median close-pair count, 0 = no refinement
 
     def __post_init__(self) -> None:
         for name in ("colour_edge", "touch_distance", "depth_edge_abs"):
@@ -397,6 +402,7 @@ def _assemble(seen, touches, n_tracks, params, used_depth) -> VisionResult:
             if p in index:
                 counts[k, index[p]] = c
     touch = _temporal(_hysteresis(counts, params.min_touch_pixels), params.temporal_window)
+    touch = _refine_edges(touch, counts, params.edge_level)
     pairs = np.array(all_pairs, dtype=np.int32).reshape(-1, 2)
     both = presence[:, pairs[:, 0]] & presence[:, pairs[:, 1]]
     touch &= both
@@ -416,6 +422,33 @@ def _hysteresis(counts: NDArray[np.int32], k: int) -> NDArray[np.bool_]:
         state = np.where(state, counts[t] >= k, counts[t] >= 2 * k)
         on[t] = state
     return on
+
+
+def _refine_edges(touch: NDArray[np.bool_], counts: NDArray[np.int32],
+                  level: float) -> NDArray[np.bool_]:
+    """Move each touch interval's ends to where its close-pair count crosses ``level`` x its median.
+
+    Border pixels come within ``touch_distance`` a few frames before the surfaces meet and stay
+    so a few frames after they part (the count ramps over the last millimetres), so the
+    hysteresis detects touches early and untouches late. Like a rise time measured at half
+    amplitude, the ends are put where the count crosses a fixed share of the interval's median
+    count; intervals only shrink, and an interval never vanishes.
+    """
+    if level <= 0 or touch.size == 0:
+        return touch
+    out = touch.copy()
+    t = touch.shape[0]
+    for j in range(touch.shape[1]):
+        col = touch[:, j].astype(np.int8)
+        edges = np.diff(np.concatenate([[0], col, [0]]))
+        for s, e in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+            above = np.flatnonzero(counts[s:e, j] >= level * np.median(counts[s:e, j]))
+            if above.size == 0:
+                continue
+            s2, e2 = s + above[0], s + above[-1] + 1
+            out[s:s2, j] = False
+            out[e2:min(e, t), j] = False
+    return out
 
 
 def _temporal(x: NDArray[np.bool_], window: int) -> NDArray[np.bool_]:

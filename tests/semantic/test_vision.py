@@ -6,6 +6,7 @@ from core.errors import InvalidParameter, ShapeMismatch
 from core.io import KITCHEN_TASKS, CameraIntrinsics, depth_to_mm
 from core.semantic.vision import (
     VisionParams,
+    _refine_edges,
     back_project,
     event_frames,
     match_events,
@@ -89,9 +90,21 @@ def test_a_segment_entering_the_view_is_an_appear_event():
         if k < 5:
             rgb[20:40, 30:50] = 128  # green square not yet there
         frames.append(rgb)
-    res = process_frames(np.stack(frames), None, None, VisionParams(temporal_window=1))
+    res = process_frames(np.stack(frames), None, None,
+                         VisionParams(temporal_window=1, min_track_frames=1))
     assert np.flatnonzero(res.events).tolist() == [5]
     assert res.kinds[5, 2] == 1 and not res.used_depth
+
+
+def test_touch_ends_move_to_where_the_count_reaches_its_plateau():
+    """A count that ramps up over the last millimetres and down after parting: the interval
+    shrinks to the frames at or above edge_level x its median, and is never emptied."""
+    counts = np.array([0, 3, 6, 40, 42, 41, 40, 12, 4, 0, 0, 5, 6, 5, 0])[:, None]
+    touch = counts >= 3
+    refined = _refine_edges(touch, counts, 0.5)
+    np.testing.assert_array_equal(np.flatnonzero(refined[:, 0]), [3, 4, 5, 6, 11, 12, 13])
+    np.testing.assert_array_equal(_refine_edges(touch, counts, 0.0), touch)
+    assert not (refined & ~touch).any()  # only ever shrinks
 
 
 def test_bad_inputs_are_refused():
