@@ -34,6 +34,9 @@ cup's frame, so a tilt of the cup while the servos lag is included). The joint v
 the real robot would stop with a safety fault. KUKA publishes no joint acceleration limits for
 the iiwa; acceleration is bounded by the torques through the dynamics, M(q) q'' = tau - h(q, q').
 The link masses are approximate (module docstring above); the cup holds 0.47 kg of water.
+Not modelled: the iiwa's joint elasticity (harmonic drives, torque sensors), friction beyond
+the MJCF's viscous joint damping (0.5 N m s/rad), the true reflected rotor inertias (armature
+0.1 kg m^2 on every joint, a round figure), and the sloshing mass's reaction on the arm.
 """
 
 from __future__ import annotations
