@@ -80,8 +80,9 @@ class Phase:
 
 def _serve(port: int, studio_port: int, data: Path) -> None:
     """Child process: the app under uvicorn as the bench measures it."""
-    here = Path(__file__).resolve().parent  # this file is bench/server.py: not the package
-    sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != here]
+    # This file is bench/server.py: the repository goes first so that ``server`` is the package;
+    # bench/ stays on the path for the run workers, which re-import this file as __mp_main__.
+    sys.path.insert(0, str(REPO))
     import uvicorn
 
     from server.app import create_app
@@ -240,7 +241,9 @@ def main() -> None:
         proc, base = _start_server(Path(tmp) / "data")
         try:
             done = httpx.post(f"{base}/api/runs", json=SHORT_RUN).json()
-            _wait_done(base, done["id"])
+            finished = _wait_done(base, done["id"])
+            if finished["status"] != "done":
+                raise SystemExit(f"the warm-up run {finished['status']}: {finished['error']}")
             n_rec = httpx.get(f"{base}/api/recordings").json()["total"]
             paths = ["/api/recordings", f"/api/runs/{done['id']}"]
             closed_label = "closed loop (back to back)"
