@@ -14,11 +14,13 @@ low-pass filtered (q_d). Then, each in MuJoCo from the same standing start:
     group (legs, waist, right arm, left arm): towards the demonstration's own DMP fit; towards
     q_r + (I - J_a^+ J_a)(q_d - q_r), the part of the fidelity gap in the balance task's null
     space (it moves neither the CoG nor the feet to first order); scaling the motion's
-    amplitude; and feed-forward, the initial rollout's servo error q_r - q_exec added to the
-    command (one step of iterative learning control; not for the legs, whose servo error is
-    the torque that carries the body). Then four CoG shifts over all joints (J_a^+, feet kept):
-    the pendulum inverse of the initial rollout's CoP error and of the error that the
-    feed-forward adds, each with its 90-degree lead (``_cog_shifts``, ``_cog_directions``).
+    amplitude. Then two whole-body rows (``_whole_body``): a CoG preview shift (J_a^+, feet
+    kept) against the initial rollout's measured CoP error, and a balanced feed-forward, the
+    initial rollout's servo error q_r - q_exec added to the waist and arm commands (one step of
+    iterative learning control; not the legs, whose servo error is the torque that carries the
+    body) together with the CoG shift that cancels the CoP error it adds. Each CoG shift mixes
+    the pendulum inverse of the error and its 90-degree lead by least squares on the measured
+    CoP responses of two small probe rollouts (``_cog_shifts``, ``_cancelling``).
     Each trial plays the DMP open loop (no balance controller); a trial that falls or whose
     pendulum ZMP leaves the support polygon on any sample gets reward 0 (it is discarded, as in
     Section 4.2). PoWER gets per-step rewards: Eq. (64) evaluated on each sample's squared
@@ -37,12 +39,14 @@ an oscillator (ankle servos, 2 x 400 N m/rad, against m g h ~ 210 N m/rad and m 
 about 1 Hz, damping ratio ~0.15) that the 1 Hz waving drives at resonance; a 5 mm CoG command at
 1 Hz moved the CoG 12 mm, 125 degrees late. A CoG preview shift with the right phase cancels
 most of it for mm of leg motion, almost free in fidelity; feed-forward on the arms buys
-fidelity but, arms then waving fully, excites the stance more, which the second CoG pair
-cancels. On seeds 1 and 2 the amplitude direction, which trades fidelity for stability, is
-not needed and is off by default (``amplitude_exploration = 0``). Tried and dropped: exploring
-all 23 x N weights directly (in 20 iterations of 4 trials the search in ~10^3 dimensions did not
-lower Delta_d at all); a CoG shift by the pendulum inverse alone (the resonance's lag made it
-raise Delta_ZMP with either sign).
+fidelity but, arms then waving fully, excites the stance more, which its own CoG shift
+cancels. The amplitude direction, which trades fidelity for stability, is off by default
+(``amplitude_exploration = 0``). Tried and dropped: exploring all 23 x N weights directly (in 20
+iterations of 4 trials the search in ~10^3 dimensions did not lower Delta_d at all); a CoG
+shift by the pendulum inverse alone (the resonance's lag made it raise Delta_ZMP with either
+sign); the two shifts and the feed-forward as separate rows for PoWER (the feed-forward only
+pays together with its compensation, which independent exploration rarely samples: waving
+Delta_d -9 % after 100 iterations, seed 1).
 
 Measures, on the tracker's samples of the motion (after a 0.5 s stand and a 1 s blend-in):
 ``zmp_inside_fraction`` (pendulum ZMP, Eqs. (55)-(57), inside the stance support polygon; a
@@ -51,8 +55,11 @@ minus the MSP, squared) and Delta_d (Eq. (66), executed joints minus q_d, square
 the 23 joints), all from the same MuJoCo rollout.
 
 Settings (lambda, exploration) were chosen on seeds 1 and 2; ``bench/humanoid.py`` evaluates
-seed 0. lambda = 0.6 for waving (more weight on the ZMP) and 0.2 for boxing (more on fidelity),
-as in Section 4.2 (Fig. 27-28).
+seed 0. lambda = 0.6 for waving (more weight on the ZMP) and 0.4 for boxing (more on fidelity),
+as in Section 4.2 (Fig. 27-28). With lambda = 0.2 boxing's Delta_ZMP rose 16 % on seed 2 (the
+feed-forward's fidelity outweighed it); with 0.4, seeds 1 / 2 gave Delta_d -75 % / -73 % and
+Delta_ZMP -5 % / -8 %; waving with 0.6 on seeds 1 / 2: Delta_d -48 % / -49 %, Delta_ZMP
+-62 % / -59 % (100 iterations each).
 
 Scale factors (INDEX.md's doubt). The text pairs alpha = 1/|q_max - q_min|^2 with Delta_ZMP and
 beta = 1/d(MSP)^2 with Delta_d; the units say the reverse. On the G1, |q_max - q_min|^2 summed
@@ -127,11 +134,11 @@ class HumanoidConfig:
         amplitude_exploration: factor on ``exploration`` for the amplitude blends of every
             group, for motions with lambda > 0.5 only: shrinking a motion trades fidelity for
             stability (0 by default: the CoG shifts give stability without that trade).
-        feedforward_exploration: factor on ``exploration`` for the feed-forward blends of the
-            waist and arms (never the legs: a stance leg's servo error is the torque that holds
-            the body up, "compensating" it moves the base and the CoP, not the limb).
-        cog_exploration: factor on ``exploration`` for the four CoG-shift blends (their unit
-            shifts the CoG by the whole pendulum inverse of the measured CoP error).
+        feedforward_exploration: factor on ``exploration`` for the balanced feed-forward blend
+            (waist and arms, with its CoG compensation; unit: one ILC step, see
+            ``_whole_body``).
+        cog_exploration: factor on ``exploration`` for the CoG preview-shift blend (unit: the
+            measured least-squares cancellation of the initial CoP error).
         zmp_weight_waving: lambda of Eq. (64) for ``waving_squat`` (more weight on the ZMP).
         zmp_weight_boxing: lambda of Eq. (64) for ``boxing`` (more weight on fidelity).
         scale_pairing: "initial", "msp", "units" or "text", see the module docstring.
@@ -156,9 +163,9 @@ class HumanoidConfig:
     amplitude_exploration: float = 0.0
     null_exploration: float = 1.0
     feedforward_exploration: float = 1.0
-    cog_exploration: float = 0.3
+    cog_exploration: float = 1.0
     zmp_weight_waving: float = 0.6
-    zmp_weight_boxing: float = 0.2
+    zmp_weight_boxing: float = 0.4
     scale_pairing: str = "initial"
     control_rate: float = 120.0
     position_noise: float = 0.01
@@ -443,8 +450,11 @@ def _zmp_path(scene: _Scene, rollout: Rollout) -> np.ndarray:
 _RIDGE = 1e-7  # relative ridge of the position least-squares fit of the DMP weights
 _GROUPS = ("_leg_", "torso", "r_shoulder|r_elbow", "l_shoulder|l_elbow")
 """Joint groups of the policy: legs, waist, right arm, left arm."""
-_KINDS = ("towards", "null", "amplitude", "feedforward")
-"""Per-group policy directions, in the order of theta's rows (then the two CoG rows)."""
+_KINDS = ("towards", "null", "amplitude")
+"""Per-group policy directions, in the order of theta's rows (then ``_WHOLE``)."""
+_WHOLE = ("feedforward", "cog")
+"""Whole-body rows after the per-group ones: balanced feed-forward, CoG preview shift."""
+_PROBE = 0.1  # theta of the probes that measure the CoP response of the CoG shifts
 
 
 def _group_of(name: str) -> int:
@@ -553,56 +563,107 @@ def _cog_shifts(scene: _Scene, error: np.ndarray, shift: np.ndarray, height: flo
     return np.stack([np.einsum("tjk,tk->tj", shift, u) for u in (dc, lead)])
 
 
-def _directions(scene: _Scene, policy: _Policy, balanced: np.ndarray, null: np.ndarray,
-                rollout: Rollout) -> np.ndarray:
-    """The per-group directions (4 G, 23, N), rows in ``_KINDS`` order per group.
+def _directions(scene: _Scene, policy: _Policy, balanced: np.ndarray, null: np.ndarray
+                ) -> np.ndarray:
+    """The per-group directions (3 G, 23, N), rows in ``_KINDS`` order per group.
 
     Per joint group: towards the demonstration's own DMP fit; towards the null-space target
     q_r + (I - J_a^+ J_a)(q_d - q_r) (fidelity that moves neither the CoG nor the feet, to first
-    order); the motion's amplitude (w_b minus a still posture at its mean); and feed-forward,
-    q_r - q_exec of the initial rollout added to the command (one step of iterative learning
-    control: the servos lag and sag, so the robot executes less than it is told).
+    order); the motion's amplitude (w_b minus a still posture at its mean).
     """
     motion = balanced[scene.start:]
-    groups = np.array([_group_of(name) for name in G1_JOINTS])
-    masks = [(groups == g)[:, None] for g in range(len(_GROUPS))]
+    masks = _group_masks()
     w_b = policy.balanced_weights
+    whole = {"towards": policy.fit(_upsample(scene.q_d, scene.up)) - w_b,
+             "null": policy.fit(null[scene.start:]) - w_b,
+             "amplitude": w_b - policy.fit(np.broadcast_to(motion.mean(axis=0), motion.shape))}
+    return np.array([whole[kind] * mask for mask in masks for kind in _KINDS])
+
+
+def _group_masks() -> list[np.ndarray]:
+    groups = np.array([_group_of(name) for name in G1_JOINTS])
+    return [(groups == g)[:, None] for g in range(len(_GROUPS))]
+
+
+def _feedforward(scene: _Scene, policy: _Policy, balanced: np.ndarray, rollout: Rollout
+                 ) -> np.ndarray:
+    """Servo feed-forward (23, N): the rollout's q_r - q_exec added to the command (waist, arms).
+
+    One step of iterative learning control: the servos lag and sag, so the robot executes less
+    than it is told. Not for the legs: a stance leg's servo error is the torque that carries the
+    body, and "compensating" it moves the base and the CoP, not the limb.
+    """
+    motion = balanced[scene.start:]
     executed = motion.copy()
     done = len(rollout.t) - scene.start
     if done > 0:
         executed[:done] = rollout.q[scene.start:]
-    whole = {"towards": policy.fit(_upsample(scene.q_d, scene.up)) - w_b,
-             "null": policy.fit(null[scene.start:]) - w_b,
-             "amplitude": w_b - policy.fit(np.broadcast_to(motion.mean(axis=0), motion.shape)),
-             "feedforward": policy.fit_change(motion - executed)}
-    return np.array([whole[kind] * mask for mask in masks for kind in _KINDS])
+    legs = _group_masks()[0]
+    return policy.fit_change(motion - executed) * ~legs
 
 
-def _cog_directions(scene: _Scene, policy: _Policy, shift: np.ndarray, initial: Rollout,
-                    probe: Rollout) -> np.ndarray:
-    """The CoG-shift directions (4, 23, N): two against each of two measured CoP errors.
+class _Prober:
+    """Plays probe commands (no learning trials) and measures their CoP errors (T_c, 2) [m]."""
 
-    The errors: the initial rollout's, and the one the feed-forward adds (the rollout of the
-    feed-forward probe minus the initial one). Each pair is :func:`_cog_shifts` (pendulum
-    inverse, and 90 degrees ahead). Arms executed as demonstrated excite the stance more than
-    lagging ones; the second pair lets PoWER cancel that too, so fidelity need not cost balance.
+    def __init__(self, scene: _Scene, policy: _Policy, preroll: np.ndarray) -> None:
+        self.scene, self.policy, self.preroll = scene, policy, preroll
+
+    def error(self, weights_change: np.ndarray) -> tuple[np.ndarray, Rollout]:
+        p = self.policy
+        motion = p.position_offset + p.position_matrix @ (p.balanced_weights
+                                                          + weights_change).T
+        ref = np.vstack([self.preroll, motion])
+        rollout = play_references(self.scene.h, self.scene.qpos0, ref, self.scene.rate)
+        return _cop_error(self.scene, rollout, len(ref)), rollout
+
+
+def _cancelling(scene: _Scene, prober: _Prober, base: np.ndarray, target: np.ndarray,
+                shifts: np.ndarray, policy: _Policy) -> np.ndarray:
+    """The mix of the two CoG shifts (2, 23, N) that best cancels ``target`` (T_c, 2) [m].
+
+    The CoP responses of the two shifts are measured (probes of size ``_PROBE``, linear for
+    such small shifts, from the commands ``base`` (23, N) change) and the mix is their least
+    squares against -target on the motion's samples. The robot's phase lag is thus measured,
+    not modelled. Returns the mixed weight change (23, N).
     """
-    length = len(shift)
-    e0 = _cop_error(scene, initial, length)
-    e1 = _cop_error(scene, probe, length)
+    reference, _ = prober.error(base)
+    rows = [policy.fit_change(dq[scene.start:]) for dq in shifts]
+    responses = [(prober.error(base + _PROBE * row)[0] - reference) / _PROBE for row in rows]
+    cut = slice(scene.start, None)
+    a = np.stack([r[cut].ravel() for r in responses], axis=1)
+    mix = np.linalg.lstsq(a, -target[cut].ravel(), rcond=None)[0]
+    return mix[0] * rows[0] + mix[1] * rows[1]
+
+
+def _whole_body(scene: _Scene, policy: _Policy, balanced: np.ndarray, shift: np.ndarray,
+                preroll: np.ndarray, initial: Rollout) -> np.ndarray:
+    """The whole-body rows (2, 23, N): balanced feed-forward, then the CoG preview shift.
+
+    The CoG shift cancels the initial rollout's CoP error; the feed-forward comes with the
+    CoG shift that cancels the CoP error it adds (arms executed as demonstrated excite the
+    stance more than lagging ones), so neither row trades fidelity for balance to first order.
+    Both mixes are measured on probe rollouts (:func:`_cancelling`).
+    """
+    prober = _Prober(scene, policy, preroll)
     height = float(np.mean(initial.com[:, 2]))
-    rows = [*_cog_shifts(scene, e0, shift, height), *_cog_shifts(scene, e1 - e0, shift, height)]
-    return np.array([policy.fit_change(dq[scene.start:]) for dq in rows])
+    e0 = _cop_error(scene, initial, len(shift))
+    cog = _cancelling(scene, prober, np.zeros_like(policy.balanced_weights), e0,
+                      _cog_shifts(scene, e0, shift, height), policy)
+    forward = _feedforward(scene, policy, balanced, initial)
+    added = prober.error(forward)[0] - e0
+    forward = forward + _cancelling(scene, prober, forward, added,
+                                    _cog_shifts(scene, added, shift, height), policy)
+    return np.array([forward, cog])
 
 
 def _exploration(cfg: HumanoidConfig, zmp_weight: float) -> np.ndarray:
-    """Standard deviation (4 G + 4,) of each theta row: per group ``_KINDS``, then the CoG rows."""
+    """Standard deviation (3 G + 2,) of each theta row: per group ``_KINDS``, then ``_WHOLE``."""
     amplitude = cfg.amplitude_exploration if zmp_weight > 0.5 else 0.0
     per_group = [{"towards": cfg.leg_exploration if g == 0 else 1.0,
-                  "null": cfg.null_exploration, "amplitude": amplitude,
-                  "feedforward": 0.0 if g == 0 else cfg.feedforward_exploration}
+                  "null": cfg.null_exploration, "amplitude": amplitude}
                  for g in range(len(_GROUPS))]
-    factors = [p[kind] for p in per_group for kind in _KINDS] + [cfg.cog_exploration] * 4
+    factors = [p[kind] for p in per_group for kind in _KINDS]
+    factors += [cfg.feedforward_exploration, cfg.cog_exploration]
     return cfg.exploration * np.array(factors)
 
 
@@ -627,15 +688,9 @@ def _learn(scene: _Scene, balanced: np.ndarray, null: np.ndarray, shift: np.ndar
     theta = np.zeros((len(sigma), cfg.n_blend))
     policy = replace(policy, directions=np.zeros((len(sigma), *policy.balanced_weights.shape)))
     initial, initial_rollout = trial(theta)  # theta = 0: the balanced DMP, any directions
-    per_group = _directions(scene, policy, balanced, null, initial_rollout)
-    w_shape = per_group.shape[1:]
-    probe = np.zeros_like(theta)
-    probe[[g * len(_KINDS) + _KINDS.index("feedforward") for g in range(1, len(_GROUPS))]] = 1.0
-    policy = replace(policy, directions=np.concatenate([per_group, np.zeros((4, *w_shape))]))
-    probe_rollout = play_references(scene.h, scene.qpos0, policy.references(preroll, probe),
-                                    scene.rate)
-    policy = replace(policy, directions=np.concatenate(
-        [per_group, _cog_directions(scene, policy, shift, initial_rollout, probe_rollout)]))
+    policy = replace(policy, directions=np.concatenate([
+        _directions(scene, policy, balanced, null),
+        _whole_body(scene, policy, balanced, shift, preroll, initial_rollout)]))
     learner = PoWER(n_best=cfg.n_best)
     curve = [initial]
     for _ in range(cfg.iterations):

@@ -81,3 +81,25 @@ def test_delta_d_is_measured_on_the_executed_joints_and_the_command_is_kept_apar
     assert perfect.delta_d == 0.0
     assert perfect.delta_d_command == measured.delta_d_command
     assert perfect.delta_zmp == measured.delta_zmp
+
+
+def test_measured_cog_shift_cancels_part_of_the_cop_error_it_was_fitted_to():
+    import numpy as np
+
+    from core.experiments import humanoid_imitation as hi
+    from core.sim.humanoid import Humanoid
+
+    config = HumanoidConfig(motions=("waving_squat",))
+    scene = hi._scene(Humanoid(), "waving_squat", config, np.random.default_rng(5))
+    balanced, _, shift, _ = hi._balanced_references(scene)
+    policy = hi._policy(scene, balanced, config.n_basis, config.n_blend)
+    prober = hi._Prober(scene, policy, balanced[: scene.start])
+    zero = np.zeros_like(policy.balanced_weights)
+    error, rollout = prober.error(zero)
+    shifts = hi._cog_shifts(scene, error, shift, float(np.mean(rollout.com[:, 2])))
+    cog = hi._cancelling(scene, prober, zero, error, shifts, policy)
+    after, moved = prober.error(cog)
+    cut = slice(scene.start, None)
+    assert not moved.fell
+    assert np.mean(np.sum(after[cut] ** 2, axis=1)) < 0.7 * np.mean(np.sum(error[cut] ** 2,
+                                                                              axis=1))
