@@ -59,7 +59,10 @@ seed 0. lambda = 0.6 for waving (more weight on the ZMP) and 0.4 for boxing (mor
 as in Section 4.2 (Fig. 27-28). With lambda = 0.2 boxing's Delta_ZMP rose 16 % on seed 2 (the
 feed-forward's fidelity outweighed it); with 0.4, seeds 1 / 2 gave Delta_d -75 % / -73 % and
 Delta_ZMP -5 % / -8 %; waving with 0.6 on seeds 1 / 2: Delta_d -48 % / -49 %, Delta_ZMP
--62 % / -59 % (100 iterations each).
+-62 % / -59 % (100 iterations each). Not robust for boxing: on seeds 3 and 4 (checked after the
+choice) and on the benchmark's seed 0 its Delta_ZMP rose 16-19 % while Delta_d fell 73 %: the
+fully executed punches excite the stance more than the measured, linear CoG compensation of the
+feed-forward cancels, and lambda = 0.4 still values the fidelity more.
 
 Scale factors (INDEX.md's doubt). The text pairs alpha = 1/|q_max - q_min|^2 with Delta_ZMP and
 beta = 1/d(MSP)^2 with Delta_d; the units say the reverse. On the G1, |q_max - q_min|^2 summed
