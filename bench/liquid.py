@@ -18,7 +18,7 @@ The learner and both limits see the same plant, so no profile the arm cannot exe
 4. The robust limit: the same search, but a profile counts as dry only if it is also dry with
    its timing 1 % slower and 1 % faster (sigma_dot x 0.99 and x 1.01). The nominal limit is
    knife-edge (its own x 0.99 or x 1.01 spills); both are reported, and the learned policies'
-   own +-1 % robustness too. One restart of ``ROBUST_EVALUATIONS`` candidates (3 rollouts each).
+   own +-1 % robustness too. Two restarts of ``ROBUST_EVALUATIONS`` candidates (3 rollouts each).
 Targets (issue 07): ratio <= 0.29 with no spill in any trial within 60 rollouts, and learned
 duration <= 1.10 x the limit (the nominal, brute-force limit; the robust one is reported beside).
 
@@ -60,8 +60,8 @@ EVAL_SEED = 1000
 LIMIT_EVALUATIONS = 3000
 """CMA-ES rollouts per restart of the brute-force limit (two restarts: 100x the learner's 60)."""
 
-ROBUST_EVALUATIONS = 1000
-"""CMA-ES candidates of the robust limit (one restart; each candidate is 3 rollouts)."""
+ROBUST_EVALUATIONS = 2000
+"""CMA-ES candidates per restart of the robust limit (two restarts; 3 rollouts each)."""
 
 TIMING_MARGIN = (0.99, 1.01)
 """Uniform timing perturbations (factors on sigma_dot) a robust profile must survive dry."""
@@ -138,7 +138,7 @@ def main() -> None:
     uniform = uniform_speedup_limit(task)
     t0 = time.perf_counter()
     limit = brute_force_limit(task, evals, (1, 2))
-    robust = brute_force_limit(task, robust_evals, (1,), TIMING_MARGIN)
+    robust = brute_force_limit(task, robust_evals, (1, 2), TIMING_MARGIN)
     cma_wall = time.perf_counter() - t0
     learned = s["learned_duration_s"]
     ratio_limit = learned / limit["limit_s"]

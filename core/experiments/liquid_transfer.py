@@ -50,8 +50,10 @@ Fill level. R = 4 cm, H = 10 cm, h = 9.4 cm (6 mm freeboard; the sensor starts t
 counts a spill from 5 mm): the demonstrated profile, sped up uniformly, spills below 5.0 s,
 while a profile shaped along the path stays dry at 2.17 s (CMA-ES, 2 x 3000 rollouts of the same
 plant; bench/liquid.py measures both). That profile is knife-edge: run 1 % slower or faster it
-spills (it cancels the slosh by precise timing); bench/liquid.py also reports the shortest
-profile that stays dry at +-1 % timing ("robust limit"). The limit moves the cup at a nearly
+spills (it cancels the slosh by precise timing); the shortest profile that stays dry at +-1 %
+timing takes 2.25 s (bench/liquid.py, "robust limit", 2 x 2000 candidates x 3 rollouts). The
+learner (seed 1000, 8 trials of 60 rollouts) reaches 2.47 +- 0.05 s, every policy dry at +-1 %:
+1.14x the knife-edge limit, 1.10x the robust one. The limit moves the cup at a nearly
 constant 0.4-0.6 m/s and starts and stops at that speed: the path starts with a vertical lift
 and ends with a vertical set-down, a vertical jump does not excite the (antisymmetric) slosh
 mode, and the arm executes the jump at its torque limits in about 10 ms (6 mm lag). The joint
