@@ -74,6 +74,7 @@ def main() -> None:
                "initial_delta_zmp": _per_motion(result, "initial", "delta_zmp"),
                "delta_d_command": _per_motion(result, "learned", "delta_d_command"),
                "initial_delta_d_command": _per_motion(result, "initial", "delta_d_command"),
+               "chosen_iteration": {m.motion: m.chosen_iteration for m in result.motions},
                "iterations": config.iterations}
     balanced = {k: _per_motion(result, "balanced", k)
                 for k in ("fell", "zmp_inside_fraction", "delta_d", "delta_d_command",

@@ -62,7 +62,9 @@ Delta_ZMP -5 % / -8 %; waving with 0.6 on seeds 1 / 2: Delta_d -48 % / -49 %, De
 -62 % / -59 % (100 iterations each). Not robust for boxing: on seeds 3 and 4 (checked after the
 choice) and on the benchmark's seed 0 its Delta_ZMP rose 16-19 % while Delta_d fell 73 %: the
 fully executed punches excite the stance more than the measured, linear CoG compensation of the
-feed-forward cancels, and lambda = 0.4 still values the fidelity more.
+feed-forward cancels, and lambda = 0.4 still values the fidelity more. Handing over the best
+iterate whose Delta_ZMP does not rise (``keep_balance``) does not rescue it: on seed 0 no boxing
+iterate past the unlearned ones qualifies, so fidelity and stability are not both improved.
 
 Scale factors (INDEX.md's doubt). The text pairs alpha = 1/|q_max - q_min|^2 with Delta_ZMP and
 beta = 1/d(MSP)^2 with Delta_d; the units say the reverse. On the G1, |q_max - q_min|^2 summed
@@ -152,6 +154,11 @@ class HumanoidConfig:
         replay_every: add the current policy's commanded joints (base held standing) to the
             progress report of a motion's iteration 1, every k-th and the last one
             (:mod:`core.experiments.replay`; 0: never).
+        keep_balance: hand over the iterate of highest reward (64) among those whose
+            Delta_ZMP does not exceed the balanced DMP's (iterate 0, which always qualifies)
+            instead of the last iterate (False, the default, as Algorithm 1). On the bench's
+            seed 0 boxing has no such iterate but the unlearned ones (it then keeps Delta_d
+            unchanged); waving hands over iterate 90 (Delta_d -50 %, Delta_ZMP -53 %).
     """
 
     seed: int = 0
@@ -175,6 +182,7 @@ class HumanoidConfig:
     angle_noise: float = 0.035
     filter_cutoff: float = 3.0
     replay_every: int = 0
+    keep_balance: bool = False
 
     def __post_init__(self) -> None:
         unknown = [m for m in self.motions if m not in MOTIONS]
@@ -242,8 +250,9 @@ class MotionResult:
         direct: the direct copy.
         balanced: the balanced transfer (Eq. (63)).
         initial: the DMP of the balanced transfer before learning.
-        learned: the learned DMP (the policy after the last iteration).
-        curve: per iteration, the current policy's Measures.
+        learned: the learned DMP (the policy of iteration ``chosen_iteration``).
+        curve: per iteration, the current policy's Measures (index 0: before learning).
+        chosen_iteration: the iterate handed over (see ``HumanoidConfig.keep_balance``).
         t: tracker sample times (T,) [s] of the motion.
         plot_joints: joint names of the traces.
         q_demo, q_balanced, q_learned: traces (T, J) [rad] of ``plot_joints``.
@@ -260,6 +269,7 @@ class MotionResult:
     initial: Measures
     learned: Measures
     curve: tuple[Measures, ...]
+    chosen_iteration: int
     t: np.ndarray
     plot_joints: tuple[str, ...]
     q_demo: np.ndarray
@@ -673,7 +683,7 @@ def _exploration(cfg: HumanoidConfig, zmp_weight: float) -> np.ndarray:
 def _learn(scene: _Scene, balanced: np.ndarray, null: np.ndarray, shift: np.ndarray,
            cfg: HumanoidConfig, rng: np.random.Generator,
            report: Callable[[Measures, np.ndarray], None]
-           ) -> tuple[Measures, Measures, tuple[Measures, ...], np.ndarray]:
+           ) -> tuple[Measures, Measures, tuple[Measures, ...], int, np.ndarray]:
     policy = _policy(scene, balanced, cfg.n_basis, cfg.n_blend)
     preroll = balanced[: scene.start]
     history_theta: list[np.ndarray] = []
@@ -695,7 +705,7 @@ def _learn(scene: _Scene, balanced: np.ndarray, null: np.ndarray, shift: np.ndar
         _directions(scene, policy, balanced, null),
         _whole_body(scene, policy, balanced, shift, preroll, initial_rollout)]))
     learner = PoWER(n_best=cfg.n_best)
-    curve = [initial]
+    curve, thetas = [initial], [theta]
     for _ in range(cfg.iterations):
         for _ in range(cfg.rollouts):
             trial(theta + rng.normal(0.0, 1.0, theta.shape) * sigma[:, None])
@@ -703,10 +713,22 @@ def _learn(scene: _Scene, balanced: np.ndarray, null: np.ndarray, shift: np.ndar
             theta = learner.update(theta, np.array(history_theta), np.array(history_reward),
                                    policy.psi)
         curve.append(trial(theta)[0])
+        thetas.append(theta)
         report(curve[-1], policy.references(preroll, theta)[scene.start::scene.up])
-    learned_ref = policy.references(preroll, theta)
+    chosen = _chosen_iteration(curve, cfg.keep_balance)
+    learned_ref = policy.references(preroll, thetas[chosen])
     learned, _ = _play(scene, learned_ref)
-    return initial, learned, tuple(curve), learned_ref[scene.start::scene.up]
+    return initial, learned, tuple(curve), chosen, learned_ref[scene.start::scene.up]
+
+
+def _chosen_iteration(curve: list[Measures], keep_balance: bool) -> int:
+    """The iterate to hand over: the last, or the best admissible one (``keep_balance``)."""
+    if not keep_balance:
+        return len(curve) - 1
+    limit = curve[0].delta_zmp
+    admissible = [0] + [k for k, m in enumerate(curve[1:], 1)
+                        if not m.fell and m.delta_zmp <= limit]
+    return max(admissible, key=lambda k: (curve[k].reward, k))
 
 
 # ---------------------------------------------------------------- driver
@@ -752,13 +774,14 @@ def run_humanoid(config: HumanoidConfig = HumanoidConfig(),
         if config.scale_pairing == "initial":
             scene = replace(scene, alpha=1.0 / balanced.delta_zmp, beta=1.0 / balanced.delta_d)
             balanced = _measure(scene, balanced_rollout, balanced_ref[scene.start::scene.up])
-        initial, learned, curve, q_learned = _learn(scene, balanced_ref, null_ref, shift, config,
-                                                     rng, report(i))
+        initial, learned, curve, chosen, q_learned = _learn(scene, balanced_ref, null_ref, shift,
+                                                             config, rng, report(i))
         cols = [G1_JOINTS.index(n) for n in PLOT_JOINTS]
         results.append(MotionResult(
             motion=motion, zmp_weight=scene.zmp_weight, alpha=scene.alpha, beta=scene.beta,
             direct=direct, balanced=balanced, initial=initial, learned=learned, curve=curve,
-            t=np.arange(len(scene.q_d)) / TRACKER_FPS, plot_joints=PLOT_JOINTS,
+            chosen_iteration=chosen, t=np.arange(len(scene.q_d)) / TRACKER_FPS,
+            plot_joints=PLOT_JOINTS,
             q_demo=scene.q_d[:, cols], q_balanced=balanced_ref[scene.start::scene.up][:, cols],
             q_learned=q_learned[:, cols], zmp_direct=_zmp_path(scene, direct_rollout),
             zmp_balanced=_zmp_path(scene, balanced_rollout), polygon=scene.polygon,

@@ -3,7 +3,13 @@ import json
 import pytest
 
 from core.errors import InvalidParameter
-from core.experiments.humanoid_imitation import HumanoidConfig, plot_humanoid, run_humanoid
+from core.experiments.humanoid_imitation import (
+    HumanoidConfig,
+    Measures,
+    _chosen_iteration,
+    plot_humanoid,
+    run_humanoid,
+)
 
 
 @pytest.mark.parametrize("change", [
@@ -103,3 +109,27 @@ def test_measured_cog_shift_cancels_part_of_the_cop_error_it_was_fitted_to():
     assert not moved.fell
     assert np.mean(np.sum(after[cut] ** 2, axis=1)) < 0.7 * np.mean(np.sum(error[cut] ** 2,
                                                                               axis=1))
+
+
+def test_the_handed_over_policy_never_balances_worse_than_the_balanced_transfer(run):
+    config, last, _ = run
+    assert all(m.chosen_iteration == config.iterations for m in last.motions)  # the default
+    result = run_humanoid(HumanoidConfig(motions=("waving_squat",), iterations=3, rollouts=2,
+                                         n_best=2, keep_balance=True))
+    for m in result.motions:
+        chosen = m.curve[m.chosen_iteration]
+        assert chosen.delta_zmp <= m.curve[0].delta_zmp
+        better = [c for c in m.curve if c.delta_zmp <= m.curve[0].delta_zmp and not c.fell]
+        assert chosen.reward == max(c.reward for c in better)
+        assert m.learned.delta_zmp == pytest.approx(chosen.delta_zmp, rel=1e-9)  # replayed
+
+
+def test_chosen_iteration_is_the_best_admissible_one_or_the_last():
+    def measures(zmp: float, reward: float, fell: bool = False) -> Measures:
+        return Measures(fell, 1.0, zmp, 1.0, 1.0, 0.0, reward)
+
+    curve = [measures(1.0, 0.5), measures(1.2, 0.9), measures(0.9, 0.7), measures(0.8, 0.8, True),
+             measures(1.0, 0.6)]
+    assert _chosen_iteration(curve, keep_balance=True) == 2
+    assert _chosen_iteration(curve, keep_balance=False) == 4
+    assert _chosen_iteration(curve[:2], keep_balance=True) == 0
