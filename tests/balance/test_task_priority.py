@@ -146,14 +146,10 @@ def test_controller_keeps_the_feet_and_takes_well_under_a_millisecond(h):
     assert per_step < 1e-3
 
 
-def test_controller_nullspace_part_moves_neither_the_com_nor_the_feet(h):
-    rng = np.random.default_rng(11)
-    controller = BalanceController(h, h.standing_qpos(h.stance_joints()))
-    dq = controller.nullspace_part(rng.normal(0.0, 1.0, h.njoints))
-    np.testing.assert_allclose(controller.nullspace_part(dq), dq, atol=1e-9)
+def _com_and_feet_change(h, controller, dq, eps):
+    """CoM ground-plane change (2,) and relative foot twist change (6,) for joints + eps dq."""
     m, d = h.pin_model, h.pin_model.createData()
     primary, secondary = _frames(h)
-    eps = 1e-6
     moved = _anchored(h, controller.q, controller.joints + eps * dq, primary)
     pin.framesForwardKinematics(m, d, controller.q)
     feet0 = d.oMf[primary].actInv(d.oMf[secondary])
@@ -161,8 +157,18 @@ def test_controller_nullspace_part_moves_neither_the_com_nor_the_feet(h):
     pin.framesForwardKinematics(m, d, moved)
     feet1 = d.oMf[primary].actInv(d.oMf[secondary])
     com1 = pin.centerOfMass(m, d, moved)[:2]
-    assert np.linalg.norm(com1 - com0) < 1e-3 * eps * np.linalg.norm(dq)
-    assert np.linalg.norm(pin.log6(feet0.actInv(feet1)).vector) < 1e-3 * eps * np.linalg.norm(dq)
+    return com1 - com0, pin.log6(feet0.actInv(feet1)).vector
+
+
+def test_controller_nullspace_part_moves_neither_the_com_nor_the_feet(h):
+    rng = np.random.default_rng(11)
+    controller = BalanceController(h, h.standing_qpos(h.stance_joints()))
+    dq = controller.nullspace_part(rng.normal(0.0, 1.0, h.njoints))
+    np.testing.assert_allclose(controller.nullspace_part(dq), dq, atol=1e-9)
+    eps = 1e-6
+    dcom, dfeet = _com_and_feet_change(h, controller, dq, eps)
+    assert np.linalg.norm(dcom) < 1e-3 * eps * np.linalg.norm(dq)
+    assert np.linalg.norm(dfeet) < 1e-3 * eps * np.linalg.norm(dq)
 
 
 def test_controller_com_shift_moves_the_com_by_the_asked_amount_and_not_the_feet(h):
@@ -172,15 +178,7 @@ def test_controller_com_shift_moves_the_com_by_the_asked_amount_and_not_the_feet
                     1 / 120)
     dc = rng.normal(0.0, 1.0, 2)
     dq = controller.com_shift_map() @ dc
-    m, d = h.pin_model, h.pin_model.createData()
-    primary, secondary = _frames(h)
     eps = 1e-6
-    moved = _anchored(h, controller.q, controller.joints + eps * dq, primary)
-    pin.framesForwardKinematics(m, d, controller.q)
-    feet0 = d.oMf[primary].actInv(d.oMf[secondary])
-    com0 = pin.centerOfMass(m, d, controller.q)[:2]
-    pin.framesForwardKinematics(m, d, moved)
-    feet1 = d.oMf[primary].actInv(d.oMf[secondary])
-    com1 = pin.centerOfMass(m, d, moved)[:2]
-    np.testing.assert_allclose((com1 - com0) / eps, dc, rtol=1e-3, atol=1e-6)
-    assert np.linalg.norm(pin.log6(feet0.actInv(feet1)).vector) < 1e-3 * eps * np.linalg.norm(dq)
+    dcom, dfeet = _com_and_feet_change(h, controller, dq, eps)
+    np.testing.assert_allclose(dcom / eps, dc, rtol=1e-3, atol=1e-6)
+    assert np.linalg.norm(dfeet) < 1e-3 * eps * np.linalg.norm(dq)
