@@ -1,4 +1,5 @@
 import json
+from dataclasses import replace
 
 import pytest
 
@@ -112,10 +113,10 @@ def test_measured_cog_shift_cancels_part_of_the_cop_error_it_was_fitted_to():
 
 
 def test_the_handed_over_policy_never_balances_worse_than_the_balanced_transfer(run):
-    config, last, _ = run
-    assert all(m.chosen_iteration == config.iterations for m in last.motions)  # the default
-    result = run_humanoid(HumanoidConfig(motions=("waving_squat",), iterations=3, rollouts=2,
-                                         n_best=2, keep_balance=True))
+    config, _, _ = run
+    last = run_humanoid(replace(config, keep_balance=False))
+    assert all(m.chosen_iteration == config.iterations for m in last.motions)
+    result = run_humanoid(replace(config, iterations=3, rollouts=2, n_best=2))  # the default
     for m in result.motions:
         chosen = m.curve[m.chosen_iteration]
         assert chosen.delta_zmp <= m.curve[0].delta_zmp
