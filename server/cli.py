@@ -9,7 +9,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import os
 import signal
 import sys
 from collections.abc import Iterator, Sequence
@@ -209,8 +208,7 @@ def _short(value: object) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``apprentice`` command."""
-    os.environ.setdefault("MUJOCO_GL", "egl")
+    """Entry point of the ``apprentice`` command (``server/__init__`` has set MUJOCO_GL)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

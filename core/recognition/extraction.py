@@ -593,11 +593,6 @@ class _Band:
         r0, c0 = divmod(k, self.fair.shape[1])
         return r0 + self.first, r0 + self.first + c0 + 1, float(self.fair[r0, c0])
 
-def _iou(starts: NDArray, ends: NDArray, s: int, e: int) -> NDArray[np.float64]:
-    inter = np.maximum(0, np.minimum(ends, e) - np.maximum(starts, s))
-    return inter / (np.maximum(ends, e) - np.minimum(starts, s))
-
-
 def select_hypotheses(
     scores: SubsequenceScores, k: int, selection: str = "distinct", max_overlap: float = MAX_OVERLAP
 ) -> SubsequenceScores:
@@ -622,20 +617,8 @@ def select_hypotheses(
     return ranked.take(_suppress(ranked, k, max_overlap))
 
 
-def _greedy_suppression(ranked: SubsequenceScores, k: int, max_overlap: float) -> NDArray:
-    """The slow reference: indices of greedy NMS over every window in rank order, at most k."""
-    keep: list[int] = []
-    alive = np.ones(len(ranked), dtype=bool)
-    while len(keep) < k and alive.any():
-        i = int(np.argmax(alive))  # the best window not suppressed yet
-        keep.append(i)
-        alive[i] = False
-        alive &= _iou(ranked.starts, ranked.ends, ranked.starts[i], ranked.ends[i]) <= max_overlap
-    return np.array(keep, dtype=np.int64)
-
-
 def _suppress(ranked: SubsequenceScores, k: int, max_overlap: float) -> NDArray[np.int64]:
-    """Greedy NMS of windows in rank order, at most k indices (equals :func:`_greedy_suppression`).
+    """Greedy NMS of windows in rank order, at most k indices (tested against the plain loop).
 
     Each kept window drops the later ones it overlaps (itself included: IoU 1), and only the
     survivors, carried as compact int32 arrays, are tested against the next, so the work

@@ -235,8 +235,23 @@ def test_fast_refinement_equals_the_reference_climb(reach: ActionModel) -> None:
         assert np.all(exact[~known] < found.score)  # the skipped ones cannot win
 
 
+def _greedy_suppression(ranked, k: int, max_overlap: float) -> np.ndarray:
+    """The plain reference: greedy NMS over every window in rank order, at most k indices."""
+    keep: list[int] = []
+    alive = np.ones(len(ranked), dtype=bool)
+    while len(keep) < k and alive.any():
+        i = int(np.argmax(alive))  # the best window not suppressed yet
+        keep.append(i)
+        alive[i] = False
+        inter = np.maximum(0, np.minimum(ranked.ends, ranked.ends[i])
+                           - np.maximum(ranked.starts, ranked.starts[i]))
+        union = (np.maximum(ranked.ends, ranked.ends[i])
+                 - np.minimum(ranked.starts, ranked.starts[i]))
+        alive &= inter / union <= max_overlap
+    return np.array(keep, dtype=np.int64)
+
+
 def test_distinct_selection_equals_suppression_over_every_window(reach: ActionModel) -> None:
-    from core.recognition.extraction import _greedy_suppression
     from core.semantic.subsequence import score_subsequences
 
     for seed in (13, 14, 15):
