@@ -11,7 +11,11 @@ with the relative pose of the moment, releasing switches it off. Liquid (milk) a
 small free bodies, parked out of sight and released from the box's spout while it is tilted.
 
 The camera renders RGB and depth (distance along the optical axis) with a Kinect-like noise
-model (:func:`kinect_noise`), at 320x240 by default.
+model (:func:`kinect_noise`), at 320x240 by default, framed so that the workspace fills the image.
+
+Ground-truth contacts (:meth:`KitchenScene.contact_matrix`) are MuJoCo's, plus the hand's
+near-contacts (it is kinematic) and the bottle cap's thread: MuJoCo has no threads, so a cap that
+rises by the pitch while it is turned is still counted as touching the bottle.
 """
 
 from __future__ import annotations
@@ -46,8 +50,16 @@ __all__ = [
 
 CAMERA_POS = np.array([0.0, -0.68, 0.56])  # [m]
 CAMERA_TARGET = np.array([0.0, 0.05, 0.02])  # [m]
-CAMERA_FOVY_DEG = 45.0  # [deg], about the Kinect's vertical field of view
+# [deg] vertical field of view: the objects' placement ranges and the hand's reach fill the
+# 320x240 image. With a Kinect's 45 deg from 0.9 m, the table covered a third of it, and the cap,
+# the milk drops and the peg were a few pixels wide (vision recall 0.68 on the development clips,
+# seed 0; 0.82 with 32 deg, and the cap's thread, below).
+CAMERA_FOVY_DEG = 32.0
 PARK_X = 20.0  # [m] parked particles live far outside the view
+NECK_TOP = 0.20  # [m] height of the bottle's neck top (the cap's seat)
+THREAD_ENGAGEMENT = 0.006  # [m] a cap this far above its seat is still on the thread
+NECK_RADIUS = 0.016  # [m]
+CAP_HALF_HEIGHT = 0.0075  # [m]
 SKIN = "0.86 0.66 0.55 1"
 HAND_GEOMS = ("palm", "finger0", "finger1", "finger2", "finger3", "thumb", "forearm")
 TASK_OBJECTS: dict[str, tuple[str, ...]] = {
@@ -260,9 +272,11 @@ def _task_bodies(layout: Layout) -> str:
             f'<body name="bottle" pos="{_v(x, y, 0)}">'
             '<geom name="bottle" type="cylinder" pos="0 0 0.08" size="0.036 0.08" '
             'rgba="0.1 0.55 0.25 1"/>'
-            '<geom type="cylinder" pos="0 0 0.18" size="0.016 0.02" rgba="0.1 0.55 0.25 1"/></body>'
-            f'<body name="cap" pos="{_v(x, y, 0.2075)}"><freejoint/>'
-            '<geom name="cap" type="cylinder" size="0.019 0.0075" rgba="0.95 0.95 0.2 1" '
+            f'<geom type="cylinder" pos="0 0 {NECK_TOP - 0.02}" size="{NECK_RADIUS} 0.02" '
+            'rgba="0.1 0.55 0.25 1"/></body>'
+            f'<body name="cap" pos="{_v(x, y, NECK_TOP + CAP_HALF_HEIGHT)}"><freejoint/>'
+            f'<geom name="cap" type="cylinder" size="0.019 {CAP_HALF_HEIGHT}" '
+            'rgba="0.95 0.95 0.2 1" '
             'mass="0.01"/></body>'
         )
     x, y, yaw = o["peg"]
@@ -537,7 +551,23 @@ class KitchenScene:
         if self.grasped is not None:  # a held object touches the hand
             g = self.group_names.index(self.grasped)
             out[0, g] = True
+        if self.layout.task == "bottle" and self._cap_on_thread():
+            b, c = self.group_names.index("bottle"), self.group_names.index("cap")
+            out[b, c] = True
         return out | out.T
+
+    def _cap_on_thread(self) -> bool:
+        """Whether the cap is still on the bottle's thread (MuJoCo has no threads).
+
+        A real cap touches the neck through its thread while it is turned; the simulated cap
+        rises off the flat seat by the thread pitch on every turn and would make contact
+        changes no sensor could see. It is on the thread while its bottom is less than
+        ``THREAD_ENGAGEMENT`` above the seat and its axis within the neck's radius.
+        """
+        cap, bottle = self.body_pose("cap")[0], self.body_pose("bottle")[0]
+        gap = cap[2] - CAP_HALF_HEIGHT - NECK_TOP
+        return bool(-0.002 < gap < THREAD_ENGAGEMENT
+                    and np.hypot(*(cap[:2] - bottle[:2])) < NECK_RADIUS)
 
     @property
     def _hand_pairs(self) -> list[tuple[int, int, int]]:

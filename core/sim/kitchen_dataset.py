@@ -44,7 +44,7 @@ __all__ = [
     "generate_kitchen",
 ]
 
-GENERATOR_VERSION = "kitchen-3"  # 3: events by vision with small segments and refined touch ends
+GENERATOR_VERSION = "kitchen-4"  # 4: camera framed on the workspace, the cap on its thread touches
 KITCHEN_COUNTS: dict[str, int] = {"milk": 20, "cereal": 23, "box": 21, "bottle": 20, "peg": 12}
 QUICK_COUNT = 2
 

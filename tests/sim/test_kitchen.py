@@ -48,6 +48,46 @@ def test_task_objects_are_in_view(scenes, task):
 
 
 @pytest.mark.parametrize("task", KITCHEN_TASKS)
+def test_task_objects_stay_in_view_over_the_placement_ranges(task):
+    # the camera is framed on the workspace: no layout the sampler draws may push an object out
+    rng = np.random.default_rng(5)
+    for _ in range(8):
+        s = KitchenScene(sample_layout(task, rng))
+        mujoco.mj_forward(s.model, s.data)
+        seg = s.render_segmentation()
+        for name in TASK_OBJECTS[task]:
+            if name not in ("milk", "cereal"):
+                body = seg == s._body(name)
+                assert body.sum() > 100, name
+                rows, cols = np.nonzero(body)  # not cut by the image border
+                assert cols.min() > 0 and cols.max() < seg.shape[1] - 1, name
+        s.close()
+
+
+def test_a_cap_turned_on_its_thread_touches_the_bottle():
+    s = KitchenScene(sample_layout("bottle", np.random.default_rng(3)))
+    s.step(60)
+    cap0, _ = s.body_pose("cap")
+    bottle, cap = s.group_names.index("bottle"), s.group_names.index("cap")
+    quat = np.array([0.0, 1.0, 0.0, 0.0])
+    s.set_hand(cap0 + np.array([0.0, 0.0, 0.13]), quat)
+    s.step(5)
+    s.grasp("cap")
+    touching = []
+    for rise in (0.003, 0.02):  # one turn's pitch, then lifted off
+        s.set_hand(cap0 + np.array([0.0, 0.0, 0.13 + rise]), quat)
+        s.step(120)
+        assert s.body_pose("cap")[0][2] == pytest.approx(cap0[2] + rise, abs=0.001)
+        ncon = s.data.ncon
+        geoms = {frozenset((s._groups[s.data.contact.geom1[i]], s._groups[s.data.contact.geom2[i]]))
+                 for i in range(ncon)}
+        assert frozenset((bottle, cap)) not in geoms  # MuJoCo alone sees a gap
+        touching.append(bool(s.contact_matrix()[bottle, cap]))
+    s.close()
+    assert touching == [True, False]
+
+
+@pytest.mark.parametrize("task", KITCHEN_TASKS)
 def test_objects_rest_on_the_table_before_the_demonstration(scenes, task):
     s = scenes[task]
     g = s.contact_matrix()
