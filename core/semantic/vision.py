@@ -62,9 +62,11 @@ _KERNEL = np.ones((3, 3), np.uint8)
 class VisionParams:
     """Parameters of the pipeline (module docstring); lengths in metres, sizes in pixels.
 
-    The defaults were chosen on development clips (seed 0, 3 per task), not on the benchmark's
-    (seed 1000); ``bench/vision.py`` reports recall and precision beside what as many events at
-    random frames would score.
+    The defaults were chosen on development clips (seeds 0 and 1, 3 per task), not on the
+    benchmark's (seed 1000); ``bench/vision.py`` reports recall and precision beside what as
+    many events at random frames would score. With the camera framed on the workspace, a
+    3-frame median (single-frame flicker only) beat 5 and 7 frames on both development seeds in
+    recall and precision: the wider windows delayed short touches past the +-3 frame tolerance.
     """
 
     colour_edge: float = 12.0
@@ -78,7 +80,7 @@ class VisionParams:
     border_reach: int = 2  # [px]
     track_overlap: float = 0.3
     colour_tolerance: float = 40.0  # Lab units
-    temporal_window: int = 5  # [frames], odd
+    temporal_window: int = 3  # [frames], odd
     min_track_frames: int = 30  # [frames]
     edge_level: float = 0.85  # [1] of a touch's median close-pair count, 0 = no refinement
 
