@@ -52,8 +52,9 @@ CAMERA_POS = np.array([0.0, -0.68, 0.56])  # [m]
 CAMERA_TARGET = np.array([0.0, 0.05, 0.02])  # [m]
 # [deg] vertical field of view: the objects' placement ranges and the hand's reach fill the
 # 320x240 image. With a Kinect's 45 deg from 0.9 m, the table covered a third of it, and the cap,
-# the milk drops and the peg were a few pixels wide (vision recall 0.68 on the development clips,
-# seed 0; 0.82 with 32 deg, and the cap's thread, below).
+# the milk drops and the peg were a few pixels wide (vision recall on the development clips,
+# seed 0, with the vision parameters of kitchen-3: 0.68 at 45 deg, 0.82 at 32 deg with the cap's
+# thread below).
 CAMERA_FOVY_DEG = 32.0
 PARK_X = 20.0  # [m] parked particles live far outside the view
 NECK_TOP = 0.20  # [m] height of the bottle's neck top (the cap's seat)
