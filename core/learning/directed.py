@@ -12,6 +12,18 @@ policy with PI2 over the N_b best trials of the whole history (:mod:`core.learni
 2. random: from the first ILC trial that does not lower C on (or at once, without ``ilc_step``),
    ``rollouts_per_iteration`` trials theta ~ N(theta_i, Sigma), Sigma = std^2 I, for good.
 
+Optional (off by default, a deviation from Algorithm 1's fixed Sigma): a diagonal shape of
+Sigma adapted from the trials PI2 weights, Sigma = std^2 diag(s^2), in the manner of PI2-CMA
+(Stulp & Sigaud 2012) but diagonal and with the history's N_b best trials. After every random
+iteration, with eps_k = theta_k - theta_i (the policy the iteration explored around) over the N_b
+best trials and w_k their PI2 weight averaged over the steps with PI2's (N + 1 - n) weights,
+    v_j = sum_k w_k eps_kj^2 / std^2,   v normalised to mean 1,
+    s_j^2 <- (1 - rate) s_j^2 + rate v_j,   normalised to mean 1, s_j clipped to [1/b, b].
+Only the shape adapts (mean s^2 = 1): ``std`` and its decay still set the overall size. A
+parameter whose moves the best trials made (and the cost rewarded) is explored more, one whose
+moves failed less; with a cliff-edged cost (a spill) this keeps the search on the safe
+parameters instead of spending every trial's noise on all of them alike.
+
 Before the first iteration the initial policy theta_1 is run once (it is the first trial of the
 history, and the trial that ILC starts from when N_kb = 0). While fewer than N_b trials exist,
 theta_{i+1} = theta_1 (Algorithm 1). Without ``ilc_step`` and knowledge base this is plain PI2
@@ -26,8 +38,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from core.errors import InvalidParameter, ShapeMismatch
-from core.learning.pi2 import PI2
-from core.learning.protocols import PolicySearchProblem, check_theta, total_cost
+from core.learning.pi2 import PI2, pi2_probabilities
+from core.learning.protocols import (
+    PolicySearchProblem,
+    best_trials,
+    check_theta,
+    total_cost,
+)
 
 __all__ = [
     "PHASE_KNOWLEDGE_BASE",
@@ -61,6 +78,9 @@ class DirectedExplorationConfig:
         h: PI2 temperature sharpness (10 as in Theodorou et al. 2010).
         evaluate_policy: also run the updated policy theta_{i+1} without noise every
             iteration and record its cost (not counted as a learning rollout).
+        shape_rate: learning rate of the diagonal shape of Sigma (module docstring; 0: off,
+            Sigma = std^2 I as in Algorithm 1).
+        shape_bound: b, the shape factors s_j stay in [1/b, b].
     """
 
     iterations: int = 50
@@ -70,6 +90,8 @@ class DirectedExplorationConfig:
     rollouts_per_iteration: int = 1
     h: float = 10.0
     evaluate_policy: bool = True
+    shape_rate: float = 0.0
+    shape_bound: float = 3.0
 
     def __post_init__(self) -> None:
         for name in ("iterations", "n_best", "rollouts_per_iteration"):
@@ -81,6 +103,10 @@ class DirectedExplorationConfig:
             raise InvalidParameter(f"std_decay must be in (0, 1], got {self.std_decay}")
         if not self.h > 0:
             raise InvalidParameter(f"h must be > 0, got {self.h}")
+        if not 0 <= self.shape_rate <= 1:
+            raise InvalidParameter(f"shape_rate must be in [0, 1], got {self.shape_rate}")
+        if not self.shape_bound >= 1:
+            raise InvalidParameter(f"shape_bound must be >= 1, got {self.shape_bound}")
 
 
 @dataclass(frozen=True)
@@ -98,6 +124,8 @@ class DirectedResult:
         rollouts: (I,) learning trials run so far, the initial trial included.
         thetas: (H, D, M) parameters of every trial, in order.
         costs: (H, N + 1) their per-step costs.
+        exploration_shape: (D, M) the shape factors s of Sigma at the end (all 1 without
+            ``shape_rate``).
     """
 
     theta: np.ndarray
@@ -109,6 +137,7 @@ class DirectedResult:
     rollouts: np.ndarray
     thetas: np.ndarray
     costs: np.ndarray
+    exploration_shape: np.ndarray
 
     @property
     def switch_iteration(self) -> int | None:
@@ -127,6 +156,7 @@ class _State:
     use_random: bool
     ilc_from: int  # history index of the trial the next ILC step starts from
     std: float
+    shape: np.ndarray  # (D, M) factors s_j on std
 
     def totals(self) -> np.ndarray:
         return total_cost(np.stack(self.costs))
@@ -159,7 +189,7 @@ def _explore(
         return PHASE_ILC, theta[None]
     state.use_random = True
     k = config.rollouts_per_iteration
-    noise = rng.standard_normal((k, *state.theta.shape)) * state.std
+    noise = rng.standard_normal((k, *state.theta.shape)) * (state.std * state.shape)
     return PHASE_RANDOM, state.theta[None] + noise
 
 
@@ -192,7 +222,9 @@ def directed_exploration(
     pi2 = PI2(n_best=config.n_best, h=config.h)
     theta1 = problem.theta0
     c0 = problem.evaluate(theta1[None])
-    state = _State(theta1, [theta1], [c0[0]], False, 0, config.exploration_std)
+    state = _State(
+        theta1, [theta1], [c0[0]], False, 0, config.exploration_std, np.ones_like(theta1)
+    )
     rows: list[dict[str, float]] = []
     for i in range(config.iterations):
         if should_stop is not None and should_stop():
@@ -200,7 +232,10 @@ def directed_exploration(
         phase, thetas = _explore(i, state, kb, ilc_step, config, rng)
         costs = problem.evaluate(thetas)
         _record_trials_and_decay(state, phase, thetas, costs, config)
+        explored_around = state.theta
         state.theta = _update_policy(state, pi2, problem, theta1)
+        if phase == PHASE_RANDOM and config.shape_rate > 0:
+            _adapt_shape(state, explored_around, config)
         rows.append(_row(i + 1, phase, costs, state, problem, config))
         if on_iteration is not None:
             on_iteration(i + 1, rows[-1])
@@ -227,6 +262,22 @@ def _record_trials_and_decay(
         state.ilc_from = int(np.argmin(state.totals()))
     else:
         state.std *= config.std_decay
+
+
+def _adapt_shape(state: _State, mean: np.ndarray, config: DirectedExplorationConfig) -> None:
+    """The diagonal shape of Sigma from the PI2-weighted moves of the N_b best trials."""
+    costs = np.stack(state.costs)
+    keep = best_trials(total_cost(costs), config.n_best)
+    eps = np.stack(state.thetas)[keep] - mean
+    p = pi2_probabilities(costs[keep], config.h)  # (K, N)
+    t = (p.shape[1] - np.arange(p.shape[1])).astype(float)
+    w = p @ t / t.sum()
+    v = np.einsum("k,kdm->dm", w, eps * eps)
+    if not np.mean(v) > 0:
+        return
+    s2 = (1.0 - config.shape_rate) * state.shape**2 + config.shape_rate * v / np.mean(v)
+    b = config.shape_bound
+    state.shape = np.clip(np.sqrt(s2 / np.mean(s2)), 1.0 / b, b)
 
 
 def _update_policy(
@@ -273,4 +324,5 @@ def _result(state: _State, initial_cost: float, rows: list[dict[str, float]]) ->
         rollouts=col("rollouts").astype(int),
         thetas=np.stack(state.thetas),
         costs=np.stack(state.costs),
+        exploration_shape=state.shape,
     )

@@ -114,3 +114,41 @@ def test_bad_configuration_is_rejected(quad):
             np.random.default_rng(0),
             knowledge_base=[np.zeros((3, 3))],
         )
+
+
+def _cliff_problem():
+    """C = -theta_0 (faster is better), +100 once |theta_1| > 0.01 (a cliff, like a spill)."""
+    psi = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 0.0]])
+
+    def rollout(thetas):
+        t = thetas[:, 0]
+        c = -t[:, 0] + 100.0 * (np.abs(t[:, 1]) > 0.01)
+        return np.concatenate([np.zeros((len(thetas), 3)), c[:, None]], axis=1)
+
+    return PolicySearchProblem(theta0=np.zeros((1, 2)), psi=psi, rollout=rollout)
+
+
+def test_an_adapted_exploration_shape_gets_further_along_a_cliff():
+    problem = _cliff_problem()
+    progress = {}
+    for rate in (0.0, 0.3):
+        config = DirectedExplorationConfig(
+            iterations=40, n_best=5, exploration_std=0.05, shape_rate=rate
+        )
+        runs = [directed_exploration(problem, config, np.random.default_rng(s)) for s in range(10)]
+        progress[rate] = np.mean([-r.best_cost[-1] for r in runs])
+        for r in runs:
+            s = r.exploration_shape
+            if rate == 0.0:
+                np.testing.assert_array_equal(s, np.ones((1, 2)))  # Sigma = std^2 I
+            else:
+                assert np.all((s >= 1 / 3 - 1e-12) & (s <= 3 + 1e-12))
+    # the fixed Sigma spends half its noise on the cliff's parameter (measured: 0.09 vs 0.21)
+    assert progress[0.3] > 1.5 * progress[0.0]
+
+
+def test_bad_shape_settings_are_rejected():
+    with pytest.raises(InvalidParameter, match="shape_rate"):
+        DirectedExplorationConfig(shape_rate=1.5)
+    with pytest.raises(InvalidParameter, match="shape_bound"):
+        DirectedExplorationConfig(shape_bound=0.5)
