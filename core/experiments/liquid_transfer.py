@@ -62,25 +62,49 @@ Before the arm was simulated (the cup moving exactly as commanded, the jump an i
 same search found 1.9 s.
 
 Gains. ILC: xi_nu = 0.1, xi_d = 0.05 1/(s V), nu_max = 1 1/s, eta = 0.08, kappa = 1,
-delta_t = 0.1 s, floor ilc_nu_min = 0.3 1/s. Random exploration: std 0.02 1/s per parameter,
-decay 0.97 per iteration, N_b = 5. The knowledge-base and ILC phases are deterministic (the
-same in every trial and seed), so the ILC gains were chosen on the ILC sequence itself: from
-the knowledge base's best (5.4 s, careful ends), with the old floor 0.05 1/s, eta = 0.05, 0.08,
-0.12 reach 2.98, 2.83, 2.95 s dry before the first ILC trial that does not lower C ends the ILC
-phase (eta = 0.1 ends it at 4.2 s: its second step spills a little and C rises by 2); eta >=
-0.15, or nu_max 0.5-0.8 with eta 0.2-0.5, overshoot into spills the xi_d term does not recover.
-The end speeds cost most of the rest: a learned 2.81 s policy with only its first and last
-weight raised by 0.3 1/s (0.35 m/s at the ends) is dry at 2.59 s. Eq. (70) adds about
+delta_t = 0.1 s, floor ilc_nu_min = 0.33 1/s. Random exploration: std 0.02 1/s per parameter,
+decay 0.97 per iteration, N_b = 5, h = 10, with the diagonal shape of Sigma adapted at rate 0.4
+(bound 3; :mod:`core.learning.directed`). Handover: the shortest learning trial the sensor
+called dry. The knowledge-base and ILC phases are deterministic (the same in every trial and
+seed), so the ILC gains were chosen on the ILC sequence itself: from the knowledge base's best
+(5.4 s, careful ends), with the old floor 0.05 1/s, eta = 0.05, 0.08, 0.12 reach 2.98, 2.83,
+2.95 s dry before the first ILC trial that does not lower C ends the ILC phase (eta = 0.1 ends
+it at 4.2 s: its second step spills a little and C rises by 2); eta >= 0.15, or nu_max 0.5-0.8
+with eta 0.2-0.5, overshoot into spills the xi_d term does not recover. Eq. (70) adds about
 eta xi_nu (nu_max - nu) = 0.008 1/s per ILC step, so the careful ends of the knowledge base stay
-slow; a floor on the ILC's sigma_dot starts and stops the cup at speed at once. With the arm
-simulated, such a start is what the motors make of it (the liquid feels the executed
-acceleration), not an impulse. Floor 0.3 1/s: the ILC reaches 2.72, 2.55 s dry, then spills;
-0.4 spills at once. On two-trial runs with seeds 0 and 100: floor 0.05 learned 2.75 s on
-average (N_b 5; N_b 10: 2.79 s, std 0.04: 2.79 s), floor 0.3 2.48 s (all dry), floor 0.35
-2.36 s but one of the four learned policies spilled, so 0.3. bench/liquid.py evaluates on seed
-1000, never used for choosing settings. Random exploration around the ILC's result gains about
-0.05-0.1 s in the remaining rollouts: the knife-edge limit's timing is not found by a few dozen
-noisy trials.
+slow; a floor on the ILC's sigma_dot starts and stops the cup at speed at once (with the arm
+simulated, such a start is what the motors make of it, not an impulse). The floor also sets
+the speed through the two bends between the vertical lift / set-down and the transfer (sigma
+about 0.1 and 0.87), where the ILC's spills start: floor 0.30 gives ILC trials of 2.72 and
+2.55 s (dry), then a spill that raises C; floors 0.32 and 0.33 give 2.63 and 2.58 s (dry), then
+2.48 and 2.44 s that spill a little but still lower C (so the RL starts there), then a spill
+that raises C; 0.34 spills in its first step and the RL does not recover (2.7-3.1 s). Changing xi_nu (0.3-1), nu_max (0.5-0.7), eta (0.02-0.08) or delta_t (0.05-0.2 s)
+ends every ILC phase at 2.45-2.6 s: the sensor reads nothing (below 4 mm) until a bend is
+about to spill, and the ILC stops at the first step whose C does not drop.
+
+What the random phase finds, and why the shape. The learned policies are quiet (the sensor
+reads 0 V) yet +0.1 1/s on any of the weights 2-17 spills, while the first and the last two weights
+(the vertical lift and set-down, which do not excite the antisymmetric slosh mode) can rise by
+0.2-0.3 1/s dry: on a 2.44 s policy those three alone give 2.32 s dry. With Sigma = std^2 I
+every trial spends most of its noise on the cliff-edged middle weights, and the end weights'
+share of the duration's change is lost in the rest; adapting the shape of Sigma from the PI2-
+weighted moves of the N_b best trials shifts the noise onto the weights whose moves pay.
+Handover: with the issue's costs b(x_n) = U_s - U_0 is continuous through U_0, so a trial that
+spills by a few tenths of a volt costs no more than one just below the threshold and PI2's
+policy hovers at the spill edge (Algorithm 1's own last policy is simulated beside the handed-
+over one, for the record, and reported). Handing over the shortest trial the sensor called dry
+(the final evaluation rollout runs it again; the simulation is deterministic) makes every
+trial's result dry.
+Tuning (8 trials each, seeds 0, 100, 200, 300; learned duration, mean over the 8 trials):
+Sigma = std^2 I, handover policy, floor 0.32: 2.43, 2.43 s (seeds 0, 100; std 0.03-0.04,
+decay 0.95, N_b 3 or 10, h 30: 2.44-2.46 s); shape rate 0.2 with floor 0.32: 2.41, 2.39 s;
+floor 0.33, rate 0.2-0.6 (bound 3-5), cheapest dry trial handed over: 2.38-2.43 s, mean over
+the four seeds 2.386 (rate 0.3 and 0.4), 2.389 (0.4, bound 5), 2.395 (0.6), 2.399 (0.2, h 20);
+the shortest dry trial instead: 2.371 (rate 0.3 and 0.4; seeds 2.365-2.375 at 0.4, so 0.4).
+Spreading xi_T T over the steps as the time each takes (r(n) = b_n + xi_T dt_n, the same C)
+was worse (2.44, 2.42 s with rate 0.2), so the issue's terminal xi_T T stays. A speed basis of
+10 or 12 functions spills in the first ILC step. bench/liquid.py evaluates on seed 1000, never
+used for choosing settings.
 """
 
 from __future__ import annotations
@@ -131,6 +155,10 @@ TASK_VIA_POINTS = (
 )  # fmt: skip
 """[m] cup path of the task: on the tray, lift, over, down onto the table."""
 
+HANDOVERS = ("policy", "best_dry", "shortest_dry")
+"""What a trial hands over: Algorithm 1's last PI2 policy, its cheapest trial kept dry, or its
+shortest trial kept dry (see LiquidConfig.handover)."""
+
 HUMAN_CUP_TIMING = ((0.0, 0.35, 0.15), (0.25, 0.75, 0.70), (0.65, 1.0, 0.15))
 """Speed bumps (start, end as fractions of the duration; share of the path): careful ends."""
 
@@ -179,12 +207,21 @@ class LiquidConfig:
         ilc_dt: ILC prediction step delta_t [s].
         ilc_nu_min: lower bound on the ILC's new sigma_dot [1/s] before the fit (Eq. (70) alone
             can drive it below zero where the error is large and the speed small; a stated
-            deviation). 0.3 1/s is 0.26 m/s along the path: the ILC does not keep the
+            deviation). 0.33 1/s is 0.29 m/s along the path: the ILC does not keep the
             demonstrations' careful starts and stops (module docstring, "Gains").
         profile_every: record the speed profile every this many iterations (Fig. 35).
         replay_every: add the arm's joint path, timed by the iteration's rollout, to the
             progress report of iteration 1, every k-th and the last one
             (:mod:`core.experiments.replay`; 0: never).
+        shape_rate: learning rate of the diagonal shape of the exploration covariance,
+            Sigma = std^2 diag(s^2) (:mod:`core.learning.directed`; 0: Sigma = std^2 I as in
+            Algorithm 1; a stated deviation, module docstring "Gains").
+        shape_bound: b, the shape factors s_j stay in [1/b, b].
+        handover: what a trial hands over (and its final evaluation rollout runs): "policy",
+            Algorithm 1's last PI2 policy theta_{I+1}; "best_dry", the learning trial with the
+            lowest total cost C among those whose sensor never read over U_0; "shortest_dry",
+            the shortest such trial. The simulation is deterministic, so a dry trial run again
+            is dry again; with "policy" nothing guarantees that.
     """
 
     seed: int = 0
@@ -220,9 +257,12 @@ class LiquidConfig:
     ilc_eta: float = 0.08
     ilc_kappa: float = 1.0
     ilc_dt: float = 0.1
-    ilc_nu_min: float = 0.3
+    ilc_nu_min: float = 0.33
     profile_every: int = 10
     replay_every: int = 0
+    shape_rate: float = 0.4
+    shape_bound: float = 3.0
+    handover: str = "shortest_dry"
 
     def __post_init__(self) -> None:
         for name in ("trials", "iterations", "n_best", "n_basis", "n_speed_basis",
@@ -239,6 +279,8 @@ class LiquidConfig:
         if not self.dt <= 0.02:
             raise InvalidParameter(f"dt must be <= 0.02 s (slosh period ~0.3 s), got {self.dt}")
         check_replay_every(self.replay_every)
+        if self.handover not in HANDOVERS:
+            raise InvalidParameter(f"handover must be one of {HANDOVERS}, got {self.handover!r}")
         if not isinstance(self.ik_points, int) or self.ik_points < 20:
             raise InvalidParameter(f"ik_points must be an integer >= 20, got {self.ik_points!r}")
         if not self.exploration_std >= 0:
@@ -255,7 +297,8 @@ class LiquidConfig:
         return DirectedExplorationConfig(
             iterations=self.iterations, n_best=self.n_best,
             exploration_std=self.exploration_std, std_decay=self.std_decay,
-            rollouts_per_iteration=1, h=self.h, evaluate_policy=False)
+            rollouts_per_iteration=1, h=self.h, evaluate_policy=False,
+            shape_rate=self.shape_rate, shape_bound=self.shape_bound)
 
 
 # ----------------------------------------------------------------- demonstrations
@@ -720,6 +763,10 @@ class LiquidResult:
         final_spilled: (S,) whether the learned policy spills.
         final_cost: (S,) its total cost.
         best_dry_duration: (S,) shortest rollout without a spill in each trial [s].
+        policy_duration: (S,) duration of Algorithm 1's own last policy theta_{I+1} [s] (the
+            handed-over one with ``handover="policy"``; otherwise simulated for the record,
+            not a learning rollout).
+        policy_spilled: (S,) whether that policy spills.
         rollouts: (S,) rollouts per trial (initial + iterations + final evaluation).
         profile_sigma: (P,) sigma at which profiles are sampled.
         profile_iterations: iterations whose rollout's profile is kept (0: theta_1).
@@ -745,6 +792,8 @@ class LiquidResult:
     final_spilled: np.ndarray
     final_cost: np.ndarray
     best_dry_duration: np.ndarray
+    policy_duration: np.ndarray
+    policy_spilled: np.ndarray
     rollouts: np.ndarray
     profile_sigma: np.ndarray
     profile_iterations: tuple[int, ...]
@@ -776,6 +825,10 @@ class LiquidResult:
             "spilled_trials": int(np.sum(self.final_spilled)),
             "best_dry_duration_s": float(np.mean(self.best_dry_duration))
             if self.best_dry_duration.size else None,
+            "handover": self.config.handover,
+            "policy_duration_s": float(np.mean(self.policy_duration))
+            if self.policy_duration.size else None,
+            "policy_spilled_trials": int(np.sum(self.policy_spilled)),
             "rollouts": int(np.max(self.rollouts)) if self.rollouts.size else 0,
             "switch_iteration_mean": float(np.mean(self.switch_iteration))
             if self.phase.size else None,
@@ -799,6 +852,8 @@ class LiquidResult:
             "final_spilled": self.final_spilled.tolist(),
             "final_cost": self.final_cost.tolist(),
             "best_dry_duration": self.best_dry_duration.tolist(),
+            "policy_duration": self.policy_duration.tolist(),
+            "policy_spilled": self.policy_spilled.tolist(),
             "rollouts": self.rollouts.tolist(),
             "switch_iteration": self.switch_iteration.tolist(),
             "profile_sigma": self.profile_sigma.tolist(),
@@ -844,6 +899,20 @@ class _Recorder:
         offset = k - (sizes[batch - 1] if batch else 0)
         return self.trials[batch].step_voltage[offset]
 
+    def best_dry_theta(self, fallback: np.ndarray, by: str) -> np.ndarray:
+        """The dry trial (sensor never over U_0) of lowest cost C or shortest duration.
+
+        ``by`` is "cost" or "duration"; ``fallback`` if every trial spilled.
+        """
+        c = self.task.config
+        spilled = np.concatenate([t.spilled for t in self.trials])
+        duration = np.concatenate([t.duration for t in self.trials])
+        key = duration if by == "duration" else np.concatenate(
+            [(t.step_voltage - c.threshold).sum(1) for t in self.trials]) + c.xi_t * duration
+        if spilled.all():
+            return fallback
+        return self.thetas[int(np.argmin(np.where(spilled, np.inf, key)))]
+
     def last(self) -> tuple[float, bool, float]:
         t = self.trials[-1]
         return float(t.duration[-1]), bool(t.spilled[-1]), float(t.max_voltage[-1])
@@ -875,11 +944,15 @@ def _run_trial(task: LiquidTask, s: int, emit: Callable[[dict[str, float]], None
         knowledge_base=task.knowledge_base if c.use_knowledge_base else (),
         ilc_step=rec.ilc_step if c.use_ilc else None,
         on_iteration=on_iteration, should_stop=should_stop)
-    final = task.simulate(res.theta[None])
+    theta = res.theta
+    if c.handover != "policy":
+        theta = rec.best_dry_theta(res.theta, "cost" if c.handover == "best_dry" else "duration")
+    final = task.simulate(theta[None])
+    policy = final if c.handover == "policy" else task.simulate(res.theta[None])
     b = final.step_voltage - c.threshold
     dry = [float(t.duration[j]) for t in rec.trials for j in range(len(t.duration))
            if not t.spilled[j]]
-    return {"rows": rows, "theta": res.theta, "thetas": res.thetas, "final": final,
+    return {"rows": rows, "theta": theta, "thetas": res.thetas, "final": final, "policy": policy,
             "final_cost": float(b.sum() + c.xi_t * final.duration[0]),
             "best_dry": min(dry) if dry else float("nan"),
             "steps": rec.steps + final.steps, "rollouts": len(rec.thetas) + 1}
@@ -972,6 +1045,8 @@ def _result(task: LiquidTask, runs: list[dict[str, Any]], cancelled: bool,
         final_spilled=np.array([bool(r["final"].spilled[0]) for r in runs]),
         final_cost=np.array([r["final_cost"] for r in runs]),
         best_dry_duration=np.array([r["best_dry"] for r in runs]),
+        policy_duration=np.array([r["policy"].duration[0] for r in runs]),
+        policy_spilled=np.array([bool(r["policy"].spilled[0]) for r in runs]),
         rollouts=np.array([r["rollouts"] for r in runs]), profile_sigma=sigma,
         profile_iterations=its, profiles=profiles,
         final_profile=np.array([task.profile(r["theta"]) for r in runs]),

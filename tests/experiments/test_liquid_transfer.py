@@ -46,8 +46,9 @@ def test_cup_motion_integrates_to_the_path_and_times_like_the_aldmp(task):
     end = task.path[0] + motion["velocity"].sum(axis=1) * task.config.dt
     np.testing.assert_allclose(end, np.broadcast_to(task.path[-1], end.shape), atol=5e-3)
     # the held accelerations reproduce the velocities, and the cup ends at rest
-    np.testing.assert_allclose(np.cumsum(motion["accel"], axis=1) * task.config.dt,
-                               motion["velocity"], atol=1e-9)
+    np.testing.assert_allclose(
+        np.cumsum(motion["accel"], axis=1) * task.config.dt, motion["velocity"], atol=1e-9
+    )
     assert np.all(motion["velocity"][:, -1] == 0.0)
 
 
@@ -88,8 +89,10 @@ def test_ilc_speeds_up_a_dry_trial_and_slows_down_a_wet_one():
     middle = slice(c.cost_steps // 10, -c.cost_steps // 10)  # the fit is loose at the ends
     assert np.all(fast[middle] > old[middle])
     assert np.all(slow[middle] < old[middle])
-    assert task.simulate(task.ilc_from_sensor(th, np.zeros(n))[None]).duration[0] < \
-        task.simulate(th[None]).duration[0]
+    assert (
+        task.simulate(task.ilc_from_sensor(th, np.zeros(n))[None]).duration[0]
+        < task.simulate(th[None]).duration[0]
+    )
 
 
 def test_knowledge_base_has_five_profiles_of_other_paths(task):
@@ -131,6 +134,24 @@ def test_a_seeded_run_is_reproducible_and_reports_every_iteration(tmp_path):
     np.testing.assert_array_equal(again.spilled, a.final_spilled)
     paths = plot_liquid(a, tmp_path)
     assert all(p.exists() and p.stat().st_size > 0 for p in paths)
+
+
+def test_the_handover_is_the_cheapest_or_the_shortest_trial_the_sensor_called_dry():
+    cfg = LiquidConfig(trials=1, iterations=10, seed=5, handover="best_dry", **SMALL)
+    res = run_liquid(cfg)
+    cost = res.cost[0]
+    dry = ~res.spilled[0]
+    assert dry.any() and not res.final_spilled[0]
+    # the handed-over policy costs no more than any dry learning trial (the initial one too)
+    assert res.final_cost[0] <= cost[dry].min() + 1e-9
+    assert res.final_cost[0] <= res.initial_cost + 1e-9
+    shortest = run_liquid(LiquidConfig(trials=1, iterations=10, seed=5, **SMALL))
+    assert shortest.config.handover == "shortest_dry"  # the default
+    assert not shortest.final_spilled[0]
+    assert shortest.final_duration[0] == shortest.best_dry_duration[0]
+    assert shortest.policy_duration.shape == (1,)  # Algorithm 1's own policy, for the record
+    with pytest.raises(InvalidParameter, match="handover"):
+        LiquidConfig(handover="best")
 
 
 def test_cancelling_keeps_whole_trials_only():
