@@ -22,11 +22,16 @@ The learner and both limits see the same plant, so no profile the arm cannot exe
 Targets (issue 07): ratio <= 0.29 with no spill in any trial within 60 rollouts, and learned
 duration <= 1.10 x the limit (the nominal, brute-force limit; the robust one is reported beside).
 
-Seeds. The learner's settings (ILC gains, exploration std and decay, N_b) were chosen on
-two-trial runs with seed 0 and re-checked on four-trial runs with seed 100; the benchmark's
-trials use seed 1000 (trial s draws from SeedSequence([1000, s])), never used for choosing
-settings. The knowledge-base and ILC phases are deterministic (the same in every trial and every
-seed); only the random-exploration phase depends on the seed.
+Seeds. The learner's settings (ILC gains and floor, exploration std, decay and shape rate, N_b,
+the handover) were chosen on eight-trial runs with seeds 0, 100, 200 and 300 (earlier settings
+on seeds 0 and 100); the benchmark's trials use seed 1000 (trial s draws from
+SeedSequence([1000, s])), never used for choosing settings. The knowledge-base and ILC phases
+are deterministic (the same in every trial and every seed); only the random-exploration phase
+depends on the seed.
+
+Handover. Each trial hands over its cheapest learning trial that the spill sensor called dry
+(``LiquidConfig.handover``, "best_dry"); the final evaluation rollout runs it again. Algorithm
+1's own last PI2 policy is simulated beside it for the record ("policy_*" in the JSON).
 """
 
 from __future__ import annotations
@@ -55,7 +60,10 @@ from core.experiments.liquid_transfer import (  # noqa: E402
 )
 
 EVAL_SEED = 1000
-"""Seed of the benchmark's learning trials; settings were chosen on seeds 0 and 100 only."""
+"""Seed of the benchmark's learning trials; settings were chosen on seeds 0, 100, 200, 300."""
+
+TUNING_SEEDS = (0, 100, 200, 300)
+"""Seeds of the runs the learner's settings were chosen on."""
 
 LIMIT_EVALUATIONS = 3000
 """CMA-ES rollouts per restart of the brute-force limit (two restarts: 100x the learner's 60)."""
@@ -124,7 +132,7 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="2 trials, a short CMA-ES")
     ap.add_argument("--seed", type=int, default=EVAL_SEED,
                     help=f"seed of the learning trials (default {EVAL_SEED}: never used for "
-                         "choosing settings; 0 and 100 were)")
+                         f"choosing settings; {TUNING_SEEDS} were)")
     args = ap.parse_args()
     trials = 2 if args.quick else 8
     evals = 400 if args.quick else LIMIT_EVALUATIONS
@@ -172,12 +180,16 @@ def main() -> None:
         "bench": "liquid",
         "trials": trials,
         "seed": args.seed,
-        "tuning_seeds": [0, 100],
+        "tuning_seeds": list(TUNING_SEEDS),
         "demo_duration_s": round(res.initial_duration, 4),
         "learned_duration_s": round(learned, 4),
         "ratio": round(s["ratio"], 4),
         "spilled_trials": s["spilled_trials"],
         "rollouts": s["rollouts"],
+        "handover": s["handover"],
+        "shortest_dry_duration_s": round(s["best_dry_duration_s"], 4),
+        "policy_duration_s": round(s["policy_duration_s"], 4),
+        "policy_spilled_trials": s["policy_spilled_trials"],
         "limit_duration_s": round(limit["limit_s"], 4),
         "ratio_to_limit": round(ratio_limit, 4),
         "limit_dry_at_1pct": limit_margin,
@@ -197,14 +209,16 @@ def main() -> None:
 def _print_table(res: LiquidResult, config: LiquidConfig, seed: int, margin: np.ndarray) -> None:
     """One row per learning trial."""
     print(f"liquid transfer, {config.trials} learning trials of {config.iterations} iterations "
-          f"(evaluation seed {seed}; settings chosen on seeds 0 and 100); fill "
+          f"(evaluation seed {seed}; settings chosen on seeds {TUNING_SEEDS}); fill "
           f"{config.fill_height * 100:.1f} cm of {config.cup_height * 100:.0f} cm, "
-          f"R = {config.radius * 100:.0f} cm")
+          f"R = {config.radius * 100:.0f} cm; handover {config.handover!r}")
     print(f"{'trial':>5} {'learned T [s]':>13} {'spilled':>8} {'dry +-1%':>8} "
-          f"{'best dry [s]':>12} {'switch it.':>10} {'rollouts':>8}")
+          f"{'best dry [s]':>12} {'PI2 policy [s]':>14} {'switch it.':>10} {'rollouts':>8}")
     for k in range(config.trials):
+        wet = "x" if res.policy_spilled[k] else " "
         print(f"{k:>5} {res.final_duration[k]:>13.3f} {int(res.final_spilled[k]):>8d} "
               f"{int(margin[k]):>8d} {res.best_dry_duration[k]:>12.3f} "
+              f"{res.policy_duration[k]:>13.3f}{wet} "
               f"{res.switch_iteration[k]:>10d} {res.rollouts[k]:>8d}")
 
 
