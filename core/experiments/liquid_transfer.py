@@ -52,12 +52,14 @@ while a profile shaped along the path stays dry at 2.17 s (CMA-ES, 2 x 3000 roll
 plant; bench/liquid.py measures both). That profile is knife-edge: run 1 % slower or faster it
 spills (it cancels the slosh by precise timing); the shortest profile that stays dry at +-1 %
 timing takes 2.25 s (bench/liquid.py, "robust limit", 2 x 2000 candidates x 3 rollouts). The
-learner (seed 1000, 8 trials of 60 rollouts) reaches 2.47 +- 0.05 s, every policy dry at +-1 %:
-1.14x the knife-edge limit, 1.10x the robust one. The limit moves the cup at a nearly
-constant 0.4-0.6 m/s and starts and stops at that speed: the path starts with a vertical lift
-and ends with a vertical set-down, a vertical jump does not excite the (antisymmetric) slosh
-mode, and the arm executes the jump at its torque limits in about 10 ms (6 mm lag). The joint
-speed limits do not bind there (max |q'| / limit 0.85); they would below about 0.9 s.
+learner (seed 1000, 8 trials of 60 rollouts, the settings under "Gains") reaches 2.38 +- 0.03 s,
+no trial spilling, 7 of the 8 policies also dry at +-1 %: 1.095x the knife-edge limit, 1.05x
+the robust one (Algorithm 1's own last PI2 policies: 2.39 s, none spilling, 1.103x). The
+limit moves the cup at a nearly constant 0.4-0.6 m/s and starts and stops at that speed: the
+path starts with a vertical lift and ends with a vertical set-down, a vertical jump does not
+excite the (antisymmetric) slosh mode, and the arm executes the jump at its torque limits in
+about 10 ms (6 mm lag). The joint speed limits do not bind there (max |q'| / limit 0.85);
+they would below about 0.9 s.
 Before the arm was simulated (the cup moving exactly as commanded, the jump an impulse) the
 same search found 1.9 s.
 
@@ -78,14 +80,15 @@ the speed through the two bends between the vertical lift / set-down and the tra
 about 0.1 and 0.87), where the ILC's spills start: floor 0.30 gives ILC trials of 2.72 and
 2.55 s (dry), then a spill that raises C; floors 0.32 and 0.33 give 2.63 and 2.58 s (dry), then
 2.48 and 2.44 s that spill a little but still lower C (so the RL starts there), then a spill
-that raises C; 0.34 spills in its first step and the RL does not recover (2.7-3.1 s). Changing xi_nu (0.3-1), nu_max (0.5-0.7), eta (0.02-0.08) or delta_t (0.05-0.2 s)
-ends every ILC phase at 2.45-2.6 s: the sensor reads nothing (below 4 mm) until a bend is
-about to spill, and the ILC stops at the first step whose C does not drop.
+that raises C; 0.34 spills in its first step and the RL does not recover (2.7-3.1 s).
+Changing xi_nu (0.3-1), nu_max (0.5-0.7), eta (0.02-0.08) or delta_t (0.05-0.2 s) ends every
+ILC phase at 2.45-2.6 s: the sensor reads nothing (below 4 mm) until a bend is about to
+spill, and the ILC stops at the first step whose C does not drop.
 
 What the random phase finds, and why the shape. The learned policies are quiet (the sensor
-reads 0 V) yet +0.1 1/s on any of the weights 2-17 spills, while the first and the last two weights
-(the vertical lift and set-down, which do not excite the antisymmetric slosh mode) can rise by
-0.2-0.3 1/s dry: on a 2.44 s policy those three alone give 2.32 s dry. With Sigma = std^2 I
+reads 0 V) yet +0.1 1/s on any of the weights 2-17 spills, while the first and the last two
+weights (the vertical lift and set-down, which do not excite the antisymmetric slosh mode) can
+rise by 0.2-0.3 1/s dry: on a 2.44 s policy those three alone give 2.32 s dry. With Sigma = std^2 I
 every trial spends most of its noise on the cliff-edged middle weights, and the end weights'
 share of the duration's change is lost in the rest; adapting the shape of Sigma from the PI2-
 weighted moves of the N_b best trials shifts the noise onto the weights whose moves pay.
@@ -97,14 +100,14 @@ over one, for the record, and reported). Handing over the shortest trial the sen
 trial's result dry.
 Tuning (8 trials each, seeds 0, 100, 200, 300; learned duration, mean over the 8 trials):
 Sigma = std^2 I, handover policy, floor 0.32: 2.43, 2.43 s (seeds 0, 100; std 0.03-0.04,
-decay 0.95, N_b 3 or 10, h 30: 2.44-2.46 s); shape rate 0.2 with floor 0.32: 2.41, 2.39 s;
+decay 0.95, N_b 3 or 10, h 30: 2.42-2.46 s); shape rate 0.2 with floor 0.32: 2.41, 2.39 s;
 floor 0.33, rate 0.2-0.6 (bound 3-5), cheapest dry trial handed over: 2.38-2.43 s, mean over
 the four seeds 2.386 (rate 0.3 and 0.4), 2.389 (0.4, bound 5), 2.395 (0.6), 2.399 (0.2, h 20);
 the shortest dry trial instead: 2.371 (rate 0.3 and 0.4; seeds 2.365-2.375 at 0.4, so 0.4).
 Spreading xi_T T over the steps as the time each takes (r(n) = b_n + xi_T dt_n, the same C)
-was worse (2.44, 2.42 s with rate 0.2), so the issue's terminal xi_T T stays. A speed basis of
-10 or 12 functions spills in the first ILC step. bench/liquid.py evaluates on seed 1000, never
-used for choosing settings.
+was worse (2.44, 2.42 s with rate 0.2, floor 0.32), so the issue's terminal xi_T T stays. A
+speed basis of 10 or 12 functions spills in the first ILC step. bench/liquid.py evaluates on
+seed 1000, never used for choosing settings.
 """
 
 from __future__ import annotations
