@@ -1,7 +1,7 @@
 """Vision benchmark: RGB-D -> semantic events on kitchen demonstrations.
 
-Generates fresh demonstrations with an evaluation seed (1000; the pipeline's parameters were
-chosen on seed 0), renders them, runs the vision pipeline on the decoded mp4 and the stored
+Generates fresh demonstrations with an evaluation seed (1000; the pipeline's parameters and the
+camera were chosen on seeds 0 and 1, 3 demonstrations per task each), renders them, runs the vision pipeline on the decoded mp4 and the stored
 (millimetre) depth, and matches detected events with the ground-truth contact changes from
 MuJoCo within +-3 frames.
 
@@ -81,7 +81,9 @@ def chance_match(n_events: int, n_frames: int, truth: np.ndarray, rng: np.random
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="one demonstration per task")
-    ap.add_argument("--per-task", type=int, default=3, help="demonstrations per task")
+    ap.add_argument("--per-task", type=int, default=6,
+                    help="demonstrations per task (6: about 220 true events; with 3, about 100,"
+                         " recall's sampling error is +-0.04)")
     ap.add_argument("--seed", type=int, default=1000, help="evaluation seed")
     args = ap.parse_args()
     per_task = 1 if args.quick else args.per_task
