@@ -1,9 +1,9 @@
 """Vision benchmark: RGB-D -> semantic events on kitchen demonstrations.
 
 Generates fresh demonstrations with an evaluation seed (1000; the pipeline's parameters and the
-camera were chosen on seeds 0 and 1, 3 demonstrations per task each), renders them, runs the vision pipeline on the decoded mp4 and the stored
-(millimetre) depth, and matches detected events with the ground-truth contact changes from
-MuJoCo within +-3 frames.
+camera were chosen on seeds 0 and 1, 3 demonstrations per task each), renders them, runs the
+vision pipeline on the decoded mp4 and the stored (millimetre) depth, and matches detected
+events with the ground-truth contact changes from MuJoCo within +-3 frames.
 
     python bench/vision.py [--quick] [--per-task N] [--seed S]
 
