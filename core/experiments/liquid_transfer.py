@@ -134,6 +134,7 @@ from core.learning import (
     PolicySearchProblem,
     directed_exploration,
     speed_ilc_update,
+    total_cost,
 )
 from core.sim.cup_arm import IIWA14_VELOCITY_LIMIT, ArmRun, CupArm, PathDynamics, ServoGains
 from core.sim.slosh import SloshParams, simulate_slosh
@@ -666,8 +667,11 @@ class LiquidTask:
         return np.where(t[None] <= duration[:, None], moving, settle)
 
     def costs(self, thetas: np.ndarray) -> np.ndarray:
+        """Per-step costs (K, N + S + 1) of running thetas (:meth:`step_costs`)."""
+        return self.step_costs(self.simulate(thetas))
+
+    def step_costs(self, trials: CupTrials) -> np.ndarray:
         """Per-step costs (K, N + S + 1): r(n) = max U_s - U_0 per step, r(N+1) = xi_T T."""
-        trials = self.simulate(thetas)
         b = trials.step_voltage - self.config.threshold
         return np.concatenate([b, self.config.xi_t * trials.duration[:, None]], 1)
 
@@ -886,8 +890,7 @@ class _Recorder:
         self.thetas.extend(np.asarray(thetas, float))
         self.trials.append(trials)
         self.steps += trials.steps
-        b = trials.step_voltage - self.task.config.threshold
-        return np.concatenate([b, self.task.config.xi_t * trials.duration[:, None]], 1)
+        return self.task.step_costs(trials)
 
     def ilc_step(self, theta: np.ndarray) -> np.ndarray:
         """ILC from the recorded sensor trace of the trial that ran theta (no new rollout)."""
@@ -902,16 +905,15 @@ class _Recorder:
         offset = k - (sizes[batch - 1] if batch else 0)
         return self.trials[batch].step_voltage[offset]
 
-    def best_dry_theta(self, fallback: np.ndarray, by: str) -> np.ndarray:
-        """The dry trial (sensor never over U_0) of lowest cost C or shortest duration.
+    def best_dry_theta(self, fallback: np.ndarray, handover: str) -> np.ndarray:
+        """The dry trial (sensor never over U_0) a "best_dry" or "shortest_dry" handover picks.
 
-        ``by`` is "cost" or "duration"; ``fallback`` if every trial spilled.
+        "best_dry": lowest total cost C; "shortest_dry": shortest duration; ``fallback`` if
+        every trial spilled.
         """
-        c = self.task.config
         spilled = np.concatenate([t.spilled for t in self.trials])
-        duration = np.concatenate([t.duration for t in self.trials])
-        key = duration if by == "duration" else np.concatenate(
-            [(t.step_voltage - c.threshold).sum(1) for t in self.trials]) + c.xi_t * duration
+        key = (np.concatenate([t.duration for t in self.trials]) if handover == "shortest_dry"
+               else total_cost(np.concatenate([self.task.step_costs(t) for t in self.trials])))
         if spilled.all():
             return fallback
         return self.thetas[int(np.argmin(np.where(spilled, np.inf, key)))]
@@ -949,14 +951,13 @@ def _run_trial(task: LiquidTask, s: int, emit: Callable[[dict[str, float]], None
         on_iteration=on_iteration, should_stop=should_stop)
     theta = res.theta
     if c.handover != "policy":
-        theta = rec.best_dry_theta(res.theta, "cost" if c.handover == "best_dry" else "duration")
+        theta = rec.best_dry_theta(res.theta, c.handover)
     final = task.simulate(theta[None])
     policy = final if c.handover == "policy" else task.simulate(res.theta[None])
-    b = final.step_voltage - c.threshold
     dry = [float(t.duration[j]) for t in rec.trials for j in range(len(t.duration))
            if not t.spilled[j]]
     return {"rows": rows, "theta": theta, "thetas": res.thetas, "final": final, "policy": policy,
-            "final_cost": float(b.sum() + c.xi_t * final.duration[0]),
+            "final_cost": float(total_cost(task.step_costs(final))[0]),
             "best_dry": min(dry) if dry else float("nan"),
             "steps": rec.steps + final.steps, "rollouts": len(rec.thetas) + 1}
 
@@ -1035,8 +1036,7 @@ def _result(task: LiquidTask, runs: list[dict[str, Any]], cancelled: bool,
     sigma = np.linspace(0.0, 1.0, 101)
     profiles = np.array([[task.profile(run["thetas"][i]) for i in its] for run in runs])
     initial = task.simulate(task.theta0[None])
-    initial_cost = float(np.sum(initial.step_voltage - c.threshold)
-                         + c.xi_t * initial.duration[0])
+    initial_cost = float(total_cost(task.step_costs(initial))[0])
     kb = task.simulate(np.stack(task.knowledge_base))
     _, ik_err = task.arm_path()
     return LiquidResult(
