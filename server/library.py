@@ -13,11 +13,12 @@ from collections import OrderedDict
 from collections.abc import Sequence
 from pathlib import Path
 
-from core.errors import InvalidData, NotFound
+from core.errors import NotFound
+from core.io.labels import Segment, check_segments
 from core.io.recordings import Recording, list_recordings, load_recording
-from server.store import RecordingRow, Segment, Store
+from server.store import RecordingRow, Store
 
-__all__ = ["Library", "check_segments", "row_of"]
+__all__ = ["Library", "row_of"]
 
 _CACHE_SIZE = 16
 
@@ -30,27 +31,6 @@ def row_of(rec: Recording, path: Path) -> RecordingRow:
             "has_trajectory": rec.position is not None, "has_events": rec.events is not None}
     return RecordingRow(rec.id, rec.task, rec.source, float(rec.fps), int(rec.frame_count),
                         str(path), meta=meta)
-
-
-def check_segments(segments: Sequence[Segment], frame_count: int) -> list[Segment]:
-    """Validate action segments: inside the recording, half-open, no overlap within an action.
-
-    Raises:
-        InvalidData: naming the segment and what is wrong with it.
-    """
-    out = sorted(segments, key=lambda s: (s.action, s.start))
-    for i, s in enumerate(out):
-        if not s.action or not s.action.strip():
-            raise InvalidData(f"segment {i}: the action name is empty")
-        if not 0 <= s.start < s.end <= frame_count:
-            raise InvalidData(
-                f"segment {s.action!r} [{s.start}, {s.end}) must satisfy "
-                f"0 <= start < end <= {frame_count} (frames, half-open)")
-    for a, b in zip(out, out[1:], strict=False):
-        if a.action == b.action and b.start < a.end:
-            raise InvalidData(
-                f"segments of {a.action!r} overlap: [{a.start}, {a.end}) and [{b.start}, {b.end})")
-    return sorted(out, key=lambda s: (s.start, s.action))
 
 
 class Library:
@@ -107,8 +87,7 @@ class Library:
     def add(self, rec: Recording, folder: Path) -> RecordingRow:
         """Index a recording that is in place on disk, seeding its labels."""
         row = self.store.add_recording(row_of(rec, folder))
-        labels = [Segment(s.action, s.start, s.end) for s in rec.labels]
-        self.store.set_labels(rec.id, check_segments(labels, rec.frame_count))
+        self.store.set_labels(rec.id, check_segments(rec.labels, rec.frame_count))
         return row
 
     def get(self, recording_id: str) -> Recording:

@@ -47,7 +47,7 @@ class SegmentIn(BaseModel):
     """An action segment in frames, half-open [start, end)."""
 
     model_config = ConfigDict(extra="forbid")
-    action: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9][A-Za-z0-9_\- ]*$")
+    action: str = Field(description="task/action name rule of core.io.labels (checked there)")
     start: int = Field(ge=0, le=1_000_000_000)
     end: int = Field(ge=1, le=1_000_000_000)
 

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from core.errors import NotFound, StoreError
+from core.io.labels import Segment
 
 __all__ = [
     "MIGRATIONS",
@@ -31,7 +32,6 @@ __all__ = [
     "RUN_STATUSES",
     "Store",
     "RecordingRow",
-    "Segment",
     "ModelRow",
     "RunRow",
     "RunEvent",
@@ -94,15 +94,6 @@ MIGRATIONS: tuple[str, ...] = (
     """,
 )
 SCHEMA_VERSION = len(MIGRATIONS)
-
-
-@dataclass(frozen=True)
-class Segment:
-    """An action segment in frames, half-open: ``start <= k < end``."""
-
-    action: str
-    start: int
-    end: int
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,8 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from core.errors import InvalidParameter, NotFound
+from core.config import make_config
+from core.errors import NotFound
 
 __all__ = ["ExperimentSpec", "EXPERIMENTS", "SeriesMap", "experiment_names", "load_experiment",
            "make_config", "config_fields"]
@@ -117,53 +118,6 @@ def load_experiment(
 
 
 def config_fields(config_type: type) -> dict[str, tuple[type, Any]]:
-    """Field name -> (type, default) of a config dataclass."""
+    """Field name -> (type, default) of a config dataclass (top level only)."""
     hints = typing.get_type_hints(config_type)
     return {f.name: (hints[f.name], f.default) for f in dataclasses.fields(config_type)}
-
-
-def make_config(config_type: type, values: Mapping[str, Any]) -> Any:
-    """Build a config from plain values, checking names and types.
-
-    Strings are converted to the field's type (so the CLI can pass ``--set key=value``).
-
-    Raises:
-        InvalidParameter: an unknown field, or a value that does not fit the field's type.
-    """
-    fields = config_fields(config_type)
-    unknown = sorted(set(values) - set(fields))
-    if unknown:
-        raise InvalidParameter(
-            f"unknown config fields {unknown} for {config_type.__name__}; known: {sorted(fields)}"
-        )
-    kwargs = {k: _coerce(k, v, fields[k][0], fields[k][1]) for k, v in values.items()}
-    try:
-        return config_type(**kwargs)
-    except (TypeError, ValueError) as exc:
-        raise InvalidParameter(f"bad config for {config_type.__name__}: {exc}") from exc
-
-
-def _coerce(name: str, value: Any, hint: Any, default: Any) -> Any:
-    target = type(default) if default is not None and not isinstance(default, tuple) else hint
-    if isinstance(default, tuple):
-        items = value.split(",") if isinstance(value, str) else value
-        if not isinstance(items, list | tuple):
-            raise InvalidParameter(f"{name}={value!r} must be a list")
-        inner = type(default[0]) if default else str
-        return tuple(_coerce(name, v, inner, inner()) for v in items)
-    if target is bool:
-        if isinstance(value, bool):
-            return value
-        if isinstance(value, str) and value.lower() in ("1", "0", "true", "false", "yes", "no"):
-            return value.lower() in ("1", "true", "yes")
-        raise InvalidParameter(f"{name}={value!r} must be true or false")
-    if target in (int, float, str):
-        if target is int and isinstance(value, float) and not value.is_integer():
-            raise InvalidParameter(f"{name}={value!r} must be an integer")
-        if isinstance(value, bool) and target is not str:
-            raise InvalidParameter(f"{name}={value!r} must be a number")
-        try:
-            return target(value)
-        except (TypeError, ValueError):
-            raise InvalidParameter(f"{name}={value!r} must be of type {target.__name__}") from None
-    return value

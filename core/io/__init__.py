@@ -1,5 +1,6 @@
 """On-disk formats: recordings (DESIGN.md "Data"; the schema is recordings/README.md)."""
 
+from core.io.labels import NAME_PATTERN, Segment, check_name, check_segments
 from core.io.recordings import (
     DATA_FILES,
     KITCHEN_TASKS,
@@ -9,7 +10,6 @@ from core.io.recordings import (
     CameraIntrinsics,
     Recording,
     RecordingLimits,
-    Segment,
     depth_to_mm,
     frame_to_sample,
     list_recordings,
@@ -24,6 +24,9 @@ from core.io.recordings import (
 )
 
 __all__ = [
+    "NAME_PATTERN",
+    "check_name",
+    "check_segments",
     "DATA_FILES",
     "KITCHEN_TASKS",
     "KNOWN_TASKS",

@@ -43,7 +43,14 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from core.errors import InvalidParameter, NotFound, RecordingFormatError, StoreError
+from core.errors import (
+    InvalidData,
+    InvalidParameter,
+    NotFound,
+    RecordingFormatError,
+    StoreError,
+)
+from core.io.labels import Segment, check_name, check_segments, is_valid_name, segment_from_json
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -93,7 +100,6 @@ DATA_FILES: tuple[str, ...] = (
 RELATION_CODES = (1, 2, 9)
 UNITS = {"t": "s", "position": "m", "object_position": "m", "depth": "m", "fps": "1/s"}
 _ID_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,127}$")
-_NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_\-]{0,63}$")
 _NPZ_KEYS: dict[str, tuple[set[str], set[str]]] = {  # file -> (required, optional)
     "trajectory.npz": ({"t", "position"}, {"object_position"}),
     "events.npz": ({"events"}, {"relations", "pairs"}),
@@ -136,19 +142,6 @@ class CameraIntrinsics:
     def to_json(self) -> dict[str, float | int]:
         """The intrinsics as a JSON-ready dict."""
         return {k: getattr(self, k) for k in ("width", "height", "fx", "fy", "cx", "cy")}
-
-
-@dataclass(frozen=True)
-class Segment:
-    """One labelled action: frames [start, end) on the frame clock (half-open)."""
-
-    action: str
-    start: int
-    end: int
-
-    def to_json(self) -> dict[str, str | int]:
-        """The segment as a JSON-ready dict."""
-        return {"action": self.action, "start": self.start, "end": self.end}
 
 
 @dataclass(frozen=True)
@@ -302,8 +295,11 @@ def _check_meta_fields(meta: dict, tasks: Collection[str] | None, limits: Record
     task = _get(meta, "task", str)
     if tasks is not None and task not in tasks:
         raise _fail(META_FILE, f"task {task!r} is unknown; known tasks: {sorted(tasks)}")
-    if tasks is None and not _NAME_RE.match(task):
-        raise _fail(META_FILE, f"task {task!r} must match {_NAME_RE.pattern}")
+    if tasks is None and not is_valid_name(task):
+        try:
+            check_name(task, "task")
+        except InvalidData as exc:
+            raise _fail(META_FILE, str(exc)) from exc
     source = _get(meta, "source", str)
     if source not in SOURCES:
         raise _fail(META_FILE, f"source {source!r} must be one of {SOURCES}")
@@ -324,39 +320,12 @@ def _parse_labels(meta: dict, n_frames: int, limits: RecordingLimits) -> tuple[S
     raw = _get(meta, "labels", list)
     if len(raw) > limits.max_labels:
         raise _fail(META_FILE, f"{len(raw)} labels exceed the limit of {limits.max_labels}")
-    segments = []
-    for i, item in enumerate(raw):
-        if not isinstance(item, dict) or set(item) != {"action", "start", "end"}:
-            raise _fail(META_FILE, f"labels[{i}] must be {{action, start, end}}, got {item!r}")
-        action, start, end = item["action"], item["start"], item["end"]
-        if not isinstance(action, str) or not _NAME_RE.match(action):
-            raise _fail(META_FILE, f"labels[{i}].action {action!r} must match {_NAME_RE.pattern}")
-        for key, value in (("start", start), ("end", end)):
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise _fail(META_FILE, f"labels[{i}].{key} must be an integer, got {value!r}")
-        if not 0 <= start < end <= n_frames:
-            raise _fail(
-                META_FILE,
-                f"labels[{i}] [{start}, {end}) must satisfy 0 <= start < end <= {n_frames}",
-            )
-        segments.append(Segment(action, start, end))
-    _check_no_overlap(segments)
+    try:
+        segments = [segment_from_json(item, f"labels[{i}]") for i, item in enumerate(raw)]
+        check_segments(segments, n_frames, where="label")
+    except InvalidData as exc:
+        raise _fail(META_FILE, str(exc)) from exc
     return tuple(segments)
-
-
-def _check_no_overlap(segments: list[Segment]) -> None:
-    by_action: dict[str, list[Segment]] = {}
-    for seg in segments:
-        by_action.setdefault(seg.action, []).append(seg)
-    for action, segs in by_action.items():
-        segs.sort(key=lambda s: s.start)
-        for a, b in zip(segs, segs[1:], strict=False):
-            if b.start < a.end:
-                raise _fail(
-                    META_FILE,
-                    f"labels of action {action!r} overlap: [{a.start}, {a.end}) and "
-                    f"[{b.start}, {b.end})",
-                )
 
 
 def _parse_camera(meta: dict, limits: RecordingLimits) -> CameraIntrinsics | None:

@@ -18,10 +18,10 @@ import viser
 from viser import uplot
 
 from core.errors import ApprenticeError
+from core.io.labels import Segment
 from core.io.recordings import Recording
 from core.sim.kitchen_demo import ACTIONS
 from server.library import Library
-from server.store import Segment
 from server.studio.charts import COLORS, Y_AXES, cursor_series, with_cursor
 from server.studio.playback import Playback
 

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from core.errors import ApprenticeError, InvalidData
+from core.io.labels import Segment
 from server.library import Library
-from server.store import Segment, Store
+from server.store import Store
 from server.studio.charts import learning_curve, with_cursor
 from server.studio.label_tab import action_list, segment_at, timeline_rows
 from server.studio.library_tab import upload_bytes

@@ -6,7 +6,8 @@ from pathlib import Path
 import pytest
 
 from core.errors import NotFound, StoreError
-from server.store import MIGRATIONS, SCHEMA_VERSION, RecordingRow, Segment, Store
+from core.io.labels import Segment
+from server.store import MIGRATIONS, SCHEMA_VERSION, RecordingRow, Store
 
 
 def _recording(i: int, task: str = "milk") -> RecordingRow:
