@@ -23,10 +23,11 @@ from server import studio_proxy
 from server.access import TokenMiddleware, token_required
 from server.config import Settings
 from server.databuild import DataBuilder, dataset_complete
-from server.jobs import JobRunner, QueueFull
 from server.library import Library
 from server.response_cache import ResponseCache
 from server.routes import health, models, recordings, runs
+from server.runs import JobRunner, QueueFull
+from server.services import Context
 from server.store import Store
 from server.studio import Studio
 from server.time_limits import TimeLimitMiddleware
@@ -64,10 +65,11 @@ def create_app(
         runner = JobRunner(store, settings.max_concurrent_runs, settings.max_queued_runs,
                            experiments=experiments, executor=settings.executor,
                            ray_address=settings.ray_address)
-        studio = (Studio(settings.studio_bind, settings.studio_port, library=library,
-                         runner=runner, settings=settings) if settings.studio else None)
+        context = Context(settings, store, library, runner)
+        studio = (Studio(settings.studio_bind, settings.studio_port, context=context)
+                  if settings.studio else None)
         app.state.settings, app.state.store, app.state.studio = settings, store, studio
-        app.state.library, app.state.runner = library, runner
+        app.state.context = context
         app.state.response_cache = ResponseCache(store)
         builder = None
         if settings.build_data and not dataset_complete(settings.recordings_path):

@@ -161,7 +161,7 @@ def _series_map(exp: LoadedExperiment, args: argparse.Namespace) -> Iterator[dic
         raise ApprenticeError(
             f"experiment {exp.spec.name!r} has no learning series to fan out; --executor ray "
             "applies to via-point and liquid (or serve it: `apprentice serve --executor ray`)")
-    from server.ray_executor import check_address, connect, ray_map
+    from server.runs.ray_backend import check_address, connect, ray_map
 
     owns = connect(check_address(args.ray_address))
     try:

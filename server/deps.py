@@ -1,4 +1,4 @@
-"""FastAPI dependencies as annotated types: the store, the library, the job runner."""
+"""FastAPI dependencies as annotated types: the services' context and the settings."""
 
 from __future__ import annotations
 
@@ -7,30 +7,18 @@ from typing import Annotated
 from fastapi import Depends, Request
 
 from server.config import Settings
-from server.jobs import JobRunner
-from server.library import Library
-from server.store import Store
+from server.services import Context
 
-__all__ = ["StoreDep", "LibraryDep", "RunnerDep", "SettingsDep"]
+__all__ = ["ContextDep", "SettingsDep"]
 
 
-def _store(request: Request) -> Store:
-    return request.app.state.store
+async def _context(request: Request) -> Context:  # async: no worker thread for a lookup
+    return request.app.state.context
 
 
-def _library(request: Request) -> Library:
-    return request.app.state.library
-
-
-def _runner(request: Request) -> JobRunner:
-    return request.app.state.runner
-
-
-def _settings(request: Request) -> Settings:
+async def _settings(request: Request) -> Settings:
     return request.app.state.settings
 
 
-StoreDep = Annotated[Store, Depends(_store)]
-LibraryDep = Annotated[Library, Depends(_library)]
-RunnerDep = Annotated[JobRunner, Depends(_runner)]
+ContextDep = Annotated[Context, Depends(_context)]
 SettingsDep = Annotated[Settings, Depends(_settings)]

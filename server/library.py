@@ -10,11 +10,9 @@ from __future__ import annotations
 import shutil
 import threading
 from collections import OrderedDict
-from collections.abc import Sequence
 from pathlib import Path
 
-from core.errors import NotFound
-from core.io.labels import Segment, check_segments
+from core.io.labels import check_segments
 from core.io.recordings import Recording, list_recordings, load_recording
 from server.store import RecordingRow, Store
 
@@ -120,34 +118,3 @@ class Library:
         with self._lock:
             self._cache.pop(recording_id, None)
         shutil.rmtree(row.path, ignore_errors=True)
-
-    def set_labels(self, recording_id: str, segments: Sequence[Segment]) -> list[Segment]:
-        """Validate and store a recording's labels.
-
-        Raises:
-            NotFound: no such recording.
-            InvalidData: a segment is outside the recording or overlaps another of its action.
-        """
-        row = self.store.get_recording(recording_id)
-        return self.store.set_labels(recording_id, check_segments(segments, row.frames))
-
-    def labelled_segments(self, recording_ids: Sequence[str], action: str
-                          ) -> list[tuple[Recording, Segment]]:
-        """Every segment of ``action`` in the given recordings, with its recording.
-
-        Raises:
-            NotFound: a recording does not exist, or none has a segment of ``action``.
-        """
-        found = []
-        for rid in recording_ids:
-            rec = self.get(rid)
-            found += [(rec, s) for s in self.store.get_labels(rid) if s.action == action]
-        if not found:
-            raise NotFound(f"no segment labelled {action!r} in recordings {list(recording_ids)}")
-        return found
-
-    def actions(self) -> list[str]:
-        """The action names used in any label."""
-        return self.store.actions()
-
-

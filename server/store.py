@@ -326,6 +326,10 @@ class Store:
         if cur.rowcount == 0:
             raise NotFound(f"recording {recording_id!r} does not exist")
 
+    def tasks(self) -> list[str]:
+        """The task names of all recordings, sorted."""
+        return [r[0] for r in self._query("SELECT DISTINCT task FROM recordings ORDER BY task")]
+
     def actions(self) -> list[str]:
         """The action names used in any label, sorted."""
         return [r[0] for r in self._query("SELECT DISTINCT action FROM labels ORDER BY action")]

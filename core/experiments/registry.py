@@ -7,7 +7,7 @@ imports a module only when its experiment is asked for.
 
 An experiment made of independent learning series (via-point: 15 per method, liquid: 8 trials)
 also takes ``map_series`` (a :data:`SeriesMap`): how the series are mapped, the builtin ``map``
-by default, or a distributed map (``server.ray_executor.ray_map``) that runs them elsewhere.
+by default, or a distributed map (``server.runs.ray_backend.ray_map``) that runs them elsewhere.
 Every series draws from its own seed, derived from the config, so the results do not depend on
 the map.
 """

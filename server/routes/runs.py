@@ -10,12 +10,10 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, Header, Query, Request, Response
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 
-from core.errors import InvalidParameter, NotFound
-from server.deps import RunnerDep, StoreDep
-from server.jobs import TERMINAL, RunUpdate, check_run_status
+from server.deps import ContextDep
 from server.response_cache import CacheDep
 from server.schemas import Problem, RunIn, RunOut
-from server.store import RunRow, Store
+from server.services import TERMINAL, Context, RunRow, RunUpdate, runs
 
 __all__ = ["router", "run_out"]
 
@@ -23,9 +21,9 @@ router = APIRouter(tags=["runs"])
 _ERRORS = {404: {"model": Problem}, 422: {"model": Problem}, 429: {"model": Problem}}
 
 
-def run_out(store: Store, row: RunRow, with_result: bool = True) -> RunOut:
+def run_out(ctx: Context, row: RunRow, with_result: bool = True) -> RunOut:
     """A run with its last metrics and event count."""
-    count, last = store.run_event_summary(row.id)
+    count, last = runs.event_summary(ctx, row.id)
     return RunOut(id=row.id, experiment=row.experiment, status=row.status, config=row.config,
                   created_at=row.created_at, started_at=row.started_at,
                   finished_at=row.finished_at, error=row.error, events=count,
@@ -34,50 +32,49 @@ def run_out(store: Store, row: RunRow, with_result: bool = True) -> RunOut:
 
 
 @router.post("/runs", status_code=202, response_model=RunOut, responses=_ERRORS)
-def start_run(body: RunIn, runner: RunnerDep, store: StoreDep) -> RunOut:
-    """Queue a learning run; it starts when a worker is free."""
-    try:
-        row = runner.submit(body.experiment, body.config)
-    except NotFound as exc:
-        raise InvalidParameter(str(exc)) from exc
-    return run_out(store, row)
+def start_run(body: RunIn, ctx: ContextDep) -> RunOut:
+    """Queue a learning run; it starts when a worker is free.
+
+    ``config`` holds the experiment's config fields, nested as the experiment's schema shows
+    (``{"ilc": {"eta": 0.1}}``; dotted keys like ``"ilc.eta"`` work too). Every field has
+    bounds; a value outside them is refused with a 422 naming the field and the bound.
+    """
+    return run_out(ctx, runs.start(ctx, body.experiment, body.config))
 
 
 @router.get("/runs", response_model=list[RunOut])
 def list_runs(
-    store: StoreDep,
+    ctx: ContextDep,
     status: Annotated[str | None, Query(max_length=16)] = None,
     limit: Annotated[int, Query(ge=1, le=500)] = 100,
 ) -> list[RunOut]:
     """Runs, newest first (without their results)."""
-    return [run_out(store, r, with_result=False)
-            for r in store.list_runs(check_run_status(status), limit)]
+    return [run_out(ctx, r, with_result=False) for r in runs.list_runs(ctx, status, limit)]
 
 
 @router.get("/runs/{run_id}", response_model=RunOut, responses=_ERRORS)
-async def get_run(run_id: str, cache: CacheDep) -> Response:
+async def get_run(run_id: str, ctx: ContextDep, cache: CacheDep) -> Response:
     """One run: status, metrics so far, and the result when done."""
 
     def build() -> bytes:
-        return run_out(cache.store, cache.store.get_run(run_id)).model_dump_json().encode()
+        return run_out(ctx, runs.get_run(ctx, run_id)).model_dump_json().encode()
 
     return await cache.get(f"run:{run_id}", "run", build)
 
 
 @router.delete("/runs/{run_id}", response_model=RunOut, responses=_ERRORS)
-def cancel_run(run_id: str, runner: RunnerDep, store: StoreDep) -> RunOut:
+def cancel_run(run_id: str, ctx: ContextDep) -> RunOut:
     """Cancel a queued or running run (a finished one is returned unchanged)."""
-    return run_out(store, runner.cancel(run_id))
+    return run_out(ctx, runs.cancel(ctx, run_id))
 
 
-def _existing_run(run_id: str, store: StoreDep) -> RunRow:
-    return store.get_run(run_id)
+def _existing_run(run_id: str, ctx: ContextDep) -> RunRow:
+    return runs.get_run(ctx, run_id)
 
 
 @router.get("/runs/{run_id}/events", response_class=EventSourceResponse, responses=_ERRORS)
 async def run_events(
-    run: Annotated[RunRow, Depends(_existing_run)], request: Request, runner: RunnerDep,
-    store: StoreDep,
+    run: Annotated[RunRow, Depends(_existing_run)], request: Request, ctx: ContextDep,
     last_event_id: Annotated[int | None, Header(alias="Last-Event-ID", ge=0)] = None,
 ) -> AsyncIterator[ServerSentEvent]:
     """Stream a run's progress as Server-Sent Events.
@@ -93,14 +90,14 @@ async def run_events(
         if update.run_id == run_id:
             loop.call_soon_threadsafe(queue.put_nowait, update)
 
-    unsubscribe = runner.subscribe(listener)  # before the first read: no update is missed
+    unsubscribe = runs.subscribe(ctx, listener)  # before the first read: no update is missed
     try:
         seen = last_event_id or 0
         while True:
             # Status first: a run's progress is stored before its final status, so once the
             # status read here is final, the events read next are all there will be.
-            row = store.get_run(run_id)
-            for event in store.run_events(run_id, after=seen):
+            row = runs.get_run(ctx, run_id)
+            for event in runs.events(ctx, run_id, after=seen):
                 seen = event.seq
                 yield _progress(event.seq, event.step, event.metrics)
             if row.status in TERMINAL:

@@ -4,8 +4,8 @@ Hotkeys ``1``-``9`` pick the N-th action (the recording's task's actions first, 
 action in the store) and add a segment of it **from the cursor to cursor + the default length**
 (clipped at the recording's end and at the next segment of the same action). A segment is
 moved by its start / end numbers (or "start at cursor" / "end at cursor") and deleted with its
-button. Every change is saved at once through :meth:`Library.set_labels`, the same call
-``PUT /api/recordings/{id}/labels`` makes; changes made over REST show up here within a second
+button. Every change is saved at once through :func:`server.services.labels.set_labels`, the
+call ``PUT /api/recordings/{id}/labels`` makes; changes made over REST show up here within a second
 (:meth:`LabelTab.sync`).
 """
 
@@ -18,10 +18,9 @@ import viser
 from viser import uplot
 
 from core.errors import ApprenticeError
-from core.io.labels import Segment
-from core.io.recordings import Recording
+from core.io import Recording, Segment
 from core.sim.kitchen_demo import ACTIONS
-from server.library import Library
+from server.services import Context, labels
 from server.studio.charts import COLORS, Y_AXES, cursor_series, with_cursor
 from server.studio.playback import Playback
 
@@ -73,14 +72,14 @@ class LabelTab:
 
     Args:
         server: the viser server (controls go into the active GUI container).
-        library: where labels are stored.
+        ctx: the server's services.
         playback: the cursor.
         status: shows a one-line message.
     """
 
-    def __init__(self, server: viser.ViserServer, library: Library, playback: Playback,
+    def __init__(self, server: viser.ViserServer, ctx: Context, playback: Playback,
                  status: Callable[[str], None]) -> None:
-        self.library, self.playback, self.status = library, playback, status
+        self.ctx, self.playback, self.status = ctx, playback, status
         self.rec: Recording | None = None
         self.segments: list[Segment] = []
         self.actions: list[str] = []
@@ -120,7 +119,7 @@ class LabelTab:
     def show(self, rec: Recording) -> None:
         """Edit the labels of ``rec``."""
         self.rec = rec
-        self.segments = self.library.store.get_labels(rec.id)
+        self.segments = labels.get_labels(self.ctx, rec.id)
         self._set_actions()
         self.header.content = f"Labels of **{rec.id}** ({rec.task}, {rec.frame_count} frames)"
         self._refresh()
@@ -129,7 +128,7 @@ class LabelTab:
         """Pick up labels changed elsewhere (REST, another studio tab)."""
         if self.rec is None:
             return
-        stored = self.library.store.get_labels(self.rec.id)
+        stored = labels.get_labels(self.ctx, self.rec.id)
         if stored != self.segments:
             self.segments = stored
             self._set_actions()
@@ -165,7 +164,7 @@ class LabelTab:
     # -- internals ---------------------------------------------------------------------------
 
     def _set_actions(self) -> None:
-        used = self.library.actions() + [s.action for s in self.segments]
+        used = labels.actions(self.ctx) + [s.action for s in self.segments]
         self.actions = action_list(self.rec.task if self.rec else None, used)
         if tuple(self.action.options) != tuple(self.actions) and self.actions:
             self.action.options = self.actions
@@ -179,7 +178,7 @@ class LabelTab:
     def _save(self, segments: list[Segment]) -> bool:
         assert self.rec is not None
         try:
-            self.segments = self.library.set_labels(self.rec.id, segments)
+            self.segments = labels.set_labels(self.ctx, self.rec.id, segments)
         except ApprenticeError as exc:
             self.status(f"Not saved: {exc}")
             return False

@@ -1,12 +1,13 @@
 """The Learn tab: start and cancel learning runs, watch their curves live.
 
-Runs go through the server's :class:`JobRunner` (the one ``POST /api/runs`` uses), so a run
-started here is listed over REST and a run started over REST shows up here. Progress arrives
-from :meth:`JobRunner.subscribe` on the dispatcher thread; it only marks the chart dirty, and
-:meth:`LearnTab.flush` (the studio's ticker, a few times a second) redraws it: the cost per
-iteration, mean +- std over series when there are several, phases of Algorithm 1 as markers.
-For the liquid task the finished run's speed profiles (Fig. 35) are drawn at the iterations
-the experiment kept.
+Runs go through :mod:`server.services.runs` (what ``POST /api/runs`` calls), so a run started
+here is listed over REST and a run started over REST shows up here. The parameter inputs are the
+experiment's config fields with the bounds declared next to them (:mod:`core.config`). Progress
+arrives from :func:`server.services.runs.subscribe` on the dispatcher thread; it only marks the
+chart dirty, and :meth:`LearnTab.flush` (the studio's ticker, a few times a second) redraws it:
+the cost per iteration, mean +- std over series when there are several, phases of Algorithm 1 as
+markers. For the liquid task the finished run's speed profiles (Fig. 35) are drawn at the
+iterations the experiment kept.
 
 Runs started here ask for policy replays (``replay_every``, :mod:`core.experiments.replay`):
 the newest one of the run shown loops on the experiment's robot in the 3-D scene
@@ -26,15 +27,14 @@ import numpy as np
 import viser
 from viser import uplot
 
+from core.config import ConfigField
 from core.errors import ApprenticeError
-from core.experiments.registry import config_fields, load_experiment
 from core.experiments.replay import Replay
-from server.jobs import TERMINAL, JobRunner, RunUpdate
-from server.store import RunRow
+from server.services import TERMINAL, Context, RunRow, RunUpdate, runs
 from server.studio.charts import COLORS, X_LINEAR, Y_AXES, curve_chart, learning_curve
 from server.studio.policy_replay import PolicyReplay
 
-__all__ = ["LearnTab", "MAIN_FIELDS", "QUICK", "REPLAY_EVERY"]
+__all__ = ["LearnTab", "MAIN_FIELDS", "QUICK", "REPLAY_EVERY", "numeric_fields"]
 
 MAIN_FIELDS: dict[str, tuple[str, ...]] = {
     "via-point": ("series", "iterations", "rollouts_per_iteration", "n_best", "exploration_std",
@@ -53,12 +53,17 @@ REPLAY_EVERY = 5  # runs started here send their policy's joint path every 5th i
 _TABLE_ROWS = 5
 
 
-def _numeric_fields(config_type: type, experiment: str) -> dict[str, Any]:
-    fields = {k: d for k, (_, d) in config_fields(config_type).items()
-              if isinstance(d, int | float) and not isinstance(d, bool)}
-    main = [k for k in MAIN_FIELDS.get(experiment, ()) if k in fields]
-    keys = main or list(fields)[:6]
-    return {k: QUICK.get(experiment, {}).get(k, fields[k]) for k in keys}
+def numeric_fields(fields: list[ConfigField], experiment: str) -> list[ConfigField]:
+    """The config fields shown as inputs: the experiment's main ones, else the first six."""
+    numeric = {f.path: f for f in fields if f.kind in ("int", "float")}
+    main = [numeric[k] for k in MAIN_FIELDS.get(experiment, ()) if k in numeric]
+    return main or list(numeric.values())[:6]
+
+
+def _input_range(f: ConfigField) -> tuple[float | None, float | None]:
+    lo = f.bounds.ge if f.bounds.ge is not None else f.bounds.gt
+    hi = f.bounds.le if f.bounds.le is not None else f.bounds.lt
+    return lo, hi
 
 
 class LearnTab:
@@ -66,19 +71,19 @@ class LearnTab:
 
     Args:
         server: the viser server (controls go into the active GUI container).
-        runner: the server's job runner.
+        ctx: the server's services.
         status: shows a one-line message.
     """
 
-    def __init__(self, server: viser.ViserServer, runner: JobRunner,
+    def __init__(self, server: viser.ViserServer, ctx: Context,
                  status: Callable[[str], None]) -> None:
-        self.server, self.runner, self.status = server, runner, status
+        self.server, self.ctx, self.status = server, ctx, status
         self.run_id: str | None = None
         self.events: list[tuple[int, dict[str, Any]]] = []
         self._dirty = threading.Event()
         self._lock = threading.Lock()
         gui = server.gui
-        names = tuple(runner.experiments)
+        names = tuple(runs.experiments(ctx))
         self.experiment = gui.add_dropdown("Experiment", names, initial_value=names[0])
         self.params_folder = gui.add_folder("Parameters")
         self.params: dict[str, viser.GuiNumberHandle] = {}
@@ -107,7 +112,7 @@ class LearnTab:
         self.run.on_update(lambda _: self._follow(self._picked()))
         self._build_params()
         self._refresh_runs()
-        self._unsubscribe = runner.subscribe(self._on_update)
+        self._unsubscribe = runs.subscribe(ctx, self._on_update)
 
     @staticmethod
     def _empty(label: str) -> tuple[tuple[np.ndarray, ...], tuple[uplot.Series, ...]]:
@@ -120,10 +125,10 @@ class LearnTab:
         """Queue a run of the chosen experiment with the parameters shown."""
         config: dict[str, Any] = {k: h.value for k, h in self.params.items()}
         try:
-            exp = load_experiment(self.experiment.value, self.runner.experiments)
-            if "replay_every" in config_fields(exp.config_type):
+            fields = runs.config_fields(self.ctx, self.experiment.value)
+            if "replay_every" in {f.path for f in fields}:
                 config["replay_every"] = REPLAY_EVERY
-            row = self.runner.submit(self.experiment.value, config)
+            row = runs.start(self.ctx, self.experiment.value, config)
         except ApprenticeError as exc:
             self.status(f"Run not started: {exc}")
             return None
@@ -136,7 +141,7 @@ class LearnTab:
     def cancel(self) -> None:
         """Cancel the run shown."""
         if self.run_id is not None:
-            row = self.runner.cancel(self.run_id)
+            row = runs.cancel(self.ctx, self.run_id)
             self.status(f"Run {row.id}: {row.status}.")
 
     def flush(self) -> None:
@@ -161,15 +166,19 @@ class LearnTab:
         for handle in self.params.values():
             handle.remove()
         self.params = {}
+        experiment = self.experiment.value
         try:
-            exp = load_experiment(self.experiment.value, self.runner.experiments)
+            fields = numeric_fields(runs.config_fields(self.ctx, experiment), experiment)
         except ApprenticeError as exc:
             self.status(str(exc))
             return
         with self.params_folder:
-            for key, value in _numeric_fields(exp.config_type, self.experiment.value).items():
-                step = 1 if isinstance(value, int) else 0.01
-                self.params[key] = self.server.gui.add_number(key, value, step=step)
+            for f in fields:
+                value = QUICK.get(experiment, {}).get(f.path, f.default)
+                lo, hi = _input_range(f)
+                step = 1 if f.kind == "int" else 0.01
+                self.params[f.path] = self.server.gui.add_number(
+                    f.path, value, min=lo, max=hi, step=step, hint=f.bounds.doc or None)
 
     def _on_update(self, update: RunUpdate) -> None:
         if update.kind == "status":
@@ -213,10 +222,10 @@ class LearnTab:
         self.replay.show_frame(min(int(event.target.value), len(self.replay.replay.t) - 1))
 
     def _terminal(self, run_id: str) -> bool:
-        return self.runner.store.get_run(run_id).status in TERMINAL
+        return runs.get_run(self.ctx, run_id).status in TERMINAL
 
     def _refresh_runs(self) -> None:
-        rows = self.runner.store.list_runs(limit=30)
+        rows = runs.list_runs(self.ctx, limit=30)
         labels = tuple(_label(r) for r in rows) or (NONE,)
         if tuple(self.run.options) != labels:
             self.run.options = labels
@@ -229,7 +238,7 @@ class LearnTab:
     def _follow(self, run_id: str | None) -> None:
         if run_id is None:
             return
-        stored = self.runner.store.run_events(run_id)
+        stored = runs.events(self.ctx, run_id)
         events = [(e.step, _without_replay(e.metrics)) for e in stored]
         with self._lock:
             self.run_id, self.events = run_id, events
@@ -243,7 +252,7 @@ class LearnTab:
         self.flush()
 
     def _draw(self, run_id: str, events: list[tuple[int, dict[str, Any]]]) -> None:
-        row = self.runner.store.get_run(run_id)
+        row = runs.get_run(self.ctx, run_id)
         self.run_status.content = _status_line(row, len(events))
         curve = learning_curve(events)
         if curve is not None:

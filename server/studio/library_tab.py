@@ -1,26 +1,21 @@
 """The Library tab: the recordings (task, source, length, labelled), a task filter, upload.
 
 Selecting a recording hands its id to ``on_select`` (the studio loads it into the playback).
-Uploads go through the same staging and validation as ``POST /api/recordings``
-(:func:`upload_bytes`), so a rejected file leaves nothing behind here too.
+Uploads go through the service ``POST /api/recordings`` calls
+(:func:`server.services.recordings.ingest`), so a rejected file leaves nothing behind here too.
 """
 
 from __future__ import annotations
 
-import shutil
+import io
 from collections.abc import Callable
-from pathlib import PurePosixPath
 
 import viser
 
 from core.errors import ApprenticeError
-from core.io.recordings import RecordingLimits
-from server.config import Settings
-from server.library import Library
-from server.store import RecordingRow
-from server.uploads import StagedFile, Staging, assemble_recording
+from server.services import Context, RecordingRow, recordings
 
-__all__ = ["LibraryTab", "upload_bytes", "listing_markdown"]
+__all__ = ["LibraryTab", "listing_markdown"]
 
 ALL = "all tasks"
 NONE = "(no recordings)"
@@ -41,45 +36,19 @@ def listing_markdown(rows: list[RecordingRow], labelled: set[str], total: int) -
     return "\n".join(lines)
 
 
-def upload_bytes(library: Library, settings: Settings, name: str, content: bytes) -> RecordingRow:
-    """Store an uploaded file (a .zip of a recording folder, or one loose file) as REST does.
-
-    Raises:
-        InvalidData: the file is not a valid recording (nothing is kept).
-        UploadTooLarge: over ``settings.max_upload_bytes``.
-    """
-    limits = RecordingLimits(max_frames=settings.max_frames)
-    with Staging(settings.data_dir / "staging", settings.max_upload_bytes) as staging:
-        path = staging.new_path(name)
-        staging.charge(len(content))
-        path.write_bytes(content)
-        if PurePosixPath(name).suffix.lower() == ".zip":
-            staged = staging.unzip(path)
-        else:
-            staged = [StagedFile(PurePosixPath(path).name, path)]
-        rec, folder = assemble_recording(staged, task=None, fps=None,
-                                         target_root=library.uploads, limits=limits)
-    try:
-        return library.add(rec, folder)
-    except BaseException:
-        shutil.rmtree(folder, ignore_errors=True)
-        raise
-
-
 class LibraryTab:
     """The recordings list of the studio.
 
     Args:
         server: the viser server (controls go into the active GUI container).
-        library: the server's recordings.
-        settings: upload limits and staging folder.
+        ctx: the server's services.
         on_select: called with a recording id when the selection changes.
         status: shows a one-line message.
     """
 
-    def __init__(self, server: viser.ViserServer, library: Library, settings: Settings,
+    def __init__(self, server: viser.ViserServer, ctx: Context,
                  on_select: Callable[[str], None], status: Callable[[str], None]) -> None:
-        self.library, self.settings = library, settings
+        self.ctx = ctx
         self.on_select, self.status = on_select, status
         gui = server.gui
         self.task = gui.add_dropdown("Task", (ALL,), initial_value=ALL)
@@ -103,13 +72,11 @@ class LibraryTab:
 
     def refresh(self, force: bool = False) -> None:
         """Re-read the listing (only redraws when recordings or labels changed)."""
-        store = self.library.store
-        tasks = sorted({r.task for r in store.list_recordings(limit=1_000_000)[0]})
+        tasks = recordings.tasks(self.ctx)
         task = None if self.task.value == ALL else self.task.value
-        rows, total = store.list_recordings(task=task, limit=500)
-        labelled = store.labelled_ids()
-        ids = {r.id for r in rows}
-        seen = (tuple(tasks), tuple(r.id for r in rows), tuple(sorted(labelled & ids)))
+        found = recordings.page(self.ctx, task=task, limit=500)
+        rows, total, labelled = found.rows, found.total, found.labelled
+        seen = (tuple(tasks), tuple(r.id for r in rows), tuple(sorted(labelled)))
         if seen == self._seen and not force:
             return
         self._seen = seen
@@ -135,7 +102,8 @@ class LibraryTab:
         file = self.upload.value
         self.status(f"Checking upload {file.name} ({len(file.content) / 1e6:.1f} MB) ...")
         try:
-            row = upload_bytes(self.library, self.settings, file.name, file.content)
+            row = recordings.ingest(self.ctx, [recordings.Incoming(file.name,
+                                                                   io.BytesIO(file.content))])
         except ApprenticeError as exc:
             self.status(f"Upload rejected: {exc}")
             return

@@ -1,18 +1,16 @@
 """The Models tab: train PSM / PHMM / AL-DMP / DMP models of an action with one click, look at them.
 
 Training reads the labelled segments of the action in every labelled recording and runs
-:func:`server.training.train_model` (what ``POST /api/models`` runs) in a background thread;
-the model is stored as a :class:`ModelRow` (:func:`store_model`, the route's steps), so it is
-listed by ``GET /api/models``. The charts: P(O=1) per state of the newest PSM of each action
-(Fig. 9-15), the confusion matrix of those PSMs on the labelled segments (each segment given to
-the PSM under which its events are most likely, Eq. (15)-(16)), and the speed profile
-sigma_dot(x) of the newest AL-DMP.
+:func:`server.services.models.train` (what ``POST /api/models`` runs) in a background thread, so
+the model is stored and listed by ``GET /api/models``. The charts: P(O=1) per state of the
+newest PSM of each action (Fig. 9-15), the confusion matrix of those PSMs on the labelled
+segments (each segment given to the PSM under which its events are most likely, Eq. (15)-(16)),
+and the speed profile sigma_dot(x) of the newest AL-DMP.
 """
 
 from __future__ import annotations
 
 import threading
-import uuid
 from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
@@ -22,64 +20,13 @@ from matplotlib.figure import Figure
 from viser import uplot
 
 from core.errors import ApprenticeError
-from core.semantic.psm import PSM
-from server.library import Library
-from server.store import ModelRow
+from core.semantic import PSM
+from server.services import Context, ModelRow, labels, models
 from server.studio.charts import Y_AXES
-from server.training import KINDS, train_model
 
-__all__ = ["ModelsTab", "store_model", "confusion_counts", "figure_image", "psm_bars_figure"]
+__all__ = ["ModelsTab", "figure_image", "psm_bars_figure"]
 
 _BLANK = np.full((60, 200, 3), 245, np.uint8)
-
-
-def store_model(library: Library, kind: str, action: str, recording_ids: Sequence[str],
-                params: Mapping[str, object] | None = None) -> ModelRow:
-    """Train a model of ``action`` from its labelled segments and store it (as the REST route).
-
-    Raises:
-        NotFound: no segment of ``action`` in the recordings.
-        InvalidParameter: bad kind or params.
-        InvalidData: segments without the data the kind needs.
-    """
-    segments = library.labelled_segments(list(recording_ids), action)
-    trained = train_model(kind, segments, dict(params or {}))
-    row = ModelRow(id=uuid.uuid4().hex[:12], kind=kind, action=action,
-                   recordings=list(recording_ids), params=trained.params,
-                   body={**trained.body, "summary": trained.summary})
-    return library.store.add_model(row)
-
-
-def newest_psms(rows: Sequence[ModelRow]) -> dict[str, PSM]:
-    """The newest PSM of each action (rows come newest first), actions sorted."""
-    out: dict[str, PSM] = {}
-    for row in rows:
-        if row.kind == "psm" and row.action not in out:
-            out[row.action] = PSM.from_dict(row.body["psm"])
-    return dict(sorted(out.items()))
-
-
-def confusion_counts(library: Library, models: Mapping[str, PSM]) -> np.ndarray:
-    """(A, A) counts: row = labelled action, column = the PSM with the highest L*."""
-    names = list(models)
-    counts = np.zeros((len(names), len(names)), int)
-    for rid in sorted(library.store.labelled_ids()):
-        rec = library.get(rid)
-        if rec.events is None:
-            continue
-        for seg in library.store.get_labels(rid):
-            if seg.action not in models:
-                continue
-            scores = [_score(m, rec.events[seg.start:seg.end]) for m in models.values()]
-            counts[names.index(seg.action), int(np.argmax(scores))] += 1
-    return counts
-
-
-def _score(psm: PSM, events: np.ndarray) -> float:
-    try:
-        return float(psm.log_likelihood(events))
-    except ApprenticeError:
-        return -np.inf
 
 
 def figure_image(fig: Figure, dpi: int = 100) -> np.ndarray:
@@ -129,17 +76,17 @@ class ModelsTab:
 
     Args:
         server: the viser server (controls go into the active GUI container).
-        library: recordings, labels and the model store.
+        ctx: the server's services.
         status: shows a one-line message.
     """
 
-    def __init__(self, server: viser.ViserServer, library: Library,
+    def __init__(self, server: viser.ViserServer, ctx: Context,
                  status: Callable[[str], None]) -> None:
-        self.server, self.library, self.status = server, library, status
+        self.server, self.ctx, self.status = server, ctx, status
         self._busy = threading.Lock()
         gui = server.gui
-        self.action = gui.add_dropdown("Action", tuple(library.actions()) or ("reach",))
-        self.kind = gui.add_dropdown("Kind", KINDS, initial_value="psm")
+        self.action = gui.add_dropdown("Action", tuple(labels.actions(ctx)) or ("reach",))
+        self.kind = gui.add_dropdown("Kind", models.KINDS, initial_value="psm")
         self.train_button = gui.add_button("Train from labelled recordings",
                                            icon=viser.Icon.BRAIN)
         self.listing = gui.add_markdown("")
@@ -171,8 +118,8 @@ class ModelsTab:
         self.train_button.disabled = True
         self.status(f"Training a {kind} of '{action}' ...")
         try:
-            ids = sorted(self.library.store.labelled_ids())
-            row = store_model(self.library, kind, action, ids)
+            ids = sorted(labels.labelled_ids(self.ctx))
+            row = models.train(self.ctx, kind, action, ids)
         except ApprenticeError as exc:
             self.status(f"Training failed: {exc}")
             return None
@@ -185,17 +132,17 @@ class ModelsTab:
 
     def refresh(self) -> None:
         """Redraw the model list and charts from the store."""
-        actions = tuple(self.library.actions())
+        actions = tuple(labels.actions(self.ctx))
         if actions and tuple(self.action.options) != actions:
             self.action.options = actions
-        rows = self.library.store.list_models()
+        rows = models.list_models(self.ctx)
         self.listing.content = _models_markdown(rows)
-        psms = newest_psms(rows)
+        psms = models.newest_psms(self.ctx)
         if psms:
             self.bars.image = figure_image(psm_bars_figure(psms))
             names = list(psms)
             self.confusion.image = figure_image(
-                confusion_figure(names, confusion_counts(self.library, psms)))
+                confusion_figure(names, models.psm_confusion(self.ctx, psms)))
         aldmp = next((r for r in rows if r.kind == "aldmp"), None)
         if aldmp is not None:
             profile = aldmp.body["summary"]["speed_profile"]

@@ -3,14 +3,15 @@
 The scene shows a MuJoCo model through :class:`MujocoScene` and the recording being played
 back. The GUI has the tabs Library (recordings, playback), Label (action segments), Models
 (training, PSM bars, confusion, speed profile) and Learn (runs, live learning curves). Each tab
-works on the server's :class:`Library` and :class:`JobRunner`, the objects behind the REST
-routes, so what is done in the browser is seen over REST and the other way round: a ticker
+calls the services the REST routes call (:mod:`server.services`, on the same
+:class:`~server.services.Context`), so what is done in the browser is seen over REST and the
+other way round: a ticker
 thread re-reads the listing and the shown labels about once a second and redraws the learning
 curve a few times a second. GUI elements live on ``server.gui``: every browser tab sees the same
 recordings, playback, labels and runs.
 
 viser runs on its own thread and port; it may move to the next free port when the asked one is
-taken, so :attr:`Studio.port` is read back from the server. Without a library and a runner
+taken, so :attr:`Studio.port` is read back from the server. Without a context
 (``Studio(host, port)``) the studio shows the robot and empty tabs.
 """
 
@@ -25,9 +26,7 @@ import viser
 
 from core.errors import NotFound
 from core.sim.studio_arm import studio_arm_model
-from server.config import Settings
-from server.jobs import JobRunner
-from server.library import Library
+from server.services import Context, recordings
 from server.studio.label_tab import LabelTab
 from server.studio.learn_tab import LearnTab
 from server.studio.library_tab import LibraryTab
@@ -53,17 +52,14 @@ class Studio:
     Args:
         host: interface to bind (viser binds all interfaces unless told otherwise).
         port: first port to try.
-        library: the server's recordings (None: tabs without content).
-        runner: the server's job runner (None: no Learn controls).
-        settings: upload limits (defaults when omitted).
+        context: the server's services (None: the robot and tabs without content).
     """
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 8080, library: Library | None = None,
-                 runner: JobRunner | None = None, settings: Settings | None = None) -> None:
+    def __init__(self, host: str = "127.0.0.1", port: int = 8080,
+                 context: Context | None = None) -> None:
         self.host = host
         self.requested_port = port
-        self.library, self.runner = library, runner
-        self.settings = settings or Settings()
+        self.ctx = context
         self.server: viser.ViserServer | None = None
         self.scene: MujocoScene | None = None
         self.tabs: dict[str, viser.GuiTabHandle] = {}
@@ -134,8 +130,8 @@ class Studio:
 
     def select(self, recording_id: str) -> None:
         """Play back a recording and label it (as picking it in the Library tab does)."""
-        assert self.library is not None and self.playback is not None
-        rec = self.library.get(recording_id)
+        assert self.ctx is not None and self.playback is not None
+        rec = recordings.load(self.ctx, recording_id)
         if self.scene is not None:
             self.scene.set_all_visible(False)
         self.playback.load(rec)
@@ -154,23 +150,21 @@ class Studio:
             self.tabs[name] = group.add_tab(name)
             with self.tabs[name]:
                 gui.add_markdown(f"**{name}**: {_NOTES[name]}")
-        if self.library is not None:
-            self._build_library()
-        if self.runner is not None:
+        if self.ctx is not None:
+            self._build_library(self.ctx)
             with self.tabs["Learn"]:
-                self.learn_tab = LearnTab(self.server, self.runner, self.set_status)
+                self.learn_tab = LearnTab(self.server, self.ctx, self.set_status)
 
-    def _build_library(self) -> None:
-        assert self.server is not None and self.library is not None
+    def _build_library(self, ctx: Context) -> None:
+        assert self.server is not None
         with self.tabs["Library"]:
-            self.library_tab = LibraryTab(self.server, self.library, self.settings,
-                                          self._on_select, self.set_status)
+            self.library_tab = LibraryTab(self.server, ctx, self._on_select, self.set_status)
         with self.library_tab.playback_folder:
             self.playback = Playback(self.server)
         with self.tabs["Label"]:
-            self.label_tab = LabelTab(self.server, self.library, self.playback, self.set_status)
+            self.label_tab = LabelTab(self.server, ctx, self.playback, self.set_status)
         with self.tabs["Models"]:
-            self.models_tab = ModelsTab(self.server, self.library, self.set_status)
+            self.models_tab = ModelsTab(self.server, ctx, self.set_status)
         self.library_tab.refresh(force=True)
         self._on_select(self.library_tab.recording.value)
 
@@ -202,9 +196,9 @@ class Studio:
 
 
 def _exists(studio: Studio, recording_id: str) -> bool:
-    assert studio.library is not None
+    assert studio.ctx is not None
     try:
-        studio.library.store.get_recording(recording_id)
+        recordings.get(studio.ctx, recording_id)
     except NotFound:
         return False
     return True

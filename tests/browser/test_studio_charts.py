@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
@@ -10,10 +11,16 @@ import pytest
 from core.errors import ApprenticeError, InvalidData
 from core.io.labels import Segment
 from server.library import Library
+from server.runs import JobRunner
+from server.services import Context, recordings
 from server.store import Store
 from server.studio.charts import learning_curve, with_cursor
 from server.studio.label_tab import action_list, segment_at, timeline_rows
-from server.studio.library_tab import upload_bytes
+
+
+def upload_bytes(ctx: Context, name: str, content: bytes):
+    """What the studio's upload button does with a file."""
+    return recordings.ingest(ctx, [recordings.Incoming(name, io.BytesIO(content))])
 
 
 def test_the_cursor_repeats_one_sample_and_draws_a_vertical_line() -> None:
@@ -53,8 +60,9 @@ def test_actions_list_the_tasks_own_first() -> None:
 def test_a_rejected_upload_leaves_nothing(settings, tmp_path: Path) -> None:
     with Store(tmp_path / "db.sqlite") as store:
         library = Library(store, tmp_path / "embedded", tmp_path / "uploads")
+        ctx = Context(settings, store, library, JobRunner(store))
         with pytest.raises(InvalidData):
-            upload_bytes(library, settings, "junk.zip", b"not a zip at all")
+            upload_bytes(ctx, "junk.zip", b"not a zip at all")
         assert store.list_recordings()[1] == 0
         assert not any(p.is_file() for p in (tmp_path / "uploads").rglob("*"))
         assert not any(p.is_file() for p in (settings.data_dir / "staging").rglob("*"))
@@ -74,6 +82,6 @@ def test_an_upload_from_the_studio_is_listed_over_rest(settings, tmp_path: Path)
                                   Path(folder).name)
     app = create_app(settings.replace(studio=False))
     with TestClient(app) as client:
-        row = upload_bytes(app.state.library, settings, "cup.zip", Path(archive).read_bytes())
+        row = upload_bytes(app.state.context, "cup.zip", Path(archive).read_bytes())
         listed = client.get(f"/api/recordings/{row.id}").json()
         assert (listed["task"], listed["frames"], listed["source"]) == ("milk", 30, "uploaded")

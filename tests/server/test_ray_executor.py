@@ -20,10 +20,11 @@ from core.errors import ApprenticeError, InvalidParameter
 from core.experiments.liquid_transfer import LiquidConfig, run_liquid
 from core.experiments.registry import EXPERIMENTS
 from core.experiments.via_point import ViaPointConfig, run_via_point
+from core.jsonsafe import jsonable
 from server.cli import main
 from server.config import Settings
-from server.jobs import JobRunner, RunUpdate, jsonable
-from server.ray_executor import check_address, ray_map
+from server.runs import JobRunner, RunUpdate
+from server.runs.ray_backend import check_address, ray_map
 from server.store import RunRow, Store
 from tests.server.fake_experiments import COUNT
 

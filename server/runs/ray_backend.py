@@ -1,6 +1,6 @@
 """The Ray backend of the job runner: runs, and the learning series inside them, as Ray tasks.
 
-A run is one Ray task executing :func:`server.jobs.run_worker`, the function the local
+A run is one Ray task executing :func:`server.runs.worker.run_worker`, the function the local
 executor runs in a process. Its learning series (the via-point experiment's
 ``len(methods) * series``, the liquid experiment's trials) fan out as Ray tasks of their own
 through :func:`ray_map`, a :data:`~core.experiments.registry.SeriesMap`; each series seeds
@@ -36,7 +36,9 @@ import ray.exceptions
 
 from core.errors import InvalidParameter
 from core.experiments.registry import ExperimentSpec
-from server.jobs import ExecutorError, Message, run_worker
+from server.runs.executor import ExecutorError
+from server.runs.messages import Message, is_final
+from server.runs.worker import run_worker
 
 __all__ = ["RayExecutor", "ray_map", "connect", "check_address"]
 
@@ -152,7 +154,7 @@ class _Sender:
     def send(self, message: Message) -> None:
         with self._lock:
             self._buffer.append(message)
-        if message[0] != "progress":
+        if is_final(message):
             self._closed.set()
             ref = self._flush()
             if ref is not None:
@@ -182,7 +184,7 @@ class _RayRun:
 
 
 class RayExecutor:
-    """Runs as Ray tasks (the :class:`server.jobs.Executor` interface).
+    """Runs as Ray tasks (the :class:`server.runs.executor.Executor` interface).
 
     Args:
         address: the cluster (``auto`` or ``HOST:PORT``); None starts a local instance.

@@ -1,0 +1,15 @@
+"""Models of one action trained from labelled segments, and their use on recordings.
+
+The model kinds (:data:`KINDS`): ``psm`` (the events of the action's segments, Eq. (6)-(14)),
+``dmp`` and ``aldmp`` (the hand path of one segment, Eq. (17)-(53)), ``phmm`` (the hand paths
+of all segments with the object position as the parameter theta, Appendix A). Each kind's
+parameters are a config (:mod:`core.config`) with their bounds declared next to them. A trained
+model is JSON (its ``body``) plus a short ``summary`` for listings; the server stores both.
+"""
+
+from core.models.params import KINDS, PARAMS, check_params
+from core.models.recognition import recognize
+from core.models.training import Example, TrainedModel, train_model
+
+__all__ = ["KINDS", "PARAMS", "check_params", "Example", "TrainedModel", "train_model",
+           "recognize"]

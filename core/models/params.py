@@ -1,0 +1,76 @@
+"""The parameters of each model kind, with their bounds (:mod:`core.config`)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from core.config import check_config, config_to_dict, make_config, param
+from core.errors import InvalidParameter
+
+__all__ = ["PsmParams", "PathParams", "PhmmParams", "PARAMS", "KINDS", "check_params"]
+
+
+@dataclass(frozen=True)
+class PsmParams:
+    """Training a PSM (Eq. (6)-(14)).
+
+    Attributes:
+        n_states: N_s, phase bins.
+        eps: clamp of B to [eps, 1 - eps].
+    """
+
+    n_states: int = param(10, ge=1, le=1000)
+    eps: float = param(0.01, gt=0.0, lt=0.5)
+
+    def __post_init__(self) -> None:
+        check_config(self)
+
+
+@dataclass(frozen=True)
+class PathParams:
+    """Fitting a DMP or an AL-DMP to one segment's hand path.
+
+    Attributes:
+        n_basis: basis functions per dimension.
+        example: which of the action's segments (in the order given) is fitted.
+    """
+
+    n_basis: int = param(30, ge=2, le=1000)
+    example: int = param(0, ge=0, le=100_000)
+
+    def __post_init__(self) -> None:
+        check_config(self)
+
+
+@dataclass(frozen=True)
+class PhmmParams:
+    """Training a PHMM by Baum-Welch (Appendix A).
+
+    Attributes:
+        n_states: S, hidden states.
+        n_iter: most EM iterations.
+    """
+
+    n_states: int = param(8, ge=1, le=100)
+    n_iter: int = param(30, ge=1, le=1000)
+
+    def __post_init__(self) -> None:
+        check_config(self)
+
+
+PARAMS: dict[str, type] = {"psm": PsmParams, "dmp": PathParams, "aldmp": PathParams,
+                           "phmm": PhmmParams}
+KINDS: tuple[str, ...] = tuple(PARAMS)
+
+
+def check_params(kind: str, params: Mapping[str, Any]) -> dict[str, Any]:
+    """The kind's parameters with ``params`` set over the defaults, as plain values.
+
+    Raises:
+        InvalidParameter: an unknown kind or parameter, a wrong type or a value out of bounds.
+    """
+    if kind not in PARAMS:
+        raise InvalidParameter(f"model kind {kind!r} is unknown; use one of {KINDS}")
+    return config_to_dict(make_config(PARAMS[kind], params))

@@ -1,0 +1,154 @@
+"""Train a model of one action from its labelled segments (every kind of :data:`KINDS`)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from core.errors import InvalidData, InvalidParameter
+from core.io import Recording, Segment, segment_samples
+from core.models.params import check_params
+from core.semantic import train_psm
+from core.trajectory import ALDMP, DMP
+from core.trajectory.phmm import train_phmm
+
+__all__ = ["Example", "TrainedModel", "train_model"]
+
+MIN_PATH_SAMPLES = 4
+
+
+@dataclass(frozen=True)
+class Example:
+    """One labelled segment of a recording: what a model learns from."""
+
+    recording: Recording
+    segment: Segment
+
+    @property
+    def where(self) -> str:
+        """The segment named for messages: ``'pour' [20, 40) of 'milk-00'``."""
+        s = self.segment
+        return f"{s.action!r} [{s.start}, {s.end}) of {self.recording.id!r}"
+
+
+@dataclass(frozen=True)
+class TrainedModel:
+    """A trained model.
+
+    Attributes:
+        kind: the model kind.
+        body: its parameters as JSON (``{"psm": ...}``, ``{"dmp": ...}``, ...).
+        summary: a few figures for listings.
+        params: the training parameters used (defaults filled in).
+    """
+
+    kind: str
+    body: dict[str, Any]
+    summary: dict[str, Any]
+    params: dict[str, Any]
+
+
+def train_model(kind: str, examples: Sequence[Example], params: dict[str, Any]) -> TrainedModel:
+    """Train a model of one action from its labelled segments.
+
+    Args:
+        kind: ``psm``, ``dmp``, ``aldmp`` or ``phmm``.
+        examples: the action's segments with their recordings (at least one).
+        params: training parameters (unknown names are refused; defaults fill the rest).
+
+    Raises:
+        InvalidParameter: a bad kind or parameter.
+        InvalidData: a segment without the data the kind needs, or too short; the message
+            names the recording and the segment.
+    """
+    p = check_params(kind, params)
+    if not examples:
+        raise InvalidData("no labelled segment to train from")
+    return _TRAINERS[kind](list(examples), p)
+
+
+def _events(ex: Example) -> NDArray[np.uint8]:
+    if ex.recording.events is None:
+        raise InvalidData(f"recording {ex.recording.id!r} has no events: a PSM needs events")
+    return ex.recording.events[ex.segment.start:ex.segment.end]
+
+
+def _path(ex: Example) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    rec = ex.recording
+    if rec.position is None or rec.t is None:
+        raise InvalidData(f"recording {rec.id!r} has no trajectory: this model needs one")
+    sl = segment_samples(rec, ex.segment)
+    t, y = rec.t[sl], rec.position[sl]
+    if len(t) < MIN_PATH_SAMPLES:
+        raise InvalidData(f"segment {ex.where} has {len(t)} trajectory samples; at least "
+                          f"{MIN_PATH_SAMPLES} are needed")
+    return t - t[0], y
+
+
+def _source(ex: Example) -> dict[str, Any]:
+    return {"recording": ex.recording.id, "start": ex.segment.start, "end": ex.segment.end}
+
+
+def _train_psm(examples: list[Example], p: dict[str, Any]) -> TrainedModel:
+    psm = train_psm([_events(ex) for ex in examples], p["n_states"], p["eps"])
+    summary = {"n_examples": psm.n_examples, "p_event": psm.p_event.tolist()}
+    return TrainedModel("psm", {"psm": psm.to_dict()}, summary, p)
+
+
+def _pick(examples: list[Example], p: dict[str, Any]) -> Example:
+    if not p["example"] < len(examples):
+        raise InvalidParameter(f"example={p['example']} must index one of the "
+                               f"{len(examples)} segments")
+    return examples[p["example"]]
+
+
+def _train_dmp(examples: list[Example], p: dict[str, Any]) -> TrainedModel:
+    ex = _pick(examples, p)
+    t, y = _path(ex)
+    dmp = DMP.fit(t, y, n_basis=p["n_basis"])
+    roll = dmp.rollout(dt=float(np.median(np.diff(t))), t_end=float(t[-1]))
+    replay = np.stack([np.interp(t, roll.t, roll.position[0, :, d]) for d in range(y.shape[1])],
+                      axis=1)
+    rmse = float(np.sqrt(np.mean((replay - y) ** 2)))
+    summary = {"duration_s": float(t[-1]), "dofs": int(y.shape[1]), "rmse_m": rmse,
+               "source": _source(ex)}
+    return TrainedModel("dmp", {"dmp": dmp.to_dict()}, summary, p)
+
+
+def _train_aldmp(examples: list[Example], p: dict[str, Any]) -> TrainedModel:
+    ex = _pick(examples, p)
+    t, y = _path(ex)
+    model = ALDMP.fit(t, y, n_basis=p["n_basis"])
+    x = np.linspace(1.0, float(np.exp(-model.gains.alpha_x)), 100)
+    speed = model.sigma_dot(x)
+    summary = {"duration_s": float(t[-1]), "dofs": int(y.shape[1]),
+               "speed_profile": {"x": x.tolist(), "sigma_dot": np.ravel(speed).tolist()},
+               "source": _source(ex)}
+    return TrainedModel("aldmp", {"aldmp": model.to_dict()}, summary, p)
+
+
+def _train_phmm(examples: list[Example], p: dict[str, Any]) -> TrainedModel:
+    seqs, thetas = [], []
+    for ex in examples:
+        _, y = _path(ex)
+        if ex.recording.object_position is None:
+            raise InvalidData(f"recording {ex.recording.id!r} has no object_position (the "
+                              f"PHMM's theta) for segment {ex.where}")
+        seqs.append(y)
+        thetas.append(ex.recording.object_position)
+    sizes = {len(th) for th in thetas}
+    if len(sizes) != 1:
+        raise InvalidData(f"the segments' object positions have different sizes {sorted(sizes)}")
+    fit = train_phmm(seqs, np.stack(thetas), n_states=p["n_states"], n_iter=p["n_iter"])
+    summary = {"n_examples": len(seqs), "log_likelihood": float(fit.log_likelihood[-1]),
+               "iterations": int(len(fit.log_likelihood) - 1), "converged": bool(fit.converged)}
+    return TrainedModel("phmm", {"phmm": fit.model.to_dict()}, summary, p)
+
+
+_TRAINERS: dict[str, Callable[[list[Example], dict[str, Any]], TrainedModel]] = {
+    "psm": _train_psm, "dmp": _train_dmp, "aldmp": _train_aldmp, "phmm": _train_phmm,
+}

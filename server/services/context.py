@@ -1,0 +1,29 @@
+"""What every use case works on: the server's settings, store, recordings and job runner."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from server.config import Settings
+from server.library import Library
+from server.runs import JobRunner
+from server.store import Store
+
+__all__ = ["Context"]
+
+
+@dataclass(frozen=True)
+class Context:
+    """The server's parts, built once by the app's lifespan and shared by REST and the studio.
+
+    Attributes:
+        settings: limits, folders, budgets.
+        store: the SQLite index.
+        library: the recordings on disk (and their cache).
+        runner: the job runner of learning runs.
+    """
+
+    settings: Settings
+    store: Store
+    library: Library
+    runner: JobRunner
