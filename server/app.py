@@ -11,14 +11,17 @@ import shutil
 from collections.abc import AsyncIterator, Mapping
 from contextlib import asynccontextmanager
 from pathlib import Path
+from typing import Any
 
 from fastapi import FastAPI, Request
+from fastapi.openapi.utils import get_openapi
 from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
 import core
+from core.config import config_schema
 from core.errors import ApprenticeError, NotFound, StoreError
-from core.experiments.registry import ExperimentSpec
+from core.experiments.registry import EXPERIMENTS, ExperimentSpec, load_experiment
 from server import studio_proxy
 from server.access import TokenMiddleware, token_required
 from server.config import Settings
@@ -104,6 +107,7 @@ def create_app(
     if required is not None:
         app.add_middleware(TokenMiddleware, token=required)
     _add_error_handlers(app)
+    _add_config_schemas(app, experiments)
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
 
     @app.get("/", include_in_schema=False)
@@ -111,6 +115,30 @@ def create_app(
         return FileResponse(STATIC_DIR / "index.html")
 
     return app
+
+
+def _add_config_schemas(app: FastAPI, experiments: Mapping[str, ExperimentSpec] | None) -> None:
+    """Show each experiment's config schema (with its bounds) as ``RunIn.config`` in OpenAPI.
+
+    The schemas are made when the OpenAPI page is first asked for, from the config classes
+    (:func:`core.config.config_schema`); validation itself stays in core (``make_config``).
+    """
+    table = dict(EXPERIMENTS if experiments is None else experiments)
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            schema = get_openapi(title=app.title, version=app.version, routes=app.routes,
+                                 description=app.description)
+            configs = [config_schema(load_experiment(name, table).config_type)
+                       for name in table]
+            run_in = schema["components"]["schemas"]["RunIn"]["properties"]["config"]
+            run_in["oneOf"] = configs
+            run_in["description"] = ("the experiment's config fields, nested (one schema per "
+                                     "experiment, titled by its config class)")
+            app.openapi_schema = schema
+        return app.openapi_schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
 
 
 ERROR_STATUS: dict[type[ApprenticeError], int] = {

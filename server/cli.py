@@ -78,7 +78,9 @@ def _add_experiment(sub: argparse._SubParsersAction) -> None:
         e.add_argument("--out", type=Path, default=Path("out") / spec.name,
                        help="output folder for result.json and the plots")
         e.add_argument("--set", dest="overrides", action="append", default=[],
-                       metavar="FIELD=VALUE", help="set a config field (repeatable)")
+                       metavar="FIELD=VALUE",
+                       help="set a config field, nested ones by dotted path (ilc.eta=0.1); "
+                            "repeatable; --show-config lists them with their bounds")
         e.add_argument("--seed", type=int, default=None, help="random seed")
         e.add_argument("--executor", choices=("local", "ray"), default="local",
                        help="run learning series locally or as Ray tasks")
@@ -122,12 +124,14 @@ def _generate_kitchen(args: argparse.Namespace) -> int:
 
 
 def _experiment(args: argparse.Namespace) -> int:
-    from core.experiments.registry import config_fields, load_experiment, make_config
+    from core.config import flat_fields
+    from core.experiments.registry import load_experiment, make_config
 
     exp = load_experiment(args.experiment)
     if args.show_config:
-        for name, (hint, default) in config_fields(exp.config_type).items():
-            print(f"{name:28s} {default!r:>20}   {getattr(hint, '__name__', hint)}")
+        for f in flat_fields(exp.config_type):
+            kind = f"tuple[{f.item}]" if f.kind == "tuple" else f.kind
+            print(f"{f.path:34s} {f.default!r:>22}  {kind:12s} {f.bounds.describe()}")
         return 0
     values = dict(_parse_override(o) for o in args.overrides)
     if args.seed is not None:

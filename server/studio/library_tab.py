@@ -100,13 +100,21 @@ class LibraryTab:
 
     def _uploaded(self) -> None:
         file = self.upload.value
-        self.status(f"Checking upload {file.name} ({len(file.content) / 1e6:.1f} MB) ...")
+        self.upload_file(file.name, file.content)
+
+    def upload_file(self, name: str, content: bytes) -> RecordingRow | None:
+        """Store an uploaded file as ``POST /api/recordings`` does, select it, say what happened.
+
+        Returns:
+            The new recording's row, or None when the upload was rejected (nothing is kept).
+        """
+        self.status(f"Checking upload {name} ({len(content) / 1e6:.1f} MB) ...")
         try:
-            row = recordings.ingest(self.ctx, [recordings.Incoming(file.name,
-                                                                   io.BytesIO(file.content))])
+            row = recordings.ingest(self.ctx, [recordings.Incoming(name, io.BytesIO(content))])
         except ApprenticeError as exc:
             self.status(f"Upload rejected: {exc}")
-            return
+            return None
         self.refresh(force=True)
         self.select(row.id)
         self.status(f"Uploaded {row.id} ({row.task}, {row.frames} frames).")
+        return row

@@ -13,16 +13,46 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from core.config import check_config, nested, param
 from core.experiments.registry import ExperimentSpec
 
 
 @dataclass(frozen=True)
+class Scale:
+    """How the counted values are scaled.
+
+    Attributes:
+        factor: each value is multiplied by it.
+    """
+
+    factor: float = param(1.0, gt=0.0, le=10.0)
+
+    def __post_init__(self) -> None:
+        check_config(self)
+
+
+@dataclass(frozen=True)
 class CountConfig:
-    steps: int = 5
-    delay_s: float = 0.0
-    fail_at: int = -1
-    crash_at: int = -1
-    seed: int = 0
+    """Count up.
+
+    Attributes:
+        steps: how many values.
+        delay_s: wait after each [s].
+        fail_at: raise at this step (-1: never).
+        crash_at: kill the worker at this step (-1: never).
+        seed: offset of the values.
+        scale: a nested group.
+    """
+
+    steps: int = param(5, ge=0, le=100_000)
+    delay_s: float = param(0.0, ge=0.0, le=10.0)
+    fail_at: int = param(-1, ge=-1, le=100_000)
+    crash_at: int = param(-1, ge=-1, le=100_000)
+    seed: int = param(0, ge=0, le=1_000_000)
+    scale: Scale = nested(Scale)
+
+    def __post_init__(self) -> None:
+        check_config(self)
 
 
 @dataclass(frozen=True)
@@ -41,7 +71,7 @@ def run_count(config: CountConfig,
             raise ValueError(f"planted failure at step {step}")
         if step == config.crash_at:
             os.kill(os.getpid(), signal.SIGKILL)
-        value = float(config.seed * 100 + step) ** 0.5
+        value = config.scale.factor * float(config.seed * 100 + step) ** 0.5
         values.append(value)
         if on_progress is not None:
             on_progress(step, {"iteration": step, "cost_mean": value})

@@ -1,0 +1,191 @@
+"""REST and the studio are two front ends over one service: the same input gives the same result.
+
+The studio is a real viser server in the app's lifespan; its tabs are driven by the methods
+their buttons call.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+
+from core.errors import InvalidData, RecordingFormatError
+from core.experiments.registry import EXPERIMENTS
+from core.io import check_name, save_recording, validate_recording
+from server.app import create_app
+from tests.server.conftest import make_recording
+from tests.server.fake_experiments import COUNT
+
+KINDS = ("psm", "dmp", "aldmp", "phmm")
+
+
+@pytest.fixture
+def both(settings, embedded):
+    """A REST client and the live studio of one app."""
+    app = create_app(settings.replace(recordings_dir=embedded),
+                     experiments={**EXPERIMENTS, "count": COUNT})
+    with TestClient(app) as client:
+        yield client, app.state.studio
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_every_model_kind_trains_the_same_over_rest_and_in_the_studio(both, kind) -> None:
+    client, studio = both
+    tab = studio.models_tab
+    tab.kind.value, tab.action.value = kind, "pour"
+    from_studio = tab.train()
+    assert from_studio is not None, studio.status_line.content
+    ids = sorted(from_studio.recordings)
+    assert ids == ["milk-00", "milk-01", "milk-02", "peg-00"]  # every labelled recording
+    r = client.post("/api/models", json={"kind": kind, "action": "pour", "recordings": ids})
+    assert r.status_code == 201, r.text
+    from_rest = client.get(f"/api/models/{r.json()['id']}").json()
+    studio_read = client.get(f"/api/models/{from_studio.id}").json()
+    assert studio_read["body"] == from_rest["body"] and studio_read["body"][kind]
+    assert studio_read["params"] == from_rest["params"]
+    assert studio_read["summary"] == from_rest["summary"]
+    listed = {m["id"]: m["kind"] for m in client.get("/api/models").json()}
+    assert listed == {from_studio.id: kind, from_rest["id"]: kind}
+
+
+def _zip_of(tmp_path: Path, rid: str) -> bytes:
+    folder = save_recording(tmp_path / "made", make_recording(rid, "milk", frames=30))
+    archive = shutil.make_archive(str(tmp_path / rid), "zip", Path(folder).parent,
+                                  Path(folder).name)
+    return Path(archive).read_bytes()
+
+
+def _folder_contents(folder: Path) -> dict[str, bytes | dict]:
+    out: dict[str, bytes | dict] = {}
+    for p in sorted(folder.iterdir()):
+        if p.name == "recording.json":
+            meta = json.loads(p.read_text())
+            meta.pop("id")  # each upload gets a fresh id, and nothing else differs
+            out[p.name] = meta
+        else:
+            out[p.name] = p.read_bytes()
+    return out
+
+
+def test_an_upload_over_rest_and_in_the_studio_leaves_the_same_folder_and_row(
+        both, tmp_path: Path) -> None:
+    client, studio = both
+    content = _zip_of(tmp_path, "cup-01")
+    r = client.post("/api/recordings", files={"files": ("cup-01.zip", content)})
+    assert r.status_code == 201, r.text
+    via_studio = studio.library_tab.upload_file("cup-01.zip", content)
+    assert via_studio is not None, studio.status_line.content
+    via_rest = studio.ctx.store.get_recording(r.json()["id"])
+    assert via_rest.id != via_studio.id
+    assert _folder_contents(Path(via_rest.path)) == _folder_contents(Path(via_studio.path))
+    plain = ("task", "source", "fps", "frames", "meta")
+    assert {k: getattr(via_rest, k) for k in plain} == {k: getattr(via_studio, k) for k in plain}
+    assert client.get(f"/api/recordings/{via_studio.id}").json() | {"id": None} == \
+        r.json() | {"id": None}
+
+
+def test_a_rejected_upload_in_the_studio_keeps_nothing(both) -> None:
+    client, studio = both
+    before = client.get("/api/recordings").json()["total"]
+    assert studio.library_tab.upload_file("junk.zip", b"not a zip") is None
+    assert "Upload rejected" in studio.status_line.content
+    assert client.get("/api/recordings").json()["total"] == before
+    uploads = studio.ctx.library.uploads
+    assert not uploads.exists() or not any(p.is_file() for p in uploads.rglob("*"))
+
+
+@pytest.mark.parametrize("name", ["pour  tea", " pour", "pour/tea", "x" * 65])
+def test_a_label_the_format_rejects_is_rejected_by_rest_with_the_same_message(
+        client: TestClient, tmp_path: Path, name: str) -> None:
+    with pytest.raises(InvalidData) as rule:
+        check_name(name, "action")
+    reason = str(rule.value).removeprefix("action ")
+    folder = save_recording(tmp_path / "fmt", make_recording("fmt-00", frames=30))
+    meta = json.loads((folder / "recording.json").read_text())
+    meta["labels"] = [{"action": name, "start": 0, "end": 5}]
+    (folder / "recording.json").write_text(json.dumps(meta))
+    with pytest.raises(RecordingFormatError) as fmt:
+        validate_recording(folder)
+    r = client.put("/api/recordings/milk-00/labels",
+                   json={"segments": [{"action": name, "start": 0, "end": 5}]})
+    assert r.status_code == 422
+    assert str(fmt.value).endswith(reason) and r.json()["detail"].endswith(reason)
+    assert client.get("/api/recordings/milk-00/labels").json()["segments"][0]["action"] == \
+        "reach"  # unchanged
+
+
+def test_a_name_with_an_inner_space_is_a_label_everywhere(client: TestClient) -> None:
+    r = client.put("/api/recordings/milk-00/labels",
+                   json={"segments": [{"action": "pour tea", "start": 2, "end": 9}]})
+    assert r.status_code == 200 and r.json()["segments"] == [
+        {"action": "pour tea", "start": 2, "end": 9}]
+
+
+def test_nested_and_dotted_run_configs_are_stored_nested_the_same(client: TestClient) -> None:
+    nested = client.post("/api/runs", json={"experiment": "count", "config": {
+        "steps": 2, "scale": {"factor": 2.0}}})
+    dotted = client.post("/api/runs", json={"experiment": "count", "config": {
+        "steps": 2, "scale.factor": 2.0}})
+    assert nested.status_code == dotted.status_code == 202, (nested.text, dotted.text)
+    assert nested.json()["config"] == dotted.json()["config"]
+    assert nested.json()["config"]["scale"] == {"factor": 2.0}
+
+
+@pytest.mark.parametrize(("config", "words"), [
+    ({"scale": {"factor": 20}}, "scale.factor must be <= 10.0, got 20.0"),
+    ({"scale.factor": 0}, "scale.factor must be > 0.0, got 0.0"),
+    ({"steps": 10**12}, "steps must be <= 100000"),
+    ({"scale": {"facto": 1}}, "known fields under scale"),
+])
+def test_out_of_bounds_run_configs_are_refused_over_rest_and_in_the_studio(
+        both, config, words) -> None:
+    client, studio = both
+    r = client.post("/api/runs", json={"experiment": "count", "config": config})
+    assert r.status_code == 422 and words in r.json()["detail"]
+    learn = studio.learn_tab
+    learn.experiment.value = "count"
+    learn._build_params()
+    flat = {k: v for k, v in config.items() if not isinstance(v, dict)}
+    flat |= {f"{k}.{kk}": vv for k, v in config.items() if isinstance(v, dict)
+             for kk, vv in v.items()}
+    shown = {**{k: h.value for k, h in learn.params.items()}, **flat}
+    for key in list(learn.params):
+        learn.params[key].remove()
+    learn.params = {k: _Fixed(v) for k, v in shown.items()}
+    assert learn.start() is None
+    assert words in studio.status_line.content
+    assert client.get("/api/runs").json() == []
+
+
+class _Fixed:
+    """A stand-in for a number input whose value a person typed (bypassing its min/max)."""
+
+    def __init__(self, value: object) -> None:
+        self.value = value
+
+    def remove(self) -> None:
+        """Nothing to remove."""
+
+
+def test_the_studio_inputs_carry_the_declared_bounds(both) -> None:
+    _, studio = both
+    learn = studio.learn_tab
+    learn.experiment.value = "count"
+    learn._build_params()
+    steps = learn.params["steps"]
+    assert (steps.min, steps.max) == (0, 100_000)
+    assert learn.params["scale.factor"].max == 10.0
+
+
+def test_the_openapi_page_shows_each_experiments_config_with_bounds(client: TestClient) -> None:
+    spec = client.get("/openapi.json").json()
+    configs = spec["components"]["schemas"]["RunIn"]["properties"]["config"]
+    by_title = {s["title"]: s for s in configs["oneOf"]}
+    count = by_title["CountConfig"]
+    assert count["properties"]["steps"]["maximum"] == 100_000
+    assert count["properties"]["scale"]["properties"]["factor"]["exclusiveMinimum"] == 0.0
+    assert {"ViaPointConfig", "LiquidConfig", "HumanoidConfig", "KitchenConfig"} <= set(by_title)
