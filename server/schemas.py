@@ -8,7 +8,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 __all__ = [
     "RecordingOut", "RecordingPage", "SegmentIn", "SegmentOut", "LabelsIn", "LabelsOut",
-    "ModelIn", "ModelOut", "RecognizeIn", "RunIn", "RunOut", "Problem",
+    "ModelIn", "ModelOut", "RecognizeIn", "RunIn", "RunOut", "Problem", "problems",
 ]
 
 
@@ -16,6 +16,11 @@ class Problem(BaseModel):
     """An error: what was wrong, in words."""
 
     detail: str | list[Any]
+
+
+def problems(*codes: int) -> dict[int | str, dict[str, Any]]:
+    """The ``responses=`` of a route whose errors are :class:`Problem` bodies with ``codes``."""
+    return {code: {"model": Problem} for code in codes}
 
 
 class RecordingOut(BaseModel):

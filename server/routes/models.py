@@ -7,13 +7,13 @@ from typing import Annotated
 from fastapi import APIRouter, Query
 
 from server.deps import ContextDep
-from server.schemas import ModelIn, ModelOut, Problem, RecognizeIn
+from server.schemas import ModelIn, ModelOut, RecognizeIn, problems
 from server.services import ModelRow, models
 
 __all__ = ["router"]
 
 router = APIRouter(tags=["models"])
-_ERRORS = {404: {"model": Problem}, 422: {"model": Problem}}
+_ERRORS = problems(404, 422)
 
 
 def _out(row: ModelRow, with_body: bool) -> ModelOut:

@@ -9,13 +9,20 @@ from fastapi import APIRouter, File, Form, Query, Response, UploadFile
 from core.io import Segment
 from server.deps import ContextDep
 from server.response_cache import CacheDep
-from server.schemas import LabelsIn, LabelsOut, Problem, RecordingOut, RecordingPage, SegmentOut
+from server.schemas import (
+    LabelsIn,
+    LabelsOut,
+    RecordingOut,
+    RecordingPage,
+    SegmentOut,
+    problems,
+)
 from server.services import RecordingRow, labels, recordings
 
 __all__ = ["router", "recording_out"]
 
 router = APIRouter(tags=["recordings"])
-_ERRORS = {404: {"model": Problem}, 413: {"model": Problem}, 422: {"model": Problem}}
+_ERRORS = problems(404, 413, 422)
 
 
 def recording_out(row: RecordingRow, labelled: bool) -> RecordingOut:

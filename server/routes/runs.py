@@ -12,13 +12,13 @@ from fastapi.sse import EventSourceResponse, ServerSentEvent
 
 from server.deps import ContextDep
 from server.response_cache import CacheDep
-from server.schemas import Problem, RunIn, RunOut
+from server.schemas import RunIn, RunOut, problems
 from server.services import TERMINAL, Context, RunRow, RunUpdate, runs
 
 __all__ = ["router", "run_out"]
 
 router = APIRouter(tags=["runs"])
-_ERRORS = {404: {"model": Problem}, 422: {"model": Problem}, 429: {"model": Problem}}
+_ERRORS = problems(404, 422, 429)
 
 
 def run_out(ctx: Context, row: RunRow, with_result: bool = True) -> RunOut:

@@ -205,7 +205,7 @@ class RayExecutor:
             ExecutorError: no cluster at the address.
         """
         self._owns_cluster = connect(self.address)
-        self._channel = _Channel.remote()
+        self._channel = _Channel.remote()  # type: ignore[attr-defined]  # added by @ray.remote
 
     def launch(self, run_id: str, spec: ExperimentSpec, config: dict[str, Any]) -> _RayRun:
         """Submit the run task."""

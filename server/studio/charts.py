@@ -94,8 +94,7 @@ def learning_curve(events: Sequence[tuple[int, Mapping[str, Any]]]) -> Curve | N
     Series are told apart by ``series`` (or ``trial``), methods by ``method``; the x value is
     ``iteration`` when reported, else the step. Returns None before the first usable event.
     """
-    rows = [_row(step, m) for step, m in events]
-    rows = [r for r in rows if r is not None]
+    rows = [r for step, m in events if (r := _row(step, m)) is not None]
     if not rows:
         return None
     metric = cost_key(events[-1][1]) or "cost_mean"

@@ -12,6 +12,7 @@ call ``PUT /api/recordings/{id}/labels`` makes; changes made over REST show up h
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Literal
 
 import numpy as np
 import viser
@@ -27,7 +28,8 @@ from server.studio.playback import Playback
 __all__ = ["LabelTab", "action_list", "segment_at", "timeline_rows"]
 
 NONE = "(no segment)"
-_HOTKEYS = tuple(str(n) for n in range(1, 10))
+_HOTKEYS: tuple[Literal["1", "2", "3", "4", "5", "6", "7", "8", "9"], ...] = (
+    "1", "2", "3", "4", "5", "6", "7", "8", "9")
 
 
 def action_list(task: str | None, stored: Sequence[str]) -> list[str]:
@@ -105,8 +107,11 @@ class LabelTab:
         self.chosen.on_update(lambda _: self._chosen_changed())
         self._commands = [gui.add_command(f"Label action {k}", hotkey=k) for k in _HOTKEYS]
         for i, command in enumerate(self._commands):
-            command.on_trigger(lambda _, i=i: self.add_nth(i))
+            command.on_trigger(self._hotkey(i))
         playback.on_frame(lambda k: self._draw(k))
+
+    def _hotkey(self, i: int) -> Callable[[object], None]:
+        return lambda _: self.add_nth(i)
 
     @staticmethod
     def _empty() -> tuple[tuple[np.ndarray, ...], tuple[uplot.Series, ...]]:

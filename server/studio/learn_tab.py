@@ -108,7 +108,7 @@ class LearnTab:
         look.on_click(lambda _: self.replay.look())
         self.replay.start()
         self.experiment.on_update(lambda _: self._build_params())
-        buttons.on_click(lambda e: self.start() if e.target.value == "Start" else self.cancel())
+        buttons.on_click(lambda e: self._button(e.target.value))
         self.run.on_update(lambda _: self._follow(self._picked()))
         self._build_params()
         self._refresh_runs()
@@ -137,6 +137,12 @@ class LearnTab:
         self._refresh_runs()
         self.run.value = _label(row)
         return row
+
+    def _button(self, which: str) -> None:
+        if which == "Start":
+            self.start()
+        else:
+            self.cancel()
 
     def cancel(self) -> None:
         """Cancel the run shown."""

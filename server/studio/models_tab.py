@@ -100,7 +100,7 @@ class ModelsTab:
              uplot.Series(label="sigma_dot", stroke="#1f77b4", width=2)),
             height=160, title="AL-DMP speed profile", visible=False,
             scales={"x": uplot.Scale(time=False, dir=-1)}, axes=Y_AXES)
-        self.train_button.on_click(lambda _: self.train_async())
+        self.train_button.on_click(lambda _: None if self.train_async() else None)
         self.refresh()
 
     def train_async(self) -> threading.Thread:
