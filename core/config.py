@@ -106,22 +106,22 @@ class Bounds:
             InvalidParameter: naming the path, the value and the bound it breaks.
         """
         if isinstance(value, float) and not math.isfinite(value):
-            raise InvalidParameter(f"{path}={value!r} must be a finite number")
+            raise InvalidParameter(f"{path} must be a finite number, got {value!r}")
         for op, bound, ok in (
             (">=", self.ge, lambda v, b: v >= b), (">", self.gt, lambda v, b: v > b),
             ("<=", self.le, lambda v, b: v <= b), ("<", self.lt, lambda v, b: v < b),
         ):
             if bound is not None and not ok(value, bound):
-                raise InvalidParameter(f"{path}={value!r} is out of bounds: it must be "
-                                       f"{op} {bound} ({path} {self.describe()})")
+                raise InvalidParameter(f"{path} must be {op} {bound}, got {value!r} "
+                                       f"(allowed: {self.describe()})")
         if self.choices is not None and value not in self.choices:
-            raise InvalidParameter(f"{path}={value!r} must be one of {list(self.choices)}")
+            raise InvalidParameter(f"{path} must be one of {list(self.choices)}, got {value!r}")
         if isinstance(value, str):
             if self.max_length is not None and len(value) > self.max_length:
                 raise InvalidParameter(f"{path} is {len(value)} characters long; at most "
                                        f"{self.max_length} are allowed")
             if self.pattern is not None and not re.fullmatch(self.pattern, value):
-                raise InvalidParameter(f"{path}={value!r} must match {self.pattern}")
+                raise InvalidParameter(f"{path} must match {self.pattern}, got {value!r}")
 
     def check_items(self, path: str, items: Sequence[Any]) -> None:
         """Raise if a tuple has too few or too many items, or one item is out of bounds."""

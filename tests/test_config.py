@@ -75,16 +75,16 @@ def test_round_trip_through_plain_values() -> None:
 
 
 @pytest.mark.parametrize(("values", "words"), [
-    ({"ilc.eta": 1.5}, ["ilc.eta=1.5", "<= 1.0"]),
-    ({"ilc": {"kappa": 0}}, ["ilc.kappa=0.0", "> 0.0"]),
-    ({"seed": -1}, ["seed=-1", ">= 0"]),
-    ({"mode": "c"}, ["mode='c'", "one of ['a', 'b']"]),
-    ({"names": ["z"]}, ["names[0]='z'", "one of"]),
+    ({"ilc.eta": 1.5}, ["ilc.eta must be <= 1.0, got 1.5"]),
+    ({"ilc": {"kappa": 0}}, ["ilc.kappa must be > 0.0, got 0.0"]),
+    ({"seed": -1}, ["seed must be >= 0, got -1"]),
+    ({"mode": "c"}, ["mode must be one of ['a', 'b'], got 'c'"]),
+    ({"names": ["z"]}, ["names[0] must be one of", "'z'"]),
     ({"names": []}, ["names has 0 items", "at least 1"]),
-    ({"point": [0.0, 2.0]}, ["point[1]=2.0", "<= 1.0"]),
+    ({"point": [0.0, 2.0]}, ["point[1] must be <= 1.0, got 2.0"]),
     ({"point": [0.0]}, ["point must have 2 items"]),
-    ({"demo.recording": "../etc"}, ["demo.recording='../etc'", "must match"]),
-    ({"ilc.eta": float("nan")}, ["ilc.eta=nan", "finite"]),
+    ({"demo.recording": "../etc"}, ["demo.recording must match", "'../etc'"]),
+    ({"ilc.eta": float("nan")}, ["ilc.eta must be a finite number, got nan"]),
     ({"seed": 2.5}, ["seed=2.5", "integer"]),
     ({"seed": True}, ["seed=True", "number"]),
     ({"fast": "maybe"}, ["fast='maybe'", "true or false"]),
@@ -104,7 +104,7 @@ def test_unknown_fields_list_the_known_ones_at_their_level() -> None:
 
 
 def test_direct_construction_is_checked_too() -> None:
-    with pytest.raises(InvalidParameter, match="eta=2"):
+    with pytest.raises(InvalidParameter, match="eta must be <= 1.0, got 2.0"):
         Ilc(eta=2.0)
 
 
