@@ -19,6 +19,8 @@ from core.learning.directed import (
     DirectedResult,
     IlcStep,
     directed_exploration,
+    mean_switch_iteration,
+    switch_iteration,
 )
 from core.learning.ilc import ilc_update, phase_step, speed_ilc_update
 from core.learning.pi2 import PI2, cost_to_go, pi2_probabilities, pi2_update
@@ -41,6 +43,8 @@ __all__ = [
     "DirectedResult",
     "IlcStep",
     "directed_exploration",
+    "mean_switch_iteration",
+    "switch_iteration",
     "ilc_update",
     "phase_step",
     "speed_ilc_update",

@@ -54,6 +54,8 @@ __all__ = [
     "DirectedExplorationConfig",
     "DirectedResult",
     "directed_exploration",
+    "switch_iteration",
+    "mean_switch_iteration",
 ]
 
 PHASE_KNOWLEDGE_BASE = 0
@@ -142,8 +144,38 @@ class DirectedResult:
     @property
     def switch_iteration(self) -> int | None:
         """First iteration (1-based) that ran random exploration, or None if none did."""
-        hits = np.flatnonzero(self.phase == PHASE_RANDOM)
-        return int(hits[0]) + 1 if hits.size else None
+        return switch_iteration(self.phase)
+
+
+def switch_iteration(phase: np.ndarray) -> int | None:
+    """First iteration (1-based) of a run whose phase is random exploration.
+
+    Args:
+        phase: (I,) strategy code per iteration (:data:`PHASE_KNOWLEDGE_BASE`,
+            :data:`PHASE_ILC`, :data:`PHASE_RANDOM`).
+
+    Returns:
+        The iteration, or None if the run never switched to random exploration (in JSON:
+        null; never a made-up iteration such as I + 1).
+
+    Raises:
+        ShapeMismatch: ``phase`` is not one-dimensional.
+    """
+    phase = np.asarray(phase)
+    if phase.ndim != 1:
+        raise ShapeMismatch(f"phase must be (I,), got {phase.shape}")
+    hits = np.flatnonzero(phase == PHASE_RANDOM)
+    return int(hits[0]) + 1 if hits.size else None
+
+
+def mean_switch_iteration(switches: Sequence[int | None]) -> float | None:
+    """Mean switch iteration over the runs that switched; None if none did.
+
+    Runs that never switched (None) are left out of the mean, not counted as I + 1 or 1;
+    report how many switched beside it.
+    """
+    hit = [s for s in switches if s is not None]
+    return float(np.mean(hit)) if hit else None
 
 
 @dataclass

@@ -13,6 +13,8 @@ from core.learning import (
     DirectedExplorationConfig,
     PolicySearchProblem,
     directed_exploration,
+    mean_switch_iteration,
+    switch_iteration,
 )
 
 
@@ -152,3 +154,13 @@ def test_bad_shape_settings_are_rejected():
         DirectedExplorationConfig(shape_rate=1.5)
     with pytest.raises(InvalidParameter, match="shape_bound"):
         DirectedExplorationConfig(shape_bound=0.5)
+
+
+def test_a_run_that_never_switches_says_none_and_means_leave_it_out():
+    assert switch_iteration(np.array([PHASE_KNOWLEDGE_BASE, PHASE_ILC, PHASE_RANDOM])) == 3
+    assert switch_iteration(np.array([PHASE_ILC, PHASE_ILC])) is None
+    assert switch_iteration(np.array([], dtype=int)) is None
+    assert mean_switch_iteration([3, None, 5]) == 4.0
+    assert mean_switch_iteration([None, None]) is None
+    with pytest.raises(ShapeMismatch, match="phase"):
+        switch_iteration(np.zeros((2, 3), dtype=int))
