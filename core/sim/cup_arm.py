@@ -53,6 +53,7 @@ from core.errors import InvalidData, InvalidParameter, ShapeMismatch
 
 __all__ = [
     "CUP_ARM_JOINTS",
+    "CUP_ARM_TIMESTEP",
     "IIWA14_TORQUE_LIMIT",
     "IIWA14_VELOCITY_LIMIT",
     "ArmRun",
@@ -65,6 +66,9 @@ __all__ = [
 
 CUP_ARM_JOINTS: tuple[str, ...] = ("a1", "a2", "a3", "a4", "a5", "a6", "a7")
 """Joint names in the order of every joint vector q (7,)."""
+
+CUP_ARM_TIMESTEP = 0.001
+"""[s] the MJCF's MuJoCo step: :meth:`CupArm.execute` runs one reference sample per step."""
 
 REST_POSTURE = np.array([0.0, 0.915, 0.0, -1.812, 0.0, -1.156, 0.0])
 """[rad] elbow up, cup upright at (0.72, 0, 0.25) m: the null-space target and IK seed."""

@@ -5,6 +5,7 @@ import pytest
 from core.errors import ShapeMismatch
 from core.sim.cup_arm import (
     CUP_ARM_JOINTS,
+    CUP_ARM_TIMESTEP,
     IIWA14_TORQUE_LIMIT,
     IIWA14_VELOCITY_LIMIT,
     REST_POSTURE,
@@ -21,6 +22,10 @@ def test_joints_are_the_same_in_both_engines(arm):
     names = [arm.model.joint(i).name for i in range(arm.model.njnt)]
     assert names == list(CUP_ARM_JOINTS)
     assert arm.pin_model.nq == 7
+
+
+def test_the_declared_step_is_the_models(arm):
+    assert arm.timestep == CUP_ARM_TIMESTEP
 
 
 def test_pinocchio_and_mujoco_agree_on_the_cup_pose(arm):
