@@ -29,8 +29,8 @@ SeedSequence([1000, s])), never used for choosing settings. The knowledge-base a
 are deterministic (the same in every trial and every seed); only the random-exploration phase
 depends on the seed.
 
-Handover. Each trial hands over its cheapest learning trial that the spill sensor called dry
-(``LiquidConfig.handover``, "best_dry"); the final evaluation rollout runs it again. Algorithm
+Handover. Each trial hands over its shortest learning trial that the spill sensor called dry
+(``LiquidConfig.handover``, "shortest_dry"); the final evaluation rollout runs it again. Algorithm
 1's own last PI2 policy is simulated beside it for the record ("policy_*" in the JSON).
 """
 
@@ -51,7 +51,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from core.experiments.liquid_transfer import (  # noqa: E402
+from core.experiments.liquid import (  # noqa: E402
     LiquidConfig,
     LiquidResult,
     LiquidTask,
@@ -79,7 +79,7 @@ def _evaluate(task: LiquidTask, x: np.ndarray, scales: tuple[float, ...]) -> tup
     """Duration (K,), spilled at any scale (K,), worst (U_max - U_0)+ (K,), steps."""
     runs = [task.simulate(x[:, None, :], s) for s in (1.0, *scales)]
     wet = np.any([r.spilled for r in runs], axis=0)
-    over = np.max([np.maximum(r.max_voltage - task.config.threshold, 0.0) for r in runs], 0)
+    over = np.max([np.maximum(r.max_voltage - task.config.cup.threshold, 0.0) for r in runs], 0)
     return runs[0].duration, wet, over, sum(r.steps for r in runs)
 
 
@@ -208,10 +208,11 @@ def main() -> None:
 
 def _print_table(res: LiquidResult, config: LiquidConfig, seed: int, margin: np.ndarray) -> None:
     """One row per learning trial."""
-    print(f"liquid transfer, {config.trials} learning trials of {config.iterations} iterations "
-          f"(evaluation seed {seed}; settings chosen on seeds {TUNING_SEEDS}); fill "
-          f"{config.fill_height * 100:.1f} cm of {config.cup_height * 100:.0f} cm, "
-          f"R = {config.radius * 100:.0f} cm; handover {config.handover!r}")
+    cup = config.cup
+    print(f"liquid transfer, {config.trials} learning trials of {config.learner.iterations} "
+          f"iterations (evaluation seed {seed}; settings chosen on seeds {TUNING_SEEDS}); fill "
+          f"{cup.fill_height * 100:.1f} cm of {cup.cup_height * 100:.0f} cm, "
+          f"R = {cup.radius * 100:.0f} cm; handover {config.handover!r}")
     print(f"{'trial':>5} {'learned T [s]':>13} {'spilled':>8} {'dry +-1%':>8} "
           f"{'best dry [s]':>12} {'PI2 policy [s]':>14} {'switch it.':>10} {'rollouts':>8}")
     for k in range(config.trials):
@@ -219,7 +220,12 @@ def _print_table(res: LiquidResult, config: LiquidConfig, seed: int, margin: np.
         print(f"{k:>5} {res.final_duration[k]:>13.3f} {int(res.final_spilled[k]):>8d} "
               f"{int(margin[k]):>8d} {res.best_dry_duration[k]:>12.3f} "
               f"{res.policy_duration[k]:>13.3f}{wet} "
-              f"{res.switch_iteration[k]:>10d} {res.rollouts[k]:>8d}")
+              f"{_never(res.switch_iteration[k]):>10} {res.rollouts[k]:>8d}")
+
+
+def _never(switch: int | None) -> str:
+    """A switch iteration as printed: "never" for a trial that stayed in the ILC phase."""
+    return "never" if switch is None else str(switch)
 
 
 if __name__ == "__main__":

@@ -47,11 +47,11 @@ from serving import free_port, wait_healthy  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 SHORT_RUN = {"experiment": "via-point",
-             "config": {"series": 1, "iterations": 5, "rollouts_per_iteration": 4}}
+             "config": {"series": 1, "learner": {"iterations": 5, "rollouts_per_iteration": 4}}}
 _TLS = ssl.create_default_context()  # one for all clients (each would load the CA file)
 _WINDOW: list[float] = []  # [start, end] of the current measuring window (perf_counter)
 LONG_RUN = {"experiment": "via-point",
-            "config": {"series": 2, "iterations": 150, "rollouts_per_iteration": 10}}
+            "config": {"series": 2, "learner": {"iterations": 150, "rollouts_per_iteration": 10}}}
 
 
 @dataclass(frozen=True)

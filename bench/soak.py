@@ -43,7 +43,7 @@ from serving import free_port, wait_healthy  # noqa: E402
 
 from core.io.recordings import Recording, Segment, save_recording  # noqa: E402
 
-RUN_CONFIG = {"series": 1, "iterations": 20, "rollouts_per_iteration": 4, "n_best": 4}
+RUN_CONFIG = {"series": 1, "learner": {"iterations": 20, "rollouts_per_iteration": 4, "n_best": 4}}
 TASKS = ("milk", "cereal", "box", "bottle", "peg")
 KEEP = 4  # recordings an uploader keeps before deleting its oldest
 FRAMES = 60

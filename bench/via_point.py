@@ -18,12 +18,14 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from core.config import make_config  # noqa: E402
 from core.experiments.via_point import (  # noqa: E402
     ViaPointConfig,
     plot_via_point,
     rollouts_to_reach,
     run_via_point,
 )
+from core.learning import mean_switch_iteration  # noqa: E402
 
 
 def main() -> None:
@@ -32,7 +34,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--plots", type=Path, default=None, help="folder for the PNG figures")
     args = parser.parse_args()
-    config = ViaPointConfig(seed=args.seed, series=3 if args.quick else 15)
+    config = make_config(ViaPointConfig, {"seed": args.seed, "series": 3 if args.quick else 15})
     start = time.perf_counter()
     result = run_via_point(config)
     wall = time.perf_counter() - start
@@ -44,19 +46,22 @@ def main() -> None:
         r = reach[name]
         return float(np.mean(r)) if np.all(np.isfinite(r)) else None
 
+    pi2_reach, directed_reach = mean_reach("pi2"), mean_reach("directed")
     speedup = None
-    if mean_reach("pi2") is not None and mean_reach("directed") is not None:
-        speedup = mean_reach("pi2") / mean_reach("directed")
+    if pi2_reach is not None and directed_reach is not None:
+        speedup = pi2_reach / directed_reach
     distance_mm = float(np.mean(directed.via_distance) * 1e3)
 
-    print(f"via-point: {config.series} series x {config.iterations} iterations per method, "
-          f"{config.rollouts_per_iteration} trials per random iteration, seed {config.seed}")
+    print(f"via-point: {config.series} series x {config.learner.iterations} iterations per "
+          f"method, {config.learner.rollouts_per_iteration} trials per random iteration, "
+          f"seed {config.seed}")
     print(f"threshold = 2 x PI2 final mean cost = {threshold:.4g}")
     print(f"{'method':<10}{'final cost':>14}{'std':>12}{'rollouts->thr':>15}{'reached':>9}"
           f"{'via mm mean':>13}{'via mm max':>12}{'switch it':>11}")
     for c in (pi2, directed):
         final = c.policy_cost[:, -1]
-        switch = f"{np.mean(c.switch_iteration):.1f}" if c.method == "directed" else "-"
+        mean_switch = mean_switch_iteration(c.switch_iteration)
+        switch = f"{mean_switch:.1f}" if c.method == "directed" and mean_switch is not None else "-"
         r = reach[c.method]
         print(f"{c.method:<10}{np.mean(final):>14.4g}{np.std(final):>12.3g}"
               f"{np.nanmean(r) if np.any(np.isfinite(r)) else float('nan'):>15.1f}"
@@ -76,7 +81,7 @@ def main() -> None:
     out = {
         "bench": "via_point",
         "series": config.series,
-        "iterations": config.iterations,
+        "iterations": config.learner.iterations,
         "threshold": threshold,
         "pi2": {
             "final_cost_mean": float(np.mean(pi2.policy_cost[:, -1])),
@@ -87,7 +92,8 @@ def main() -> None:
             "final_cost_mean": float(np.mean(directed.policy_cost[:, -1])),
             "final_cost_std": float(np.std(directed.policy_cost[:, -1])),
             "rollouts_to_threshold": mean_reach("directed"),
-            "switch_iteration_mean": float(np.mean(directed.switch_iteration)),
+            "switch_iteration_mean": mean_switch_iteration(directed.switch_iteration),
+            "switched_series": sum(s is not None for s in directed.switch_iteration),
         },
         "speedup_rollouts": speedup,
         "viapoint_distance_mm": distance_mm,

@@ -33,6 +33,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+from core.config import config_to_dict
 from core.errors import ApprenticeError, InvalidParameter
 from core.experiments.registry import (
     EXPERIMENTS,
@@ -339,7 +340,7 @@ class JobRunner:
         """
         exp = load_experiment(experiment, self.experiments)
         cfg = make_config(exp.config_type, dict(config))
-        values = jsonable({k: getattr(cfg, k) for k in cfg.__dataclass_fields__})
+        values = jsonable(config_to_dict(cfg))  # nested groups as nested JSON
         with self._lock:
             if len(self._pending) >= self.max_queued:
                 raise QueueFull(

@@ -56,7 +56,7 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
         ExperimentSpec("via-point", "core.experiments.via_point", "ViaPointConfig",
                        "run_via_point", "plot_via_point",
                        "10-link planar arm through a via point: PI2 vs directed exploration"),
-        ExperimentSpec("liquid", "core.experiments.liquid_transfer", "LiquidConfig",
+        ExperimentSpec("liquid", "core.experiments.liquid", "LiquidConfig",
                        "run_liquid", "plot_liquid",
                        "carry a full cup: learn the fastest speed profile that spills nothing"),
         ExperimentSpec("humanoid", "core.experiments.humanoid_imitation", "HumanoidConfig",

@@ -26,6 +26,7 @@ import numpy as np
 import viser
 from viser import uplot
 
+from core.config import flat_fields
 from core.errors import ApprenticeError
 from core.experiments.registry import config_fields, load_experiment
 from core.experiments.replay import Replay
@@ -36,16 +37,18 @@ from server.studio.policy_replay import PolicyReplay
 
 __all__ = ["LearnTab", "MAIN_FIELDS", "QUICK", "REPLAY_EVERY"]
 
-MAIN_FIELDS: dict[str, tuple[str, ...]] = {
-    "via-point": ("series", "iterations", "rollouts_per_iteration", "n_best", "exploration_std",
-                  "seed"),
-    "liquid": ("trials", "iterations", "n_best", "exploration_std", "seed"),
+MAIN_FIELDS: dict[str, tuple[str, ...]] = {  # config field paths, as make_config takes them
+    "via-point": ("series", "learner.iterations", "learner.rollouts_per_iteration",
+                  "learner.n_best", "learner.exploration_std", "seed"),
+    "liquid": ("trials", "learner.iterations", "learner.n_best", "learner.exploration_std",
+               "seed"),
     "humanoid": ("iterations", "seed"),
     "kitchen": ("seed",),
 }
 QUICK: dict[str, dict[str, Any]] = {  # a demo-sized first run: seconds, not minutes
-    "via-point": {"series": 2, "iterations": 20, "rollouts_per_iteration": 4, "n_best": 4},
-    "liquid": {"trials": 1, "iterations": 10},
+    "via-point": {"series": 2, "learner.iterations": 20, "learner.rollouts_per_iteration": 4,
+                  "learner.n_best": 4},
+    "liquid": {"trials": 1, "learner.iterations": 10},
 }
 METHOD_NAMES: dict[str, tuple[str, ...]] = {"via-point": ("pi2", "directed")}
 NONE = "(no runs)"
@@ -54,8 +57,7 @@ _TABLE_ROWS = 5
 
 
 def _numeric_fields(config_type: type, experiment: str) -> dict[str, Any]:
-    fields = {k: d for k, (_, d) in config_fields(config_type).items()
-              if isinstance(d, int | float) and not isinstance(d, bool)}
+    fields = {f.path: f.default for f in flat_fields(config_type) if f.kind in ("int", "float")}
     main = [k for k in MAIN_FIELDS.get(experiment, ()) if k in fields]
     keys = main or list(fields)[:6]
     return {k: QUICK.get(experiment, {}).get(k, fields[k]) for k in keys}

@@ -24,7 +24,8 @@ from tests.server.conftest import make_recording
 
 VIEWPORT = {"width": 1400, "height": 900}
 CANVAS = {"x": 0, "y": 0, "width": 950, "height": 900}  # left of the control panel
-RUN = {"series": 1, "iterations": 12, "rollouts_per_iteration": 4, "n_best": 4}
+RUN = {"series": 1, "learner.iterations": 12, "learner.rollouts_per_iteration": 4,
+       "learner.n_best": 4}
 
 
 @pytest.fixture

@@ -109,8 +109,8 @@ def test_a_run_started_in_the_browser_grows_its_curve(browser, studio_settings,
         page.get_by_role("tab", name="Learn").click()
         learn = studio.learn_tab
         assert learn.experiment.value == "via-point"
-        for key, value in {"series": 2, "iterations": 12, "rollouts_per_iteration": 4,
-                           "n_best": 4}.items():
+        for key, value in {"series": 2, "learner.iterations": 12,
+                           "learner.rollouts_per_iteration": 4, "learner.n_best": 4}.items():
             learn.params[key].value = value
         page.get_by_role("button", name="Start").click()
         wait_until(lambda: len(client.get("/api/runs").json()) == 1, what="the run over REST")

@@ -8,13 +8,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from core.config import make_config
 from core.errors import InvalidData, InvalidParameter
 from core.experiments import replay as replay_module
 from core.experiments.replay import Replay, frame_indices, replay_due
 from core.experiments.via_point import ViaPointConfig, ViaPointTask, run_via_point
 
-SMALL = ViaPointConfig(series=1, iterations=7, rollouts_per_iteration=4, n_best=4,
-                       methods=("directed",))
+SMALL = make_config(ViaPointConfig, {"series": 1, "learner.iterations": 7,
+                                     "learner.rollouts_per_iteration": 4, "learner.n_best": 4,
+                                     "methods": ["directed"]})
 
 
 def test_every_name_in_all_exists() -> None:

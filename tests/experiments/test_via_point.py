@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from core.config import make_config
 from core.errors import ExperimentError, InvalidParameter
 from core.experiments.via_point import (
     ViaPointConfig,
@@ -16,7 +17,8 @@ from core.experiments.via_point import (
     run_via_point,
 )
 
-SMALL = ViaPointConfig(series=1, iterations=15, rollouts_per_iteration=5)
+SMALL = make_config(ViaPointConfig, {"series": 1, "learner.iterations": 15,
+                                     "learner.rollouts_per_iteration": 5})
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +36,7 @@ def small_run():
 def test_linear_map_equals_the_dmp_rollout(task):
     thetas = np.random.default_rng(0).normal(0, 20, size=(3, 10, 5))
     q, qdd = task.joints(thetas)
-    ref = task.dmp.rollout(SMALL.dt, weights=thetas)
+    ref = task.dmp.rollout(SMALL.dmp.dt, weights=thetas)
     np.testing.assert_allclose(q, ref.position, atol=1e-9)
     np.testing.assert_allclose(qdd, ref.acceleration, atol=1e-6)
 
@@ -82,7 +84,7 @@ def test_small_run_lowers_the_cost_and_reports_progress_in_order(small_run):
     assert (
         result.method("directed").policy_cost[0, -1] < 0.1 * result.method("pi2").policy_cost[0, -1]
     )
-    assert [s for s, _ in rows] == list(range(1, 2 * SMALL.iterations + 1))
+    assert [s for s, _ in rows] == list(range(1, 2 * SMALL.learner.iterations + 1))
     assert all({"iteration", "cost_mean", "phase", "method", "series"} <= set(m) for _, m in rows)
     directed = result.method("directed")
     phases = directed.phase[0]
@@ -97,9 +99,9 @@ def test_small_run_is_reproducible_from_its_seed(small_run):
     a, b = result.to_dict(), again.to_dict()
     a.pop("wall_s"), b.pop("wall_s")
     assert a == b
-    other = run_via_point(
-        ViaPointConfig(series=1, iterations=15, rollouts_per_iteration=5, seed=1, methods=("pi2",))
-    )
+    other = run_via_point(make_config(ViaPointConfig, {
+        "series": 1, "learner.iterations": 15, "learner.rollouts_per_iteration": 5, "seed": 1,
+        "methods": ["pi2"]}))
     assert other.method("pi2").policy_cost.tolist() != result.method("pi2").policy_cost.tolist()
 
 
@@ -121,10 +123,23 @@ def test_rollouts_to_reach_counts_trials_until_the_threshold(small_run):
     assert first[0] == c.rollouts[0, 0]
 
 
+def test_a_series_that_never_leaves_the_ilc_phase_reports_no_switch():
+    cfg = make_config(ViaPointConfig, {"series": 1, "methods": ["directed"],
+                                       "learner.iterations": 3, "learner.n_best": 4,
+                                       "learner.rollouts_per_iteration": 4, "seed": 2})
+    result = run_via_point(cfg)
+    directed = result.method("directed")
+    assert np.all(directed.phase == 1)  # three ILC steps, each lowering the cost
+    assert directed.switch_iteration == (None,)
+    summary = result.summary()["directed"]
+    assert summary["switch_iteration_mean"] is None and summary["switched_series"] == 0
+    assert json.loads(json.dumps(result.to_dict()))["curves"][0]["switch_iteration"] == [None]
+
+
 def test_bad_config_and_cancellation():
     with pytest.raises(InvalidParameter, match="methods"):
         ViaPointConfig(methods=("cmaes",))
     with pytest.raises(InvalidParameter, match="via_time"):
-        ViaPointConfig(via_time=0.9)
+        make_config(ViaPointConfig, {"costs.via_time": 0.9})
     with pytest.raises(ExperimentError, match="cancelled"):
         run_via_point(SMALL, should_stop=lambda: True)

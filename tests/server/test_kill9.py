@@ -45,7 +45,7 @@ def _gone(pid: int, timeout: float = 10.0) -> bool:
 def test_kill9_during_a_run_marks_it_interrupted_and_it_can_run_again(tmp_path: Path) -> None:
     data = tmp_path / "data"
     proc, base = _serve(tmp_path, data)
-    config = {"series": 2, "iterations": 400}
+    config = {"series": 2, "learner": {"iterations": 400}}
     run = httpx.post(f"{base}/api/runs", json={"experiment": "via-point", "config": config}
                      ).json()
     deadline = time.monotonic() + 60
@@ -61,7 +61,8 @@ def test_kill9_during_a_run_marks_it_interrupted_and_it_can_run_again(tmp_path: 
         after = httpx.get(f"{base}/api/runs/{run['id']}").json()
         assert after["status"] == "interrupted" and after["events"] >= 2
         again = httpx.post(f"{base}/api/runs", json={"experiment": "via-point", "config": {
-            "series": 1, "iterations": 2, "rollouts_per_iteration": 4, "n_best": 4}}).json()
+            "series": 1,
+            "learner": {"iterations": 2, "rollouts_per_iteration": 4, "n_best": 4}}}).json()
         deadline = time.monotonic() + 60
         while httpx.get(f"{base}/api/runs/{again['id']}").json()["status"] != "done":
             assert time.monotonic() < deadline

@@ -26,8 +26,8 @@ from server.studio.policy_replay import PolicyReplay, interpolate
 from tests.conftest import free_port
 from tests.server.test_runs_api import _sse
 
-CONFIG = {"series": 1, "iterations": 6, "rollouts_per_iteration": 4, "n_best": 4,
-          "replay_every": 2}
+CONFIG = {"series": 1, "replay_every": 2,
+          "learner": {"iterations": 6, "rollouts_per_iteration": 4, "n_best": 4}}
 
 
 def _node_pose(server: viser.ViserServer, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -62,7 +62,7 @@ def test_the_stream_and_the_run_carry_small_replays(finished_run) -> None:
     client, _, run_id, events = finished_run
     assert events[-1]["data"]["status"] == "done"
     progress = [e["data"] for e in events if e["event"] == "progress"]
-    assert [p["step"] for p in progress] == list(range(1, 2 * CONFIG["iterations"] + 1))
+    assert [p["step"] for p in progress] == list(range(1, 2 * CONFIG["learner"]["iterations"] + 1))
     with_replay = [p for p in progress if "replay" in p]
     assert [p["iteration"] for p in with_replay] == [1.0, 2.0, 4.0, 6.0] * 2
     assert max(len(json.dumps(p["replay"])) for p in with_replay) < 4000  # a few KB

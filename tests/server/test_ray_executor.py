@@ -16,8 +16,9 @@ import numpy as np
 import pytest
 import ray
 
+from core.config import make_config
 from core.errors import ApprenticeError, InvalidParameter
-from core.experiments.liquid_transfer import LiquidConfig, run_liquid
+from core.experiments.liquid import LiquidConfig, run_liquid
 from core.experiments.registry import EXPERIMENTS
 from core.experiments.via_point import ViaPointConfig, run_via_point
 from server.cli import main
@@ -27,7 +28,8 @@ from server.ray_executor import check_address, ray_map
 from server.store import RunRow, Store
 from tests.server.fake_experiments import COUNT
 
-SMALL = {"series": 2, "iterations": 8, "rollouts_per_iteration": 4, "n_best": 4, "seed": 3}
+SMALL = {"series": 2, "learner.iterations": 8, "learner.rollouts_per_iteration": 4,
+         "learner.n_best": 4, "seed": 3}
 CURVE_FIELDS = ("policy_cost", "trial_cost", "best_cost", "phase", "rollouts", "initial_cost",
                 "via_distance", "final_theta")
 
@@ -65,7 +67,7 @@ def _wait(runner: JobRunner, run_id: str, statuses: tuple[str, ...],
 
 
 def test_ray_map_gives_the_local_results_and_progress_for_the_same_seeds(cluster) -> None:
-    config = ViaPointConfig(**SMALL)
+    config = make_config(ViaPointConfig, SMALL)
     local_rows: list = []
     ray_rows: list = []
     local = run_via_point(config, on_progress=lambda s, m: local_rows.append((s, m)))
@@ -81,7 +83,7 @@ def test_ray_map_gives_the_local_results_and_progress_for_the_same_seeds(cluster
 
 
 def test_liquid_trials_on_ray_equal_the_local_ones(cluster) -> None:
-    config = LiquidConfig(trials=2, iterations=3, profile_every=3)
+    config = make_config(LiquidConfig, {"trials": 2, "learner.iterations": 3, "profile_every": 3})
     local_rows: list = []
     ray_rows: list = []
     local = run_liquid(config, on_progress=lambda s, m: local_rows.append((s, m)))
@@ -108,7 +110,7 @@ def test_a_via_point_run_on_ray_completes_in_order_with_the_local_result(runner)
     steps = [u.event.step for u in updates if u.kind == "progress" and u.run_id == run.id]
     assert steps == list(range(1, 2 * 2 * 8 + 1))
     assert [e.step for e in runner.store.run_events(run.id)] == steps
-    local = jsonable(run_via_point(ViaPointConfig(**SMALL)).to_dict())
+    local = jsonable(run_via_point(make_config(ViaPointConfig, SMALL)).to_dict())
     assert done.result["curves"] == local["curves"]
     assert done.result["summary"] == local["summary"]
 
@@ -147,7 +149,7 @@ def test_cancel_kills_the_ray_task(runner) -> None:
 
 
 def test_cancel_kills_the_series_tasks_of_a_run_too(runner) -> None:
-    long = {"series": 4, "iterations": 3000, "rollouts_per_iteration": 4, "n_best": 4}
+    long = {"series": 4, "learner": {"iterations": 3000, "rollouts_per_iteration": 4, "n_best": 4}}
     run = runner.submit("via-point", long)  # 8 series of several seconds each
     _wait(runner, run.id, ("running",))
     time.sleep(3.0)  # the series tasks are running now
@@ -165,7 +167,7 @@ def test_the_cli_runs_via_point_series_on_ray(cluster, tmp_path: Path) -> None:
     assert main(["experiment", "via-point", "--executor", "ray", *sets,
                  "--out", str(tmp_path)]) == 0
     result = json.loads((tmp_path / "result.json").read_text())
-    local = json.loads(json.dumps(run_via_point(ViaPointConfig(**SMALL)).to_dict()))
+    local = json.loads(json.dumps(run_via_point(make_config(ViaPointConfig, SMALL)).to_dict()))
     assert result["curves"] == local["curves"]
 
 

@@ -122,7 +122,7 @@ def test_unknown_run_is_404(client: TestClient) -> None:
 
 
 def test_a_real_via_point_run_completes(client: TestClient) -> None:
-    config = {"series": 1, "iterations": 3, "rollouts_per_iteration": 4, "n_best": 4}
+    config = {"series": 1, "learner": {"iterations": 3, "rollouts_per_iteration": 4, "n_best": 4}}
     run_id = client.post("/api/runs", json={"experiment": "via-point", "config": config}
                          ).json()["id"]
     events = _sse(client, run_id)

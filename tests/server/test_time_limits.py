@@ -136,7 +136,8 @@ def test_an_event_stream_outlives_the_request_limit(server) -> None:
     base, _ = server
     run = httpx.post(f"{base}/api/runs", json={
         "experiment": "via-point",
-        "config": {"series": 1, "iterations": 2000, "rollouts_per_iteration": 4}}).json()
+        "config": {"series": 1, "learner": {"iterations": 2000, "rollouts_per_iteration": 4}}}
+    ).json()
     t0, last, lines = time.monotonic(), 0.0, 0
     try:
         with httpx.stream("GET", f"{base}/api/runs/{run['id']}/events", timeout=30) as r:

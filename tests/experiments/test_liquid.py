@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+from core.config import make_config
 from core.errors import InvalidParameter
-from core.experiments.liquid_transfer import (
+from core.experiments.liquid import (
     LiquidConfig,
     LiquidTask,
     knowledge_base_demos,
@@ -14,17 +15,21 @@ from core.experiments.liquid_transfer import (
     uniform_speedup_limit,
 )
 
-SMALL = {"path_steps": 1000, "cost_steps": 50, "settle_steps": 10}
+SMALL = {"plant.path_steps": 1000, "costs.cost_steps": 50, "costs.settle_steps": 10}
+
+
+def _config(**values) -> LiquidConfig:
+    return make_config(LiquidConfig, {**SMALL, **values})
 
 
 @pytest.fixture(scope="module")
 def task() -> LiquidTask:
-    return LiquidTask(LiquidConfig(**SMALL))
+    return LiquidTask(_config())
 
 
 def _random_thetas(task: LiquidTask, k: int, seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
-    return task.theta0[None] + 0.3 * rng.standard_normal((k, 1, task.config.n_speed_basis))
+    return task.theta0[None] + 0.3 * rng.standard_normal((k, 1, task.config.policy.n_speed_basis))
 
 
 def test_aldmp_path_stays_on_the_demonstration_whatever_the_speed_weights(task):
@@ -43,11 +48,11 @@ def test_cup_motion_integrates_to_the_path_and_times_like_the_aldmp(task):
     v = thetas[:, 0] / task.centers
     np.testing.assert_allclose(motion["duration"], task.dmp.durations(v), rtol=2e-3)
     # the velocity integrates (rectangle rule, dt) to the end of the path
-    end = task.path[0] + motion["velocity"].sum(axis=1) * task.config.dt
+    end = task.path[0] + motion["velocity"].sum(axis=1) * task.config.plant.dt
     np.testing.assert_allclose(end, np.broadcast_to(task.path[-1], end.shape), atol=5e-3)
     # the held accelerations reproduce the velocities, and the cup ends at rest
     np.testing.assert_allclose(
-        np.cumsum(motion["accel"], axis=1) * task.config.dt, motion["velocity"], atol=1e-9
+        np.cumsum(motion["accel"], axis=1) * task.config.plant.dt, motion["velocity"], atol=1e-9
     )
     assert np.all(motion["velocity"][:, -1] == 0.0)
 
@@ -61,7 +66,7 @@ def test_uniform_speed_up_divides_the_duration(task):
 def test_the_demonstration_is_slow_and_dry_and_its_uniform_limit_is_tight(task):
     trials = task.simulate(task.theta0[None])
     assert not trials.spilled[0]
-    assert trials.duration[0] == pytest.approx(task.config.demo_duration, rel=0.05)
+    assert trials.duration[0] == pytest.approx(task.config.policy.demo_duration, rel=0.05)
     limit = uniform_speedup_limit(task, tol=1e-2)
     scale = trials.duration[0] / limit
     assert not task.simulate(task.theta0[None], scale).spilled[0]
@@ -71,22 +76,26 @@ def test_the_demonstration_is_slow_and_dry_and_its_uniform_limit_is_tight(task):
 def test_dry_steps_cost_minus_u0_and_the_terminal_cost_is_xi_t_times_t(task):
     costs = task.costs(task.theta0[None])
     c = task.config
-    np.testing.assert_allclose(costs[0, :-1], -c.threshold)
-    assert costs[0, -1] == pytest.approx(c.xi_t * task.simulate(task.theta0[None]).duration[0])
+    np.testing.assert_allclose(costs[0, :-1], -c.cup.threshold)
+    duration = task.simulate(task.theta0[None]).duration[0]
+    assert costs[0, -1] == pytest.approx(c.costs.xi_t * duration)
 
 
 def test_ilc_speeds_up_a_dry_trial_and_slows_down_a_wet_one():
     # the demonstration is slower than the default ILC floor, so check the sign with a low one
-    task = LiquidTask(LiquidConfig(**SMALL, ilc_nu_min=0.02))
+    task = LiquidTask(_config(**{"ilc.nu_min": 0.02}))
     c = task.config
     th = task.theta0
-    n = c.cost_steps + c.settle_steps
-    assert c.xi_nu * c.nu_max < c.xi_d * (c.slosh().u_max - c.threshold)  # spill dominates
-    x = task.step_phases[: c.cost_steps]
+    n = c.costs.cost_steps + c.costs.settle_steps
+    slosh = c.cup.slosh()
+    ilc = c.ilc
+    assert ilc.xi_nu * ilc.nu_max < ilc.xi_d * (slosh.u_max - c.cup.threshold)  # spill dominates
+    x = task.step_phases[: c.costs.cost_steps]
     old = task.sigma_dot(th[None], x)[0]
     fast = task.sigma_dot(task.ilc_from_sensor(th, np.zeros(n))[None], x)[0]
-    slow = task.sigma_dot(task.ilc_from_sensor(th, np.full(n, c.slosh().u_max))[None], x)[0]
-    middle = slice(c.cost_steps // 10, -c.cost_steps // 10)  # the fit is loose at the ends
+    slow = task.sigma_dot(task.ilc_from_sensor(th, np.full(n, slosh.u_max))[None], x)[0]
+    n_bins = c.costs.cost_steps
+    middle = slice(n_bins // 10, -n_bins // 10)  # the fit is loose at the ends
     assert np.all(fast[middle] > old[middle])
     assert np.all(slow[middle] < old[middle])
     assert (
@@ -111,7 +120,7 @@ def test_ik_carries_the_cup_along_the_aldmp_path(task):
 
 
 def test_a_seeded_run_is_reproducible_and_reports_every_iteration(tmp_path):
-    cfg = LiquidConfig(trials=2, iterations=8, seed=3, profile_every=4, **SMALL)
+    cfg = _config(trials=2, seed=3, profile_every=4, **{"learner.iterations": 8})
     seen = []
     a = run_liquid(cfg, lambda step, m: seen.append((step, m)))
     b = run_liquid(cfg)
@@ -128,6 +137,10 @@ def test_a_seeded_run_is_reproducible_and_reports_every_iteration(tmp_path):
     assert [m["phase"] for _, m in seen[:5]] == [0.0] * 5  # the knowledge base first
     assert a.profiles.shape == (2, 3, a.profile_sigma.size)
     assert a.rollouts.tolist() == [10, 10]  # initial + 8 iterations + final evaluation
+    # 5 knowledge-base and 3 ILC iterations: no trial switched to random exploration
+    assert a.switch_iteration == (None, None) and da["switch_iteration"] == [None, None]
+    assert da["summary"]["switch_iteration_mean"] is None
+    assert da["summary"]["switched_trials"] == 0
     task = LiquidTask(cfg)
     again = task.simulate(a.final_theta)  # the reported policies are the ones evaluated
     np.testing.assert_array_equal(again.duration, a.final_duration)
@@ -137,7 +150,7 @@ def test_a_seeded_run_is_reproducible_and_reports_every_iteration(tmp_path):
 
 
 def test_the_handover_is_the_cheapest_or_the_shortest_trial_the_sensor_called_dry():
-    cfg = LiquidConfig(trials=1, iterations=10, seed=5, handover="best_dry", **SMALL)
+    cfg = _config(trials=1, seed=5, handover="best_dry", **{"learner.iterations": 10})
     res = run_liquid(cfg)
     cost = res.cost[0]
     dry = ~res.spilled[0]
@@ -145,7 +158,7 @@ def test_the_handover_is_the_cheapest_or_the_shortest_trial_the_sensor_called_dr
     # the handed-over policy costs no more than any dry learning trial (the initial one too)
     assert res.final_cost[0] <= cost[dry].min() + 1e-9
     assert res.final_cost[0] <= res.initial_cost + 1e-9
-    shortest = run_liquid(LiquidConfig(trials=1, iterations=10, seed=5, **SMALL))
+    shortest = run_liquid(_config(trials=1, seed=5, **{"learner.iterations": 10}))
     assert shortest.config.handover == "shortest_dry"  # the default
     assert not shortest.final_spilled[0]
     assert shortest.final_duration[0] == shortest.best_dry_duration[0]
@@ -155,7 +168,7 @@ def test_the_handover_is_the_cheapest_or_the_shortest_trial_the_sensor_called_dr
 
 
 def test_cancelling_keeps_whole_trials_only():
-    cfg = LiquidConfig(trials=3, iterations=6, **SMALL)
+    cfg = _config(trials=3, **{"learner.iterations": 6})
     calls = {"n": 0}
 
     def stop() -> bool:
@@ -170,7 +183,7 @@ def test_bad_config_is_rejected():
     with pytest.raises(InvalidParameter, match="trials"):
         LiquidConfig(trials=0)
     with pytest.raises(InvalidParameter, match="fill_height"):
-        LiquidConfig(fill_height=0.2)
+        make_config(LiquidConfig, {"cup.fill_height": 0.2})
 
 
 def test_the_arm_executes_the_commanded_cup_path_at_the_demonstrations_speed(task):
@@ -186,7 +199,7 @@ def test_the_slosh_sees_the_executed_acceleration_not_the_commanded_one(task):
     theta = task.theta0.copy()
     theta[0, 0] += 1.0  # x = 1 at sigma = 0: the first basis function shapes the start
     a = task.arm_reference(theta[None])
-    h = task.config.dt / task.config.arm_substeps
+    h = task.config.plant.dt / task.config.plant.arm_substeps
     vel = np.diff(a["cup"][0], axis=0) / h
     commanded = np.linalg.norm(np.diff(vel, axis=0), axis=1).max() / h  # [m/s^2]
     assert np.linalg.norm(vel[5]) > 0.3  # it does start at speed

@@ -1,0 +1,261 @@
+"""The plant of a rollout: the arm carries the cup along the path in MuJoCo, the liquid sloshes.
+
+A timing t(sigma) (from :class:`~core.experiments.liquid.policy.SpeedPolicy`) becomes the
+commanded joint motion q(sigma(t)), q'(sigma) sigma_dot and its inverse-dynamics torques on the
+arm's 1 ms grid (at rest before the start and after arrival; the joint path q(sigma) is the IK
+of the path at ``plant.ik_points`` samples, pinocchio keeping the cup upright, a cubic spline
+between). The arm executes it in MuJoCo under its torque-limited servos
+(:meth:`core.sim.cup_arm.CupArm.execute`: the iiwa 14's joint torques); a joint over the iiwa's
+velocity limit triggers a safety stop, and the trial counts as failed. The cup's accelerometer
+(a - g in the cup's frame), averaged over each slosh step dt, drives the slosh pendulum
+(:mod:`core.sim.slosh`, vectorised RK4 in numpy), whose wall height the spill sensor reads as
+U_s(t). The simulation runs ``plant.settle`` seconds past arrival, so liquid that spills after
+a hard stop counts. A commanded start or stop at speed is therefore not an impulse: the motors
+spread it over the few milliseconds their torque allows, and the liquid feels that.
+(:meth:`CupPlant.cup_motion` keeps the commanded, kinematic cup motion for comparison.)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from core.errors import ExperimentError
+from core.experiments.liquid.config import LiquidConfig
+from core.sim.cup_arm import IIWA14_VELOCITY_LIMIT, ArmRun, CupArm, PathDynamics, ServoGains
+from core.sim.slosh import simulate_slosh
+
+__all__ = ["CupTrials", "CupPlant"]
+
+
+@dataclass(frozen=True)
+class CupTrials:
+    """What K simulated transfers did.
+
+    Attributes:
+        duration: (K,) time to reach the end of the path [s].
+        step_voltage: (K, N + S) max U_s per cost step (sigma bins, then settle bins) [V].
+        max_voltage: (K,) max U_s over the whole trial [V].
+        max_wall: (K,) highest surface elevation at the wall [m].
+        spilled: (K,) max U_s > U_0.
+        steps: MuJoCo arm steps simulated, summed over K (the slosh takes one step per
+            ``arm_substeps`` of them).
+        velocity_ratio: (K,) max |q'| / the iiwa 14's joint velocity limit of the executed motion.
+        torque_ratio: (K,) max |tau| / the torque limit (1: a motor saturated).
+        tracking_error: (K,) largest distance of the executed cup from the commanded one [m]
+            (up to a safety stop).
+        max_tilt: (K,) largest tilt of the cup's axis from the vertical [rad].
+        stopped: (K,) a joint exceeded its velocity limit and the arm made a safety stop
+            (counted as a spill: the sensor reads U_max from then on).
+    """
+
+    duration: np.ndarray
+    step_voltage: np.ndarray
+    max_voltage: np.ndarray
+    max_wall: np.ndarray
+    spilled: np.ndarray
+    steps: int
+    velocity_ratio: np.ndarray
+    torque_ratio: np.ndarray
+    tracking_error: np.ndarray
+    max_tilt: np.ndarray
+    stopped: np.ndarray
+
+
+@dataclass(frozen=True)
+class CupPlant:
+    """The arm along the cup's path, as functions of a timing t(sigma).
+
+    Every method takes the timing of K rollouts on the grid ``sigma``: ``t_sigma`` (K, J + 1)
+    the time t(sigma) [s] and ``rate`` (K, J + 1) sigma_dot there [1/s].
+
+    Attributes:
+        config: the experiment configuration (its plant, cup and costs groups).
+        sigma: (J + 1,) sigma grid of the path.
+        path: (J + 1, 3) the cup's path y(sigma) [m].
+        tangent: (J + 1, 3) dy/dsigma [m].
+        arm: the arm (MuJoCo plant, pinocchio IK).
+        joints: (J + 1, 7) joint path q(sigma) carrying the cup upright along ``path`` [rad].
+        joints_ds: (J + 1, 7) dq/dsigma [rad].
+        dynamics: the inverse-dynamics terms along the joint path.
+    """
+
+    config: LiquidConfig
+    path: np.ndarray
+    sigma: np.ndarray = field(init=False)
+    tangent: np.ndarray = field(init=False)
+    arm: CupArm = field(init=False)
+    joints: np.ndarray = field(init=False)
+    joints_ds: np.ndarray = field(init=False)
+    dynamics: PathDynamics = field(init=False)
+
+    def __post_init__(self) -> None:
+        c = self.config.plant
+        sigma = np.linspace(0.0, 1.0, c.path_steps + 1)
+        set_ = object.__setattr__
+        set_(self, "sigma", sigma)
+        set_(self, "tangent", np.gradient(self.path, sigma, axis=0))
+        arm = CupArm(ServoGains(c.servo_bandwidth_hz))
+        spline = self._joint_spline(arm)
+        q, dq, ddq = spline(sigma), spline(sigma, 1), spline(sigma, 2)
+        set_(self, "arm", arm)
+        set_(self, "joints", q)
+        set_(self, "joints_ds", dq)
+        set_(self, "dynamics", arm.path_dynamics(q, dq, ddq))
+
+    def _joint_spline(self, arm: CupArm) -> CubicSpline:
+        """q(sigma): IK at ``ik_points`` samples of the path, a cubic spline in sigma between."""
+        idx = np.linspace(0, self.sigma.size - 1, self.config.plant.ik_points).round()
+        idx = idx.astype(int)
+        res = arm.ik(self.path[idx], iterations=200, damping=1e-8, tol=1e-20)
+        if res.position_error.max() > 1e-5:
+            raise ExperimentError(f"IK misses the cup path by {res.position_error.max():.2e} m")
+        return CubicSpline(self.sigma[idx], res.q)
+
+    def cup_motion(self, t_sigma: np.ndarray, rate: np.ndarray) -> dict[str, np.ndarray]:
+        """The commanded cup on the time grid t_k = k dt, k = 0 .. n - 1 (rest before and after).
+
+        Returns:
+            "t" (n,), "sigma" (K, n) (1 after arrival), "velocity" (K, n, 3) [m/s],
+            "accel" (K, n, 3) [m/s^2] held over [t_k - dt, t_k) (first entry: from rest at
+            t = -dt), "duration" (K,) [s].
+        """
+        c = self.config.plant
+        duration = t_sigma[:, -1]
+        t = np.arange(int(np.ceil((duration.max() + c.settle) / c.dt)) + 1) * c.dt
+        k = len(t_sigma)
+        sig, vel = np.ones((k, t.size)), np.zeros((k, t.size, 3))
+        for i in range(k):
+            moving = t <= duration[i]
+            s = np.interp(t[moving], t_sigma[i], self.sigma)
+            sig[i, moving] = s
+            r = np.interp(s, self.sigma, rate[i])
+            tan = np.stack([np.interp(s, self.sigma, self.tangent[:, d]) for d in range(3)], -1)
+            vel[i, moving] = tan * r[:, None]
+        accel = np.diff(vel, axis=1, prepend=0.0) / c.dt
+        return {"t": t, "sigma": sig, "velocity": vel, "accel": accel, "duration": duration}
+
+    def arm_reference(self, t_sigma: np.ndarray, rate: np.ndarray) -> dict[str, np.ndarray]:
+        """The commanded joint motion on the arm's time grid (what the servos are given).
+
+        Arm step i (i = 0 .. n S - 1, S = ``arm_substeps``, h = dt / S) ends at
+        tau_i = (i + 1) h - dt, so the S steps of slosh step k end at t_k (the cup rests
+        before t = 0 and after arrival, as in :meth:`cup_motion`).
+
+        Returns:
+            "q" (K, n S, 7) [rad], "qd" (K, n S, 7) [rad/s], "tau_ff" (K, n S, 7) [N m], the
+            commanded "cup" position (K, n S, 3) [m], the "gravity" torques there (K, n S, 7)
+            [N m], "duration" (K,) [s], "t_sigma" (K, J + 1) the time t(sigma) [s].
+        """
+        c = self.config.plant
+        duration = t_sigma[:, -1]
+        n = int(np.ceil((duration.max() + c.settle) / c.dt)) + 1
+        h = c.dt / c.arm_substeps
+        tau = (np.arange(n * c.arm_substeps) + 1) * h - c.dt
+        sig = np.empty((len(t_sigma), tau.size))
+        sd = np.zeros_like(sig)
+        for i in range(len(t_sigma)):
+            sig[i] = np.interp(tau, t_sigma[i], self.sigma)  # 0 before the start, 1 after
+            moving = (tau >= 0) & (tau <= duration[i])
+            sd[i, moving] = np.interp(sig[i, moving], self.sigma, rate[i])
+        sdd = np.diff(sd, axis=1, prepend=0.0) / h
+        j, w = self._grid_weights(sig)
+        at = lambda a: a[j] * (1.0 - w) + a[j + 1] * w  # noqa: E731 (linear in sigma)
+        d = self.dynamics
+        tau_ff = at(d.a) * sdd[..., None] + at(d.b) * sd[..., None] ** 2 \
+            + at(d.d) * sd[..., None] + at(d.g)
+        return {"q": at(self.joints), "qd": at(self.joints_ds) * sd[..., None], "tau_ff": tau_ff,
+                "cup": at(self.path), "gravity": at(d.g), "duration": duration,
+                "t_sigma": t_sigma}
+
+    def _grid_weights(self, sig: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Left sample index and weight of sigma values on the uniform sigma grid."""
+        x = np.clip(sig, 0.0, 1.0) * (self.sigma.size - 1)
+        j = np.minimum(x.astype(int), self.sigma.size - 2)
+        return j, (x - j)[..., None]
+
+    def simulate(self, t_sigma: np.ndarray, rate: np.ndarray) -> CupTrials:
+        """Run K transfers: the arm executes the motion, the liquid feels the cup's accelerometer.
+
+        The commanded joint motion (:meth:`arm_reference`) goes to the arm's torque-limited
+        servos (:meth:`execute`, MuJoCo); the cup's specific force, averaged over each
+        slosh step, drives the slosh model (:func:`simulate_slosh`, g_eff = -(a - g) in the
+        cup's frame); the spill sensor reads its wall height.
+
+        Returns:
+            Durations, per-step sensor peaks, spill flags, what the arm did.
+        """
+        c = self.config
+        substeps, dt = c.plant.arm_substeps, c.plant.dt
+        ref = self.arm_reference(t_sigma, rate)
+        run, stop = self.execute(ref)
+        k, steps = run.specific_force.shape[:2]
+        force = run.specific_force.reshape(k, steps // substeps, substeps, 3)
+        accel = force.mean(axis=2)
+        params = c.cup.slosh()
+        accel[..., 2] -= params.gravity  # simulate_slosh's g_eff = -accel - g e_z = -(a - g)
+        trace = simulate_slosh(accel, dt, params)
+        u = trace.voltage[:, 1:]  # the state after each held acceleration
+        t = np.arange(u.shape[1]) * dt
+        sigma = np.array([np.interp(t, tn, self.sigma) for tn in ref["t_sigma"]])
+        step = self._step_index(t, sigma, ref["duration"])
+        per_step = np.zeros((len(u), c.costs.cost_steps + c.costs.settle_steps))
+        for i in range(len(u)):
+            stopped = np.arange(u.shape[1]) * substeps >= stop[i]
+            u[i, stopped] = params.u_max  # an aborted transfer is a failed one (see execute)
+            np.maximum.at(per_step[i], step[i], u[i])
+        peak = u.max(axis=1)
+        track = np.linalg.norm(run.cup_position[:, 1:] - ref["cup"][:, :-1], axis=2)
+        track[np.arange(track.shape[1])[None] >= stop[:, None]] = 0.0
+        return CupTrials(ref["duration"], per_step, peak, trace.wall.max(axis=1),
+                         peak > params.threshold, int(k * steps + np.sum(stop < steps) * steps),
+                         run.velocity_ratio, run.torque_ratio, track.max(axis=1),
+                         run.tilt.max(axis=1), stop < steps)
+
+    def execute(self, ref: dict[str, np.ndarray]) -> tuple[ArmRun, np.ndarray]:
+        """The arm runs the reference; a joint over its velocity limit triggers a safety stop.
+
+        The iiwa monitors its axis speeds and stops when one exceeds its limit; here the
+        servos then hold the commanded pose of that instant (q'_ref = 0, gravity feed-forward)
+        with whatever torque they have, i.e. the arm brakes as hard as its motors allow, and
+        the rollout is simulated again with that reference from the start (the same motion up
+        to the stop). The cup never arrives, so :meth:`simulate` counts the trial as failed
+        (the sensor read as U_max from the stop on); the braking alone spills too.
+
+        Returns:
+            The executed motions and, per rollout (K,), the arm step of the safety stop
+            (the number of steps if none).
+        """
+        run = self.arm.execute(ref["q"], ref["qd"], ref["tau_ff"], self.joints[0])
+        over = np.any(np.abs(run.qd) > IIWA14_VELOCITY_LIMIT, axis=2)
+        steps = over.shape[1]
+        stop = np.where(over.any(axis=1), np.argmax(over, axis=1) + 1, steps)
+        hit = np.flatnonzero(stop < steps)
+        if hit.size == 0:
+            return run, stop
+        q, qd, tau = (ref[key][hit].copy() for key in ("q", "qd", "tau_ff"))
+        for j, i in enumerate(stop[hit]):
+            q[j, i:], qd[j, i:], tau[j, i:] = q[j, i], 0.0, ref["gravity"][hit[j], i]
+        again = self.arm.execute(q, qd, tau, self.joints[0])
+        fields = {}
+        for name in ("q", "qd", "torque", "specific_force", "cup_position", "cup_axis"):
+            a = getattr(run, name).copy()
+            a[hit] = getattr(again, name)
+            fields[name] = a
+        return ArmRun(**fields), stop
+
+    def _step_index(self, t: np.ndarray, sigma: np.ndarray, duration: np.ndarray) -> np.ndarray:
+        """Cost step of every time sample (K, n): sigma bin while moving, then settle bin."""
+        c = self.config.costs
+        moving = np.minimum((sigma * c.cost_steps).astype(int), c.cost_steps - 1)
+        after = (t[None] - duration[:, None]) / self.config.plant.settle * c.settle_steps
+        settle = c.cost_steps + np.clip(after.astype(int), 0, c.settle_steps - 1)
+        return np.where(t[None] <= duration[:, None], moving, settle)
+
+    def arm_path(self, n: int = 200) -> tuple[np.ndarray, np.ndarray]:
+        """Joint path (n, 7) [rad] carrying the cup along the path, and its IK error [m]."""
+        idx = np.linspace(0, self.sigma.size - 1, n).round().astype(int)
+        res = self.arm.ik(self.path[idx])
+        return res.q, res.position_error
