@@ -36,16 +36,18 @@ from server.studio.policy_replay import PolicyReplay
 
 __all__ = ["LearnTab", "MAIN_FIELDS", "QUICK", "REPLAY_EVERY", "numeric_fields"]
 
-MAIN_FIELDS: dict[str, tuple[str, ...]] = {
-    "via-point": ("series", "iterations", "rollouts_per_iteration", "n_best", "exploration_std",
-                  "seed"),
-    "liquid": ("trials", "iterations", "n_best", "exploration_std", "seed"),
+MAIN_FIELDS: dict[str, tuple[str, ...]] = {  # config field paths, as make_config takes them
+    "via-point": ("series", "learner.iterations", "learner.rollouts_per_iteration",
+                  "learner.n_best", "learner.exploration_std", "seed"),
+    "liquid": ("trials", "learner.iterations", "learner.n_best", "learner.exploration_std",
+               "seed"),
     "humanoid": ("iterations", "seed"),
     "kitchen": ("seed",),
 }
 QUICK: dict[str, dict[str, Any]] = {  # a demo-sized first run: seconds, not minutes
-    "via-point": {"series": 2, "iterations": 20, "rollouts_per_iteration": 4, "n_best": 4},
-    "liquid": {"trials": 1, "iterations": 10},
+    "via-point": {"series": 2, "learner.iterations": 20, "learner.rollouts_per_iteration": 4,
+                  "learner.n_best": 4},
+    "liquid": {"trials": 1, "learner.iterations": 10},
 }
 METHOD_NAMES: dict[str, tuple[str, ...]] = {"via-point": ("pi2", "directed")}
 NONE = "(no runs)"
