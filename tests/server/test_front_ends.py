@@ -189,3 +189,34 @@ def test_the_openapi_page_shows_each_experiments_config_with_bounds(client: Test
     assert count["properties"]["steps"]["maximum"] == 100_000
     assert count["properties"]["scale"]["properties"]["factor"]["exclusiveMinimum"] == 0.0
     assert {"ViaPointConfig", "LiquidConfig", "HumanoidConfig", "KitchenConfig"} <= set(by_title)
+
+
+def test_the_cli_refuses_an_out_of_bounds_field_with_its_bound(capsys) -> None:
+    from server.cli import main
+
+    assert main(["experiment", "via-point", "--set", "learner.iterations=0"]) == 2
+    err = capsys.readouterr().err
+    assert "learner.iterations must be >= 1, got 0" in err
+    assert main(["experiment", "via-point", "--set", "learner.iteration=3"]) == 2
+    assert "known fields under learner" in capsys.readouterr().err
+
+
+def test_the_cli_lists_nested_fields_with_their_bounds(capsys) -> None:
+    from server.cli import main
+
+    assert main(["experiment", "via-point", "--show-config"]) == 0
+    rows = {line.split()[0]: line for line in capsys.readouterr().out.splitlines()}
+    assert ">= 1 and <= 10000" in rows["learner.iterations"]
+    assert "learner" not in rows  # groups are expanded into their fields
+
+
+def test_a_nested_cli_config_round_trips_through_the_result(tmp_path: Path) -> None:
+    from server.cli import main
+
+    out = tmp_path / "vp"
+    assert main(["experiment", "via-point", "--out", str(out), "--set", "series=1",
+                 "--set", "learner.iterations=2", "--set", "learner.rollouts_per_iteration=3",
+                 "--set", "learner.n_best=3", "--set", "methods=pi2"]) == 0
+    config = json.loads((out / "result.json").read_text())["config"]
+    assert config["learner"]["iterations"] == 2 and config["series"] == 1
+    assert config["methods"] == ["pi2"]
