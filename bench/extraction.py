@@ -63,7 +63,7 @@ from core.experiments.kitchen_tasks import (  # noqa: E402
     split_recordings,
     train_task_models,
 )
-from core.io.recordings import KITCHEN_TASKS  # noqa: E402
+from core.io import KITCHEN_TASKS  # noqa: E402
 from core.recognition import (  # noqa: E402
     extract_action,
     extract_phmm_only,

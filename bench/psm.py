@@ -46,7 +46,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from core.io.recordings import list_recordings, load_recording  # noqa: E402
+from core.io import list_recordings, load_recording  # noqa: E402
 from core.semantic import (  # noqa: E402
     PSM,
     SECClassifier,

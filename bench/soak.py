@@ -4,7 +4,7 @@ Starts ``apprentice serve`` on free loopback ports (a temporary data folder, an 
 data set, the studio off, no data build), then drives it over REST with concurrent httpx
 clients:
 - uploaders: upload a small valid recording (a zip of the folder format, made with
-  ``core.io.recordings``), read it back, edit its labels (PUT, then GET must return them),
+  ``core.io``), read it back, edit its labels (PUT, then GET must return them),
   and delete their oldest recordings beyond a few;
 - readers: list recordings and runs, health;
 - runners: start a small via-point run, follow its SSE stream to the end, check the run.
@@ -41,7 +41,7 @@ import httpx  # noqa: E402
 import numpy as np  # noqa: E402
 from serving import free_port, wait_healthy  # noqa: E402
 
-from core.io.recordings import Recording, Segment, save_recording  # noqa: E402
+from core.io import Recording, Segment, save_recording  # noqa: E402
 
 RUN_CONFIG = {"series": 1, "iterations": 20, "rollouts_per_iteration": 4, "n_best": 4}
 TASKS = ("milk", "cereal", "box", "bottle", "peg")

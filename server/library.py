@@ -1,6 +1,6 @@
 """The recordings the server knows: the embedded data set and uploads, indexed in the store.
 
-Arrays stay in the recording folders (``core.io.recordings``); the store holds one row per
+Arrays stay in the recording folders (``core.io``); the store holds one row per
 recording and its labels. Ground-truth labels of a recording seed its labels when it is first
 indexed; after that the store's labels are the user's, edited over REST or in the studio.
 """
@@ -14,8 +14,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from core.errors import NotFound
+from core.io import Recording, list_recordings, load_recording
 from core.io.labels import Segment, check_segments
-from core.io.recordings import Recording, list_recordings, load_recording
 from server.store import RecordingRow, Store
 
 __all__ = ["Library", "row_of"]

@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 
 from core.errors import InvalidData, InvalidParameter, NotFound
+from core.io import Recording, segment_samples
 from core.io.labels import Segment
-from core.io.recordings import Recording, segment_samples
 from core.semantic.psm import PSM, log_likelihood, train_psm
 from core.semantic.subsequence import score_subsequences
 from core.trajectory import ALDMP, DMP

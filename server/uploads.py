@@ -1,11 +1,24 @@
-"""Uploaded recordings: receive, unpack safely, assemble, validate, then store atomically.
+"""Uploaded recordings: receive, unpack safely, check, store atomically; each file read once.
 
 An upload is either a ``.zip`` of a recording folder (DESIGN.md "Data") or loose files:
 ``recording.json`` with its data files, or data files alone (``trajectory.npz`` or ``.csv``,
 ``events.npz`` or ``.json``, ``rgbd.npz``, a video ``.mp4``/``.avi``) with the ``task`` (and
 ``fps``) given as form fields. Everything is written into a private staging folder first; only
-a recording that validates is moved into place, under a fresh id, and indexed. Whatever fails
-leaves no file and no row behind.
+a recording that validates is moved into place, under a fresh id. Whatever fails leaves no file
+behind.
+
+Each uploaded file is read once, and the video is decoded once and never re-encoded:
+
+- a folder (``recording.json`` and its files, loose or zipped) is validated once
+  (:func:`core.io.check_recording`); its files are then moved into place byte for byte
+  (:func:`core.io.adopt_recording`), and the recording returned is built from what validation
+  read, not loaded again;
+- loose data files are parsed once each and written once, as the format's files, after the
+  format's checks on the arrays in memory (:func:`core.io.store_recording`); a video is
+  scanned once while streaming (:func:`core.io.scan_video`: frames counted, frame size and
+  count checked against the limits) and moved in as it came: an ``.mp4`` becomes the
+  recording's ``rgb.mp4``, an ``.avi`` its ``rgb.avi`` (the format holds either), byte for byte.
+  No upload is transcoded.
 
 Zip archives are checked before extraction: member names must be relative, without ``..``,
 absolute paths or links; the declared uncompressed total must stay under the limit (zip bombs),
@@ -25,21 +38,22 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
-import cv2
 import numpy as np
 
 from core.errors import InvalidData, RecordingFormatError
-from core.io.recordings import (
+from core.io import (
     DATA_FILES,
     KNOWN_TASKS,
     CameraIntrinsics,
     Recording,
     RecordingLimits,
+    VideoInfo,
     adopt_recording,
-    load_recording,
-    save_recording,
-    validate_recording,
+    check_recording,
+    scan_video,
+    store_recording,
 )
+from core.io.npz import read_npz
 
 __all__ = ["UploadTooLarge", "StagedFile", "Staging", "assemble_recording", "LOOSE_SUFFIXES"]
 
@@ -180,8 +194,12 @@ def assemble_recording(
 ) -> tuple[Recording, Path]:
     """Turn staged files into a validated recording under ``target_root/<new id>``.
 
+    The staged files are moved (a folder's data files, a loose video) or consumed (loose
+    arrays, written again in the format's files); each is read once.
+
     Returns:
-        The recording (as loaded from its final folder) and that folder.
+        The recording (built from what was checked, as loading its folder would give) and its
+        folder.
 
     Raises:
         RecordingFormatError: the files do not make a valid recording (naming what is wrong).
@@ -190,8 +208,10 @@ def assemble_recording(
     by_name = _classify(files)
     new_id = f"up-{uuid.uuid4().hex[:10]}"
     if "recording.json" in by_name:
-        return _from_folder(by_name, task, new_id, target_root, limits)
-    return _from_loose(by_name, task, fps, new_id, target_root, limits)
+        rec = _from_folder(by_name, task, new_id, target_root, limits)
+    else:
+        rec = _from_loose(by_name, task, fps, new_id, target_root, limits)
+    return rec, rec.folder()
 
 
 def _classify(files: Iterable[StagedFile]) -> dict[str, Path]:
@@ -211,68 +231,78 @@ def _classify(files: Iterable[StagedFile]) -> dict[str, Path]:
 
 
 def _from_folder(by_name: dict[str, Path], task: str | None, new_id: str, root: Path,
-                 limits: RecordingLimits) -> tuple[Recording, Path]:
+                 limits: RecordingLimits) -> Recording:
     extra = sorted(set(by_name) - {"recording.json", *DATA_FILES})
     if extra:
         raise InvalidData(f"files {extra} are not part of the recording format "
                           f"(recording.json plus {', '.join(DATA_FILES)})")
-    meta = validate_recording(by_name, limits=limits, tasks=KNOWN_TASKS)
-    if task is not None and task != meta["task"]:
-        raise InvalidData(f"task {task!r} disagrees with recording.json's {meta['task']!r}")
-    listed = {"recording.json", *meta["files"]}
-    folder = _gather({k: v for k, v in by_name.items() if k in listed})
-    target = adopt_recording(folder, root, new_id, limits=limits, tasks=KNOWN_TASKS)
-    return load_recording(target, validate=False), target
-
-
-def _gather(by_name: dict[str, Path]) -> Path:
-    """The files in one fresh folder of the staging area (moved, not copied)."""
-    folder = by_name["recording.json"].parent.parent / f"gather-{uuid.uuid4().hex[:8]}"
-    folder.mkdir()
-    for name, path in by_name.items():
-        shutil.move(str(path), folder / name)
-    return folder
+    contents = check_recording(by_name, limits=limits, tasks=KNOWN_TASKS)
+    if task is not None and task != contents.meta["task"]:
+        raise InvalidData(f"task {task!r} disagrees with recording.json's "
+                          f"{contents.meta['task']!r}")
+    return adopt_recording(contents, by_name, root, new_id, source="uploaded")
 
 
 def _from_loose(by_name: dict[str, Path], task: str | None, fps: float | None, new_id: str,
-                root: Path, limits: RecordingLimits) -> tuple[Recording, Path]:
+                root: Path, limits: RecordingLimits) -> Recording:
     if task is None:
         raise InvalidData("loose files need the form field 'task' "
                           f"(one of {', '.join(KNOWN_TASKS)})")
     if task not in KNOWN_TASKS:
         raise InvalidData(f"task {task!r} is unknown; known tasks: {', '.join(KNOWN_TASKS)}")
-    fps = 30.0 if fps is None else float(fps)
-    if not (np.isfinite(fps) and 0 < fps <= 1000):
-        raise InvalidData(f"fps {fps!r} must be a finite number in (0, 1000]")
-    parts: dict[str, object] = {}
-    for name, path in by_name.items():
-        parts.update(_read_loose(name, path, limits))
-    frames = _frame_count(parts, fps)
-    rgb, depth = parts.get("rgb"), parts.get("depth")
+    rate = 30.0 if fps is None else float(fps)
+    if not (np.isfinite(rate) and 0 < rate <= 1000):
+        raise InvalidData(f"fps {rate!r} must be a finite number in (0, 1000]")
+    parts, video = _read_parts(by_name, limits)
+    frames = _frame_count(parts, video, rate)
+    depth = parts.get("depth")
     camera = None
     if depth is not None:
         h, w = depth.shape[1:3]
         camera = CameraIntrinsics.from_fovy(w, h, _KINECT_FOVY_DEG)
     rec = Recording(
-        id=new_id, task=task, source="uploaded", fps=fps, frame_count=frames,
+        id=new_id, task=task, source="uploaded", fps=rate, frame_count=frames,
         t=parts.get("t"), position=parts.get("position"),
         object_position=parts.get("object_position"), events=parts.get("events"),
         relations=parts.get("relations"), pairs=parts.get("pairs"), camera=camera,
-        rgb=rgb, depth=depth, extra={"uploaded_files": sorted(by_name)},
+        rgb=parts.get("rgb"), depth=depth, extra={"uploaded_files": sorted(by_name)},
     )
-    return _save(rec, root)
-
-
-def _save(rec: Recording, root: Path) -> tuple[Recording, Path]:
     video_format = "npz" if rec.depth is not None and rec.rgb is not None else "mp4"
-    folder = save_recording(root, rec, video_format=video_format, tasks=KNOWN_TASKS)
-    return load_recording(folder, validate=False), folder
+    return store_recording(root, rec, video=video, video_format=video_format, limits=limits,
+                           tasks=KNOWN_TASKS)
 
 
-def _read_loose(name: str, path: Path, limits: RecordingLimits) -> dict[str, object]:
+def _read_parts(by_name: dict[str, Path], limits: RecordingLimits
+                ) -> tuple[dict[str, np.ndarray], tuple[Path, VideoInfo] | None]:
+    """Every loose file read once: its arrays by name, and the video with its scan."""
+    parts: dict[str, np.ndarray] = {}
+    origin: dict[str, str] = {}
+    video: tuple[Path, VideoInfo] | None = None
+    for name, path in by_name.items():
+        arrays: dict[str, np.ndarray | None]
+        if PurePosixPath(name).suffix.lower() in (".mp4", ".avi"):
+            video = (path, _scan_video(name, path, limits))
+            arrays = {"rgb": None}
+        else:
+            arrays = _read_loose(name, path, limits)
+        for key, value in arrays.items():
+            if key in origin:
+                raise InvalidData(f"{key!r} is given twice, by {origin[key]!r} and {name!r}")
+            origin[key] = name
+            if value is not None:
+                parts[key] = value
+    return parts, video
+
+
+def _scan_video(name: str, path: Path, limits: RecordingLimits) -> VideoInfo:
+    info = scan_video(path, name=name, limits=limits)
+    if info.frames == 0:
+        raise RecordingFormatError(f"{name}: no frame could be decoded")
+    return info
+
+
+def _read_loose(name: str, path: Path, limits: RecordingLimits) -> dict[str, np.ndarray | None]:
     suffix = PurePosixPath(name).suffix.lower()
-    if suffix in (".mp4", ".avi"):
-        return {"rgb": _read_video(path, limits)}
     if suffix == ".csv":
         return _read_trajectory_csv(name, path, limits)
     if suffix == ".json":
@@ -280,32 +310,8 @@ def _read_loose(name: str, path: Path, limits: RecordingLimits) -> dict[str, obj
     return _read_npz(name, path, limits)
 
 
-def _read_video(path: Path, limits: RecordingLimits) -> np.ndarray:
-    cap = cv2.VideoCapture(str(path))
-    frames = []
-    try:
-        if not cap.isOpened():
-            raise RecordingFormatError(f"{path.name}: cannot be opened as a video")
-        while len(frames) <= limits.max_frames:
-            ok, bgr = cap.read()
-            if not ok:
-                break
-            h, w = bgr.shape[:2]
-            if w > limits.max_width or h > limits.max_height:
-                raise RecordingFormatError(
-                    f"{path.name}: frame size {w}x{h} exceeds {limits.max_width}x"
-                    f"{limits.max_height}")
-            frames.append(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
-    finally:
-        cap.release()
-    if not frames:
-        raise RecordingFormatError(f"{path.name}: no frame could be decoded")
-    if len(frames) > limits.max_frames:
-        raise RecordingFormatError(f"{path.name}: more than {limits.max_frames} frames")
-    return np.stack(frames)
-
-
-def _read_trajectory_csv(name: str, path: Path, limits: RecordingLimits) -> dict[str, object]:
+def _read_trajectory_csv(name: str, path: Path,
+                         limits: RecordingLimits) -> dict[str, np.ndarray | None]:
     """A CSV with a header: ``t`` in seconds, then one column per position coordinate [m]."""
     try:
         text = path.read_text(encoding="utf-8")
@@ -325,7 +331,7 @@ def _read_trajectory_csv(name: str, path: Path, limits: RecordingLimits) -> dict
     return {"t": data[:, 0], "position": data[:, 1:]}
 
 
-def _read_events_json(name: str, path: Path) -> dict[str, object]:
+def _read_events_json(name: str, path: Path) -> dict[str, np.ndarray | None]:
     """JSON events: a list of 0/1, or ``{"events": [...]}``."""
     try:
         obj = json.loads(path.read_text(encoding="utf-8"))
@@ -338,26 +344,20 @@ def _read_events_json(name: str, path: Path) -> dict[str, object]:
     return {"events": np.asarray(events, dtype=np.uint8)}
 
 
-_NPZ_FIELDS = {"t", "position", "object_position", "events", "relations", "pairs", "rgb",
-               "depth"}
+_NPZ_FIELDS = frozenset({"t", "position", "object_position", "events", "relations", "pairs",
+                         "rgb", "depth"})
 
 
-def _read_npz(name: str, path: Path, limits: RecordingLimits) -> dict[str, object]:
-    try:
-        with zipfile.ZipFile(path) as zf:
-            declared = sum(i.file_size for i in zf.infolist())
-    except (zipfile.BadZipFile, OSError) as exc:
-        raise RecordingFormatError(f"{name}: not a readable npz archive ({exc})") from exc
-    if declared > limits.max_uncompressed_bytes:
-        raise RecordingFormatError(f"{name}: unpacks to {declared} bytes, over the limit")
-    try:
-        with np.load(path, allow_pickle=False) as npz:
-            arrays = {k: npz[k] for k in npz.files}
-    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
-        raise RecordingFormatError(f"{name}: cannot be read without pickles ({exc})") from exc
-    unknown = sorted(set(arrays) - _NPZ_FIELDS)
-    if unknown:
-        raise RecordingFormatError(f"{name}: unknown arrays {unknown}; known {sorted(_NPZ_FIELDS)}")
+def _read_npz(name: str, path: Path, limits: RecordingLimits) -> dict[str, np.ndarray | None]:
+    """Any of the format's arrays (:data:`_NPZ_FIELDS`), from an npz of any name."""
+
+    def check_keys(keys: frozenset[str]) -> None:
+        unknown = sorted(keys - _NPZ_FIELDS)
+        if unknown:
+            raise RecordingFormatError(
+                f"{name}: unknown arrays {unknown}; known {sorted(_NPZ_FIELDS)}")
+
+    arrays = read_npz(name, path, limits, check_keys)
     if "depth" in arrays:
         d = arrays["depth"]
         if d.dtype.kind != "f":
@@ -368,11 +368,13 @@ def _read_npz(name: str, path: Path, limits: RecordingLimits) -> dict[str, objec
             raise RecordingFormatError(f"{name}[{key!r}]: dtype {arrays[key].dtype} not numeric")
         if key in arrays:
             arrays[key] = arrays[key].astype(np.float64)
-    return arrays
+    return dict(arrays)
 
 
-def _frame_count(parts: dict[str, object], fps: float) -> int:
-    counts = {k: len(parts[k]) for k in ("rgb", "depth", "events", "relations") if k in parts}
+def _frame_count(parts: dict[str, np.ndarray], video: tuple[Path, VideoInfo] | None,
+                 fps: float) -> int:
+    sizes = {k: len(parts[k]) for k in ("rgb", "depth", "events", "relations") if k in parts}
+    counts = {"rgb": video[1].frames, **sizes} if video is not None else sizes
     if len(set(counts.values())) > 1:
         raise RecordingFormatError(f"frame counts disagree between files: {counts}")
     if counts:

@@ -33,7 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from core.errors import ExperimentError, InvalidParameter
-from core.io.recordings import KITCHEN_TASKS, Recording, list_recordings, load_recording
+from core.io import KITCHEN_TASKS, Recording, list_recordings, load_recording
 from core.recognition.extraction import (
     SCORES,
     SELECTIONS,

@@ -1,25 +1,41 @@
-"""On-disk formats: recordings (DESIGN.md "Data"; the schema is recordings/README.md)."""
+"""On-disk formats: recordings (DESIGN.md "Data"; the schema is recordings/README.md).
 
-from core.io.labels import NAME_PATTERN, Segment, check_name, check_segments
-from core.io.recordings import (
+One concept a module: :mod:`~core.io.format` (names, units, limits, :class:`Recording`),
+:mod:`~core.io.labels` (segments and the name rule), :mod:`~core.io.npz` (safe array reads),
+:mod:`~core.io.video` (every video decode and encode, colour and depth frames),
+:mod:`~core.io.validate`, :mod:`~core.io.load` and :mod:`~core.io.save` (atomic writes).
+"""
+
+from core.io.format import (
     DATA_FILES,
     KITCHEN_TASKS,
     KNOWN_TASKS,
+    META_FILE,
     SCHEMA_VERSION,
     SOURCES,
+    VIDEO_FILES,
     CameraIntrinsics,
     Recording,
     RecordingLimits,
-    depth_to_mm,
     frame_to_sample,
-    list_recordings,
-    load_recording,
+    segment_samples,
+)
+from core.io.labels import NAME_PATTERN, Segment, check_name, check_segments
+from core.io.load import list_recordings, load_recording, recording_from
+from core.io.save import adopt_recording, save_recording, store_recording
+from core.io.validate import RecordingContents, check_recording, validate_recording
+from core.io.video import (
+    FrameReader,
+    VideoInfo,
+    VideoReader,
+    depth_to_mm,
+    iter_rgb,
+    iter_video,
     read_depth,
     read_frame,
     read_rgb,
-    save_recording,
-    segment_samples,
-    validate_recording,
+    read_video,
+    scan_video,
     write_mp4,
 )
 
@@ -30,21 +46,35 @@ __all__ = [
     "DATA_FILES",
     "KITCHEN_TASKS",
     "KNOWN_TASKS",
+    "META_FILE",
     "SCHEMA_VERSION",
     "SOURCES",
+    "VIDEO_FILES",
     "CameraIntrinsics",
     "Recording",
+    "RecordingContents",
     "RecordingLimits",
     "Segment",
+    "FrameReader",
+    "VideoInfo",
+    "VideoReader",
+    "adopt_recording",
+    "check_recording",
     "depth_to_mm",
     "frame_to_sample",
+    "iter_rgb",
+    "iter_video",
     "list_recordings",
     "load_recording",
     "read_depth",
     "read_frame",
     "read_rgb",
+    "read_video",
+    "recording_from",
     "save_recording",
+    "scan_video",
     "segment_samples",
+    "store_recording",
     "validate_recording",
     "write_mp4",
 ]

@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 from scipy.ndimage import median_filter
 
 from core.errors import InvalidParameter, ShapeMismatch
-from core.io.recordings import CameraIntrinsics, Recording, read_depth, read_rgb
+from core.io import CameraIntrinsics, Recording, read_depth, read_rgb
 
 __all__ = [
     "VisionParams",

@@ -34,7 +34,7 @@ import numpy as np  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
 from core.errors import InvalidParameter, NotFound  # noqa: E402
-from core.io.recordings import KITCHEN_TASKS, CameraIntrinsics  # noqa: E402
+from core.io import KITCHEN_TASKS, CameraIntrinsics  # noqa: E402
 
 __all__ = [
     "CAMERA_FOVY_DEG",

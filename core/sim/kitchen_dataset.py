@@ -18,15 +18,15 @@ import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from core.errors import InvalidParameter, RecordingFormatError
-from core.io.recordings import (
+from core.io import (
     KITCHEN_TASKS,
     Recording,
     Segment,
     depth_to_mm,
+    read_video,
     save_recording,
     validate_recording,
     write_mp4,
@@ -63,14 +63,7 @@ def codec_roundtrip(rgb: np.ndarray, fps: float) -> np.ndarray:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "v.mp4"
         write_mp4(path, rgb, fps)
-        cap = cv2.VideoCapture(str(path))
-        frames = []
-        ok, bgr = cap.read()
-        while ok:
-            frames.append(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
-            ok, bgr = cap.read()
-        cap.release()
-    return np.stack(frames)
+        return read_video(path)
 
 
 def make_recording(task: str, index: int, seed: int = 0, width: int = 320, height: int = 240,

@@ -10,8 +10,8 @@ import cv2
 from fastapi import APIRouter, File, Form, Query, Response, UploadFile
 
 from core.errors import InvalidData
+from core.io import RecordingLimits, read_frame
 from core.io.labels import Segment
-from core.io.recordings import RecordingLimits, read_frame
 from server.deps import LibraryDep, SettingsDep
 from server.response_cache import CacheDep
 from server.schemas import LabelsIn, LabelsOut, Problem, RecordingOut, RecordingPage, SegmentOut

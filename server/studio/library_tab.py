@@ -14,7 +14,7 @@ from pathlib import PurePosixPath
 import viser
 
 from core.errors import ApprenticeError
-from core.io.recordings import RecordingLimits
+from core.io import RecordingLimits
 from server.config import Settings
 from server.library import Library
 from server.store import RecordingRow

@@ -15,12 +15,11 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 
-import cv2
 import numpy as np
 import viser
 from viser import uplot
 
-from core.io.recordings import Recording, read_frame
+from core.io import FrameReader, Recording
 from server.studio.charts import COLORS, Y_AXES, cursor_series, frame_trajectory, with_cursor
 
 __all__ = ["Playback", "SPEEDS", "FrameSource"]
@@ -30,42 +29,31 @@ _TICK_S = 0.05
 _BLANK = np.full((120, 160, 3), 235, np.uint8)
 
 
+def _xyz(a: np.ndarray) -> tuple[float, float, float]:
+    """The first three entries of ``a`` as a point [m]."""
+    return float(a[0]), float(a[1]), float(a[2])
+
+
 class FrameSource:
-    """The RGB frames of a recording, read sequentially from its video when possible."""
+    """The RGB frames of a recording for the cursor, or a grey placeholder without video.
+
+    A thin shell over :class:`core.io.FrameReader`, which decodes (the studio opens no video
+    itself): frames that follow each other are read on without seeking.
+    """
 
     def __init__(self, rec: Recording) -> None:
         self.rec = rec
-        self._cap: cv2.VideoCapture | None = None
-        self._next = -1
-        self._lock = threading.Lock()
+        self._reader = FrameReader(rec)
 
     def frame(self, k: int) -> np.ndarray:
         """Frame ``k`` as (H, W, 3) uint8 RGB, or a grey placeholder without video."""
         if not self.rec.has_video:
             return _BLANK
-        if self.rec.rgb is not None or "rgb.mp4" not in self.rec.files or self.rec.path is None:
-            return read_frame(self.rec, int(k))
-        with self._lock:
-            return self._read_video(int(k))
-
-    def _read_video(self, k: int) -> np.ndarray:
-        if self._cap is None:
-            self._cap = cv2.VideoCapture(str(self.rec.path / "rgb.mp4"))
-        if k != self._next:
-            self._cap.set(cv2.CAP_PROP_POS_FRAMES, k)
-        ok, bgr = self._cap.read()
-        if not ok:
-            self._next = -1
-            return read_frame(self.rec, k)
-        self._next = k + 1
-        return bgr[:, :, ::-1].copy()
+        return self._reader.frame(int(k))
 
     def close(self) -> None:
         """Release the video."""
-        with self._lock:
-            if self._cap is not None:
-                self._cap.release()
-                self._cap = None
+        self._reader.close()
 
 
 class Playback:
@@ -146,14 +134,14 @@ class Playback:
         self.slider.disabled = False
         self.slider.max = max(1, rec.frame_count - 1)
         if self.slider.value != 0:
-            self.slider.value = 0
+            self.slider.value = 0  # type: ignore[misc]  # viser's setter is apart from its getter
         else:
             self._show(0)
 
     def seek(self, k: int) -> None:
         """Move the cursor to frame ``k`` (clamped)."""
         if self.rec is not None:
-            self.slider.value = int(np.clip(k, 0, self.rec.frame_count - 1))
+            self.slider.value = int(np.clip(k, 0, self.rec.frame_count - 1))  # type: ignore[misc]  # viser's setter is apart from its getter
 
     def step(self, n: int) -> None:
         """Move the cursor ``n`` frames and pause."""
@@ -195,7 +183,7 @@ class Playback:
                                         visible=self._traj is not None)
         if rec.object_position is not None and len(rec.object_position) >= 3:
             scene.add_icosphere("/recording/object", radius=0.02, color=(40, 170, 90),
-                                position=tuple(float(v) for v in rec.object_position[:3]))
+                                position=_xyz(rec.object_position))
         else:
             scene.remove_by_name("/recording/object")
 
@@ -223,7 +211,7 @@ class Playback:
         if rec is None or not 0 <= k < rec.frame_count:
             return
         if self._traj is not None:
-            self.hand.position = tuple(float(v) for v in self._traj[k, :3])
+            self.hand.position = _xyz(self._traj[k])
         assert self._frames is not None
         self.image.image = self._frames.frame(k)
         self.events_chart.data = with_cursor(self._event_series[0], self._event_series[1], k)

@@ -65,7 +65,7 @@ def test_an_upload_from_the_studio_is_listed_over_rest(settings, tmp_path: Path)
 
     from fastapi.testclient import TestClient
 
-    from core.io.recordings import save_recording
+    from core.io import save_recording
     from server.app import create_app
     from tests.server.conftest import make_recording
 

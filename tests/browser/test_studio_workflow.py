@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from fastapi.testclient import TestClient
 
-from core.io.recordings import save_recording
+from core.io import save_recording
 from server.app import create_app
 from tests.browser.conftest import wait_until
 from tests.server.conftest import make_recording

@@ -16,7 +16,7 @@ from core.experiments.kitchen_tasks import (
     plot_kitchen,
     run_kitchen,
 )
-from core.io.recordings import Recording, Segment, save_recording
+from core.io import Recording, Segment, save_recording
 
 FPS, RATE = 30.0, 100.0
 HOME = np.array([0.0, -0.4, 0.3])

@@ -9,7 +9,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from core.experiments.registry import EXPERIMENTS
-from core.io.recordings import Recording, Segment, save_recording
+from core.io import Recording, Segment, save_recording
 from server.app import create_app
 from tests.server.fake_experiments import COUNT
 

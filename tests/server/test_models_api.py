@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
-from core.io.recordings import load_recording
+from core.io import load_recording
 from core.semantic.psm import PSM, log_likelihood, train_psm
 from core.trajectory import DMP
 

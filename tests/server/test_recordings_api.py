@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
-from core.io.recordings import load_recording, read_frame, save_recording
+from core.io import load_recording, read_frame, save_recording
 from server.app import create_app
 from tests.server.conftest import files_on_disk, make_recording
 

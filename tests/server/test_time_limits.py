@@ -16,7 +16,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from core.io.recordings import save_recording
+from core.io import save_recording
 from tests.server.conftest import files_on_disk, make_recording
 from tests.server.serving import serve_command, wait_for_health
 

@@ -1,0 +1,479 @@
+"""Validating a recording: a folder, a set of staged files, or contents about to be written.
+
+The checks run in one order: ``recording.json``'s fields, its labels (:mod:`core.io.labels`),
+the camera, the list of files, then each data file: an npz's arrays (shapes, dtypes, finite
+values, frame counts that agree with ``frame_count``) or a video's frame count and size
+(:func:`core.io.video.scan_video`). Every failure is a :class:`RecordingFormatError` naming the
+file, the field or array, and the problem.
+
+Each file is read once: :func:`check_recording` returns what it read
+(:class:`RecordingContents`), so a caller that needs the recording builds it from that
+(:func:`core.io.load.recording_from`) instead of reading the files again.
+:func:`check_contents` runs the same checks on arrays still in memory, before they are written.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Callable, Collection, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from core.errors import InvalidData, InvalidParameter, RecordingFormatError
+from core.io.format import (
+    DATA_FILES,
+    ID_PATTERN,
+    KNOWN_TASKS,
+    LABEL_SOURCES,
+    META_FILE,
+    RELATION_CODES,
+    SCHEMA_VERSION,
+    SOURCES,
+    VIDEO_FILES,
+    CameraIntrinsics,
+    RecordingLimits,
+    check_id,
+)
+from core.io.labels import Segment, check_name, check_segments, is_valid_name, segment_from_json
+from core.io.npz import format_keys, read_format_npz
+from core.io.video import VideoInfo, scan_video
+
+__all__ = [
+    "EAGER_FILES",
+    "RecordingContents",
+    "check_recording",
+    "check_contents",
+    "validate_recording",
+    "parse_camera",
+]
+
+EAGER_FILES: tuple[str, ...] = ("trajectory.npz", "events.npz", "gt_contacts.npz")
+"""The data files whose arrays a :class:`core.io.Recording` holds in memory."""
+
+Arrays = Mapping[str, np.ndarray]
+
+
+@dataclass(frozen=True)
+class RecordingContents:
+    """What validation read of a recording: enough to build the :class:`Recording`.
+
+    Attributes:
+        meta: the parsed ``recording.json``.
+        labels: its action segments, in the file's order.
+        camera: its intrinsics, or None.
+        arrays: the arrays of the listed :data:`EAGER_FILES`, by file name (the frames of a
+            video or of ``depth.npz``/``rgbd.npz`` are checked, then dropped).
+    """
+
+    meta: dict[str, Any]
+    labels: tuple[Segment, ...]
+    camera: CameraIntrinsics | None
+    arrays: Mapping[str, Arrays]
+
+
+def _fail(where: str, problem: str) -> RecordingFormatError:
+    return RecordingFormatError(f"{where}: {problem}")
+
+
+def validate_recording(
+    path_or_files: str | os.PathLike[str] | Mapping[str, str | os.PathLike[str]],
+    *,
+    limits: RecordingLimits = RecordingLimits(),
+    tasks: Collection[str] | None = KNOWN_TASKS,
+) -> dict[str, Any]:
+    """Check a recording against the format, file by file.
+
+    Args:
+        path_or_files: a recording folder, or a mapping ``{file name: path}`` of loose files (an
+            upload staged anywhere): ``recording.json`` plus the data files it lists.
+        limits: size limits.
+        tasks: allowed task names; None accepts any name that follows the name rule
+            (:data:`core.io.labels.NAME_PATTERN`).
+
+    Returns:
+        The parsed ``recording.json`` (a dict).
+
+    Raises:
+        RecordingFormatError: naming the file, the field or array, and the problem (missing,
+            wrong shape or dtype, NaN, frame counts that disagree, labels outside [0, T) or
+            overlapping within one action, unknown task, over a size limit).
+    """
+    return check_recording(path_or_files, limits=limits, tasks=tasks).meta
+
+
+def check_recording(
+    path_or_files: str | os.PathLike[str] | Mapping[str, str | os.PathLike[str]],
+    *,
+    limits: RecordingLimits = RecordingLimits(),
+    tasks: Collection[str] | None = KNOWN_TASKS,
+) -> RecordingContents:
+    """Validate a recording (as :func:`validate_recording`) and return what was read.
+
+    Each file is read once; the video is decoded once and its frames are not kept.
+
+    Raises:
+        RecordingFormatError: as :func:`validate_recording`.
+    """
+    files = _resolve_files(path_or_files)
+    meta = _read_meta(files, limits)
+    labels, cam = _check_meta(meta, tasks, limits)
+
+    def check_size(name: str) -> None:
+        _check_size(name, files.get(name, Path("/nonexistent")), limits)
+
+    listed = _check_files_field(meta, files, check_size, cam)
+    n, fps = meta["frame_count"], float(meta["fps"])
+    arrays: dict[str, Arrays] = {}
+    for name in listed:
+        if name in VIDEO_FILES:
+            _check_video(name, scan_video(files[name], name=name, limits=limits), n, cam, limits)
+            continue
+        data = read_format_npz(name, files[name], limits)
+        _check_arrays(name, data, n, fps, cam, limits)
+        if name in EAGER_FILES:
+            arrays[name] = data
+    return RecordingContents(meta, labels, cam, arrays)
+
+
+def check_contents(
+    meta: dict[str, Any],
+    arrays: Mapping[str, Arrays],
+    videos: Mapping[str, VideoInfo],
+    *,
+    limits: RecordingLimits = RecordingLimits(),
+    tasks: Collection[str] | None = KNOWN_TASKS,
+) -> RecordingContents:
+    """Validate a recording that is still in memory, as :func:`check_recording` would on disk.
+
+    For a writer that checks before it writes (so nothing is read back): the same checks on
+    ``recording.json``'s dict, each npz file's arrays and each video's scan.
+
+    Args:
+        meta: the ``recording.json`` to be written.
+        arrays: the arrays of each npz file to be written, by file name.
+        videos: the frame count and size of each video file to be written, by file name.
+        limits: size limits (an npz's total ``nbytes`` counts as its uncompressed size).
+        tasks: allowed task names, as in :func:`validate_recording`.
+
+    Raises:
+        RecordingFormatError: as :func:`validate_recording`.
+    """
+    present = {*arrays, *videos}
+
+    def check_present(name: str) -> None:
+        if name not in present:
+            raise _fail(name, "listed in recording.json but missing")
+
+    labels, cam = _check_meta(meta, tasks, limits)
+    listed = _check_files_field(meta, present, check_present, cam)
+    n, fps = meta["frame_count"], float(meta["fps"])
+    for name in listed:
+        if name in VIDEO_FILES:
+            _check_video(name, videos[name], n, cam, limits)
+            continue
+        data = arrays[name]
+        format_keys(name)(frozenset(data))
+        total = sum(a.nbytes for a in data.values())
+        if total > limits.max_uncompressed_bytes:
+            raise _fail(name, f"uncompressed size {total} exceeds {limits.max_uncompressed_bytes}")
+        _check_arrays(name, data, n, fps, cam, limits)
+    eager = {name: arrays[name] for name in listed if name in EAGER_FILES}
+    return RecordingContents(meta, labels, cam, eager)
+
+
+# ----------------------------------------------------------------------------- recording.json
+
+
+def _resolve_files(
+    path_or_files: str | os.PathLike[str] | Mapping[str, str | os.PathLike[str]],
+) -> dict[str, Path]:
+    """Map file names to paths, for a recording folder or a mapping of loose files."""
+    if isinstance(path_or_files, Mapping):
+        files = {str(k): Path(v) for k, v in path_or_files.items()}
+        unknown = sorted(set(files) - set(DATA_FILES) - {META_FILE})
+        if unknown:
+            raise _fail(unknown[0], f"unknown file; allowed: {(META_FILE,) + DATA_FILES}")
+        return files
+    folder = Path(path_or_files)
+    if not folder.is_dir():
+        raise RecordingFormatError(f"{folder}: not a recording folder (no such directory)")
+    return {p.name: p for p in folder.iterdir() if p.name in DATA_FILES or p.name == META_FILE}
+
+
+def _check_size(name: str, path: Path, limits: RecordingLimits) -> None:
+    if not path.is_file():
+        raise _fail(name, "listed in recording.json but missing")
+    size = path.stat().st_size
+    if size > limits.max_file_bytes:
+        raise _fail(name, f"{size} bytes exceeds the limit of {limits.max_file_bytes}")
+
+
+def _read_meta(files: dict[str, Path], limits: RecordingLimits) -> dict[str, Any]:
+    if META_FILE not in files:
+        raise _fail(META_FILE, "missing")
+    _check_size(META_FILE, files[META_FILE], limits)
+    try:
+        meta = json.loads(files[META_FILE].read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise _fail(META_FILE, f"not valid UTF-8 JSON ({exc})") from exc
+    if not isinstance(meta, dict):
+        raise _fail(META_FILE, f"top level must be an object, got {type(meta).__name__}")
+    return meta
+
+
+def _get(meta: dict[str, Any], key: str, kind: type | tuple[type, ...],
+         optional: bool = False) -> Any:
+    if key not in meta:
+        if optional:
+            return None
+        raise _fail(META_FILE, f"field {key!r} is missing")
+    value = meta[key]
+    if isinstance(value, bool) and kind is not bool or not isinstance(value, kind):
+        raise _fail(META_FILE, f"field {key!r} must be {kind}, got {value!r}")
+    return value
+
+
+def _check_meta(meta: dict[str, Any], tasks: Collection[str] | None, limits: RecordingLimits
+                ) -> tuple[tuple[Segment, ...], CameraIntrinsics | None]:
+    """The fields, the labels and the camera of ``recording.json``."""
+    _check_meta_fields(meta, tasks, limits)
+    labels = _parse_labels(meta, meta["frame_count"], limits)
+    return labels, parse_camera(meta, limits)
+
+
+def _check_meta_fields(meta: dict[str, Any], tasks: Collection[str] | None,
+                       limits: RecordingLimits) -> None:
+    version = _get(meta, "schema_version", int)
+    if version != SCHEMA_VERSION:
+        raise _fail(META_FILE, f"schema_version {version} is not supported (only {SCHEMA_VERSION})")
+    rid = _get(meta, "id", str)
+    try:
+        check_id(rid)
+    except InvalidParameter as exc:
+        raise _fail(META_FILE, f"id {rid!r} must match {ID_PATTERN}") from exc
+    _check_task(_get(meta, "task", str), tasks)
+    source = _get(meta, "source", str)
+    if source not in SOURCES:
+        raise _fail(META_FILE, f"source {source!r} must be one of {SOURCES}")
+    fps = _get(meta, "fps", (int, float))
+    if not (math.isfinite(fps) and 0 < fps <= 1000):
+        raise _fail(META_FILE, f"fps {fps!r} must be a finite number in (0, 1000]")
+    n = _get(meta, "frame_count", int)
+    if not 1 <= n <= limits.max_frames:
+        raise _fail(META_FILE, f"frame_count {n} must be in [1, {limits.max_frames}]")
+    label_source = _get(meta, "label_source", str)
+    if label_source not in LABEL_SOURCES:
+        raise _fail(META_FILE, f"label_source {label_source!r} must be one of {LABEL_SOURCES}")
+    _get(meta, "units", dict)
+    _get(meta, "extra", dict, optional=True)
+
+
+def _check_task(task: str, tasks: Collection[str] | None) -> None:
+    if tasks is not None and task not in tasks:
+        raise _fail(META_FILE, f"task {task!r} is unknown; known tasks: {sorted(tasks)}")
+    if tasks is None and not is_valid_name(task):
+        try:
+            check_name(task, "task")
+        except InvalidData as exc:
+            raise _fail(META_FILE, str(exc)) from exc
+
+
+def _parse_labels(meta: dict[str, Any], n_frames: int,
+                  limits: RecordingLimits) -> tuple[Segment, ...]:
+    raw = _get(meta, "labels", list)
+    if len(raw) > limits.max_labels:
+        raise _fail(META_FILE, f"{len(raw)} labels exceed the limit of {limits.max_labels}")
+    try:
+        segments = [segment_from_json(item, f"labels[{i}]") for i, item in enumerate(raw)]
+        check_segments(segments, n_frames, where="label")
+    except InvalidData as exc:
+        raise _fail(META_FILE, str(exc)) from exc
+    return tuple(segments)
+
+
+def parse_camera(meta: dict[str, Any],
+                 limits: RecordingLimits = RecordingLimits()) -> CameraIntrinsics | None:
+    """The camera intrinsics of a ``recording.json`` dict, or None if it has none.
+
+    Raises:
+        RecordingFormatError: fields missing or extra, sizes over the limits, non-finite or
+            non-positive focal lengths.
+    """
+    cam = _get(meta, "camera", dict, optional=True)
+    if cam is None:
+        return None
+    keys = {"width", "height", "fx", "fy", "cx", "cy"}
+    if set(cam) != keys:
+        raise _fail(META_FILE, f"camera must have exactly the fields {sorted(keys)}, got {cam!r}")
+    w, h = cam["width"], cam["height"]
+    if not all(isinstance(v, int) and not isinstance(v, bool) for v in (w, h)):
+        raise _fail(META_FILE, f"camera width/height must be integers, got {w!r}, {h!r}")
+    if not (1 <= w <= limits.max_width and 1 <= h <= limits.max_height):
+        limit = f"{limits.max_width}x{limits.max_height}"
+        raise _fail(META_FILE, f"camera size {w}x{h} exceeds {limit}")
+    vals = [cam[k] for k in ("fx", "fy", "cx", "cy")]
+    if not all(isinstance(v, int | float) and math.isfinite(v) for v in vals) or min(vals[:2]) <= 0:
+        raise _fail(META_FILE, f"camera fx, fy must be finite and > 0, cx, cy finite: {cam!r}")
+    return CameraIntrinsics(w, h, *(float(v) for v in vals))
+
+
+def _check_files_field(meta: dict[str, Any], present: Collection[str],
+                       check_size: Callable[[str], None],
+                       cam: CameraIntrinsics | None) -> tuple[str, ...]:
+    """The ``files`` list against the files present; returns it."""
+    listed = _get(meta, "files", list)
+    bad = [f for f in listed if f not in DATA_FILES]
+    if bad:
+        raise _fail(META_FILE, f"files lists unknown {bad[0]!r}; allowed: {DATA_FILES}")
+    if len(set(listed)) != len(listed):
+        raise _fail(META_FILE, f"files lists a file twice: {listed}")
+    unlisted = {f for f in present if f in DATA_FILES} - set(listed)
+    if unlisted:
+        raise _fail(sorted(unlisted)[0], "present but not listed in recording.json")
+    for name in listed:
+        check_size(name)
+    if not listed:
+        raise _fail(META_FILE, f"files is empty; at least one of {DATA_FILES[:5]} is needed")
+    videos = [f for f in listed if f in VIDEO_FILES]
+    if len(videos) > 1:
+        raise _fail(META_FILE, f"files lists two videos {videos}; a recording has one")
+    if "rgbd.npz" in listed and (videos or "depth.npz" in listed):
+        raise _fail(META_FILE, "rgbd.npz excludes rgb.mp4 (or rgb.avi) and depth.npz "
+                               "(frames stored twice)")
+    if ("depth.npz" in listed or "rgbd.npz" in listed) and cam is None:
+        raise _fail(META_FILE, "camera intrinsics are required when depth is present")
+    return tuple(listed)
+
+
+# ----------------------------------------------------------------------------- data files
+
+
+def _check_arrays(name: str, arrays: Arrays, n: int, fps: float, cam: CameraIntrinsics | None,
+                  limits: RecordingLimits) -> None:
+    if name == "trajectory.npz":
+        _check_trajectory(arrays, n, fps, limits)
+    elif name == "events.npz":
+        _check_events(arrays, n, limits)
+    elif name == "depth.npz":
+        _check_depth(arrays, n, cam, limits)
+    elif name == "rgbd.npz":
+        _check_rgbd(arrays, n, cam, limits)
+    else:
+        _check_gt(arrays, n, limits)
+
+
+def _check_array(
+    name: str,
+    key: str,
+    a: np.ndarray,
+    ndim: int,
+    kinds: str,
+    shape: tuple[int | None, ...] | None = None,
+) -> None:
+    where = f"{name}[{key!r}]"
+    if a.ndim != ndim:
+        raise _fail(where, f"must have {ndim} dimensions, got shape {a.shape}")
+    if a.dtype.kind not in kinds:
+        raise _fail(where, f"dtype {a.dtype} not allowed (kinds {kinds!r})")
+    if shape is not None:
+        for axis, (got, want) in enumerate(zip(a.shape, shape, strict=True)):
+            if want is not None and got != want:
+                raise _fail(where, f"shape {a.shape}: axis {axis} must be {want}, got {got}")
+    if a.dtype.kind == "f" and not np.isfinite(a).all():
+        raise _fail(where, f"{int((~np.isfinite(a)).sum())} values are NaN or inf")
+
+
+def _check_trajectory(arrays: Arrays, n_frames: int, fps: float,
+                      limits: RecordingLimits) -> None:
+    name = "trajectory.npz"
+    t, pos = arrays["t"], arrays["position"]
+    _check_array(name, "t", t, 1, "f")
+    n = t.shape[0]
+    if not 2 <= n <= limits.max_samples:
+        raise _fail(f"{name}['t']", f"{n} samples; allowed [2, {limits.max_samples}]")
+    if not (np.diff(t) > 0).all():
+        raise _fail(f"{name}['t']", "sample times must be strictly increasing")
+    _check_array(name, "position", pos, 2, "f", (n, None))
+    if not 1 <= pos.shape[1] <= limits.max_dims:
+        raise _fail(f"{name}['position']", f"D = {pos.shape[1]}; allowed [1, {limits.max_dims}]")
+    if "object_position" in arrays:
+        obj = arrays["object_position"]
+        _check_array(name, "object_position", obj, 1, "f")
+        if not 1 <= obj.shape[0] <= limits.max_dims:
+            raise _fail(f"{name}['object_position']", f"length {obj.shape[0]} not allowed")
+    span, frames_span = float(t[-1]), (n_frames - 1) / fps
+    if n_frames > 1 and (t[0] > 2.0 / fps or span < frames_span - 2.0 / fps):
+        raise _fail(
+            f"{name}['t']",
+            f"covers [{t[0]:.3f}, {span:.3f}] s but the frame clock needs [0, {frames_span:.3f}] s "
+            "(within 2 frames)",
+        )
+
+
+def _check_events(arrays: Arrays, n_frames: int, limits: RecordingLimits) -> None:
+    name = "events.npz"
+    ev = arrays["events"]
+    _check_array(name, "events", ev, 1, "iub", (n_frames,))
+    if not np.isin(ev, (0, 1)).all():
+        raise _fail(f"{name}['events']", "values must be 0 or 1")
+    if ("relations" in arrays) != ("pairs" in arrays):
+        raise _fail(name, "relations and pairs go together (one is missing)")
+    if "relations" in arrays:
+        rel, pairs = arrays["relations"], arrays["pairs"]
+        _check_array(name, "relations", rel, 2, "iu", (n_frames, None))
+        if rel.shape[1] > limits.max_pairs:
+            raise _fail(f"{name}['relations']", f"{rel.shape[1]} pairs exceed {limits.max_pairs}")
+        if not np.isin(rel, RELATION_CODES).all():
+            raise _fail(f"{name}['relations']", f"codes must be in {RELATION_CODES}")
+        _check_array(name, "pairs", pairs, 2, "iu", (rel.shape[1], 2))
+
+
+def _check_gt(arrays: Arrays, n_frames: int, limits: RecordingLimits) -> None:
+    name = "gt_contacts.npz"
+    c, pairs = arrays["contacts"], arrays["pairs"]
+    _check_array(name, "contacts", c, 2, "iub", (n_frames, None))
+    if c.shape[1] > limits.max_pairs or not np.isin(c, (0, 1)).all():
+        raise _fail(f"{name}['contacts']", f"values must be 0/1 and <= {limits.max_pairs} pairs")
+    _check_array(name, "pairs", pairs, 2, "U", (c.shape[1], 2))
+
+
+def _check_frames_shape(where: str, shape: tuple[int, ...], n_frames: int,
+                        cam: CameraIntrinsics | None, limits: RecordingLimits) -> None:
+    t, h, w = shape[:3]
+    if t != n_frames:
+        raise _fail(where, f"{t} frames but frame_count is {n_frames}")
+    if not (1 <= w <= limits.max_width and 1 <= h <= limits.max_height):
+        raise _fail(where, f"frame size {w}x{h} exceeds {limits.max_width}x{limits.max_height}")
+    if cam is not None and (cam.width, cam.height) != (w, h):
+        raise _fail(where, f"frame size {w}x{h} differs from camera {cam.width}x{cam.height}")
+
+
+def _check_depth(arrays: Arrays, n_frames: int, cam: CameraIntrinsics | None,
+                 limits: RecordingLimits) -> None:
+    d = arrays["depth_mm"]
+    _check_array("depth.npz", "depth_mm", d, 3, "u")
+    if d.dtype != np.uint16:
+        raise _fail("depth.npz['depth_mm']", f"dtype must be uint16 millimetres, got {d.dtype}")
+    _check_frames_shape("depth.npz['depth_mm']", d.shape, n_frames, cam, limits)
+
+
+def _check_rgbd(arrays: Arrays, n_frames: int, cam: CameraIntrinsics | None,
+                limits: RecordingLimits) -> None:
+    rgb, d = arrays["rgb"], arrays["depth"]
+    _check_array("rgbd.npz", "rgb", rgb, 4, "u")
+    if rgb.dtype != np.uint8 or rgb.shape[3] != 3:
+        raise _fail("rgbd.npz['rgb']", f"must be (T, H, W, 3) uint8, got {rgb.shape} {rgb.dtype}")
+    _check_frames_shape("rgbd.npz['rgb']", rgb.shape, n_frames, cam, limits)
+    _check_array("rgbd.npz", "depth", d, 3, "f", rgb.shape[:3])
+    if d.dtype != np.float32 or (d < 0).any():
+        raise _fail("rgbd.npz['depth']", "must be float32 metres >= 0 (0 = no measurement)")
+
+
+def _check_video(name: str, info: VideoInfo, n_frames: int, cam: CameraIntrinsics | None,
+                 limits: RecordingLimits) -> None:
+    _check_frames_shape(name, (info.frames, info.height, info.width), n_frames, cam, limits)
