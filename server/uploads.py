@@ -273,24 +273,30 @@ def _from_loose(by_name: dict[str, Path], task: str | None, fps: float | None, n
 
 
 def _read_parts(by_name: dict[str, Path], limits: RecordingLimits
-                ) -> tuple[dict[str, np.ndarray], tuple[Path, VideoInfo] | None]:
-    """Every loose file read once: its arrays by name, and the video with its scan."""
+                ) -> tuple[dict[str, np.ndarray], tuple[str, Path, VideoInfo] | None]:
+    """Every loose file read once: its arrays by name, and the video with its scan.
+
+    Raises:
+        InvalidData: two files give the same array (or two videos the frames).
+    """
     parts: dict[str, np.ndarray] = {}
     origin: dict[str, str] = {}
-    video: tuple[Path, VideoInfo] | None = None
+    video: tuple[str, Path, VideoInfo] | None = None
+
+    def claim(key: str, name: str) -> None:
+        if key in origin:
+            raise InvalidData(f"{key!r} is given twice, by {origin[key]!r} and {name!r}")
+        origin[key] = name
+
     for name, path in by_name.items():
-        arrays: dict[str, np.ndarray | None]
-        if PurePosixPath(name).suffix.lower() in (".mp4", ".avi"):
-            video = (path, _scan_video(name, path, limits))
-            arrays = {"rgb": None}
-        else:
-            arrays = _read_loose(name, path, limits)
-        for key, value in arrays.items():
-            if key in origin:
-                raise InvalidData(f"{key!r} is given twice, by {origin[key]!r} and {name!r}")
-            origin[key] = name
-            if value is not None:
-                parts[key] = value
+        suffix = PurePosixPath(name).suffix.lower()
+        if suffix in (".mp4", ".avi"):
+            claim("rgb", name)
+            video = ("rgb" + suffix, path, _scan_video(name, path, limits))
+            continue
+        for key, value in _read_loose(name, path, limits).items():
+            claim(key, name)
+            parts[key] = value
     return parts, video
 
 
@@ -301,7 +307,7 @@ def _scan_video(name: str, path: Path, limits: RecordingLimits) -> VideoInfo:
     return info
 
 
-def _read_loose(name: str, path: Path, limits: RecordingLimits) -> dict[str, np.ndarray | None]:
+def _read_loose(name: str, path: Path, limits: RecordingLimits) -> dict[str, np.ndarray]:
     suffix = PurePosixPath(name).suffix.lower()
     if suffix == ".csv":
         return _read_trajectory_csv(name, path, limits)
@@ -311,7 +317,7 @@ def _read_loose(name: str, path: Path, limits: RecordingLimits) -> dict[str, np.
 
 
 def _read_trajectory_csv(name: str, path: Path,
-                         limits: RecordingLimits) -> dict[str, np.ndarray | None]:
+                         limits: RecordingLimits) -> dict[str, np.ndarray]:
     """A CSV with a header: ``t`` in seconds, then one column per position coordinate [m]."""
     try:
         text = path.read_text(encoding="utf-8")
@@ -331,7 +337,7 @@ def _read_trajectory_csv(name: str, path: Path,
     return {"t": data[:, 0], "position": data[:, 1:]}
 
 
-def _read_events_json(name: str, path: Path) -> dict[str, np.ndarray | None]:
+def _read_events_json(name: str, path: Path) -> dict[str, np.ndarray]:
     """JSON events: a list of 0/1, or ``{"events": [...]}``."""
     try:
         obj = json.loads(path.read_text(encoding="utf-8"))
@@ -348,7 +354,7 @@ _NPZ_FIELDS = frozenset({"t", "position", "object_position", "events", "relation
                          "rgb", "depth"})
 
 
-def _read_npz(name: str, path: Path, limits: RecordingLimits) -> dict[str, np.ndarray | None]:
+def _read_npz(name: str, path: Path, limits: RecordingLimits) -> dict[str, np.ndarray]:
     """Any of the format's arrays (:data:`_NPZ_FIELDS`), from an npz of any name."""
 
     def check_keys(keys: frozenset[str]) -> None:
@@ -371,10 +377,10 @@ def _read_npz(name: str, path: Path, limits: RecordingLimits) -> dict[str, np.nd
     return dict(arrays)
 
 
-def _frame_count(parts: dict[str, np.ndarray], video: tuple[Path, VideoInfo] | None,
+def _frame_count(parts: dict[str, np.ndarray], video: tuple[str, Path, VideoInfo] | None,
                  fps: float) -> int:
     sizes = {k: len(parts[k]) for k in ("rgb", "depth", "events", "relations") if k in parts}
-    counts = {"rgb": video[1].frames, **sizes} if video is not None else sizes
+    counts = {"rgb": video[2].frames, **sizes} if video is not None else sizes
     if len(set(counts.values())) > 1:
         raise RecordingFormatError(f"frame counts disagree between files: {counts}")
     if counts:

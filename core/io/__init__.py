@@ -3,7 +3,8 @@
 One concept a module: :mod:`~core.io.format` (names, units, limits, :class:`Recording`),
 :mod:`~core.io.labels` (segments and the name rule), :mod:`~core.io.npz` (safe array reads),
 :mod:`~core.io.video` (every video decode and encode, colour and depth frames),
-:mod:`~core.io.validate`, :mod:`~core.io.load` and :mod:`~core.io.save` (atomic writes).
+:mod:`~core.io.validate` (with :mod:`~core.io.data_files`), :mod:`~core.io.load` and
+:mod:`~core.io.save` (atomic writes).
 """
 
 from core.io.format import (

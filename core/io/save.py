@@ -198,7 +198,7 @@ def store_recording(
     root: str | os.PathLike[str],
     rec: Recording,
     *,
-    video: tuple[Path, VideoInfo] | None = None,
+    video: tuple[str, Path, VideoInfo] | None = None,
     video_format: str = "mp4",
     limits: RecordingLimits = RecordingLimits(),
     tasks: Collection[str] | None = KNOWN_TASKS,
@@ -207,13 +207,13 @@ def store_recording(
 
     The files are written as :func:`save_recording` writes them, after the checks of
     :func:`core.io.validate.check_contents` on exactly the arrays to be written, so no file is
-    read again. A video already on disk (``video``: its path, ``.mp4`` or ``.avi``, and its
-    :func:`core.io.video.scan_video`) is moved in as ``rgb.mp4`` or ``rgb.avi``, byte for byte.
+    read again. A video already on disk is moved in byte for byte.
 
     Args:
         root: the recordings directory (created if missing).
         rec: the recording (without ``rgb`` if ``video`` is given).
-        video: a video file to move in, and what its scan found.
+        video: a video file to move in: its name in the recording (``"rgb.mp4"`` or
+            ``"rgb.avi"``), where it is, and what :func:`core.io.video.scan_video` found.
         video_format: as in :func:`save_recording`.
         limits: size limits.
         tasks: allowed task names.
@@ -222,7 +222,7 @@ def store_recording(
         The stored recording, as :func:`core.io.load.load_recording` would load it.
 
     Raises:
-        InvalidParameter: bad ``video_format``, id or video suffix.
+        InvalidParameter: bad ``video_format``, id or video name.
         StoreError: the target exists or cannot be written.
         RecordingFormatError: the recording does not validate (nothing is written).
     """
@@ -232,7 +232,9 @@ def store_recording(
     if rec.rgb is not None and "rgb.mp4" in plan:
         videos["rgb.mp4"] = VideoInfo(rec.rgb.shape[0], rec.rgb.shape[2], rec.rgb.shape[1])
     if video is not None:
-        videos[_video_name(video[0])] = video[1]
+        if video[0] not in VIDEO_FILES:
+            raise InvalidParameter(f"video name {video[0]!r} must be one of {VIDEO_FILES}")
+        videos[video[0]] = video[2]
     files = sorted({*plan, *videos}, key=_FILE_ORDER.index)
     text = json.dumps(recording_meta(rec, files), indent=1)
     npz = {name: arrays for name, arrays in plan.items() if name not in VIDEO_FILES}
@@ -241,17 +243,10 @@ def store_recording(
     def fill(tmp: Path) -> None:
         _write_plan(tmp, plan, rec.fps)
         if video is not None:
-            shutil.move(video[0], tmp / _video_name(video[0]))
+            shutil.move(video[1], tmp / video[0])
         (tmp / META_FILE).write_text(text, encoding="utf-8")
 
     return recording_from(contents, _write_atomically(root, rec.id, fill))
-
-
-def _video_name(path: Path) -> str:
-    name = "rgb" + path.suffix.lower()
-    if name not in VIDEO_FILES:
-        raise InvalidParameter(f"video {path.name!r}: the suffix must be .mp4 or .avi")
-    return name
 
 
 def adopt_recording(

@@ -1,10 +1,9 @@
 """Validating a recording: a folder, a set of staged files, or contents about to be written.
 
 The checks run in one order: ``recording.json``'s fields, its labels (:mod:`core.io.labels`),
-the camera, the list of files, then each data file: an npz's arrays (shapes, dtypes, finite
-values, frame counts that agree with ``frame_count``) or a video's frame count and size
-(:func:`core.io.video.scan_video`). Every failure is a :class:`RecordingFormatError` naming the
-file, the field or array, and the problem.
+the camera, the list of files, then each data file (:mod:`core.io.data_files`): an npz's
+arrays or a video's frame count and size (:func:`core.io.video.scan_video`). Every failure is
+a :class:`RecordingFormatError` naming the file, the field or array, and the problem.
 
 Each file is read once: :func:`check_recording` returns what it read
 (:class:`RecordingContents`), so a caller that needs the recording builds it from that
@@ -25,13 +24,13 @@ from typing import Any
 import numpy as np
 
 from core.errors import InvalidData, InvalidParameter, RecordingFormatError
+from core.io.data_files import check_data_file, check_video
 from core.io.format import (
     DATA_FILES,
     ID_PATTERN,
     KNOWN_TASKS,
     LABEL_SOURCES,
     META_FILE,
-    RELATION_CODES,
     SCHEMA_VERSION,
     SOURCES,
     VIDEO_FILES,
@@ -131,10 +130,10 @@ def check_recording(
     arrays: dict[str, Arrays] = {}
     for name in listed:
         if name in VIDEO_FILES:
-            _check_video(name, scan_video(files[name], name=name, limits=limits), n, cam, limits)
+            check_video(name, scan_video(files[name], name=name, limits=limits), n, cam, limits)
             continue
         data = read_format_npz(name, files[name], limits)
-        _check_arrays(name, data, n, fps, cam, limits)
+        check_data_file(name, data, n, fps, cam, limits)
         if name in EAGER_FILES:
             arrays[name] = data
     return RecordingContents(meta, labels, cam, arrays)
@@ -174,14 +173,14 @@ def check_contents(
     n, fps = meta["frame_count"], float(meta["fps"])
     for name in listed:
         if name in VIDEO_FILES:
-            _check_video(name, videos[name], n, cam, limits)
+            check_video(name, videos[name], n, cam, limits)
             continue
         data = arrays[name]
         format_keys(name)(frozenset(data))
         total = sum(a.nbytes for a in data.values())
         if total > limits.max_uncompressed_bytes:
             raise _fail(name, f"uncompressed size {total} exceeds {limits.max_uncompressed_bytes}")
-        _check_arrays(name, data, n, fps, cam, limits)
+        check_data_file(name, data, n, fps, cam, limits)
     eager = {name: arrays[name] for name in listed if name in EAGER_FILES}
     return RecordingContents(meta, labels, cam, eager)
 
@@ -348,132 +347,3 @@ def _check_files_field(meta: dict[str, Any], present: Collection[str],
     if ("depth.npz" in listed or "rgbd.npz" in listed) and cam is None:
         raise _fail(META_FILE, "camera intrinsics are required when depth is present")
     return tuple(listed)
-
-
-# ----------------------------------------------------------------------------- data files
-
-
-def _check_arrays(name: str, arrays: Arrays, n: int, fps: float, cam: CameraIntrinsics | None,
-                  limits: RecordingLimits) -> None:
-    if name == "trajectory.npz":
-        _check_trajectory(arrays, n, fps, limits)
-    elif name == "events.npz":
-        _check_events(arrays, n, limits)
-    elif name == "depth.npz":
-        _check_depth(arrays, n, cam, limits)
-    elif name == "rgbd.npz":
-        _check_rgbd(arrays, n, cam, limits)
-    else:
-        _check_gt(arrays, n, limits)
-
-
-def _check_array(
-    name: str,
-    key: str,
-    a: np.ndarray,
-    ndim: int,
-    kinds: str,
-    shape: tuple[int | None, ...] | None = None,
-) -> None:
-    where = f"{name}[{key!r}]"
-    if a.ndim != ndim:
-        raise _fail(where, f"must have {ndim} dimensions, got shape {a.shape}")
-    if a.dtype.kind not in kinds:
-        raise _fail(where, f"dtype {a.dtype} not allowed (kinds {kinds!r})")
-    if shape is not None:
-        for axis, (got, want) in enumerate(zip(a.shape, shape, strict=True)):
-            if want is not None and got != want:
-                raise _fail(where, f"shape {a.shape}: axis {axis} must be {want}, got {got}")
-    if a.dtype.kind == "f" and not np.isfinite(a).all():
-        raise _fail(where, f"{int((~np.isfinite(a)).sum())} values are NaN or inf")
-
-
-def _check_trajectory(arrays: Arrays, n_frames: int, fps: float,
-                      limits: RecordingLimits) -> None:
-    name = "trajectory.npz"
-    t, pos = arrays["t"], arrays["position"]
-    _check_array(name, "t", t, 1, "f")
-    n = t.shape[0]
-    if not 2 <= n <= limits.max_samples:
-        raise _fail(f"{name}['t']", f"{n} samples; allowed [2, {limits.max_samples}]")
-    if not (np.diff(t) > 0).all():
-        raise _fail(f"{name}['t']", "sample times must be strictly increasing")
-    _check_array(name, "position", pos, 2, "f", (n, None))
-    if not 1 <= pos.shape[1] <= limits.max_dims:
-        raise _fail(f"{name}['position']", f"D = {pos.shape[1]}; allowed [1, {limits.max_dims}]")
-    if "object_position" in arrays:
-        obj = arrays["object_position"]
-        _check_array(name, "object_position", obj, 1, "f")
-        if not 1 <= obj.shape[0] <= limits.max_dims:
-            raise _fail(f"{name}['object_position']", f"length {obj.shape[0]} not allowed")
-    span, frames_span = float(t[-1]), (n_frames - 1) / fps
-    if n_frames > 1 and (t[0] > 2.0 / fps or span < frames_span - 2.0 / fps):
-        raise _fail(
-            f"{name}['t']",
-            f"covers [{t[0]:.3f}, {span:.3f}] s but the frame clock needs [0, {frames_span:.3f}] s "
-            "(within 2 frames)",
-        )
-
-
-def _check_events(arrays: Arrays, n_frames: int, limits: RecordingLimits) -> None:
-    name = "events.npz"
-    ev = arrays["events"]
-    _check_array(name, "events", ev, 1, "iub", (n_frames,))
-    if not np.isin(ev, (0, 1)).all():
-        raise _fail(f"{name}['events']", "values must be 0 or 1")
-    if ("relations" in arrays) != ("pairs" in arrays):
-        raise _fail(name, "relations and pairs go together (one is missing)")
-    if "relations" in arrays:
-        rel, pairs = arrays["relations"], arrays["pairs"]
-        _check_array(name, "relations", rel, 2, "iu", (n_frames, None))
-        if rel.shape[1] > limits.max_pairs:
-            raise _fail(f"{name}['relations']", f"{rel.shape[1]} pairs exceed {limits.max_pairs}")
-        if not np.isin(rel, RELATION_CODES).all():
-            raise _fail(f"{name}['relations']", f"codes must be in {RELATION_CODES}")
-        _check_array(name, "pairs", pairs, 2, "iu", (rel.shape[1], 2))
-
-
-def _check_gt(arrays: Arrays, n_frames: int, limits: RecordingLimits) -> None:
-    name = "gt_contacts.npz"
-    c, pairs = arrays["contacts"], arrays["pairs"]
-    _check_array(name, "contacts", c, 2, "iub", (n_frames, None))
-    if c.shape[1] > limits.max_pairs or not np.isin(c, (0, 1)).all():
-        raise _fail(f"{name}['contacts']", f"values must be 0/1 and <= {limits.max_pairs} pairs")
-    _check_array(name, "pairs", pairs, 2, "U", (c.shape[1], 2))
-
-
-def _check_frames_shape(where: str, shape: tuple[int, ...], n_frames: int,
-                        cam: CameraIntrinsics | None, limits: RecordingLimits) -> None:
-    t, h, w = shape[:3]
-    if t != n_frames:
-        raise _fail(where, f"{t} frames but frame_count is {n_frames}")
-    if not (1 <= w <= limits.max_width and 1 <= h <= limits.max_height):
-        raise _fail(where, f"frame size {w}x{h} exceeds {limits.max_width}x{limits.max_height}")
-    if cam is not None and (cam.width, cam.height) != (w, h):
-        raise _fail(where, f"frame size {w}x{h} differs from camera {cam.width}x{cam.height}")
-
-
-def _check_depth(arrays: Arrays, n_frames: int, cam: CameraIntrinsics | None,
-                 limits: RecordingLimits) -> None:
-    d = arrays["depth_mm"]
-    _check_array("depth.npz", "depth_mm", d, 3, "u")
-    if d.dtype != np.uint16:
-        raise _fail("depth.npz['depth_mm']", f"dtype must be uint16 millimetres, got {d.dtype}")
-    _check_frames_shape("depth.npz['depth_mm']", d.shape, n_frames, cam, limits)
-
-
-def _check_rgbd(arrays: Arrays, n_frames: int, cam: CameraIntrinsics | None,
-                limits: RecordingLimits) -> None:
-    rgb, d = arrays["rgb"], arrays["depth"]
-    _check_array("rgbd.npz", "rgb", rgb, 4, "u")
-    if rgb.dtype != np.uint8 or rgb.shape[3] != 3:
-        raise _fail("rgbd.npz['rgb']", f"must be (T, H, W, 3) uint8, got {rgb.shape} {rgb.dtype}")
-    _check_frames_shape("rgbd.npz['rgb']", rgb.shape, n_frames, cam, limits)
-    _check_array("rgbd.npz", "depth", d, 3, "f", rgb.shape[:3])
-    if d.dtype != np.float32 or (d < 0).any():
-        raise _fail("rgbd.npz['depth']", "must be float32 metres >= 0 (0 = no measurement)")
-
-
-def _check_video(name: str, info: VideoInfo, n_frames: int, cam: CameraIntrinsics | None,
-                 limits: RecordingLimits) -> None:
-    _check_frames_shape(name, (info.frames, info.height, info.width), n_frames, cam, limits)
