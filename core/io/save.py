@@ -228,13 +228,7 @@ def store_recording(
     """
     plan = _plan(rec, video_format)
     check_id(rec.id)
-    videos: dict[str, VideoInfo] = {}
-    if rec.rgb is not None and "rgb.mp4" in plan:
-        videos["rgb.mp4"] = VideoInfo(rec.rgb.shape[0], rec.rgb.shape[2], rec.rgb.shape[1])
-    if video is not None:
-        if video[0] not in VIDEO_FILES:
-            raise InvalidParameter(f"video name {video[0]!r} must be one of {VIDEO_FILES}")
-        videos[video[0]] = video[2]
+    videos = _videos(plan, video)
     files = sorted({*plan, *videos}, key=_FILE_ORDER.index)
     text = json.dumps(recording_meta(rec, files), indent=1)
     npz = {name: arrays for name, arrays in plan.items() if name not in VIDEO_FILES}
@@ -247,6 +241,20 @@ def store_recording(
         (tmp / META_FILE).write_text(text, encoding="utf-8")
 
     return recording_from(contents, _write_atomically(root, rec.id, fill))
+
+
+def _videos(plan: FilePlan, video: tuple[str, Path, VideoInfo] | None) -> dict[str, VideoInfo]:
+    """The frame count and size of each video file to be written or moved in."""
+    videos: dict[str, VideoInfo] = {}
+    if "rgb.mp4" in plan:
+        t, h, w = plan["rgb.mp4"]["rgb"].shape[:3]
+        videos["rgb.mp4"] = VideoInfo(t, w, h)
+    if video is not None:
+        if video[0] not in VIDEO_FILES or videos:
+            raise InvalidParameter(f"video name {video[0]!r} must be one of {VIDEO_FILES}, "
+                                   "and the recording must not hold rgb frames as well")
+        videos[video[0]] = video[2]
+    return videos
 
 
 def adopt_recording(

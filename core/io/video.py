@@ -227,12 +227,15 @@ def write_mp4(path: Path, rgb: NDArray[np.uint8], fps: float) -> None:
     """Write RGB frames (T, H, W, 3) uint8 as an MPEG-4 part 2 (mp4v) video at ``fps``.
 
     Raises:
-        InvalidParameter: ``rgb`` is not (T, H, W, 3) uint8.
+        InvalidParameter: ``rgb`` is not (T, H, W, 3) uint8, or W or H is odd (the encoder
+            would crop the frames to even sizes).
         StoreError: OpenCV cannot write ``path``.
     """
     if rgb.ndim != 4 or rgb.shape[3] != 3 or rgb.dtype != np.uint8:
         raise InvalidParameter(f"rgb must be (T, H, W, 3) uint8, got {rgb.shape} {rgb.dtype}")
     h, w = rgb.shape[1:3]
+    if h % 2 or w % 2:
+        raise InvalidParameter(f"frame size {w}x{h}: mp4v needs an even width and height")
     writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"mp4v"), float(fps), (w, h))
     if not writer.isOpened():
         raise StoreError(f"cv2.VideoWriter cannot write {path} (mp4v)")

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 
-from core.errors import NotFound, RecordingFormatError
+from core.errors import InvalidParameter, NotFound, RecordingFormatError
 from core.io import (
     CameraIntrinsics,
     FrameReader,
@@ -146,3 +146,9 @@ def test_a_recording_may_hold_an_avi(tmp_path: Path) -> None:
     (folder / "recording.json").write_text(json.dumps(meta))
     with pytest.raises(RecordingFormatError, match="two videos"):
         validate_recording(folder)
+
+
+def test_mp4_refuses_odd_frame_sizes_instead_of_cropping(tmp_path: Path) -> None:
+    with pytest.raises(InvalidParameter, match="33x25: mp4v needs an even width and height"):
+        write_mp4(tmp_path / "odd.mp4", np.zeros((3, 25, 33, 3), np.uint8), 30.0)
+    assert not (tmp_path / "odd.mp4").exists()
