@@ -138,8 +138,7 @@ from core.learning import (
 )
 from core.sim.cup_arm import IIWA14_VELOCITY_LIMIT, ArmRun, CupArm, PathDynamics, ServoGains
 from core.sim.slosh import SloshParams, simulate_slosh
-from core.trajectory.aldmp import ALDMP
-from core.trajectory.dmp import fit_weights
+from core.trajectory import ALDMP, fit_weights
 
 __all__ = [
     "TASK_VIA_POINTS",

@@ -54,8 +54,7 @@ from core.learning import (
     ilc_update,
 )
 from core.sim.planar_arm import PlanarArm, semicircle_configuration, tip_positions
-from core.trajectory.basis import GaussianBasis
-from core.trajectory.dmp import DMP, Gains, LinearRollout
+from core.trajectory import DMP, Gains, GaussianBasis, LinearRollout
 
 __all__ = [
     "METHODS",

@@ -21,16 +21,10 @@ Notation (used the same way in every module of this package; thesis Sec. 2.2.1):
 
 from core.trajectory.aldmp import ALDMP, arc_length
 from core.trajectory.basis import GaussianBasis
-from core.trajectory.dmp import (
-    DMP,
-    DMPState,
-    Gains,
-    LinearRollout,
-    Rollout,
-    discretize,
-    fit_weights,
-    lti_scan,
-)
+from core.trajectory.discretization import Gains, discretize, lti_scan
+from core.trajectory.dmp import DMP
+from core.trajectory.integration import DMPState, LinearRollout, Rollout
+from core.trajectory.regression import fit_weights
 
 __all__ = [
     "ALDMP",

@@ -1,10 +1,10 @@
 """Arc-length DMP (AL-DMP), Eq. (30)-(53): the path in sigma, the speed sigma_dot(x) apart.
 
-The path system (33)-(35) is the DMP of :mod:`core.trajectory.dmp` with progress p = sigma
-(normalised arc length) and tau_p = 1, so x(sigma) = exp(-alpha_x sigma) (36). The timing is
-the time change (51)-(53): d sigma / dt = sigma_dot(x(sigma)), computed as the quadrature
-t(sigma) = int d sigma / sigma_dot. Changing the speed weights v therefore re-times the same
-path and cannot move it.
+The path system (33)-(35) is the DMP's LTI system (:mod:`core.trajectory.discretization`) with
+progress p = sigma (normalised arc length) and tau_p = 1, so x(sigma) = exp(-alpha_x sigma) (36).
+The timing is the time change (51)-(53): d sigma / dt = sigma_dot(x(sigma)), computed as the
+quadrature t(sigma) = int d sigma / sigma_dot. Changing the speed weights v therefore re-times
+the same path and cannot move it.
 
 Choices where the thesis leaves room (each stated where it is used):
 - Path regression weighted by d sigma per sample (see _fit_path).
@@ -27,27 +27,28 @@ import numpy as np
 
 from core.errors import InvalidData, InvalidParameter, ShapeMismatch
 from core.trajectory.basis import GaussianBasis
-from core.trajectory.dmp import (
-    DMPState,
-    Gains,
-    LinearRollout,
-    RateFn,
-    Rollout,
-    System,
-    advance,
+from core.trajectory.checks import (
     check_batch,
     check_demo,
     check_finite,
     check_keys,
     check_positive,
     check_vector,
-    gains_from_dict,
+)
+from core.trajectory.discretization import Gains, gains_from_dict
+from core.trajectory.integration import (
+    DMPState,
+    LinearRollout,
+    RateFn,
+    Rollout,
+    System,
+    advance,
     grid_steps,
     linear_rollout,
     progress_times,
     simulate,
-    solve_normal_equations,
 )
+from core.trajectory.regression import solve_normal_equations
 
 __all__ = ["ALDMP", "arc_length"]
 

@@ -24,7 +24,9 @@ from matplotlib.figure import Figure
 
 from core.errors import InvalidParameter, StoreError
 from core.trajectory.aldmp import ALDMP, arc_length
-from core.trajectory.dmp import DMP, Rollout, check_demo
+from core.trajectory.checks import check_demo
+from core.trajectory.dmp import DMP
+from core.trajectory.integration import Rollout
 
 __all__ = ["aldmp_figure", "dmp_figure", "plot_aldmp", "plot_dmp"]
 

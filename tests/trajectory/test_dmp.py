@@ -6,13 +6,9 @@ from scipy.integrate import solve_ivp
 
 from core.errors import InvalidData, InvalidParameter, ShapeMismatch
 from core.trajectory import DMP, discretize, lti_scan
-from core.trajectory.dmp import (
-    Gains,
-    central_differences,
-    simulate,
-    solve_normal_equations,
-    system_matrix,
-)
+from core.trajectory.discretization import Gains, system_matrix
+from core.trajectory.integration import simulate
+from core.trajectory.regression import central_differences, solve_normal_equations
 from tests.trajectory.helpers import demo_time
 
 
