@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 
 from core.errors import ExperimentError, InvalidParameter
 from core.io.recordings import KITCHEN_TASKS, Recording, list_recordings, load_recording
-from core.recognition.extraction import (
+from core.recognition import (
     SCORES,
     SELECTIONS,
     ActionModel,

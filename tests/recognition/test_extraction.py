@@ -218,15 +218,16 @@ def test_fast_windows_equal_the_log_space_reference(reach: ActionModel) -> None:
 
 
 def test_fast_refinement_equals_the_reference_climb(reach: ActionModel) -> None:
-    from core.recognition.extraction import _refine, _refine_reference, _Scorer
+    from core.recognition.refinement import refine, refine_reference
+    from core.recognition.scoring import Scorer
 
     rng = np.random.default_rng(12)
     for _ in range(4):
         x, events, theta, _ = _recording(rng)
         found = extract_action(reach, events, x, theta, refine=False)
-        scorer = _Scorer.build(reach, x, theta, "background")
-        fast = _refine(scorer, found.start, found.end, found.score)
-        slow = _refine_reference(scorer, found.start, found.end, found.score)
+        scorer = Scorer.build(reach, x, theta, "background")
+        fast = refine(scorer, found.start, found.end, found.score)
+        slow = refine_reference(scorer, found.start, found.end, found.score)
         assert fast[:2] == slow[:2]
         assert fast[2] == pytest.approx(slow[2], rel=1e-11)
         exact = scorer.windows(found.hypotheses.starts, found.hypotheses.ends)
@@ -313,14 +314,15 @@ def test_scaled_prefixes_equal_the_log_space_prefixes(reach: ActionModel) -> Non
 def test_phmm_only_equals_the_log_space_search_over_every_window(reach: ActionModel) -> None:
     """The fast PHMM-only baseline (scaled band, exact where it could win) returns the window
     and score of the plain log-space search over every window."""
-    from core.recognition.extraction import _phmm_only_reference, _Scorer
+    from core.recognition.extraction import phmm_only_reference
+    from core.recognition.scoring import Scorer
 
     rng = np.random.default_rng(18)
     for score in ("background", "per_sample"):
         for _ in range(3):
             x, events, theta, _ = _recording(rng)
             fast = extract_phmm_only(reach, events, x, theta, score)
-            start, end, value = _phmm_only_reference(_Scorer.build(reach, x, theta, score))
+            start, end, value = phmm_only_reference(Scorer.build(reach, x, theta, score))
             assert (fast.start, fast.end) == (start, end)
             assert fast.score == pytest.approx(value, rel=1e-11, abs=1e-9)
             slow = extract_phmm_only(reach, events, x, theta, score, kernel="log")
@@ -332,12 +334,13 @@ def test_phmm_only_equals_the_log_space_search_over_every_window(reach: ActionMo
 def test_phmm_only_of_a_general_transmat_uses_the_reference(reach: ActionModel) -> None:
     from dataclasses import replace
 
-    from core.recognition.extraction import _phmm_only_reference, _Scorer
+    from core.recognition.extraction import phmm_only_reference
+    from core.recognition.scoring import Scorer
 
     a = np.full((S, S), 0.02) + np.eye(S) * (1.0 - 0.02 * S)
     general = replace(reach, phmm=replace(reach.phmm, transmat=a, topology="ergodic"),
                       final_state=False)
     x, events, theta, _ = _recording(np.random.default_rng(19))
     found = extract_phmm_only(general, events, x, theta)
-    ref = _phmm_only_reference(_Scorer.build(general, x, theta, "background"))
+    ref = phmm_only_reference(Scorer.build(general, x, theta, "background"))
     assert (found.start, found.end, found.score) == ref

@@ -1,0 +1,75 @@
+"""The windows the PSM passes to the PHMM (``selection``).
+
+``"top"`` passes the 30 best windows by PSM score, as the thesis does; they come in tied runs
+(a PSM cannot tell windows apart whose events fall into the same bins, Fig. 19), so the 30 often
+sit on one spot. ``"distinct"`` (default, an addition) passes the 30 best that overlap no better
+window by more than IoU ``max_overlap`` = 0.5 (greedy non-maximum suppression, as in object
+detection), so they cover 30 different places.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from core.errors import InvalidParameter
+from core.semantic.subsequence import SubsequenceScores
+
+__all__ = ["MAX_OVERLAP", "N_HYPOTHESES", "SELECTIONS", "check_hypotheses", "select_hypotheses"]
+
+N_HYPOTHESES = 30
+SELECTIONS = ("distinct", "top")
+MAX_OVERLAP = 0.5
+
+
+def select_hypotheses(
+    scores: SubsequenceScores, k: int, selection: str = "distinct", max_overlap: float = MAX_OVERLAP
+) -> SubsequenceScores:
+    """The k windows passed to the PHMM, best first (module docstring, "Hypotheses").
+
+    Args:
+        scores: every window with its PSM score.
+        k: how many.
+        selection: ``"top"`` (the k best) or ``"distinct"`` (greedy non-maximum suppression).
+        max_overlap: the largest IoU a ``"distinct"`` window may have with a better one.
+
+    Raises:
+        InvalidParameter: on an unknown selection or max_overlap outside [0, 1).
+    """
+    if selection not in SELECTIONS:
+        raise InvalidParameter(f"selection={selection!r} is unknown; allowed: {SELECTIONS}")
+    if not 0.0 <= max_overlap < 1.0:
+        raise InvalidParameter(f"max_overlap must lie in [0, 1), got {max_overlap!r}")
+    if selection == "top":
+        return scores.top(k)
+    ranked = scores.take(scores.order())
+    return ranked.take(_suppress(ranked, k, max_overlap))
+
+
+def _suppress(ranked: SubsequenceScores, k: int, max_overlap: float) -> NDArray[np.int64]:
+    """Greedy NMS of windows in rank order, at most k indices (tested against the plain loop).
+
+    Each kept window drops the later ones it overlaps (itself included: IoU 1), and only the
+    survivors, carried as compact int32 arrays, are tested against the next, so the work
+    shrinks as windows are suppressed.
+    """
+    small = np.int32 if len(ranked) < 2**31 and ranked.ends.max(initial=0) < 2**31 else np.int64
+    idx = np.arange(len(ranked), dtype=small)
+    starts, ends = ranked.starts.astype(small), ranked.ends.astype(small)
+    chosen: list[int] = []
+    while idx.size and len(chosen) < k:
+        chosen.append(int(idx[0]))
+        s, e = starts[0], ends[0]
+        inter = np.minimum(ends, e)
+        inter -= np.maximum(starts, s)  # < 0: apart, the test holds
+        union = np.maximum(ends, e)
+        union -= np.minimum(starts, s)
+        keep = inter / union <= max_overlap
+        idx, starts, ends = idx[keep], starts[keep], ends[keep]
+    return np.array(chosen, dtype=np.int64)
+
+
+def check_hypotheses(n_hypotheses: int) -> None:
+    """Raise InvalidParameter unless ``n_hypotheses`` is an integer >= 1."""
+    if isinstance(n_hypotheses, bool) or not isinstance(n_hypotheses, int) or n_hypotheses < 1:
+        raise InvalidParameter(f"n_hypotheses must be an integer >= 1, got {n_hypotheses!r}")

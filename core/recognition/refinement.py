@@ -1,0 +1,91 @@
+"""Refinement of the extracted window (``refine``, an addition to the thesis).
+
+A PSM cannot tell windows apart whose events fall into the same bins, so its best windows come
+in tied runs (Fig. 19), and the 30 best may all sit a few samples off the action. After the
+PHMM picks the best hypothesis [s, e), it also scores every window whose start and end lie
+within one PSM bin, ceil((e - s) / N_s) samples, of s and e (the PSM's resolution), moves to
+the best, and repeats until no neighbour scores higher (a hill-climb; the score only rises, so
+it stops). Each step scores only that neighbourhood, (2w + 1)^2 windows from 2w + 1 starts,
+read from one scaled table of every window starting within three bins of the current start
+(:class:`core.recognition.scoring.Band`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from core.recognition.scoring import Band, Scorer, band_table
+
+__all__ = ["neighbours", "refine", "refine_reference"]
+
+
+def neighbours(
+    scorer: Scorer, start: int, end: int
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Every allowed window whose start and end lie within one PSM bin of [start, end)."""
+    m, n = scorer.model, len(scorer.log_emis)
+    w = -(-(end - start) // m.psm.n_states)
+    ss, ee = np.meshgrid(np.arange(max(0, start - w), min(n - m.min_length, start + w) + 1),
+                         np.arange(end - w, end + w + 1), indexing="ij")
+    length = ee - ss
+    ok = (length >= m.min_length) & (length <= m.max_length) & (ee <= n)
+    return ss[ok], ee[ok]
+
+
+def refine(scorer: Scorer, start: int, end: int, value: float) -> tuple[int, int, float]:
+    """Hill-climb over one-PSM-bin neighbourhoods (module docstring, "Refinement").
+
+    The scores of every window starting within three bins of the current start come from one
+    scaled pass (:class:`Band`), made exact, in one log-space call, for every window of the
+    band that could beat the current one (the value only rises, so that stays true while the
+    climb is in the band); the band is recomputed only when the climb leaves it. Each step
+    moves to the best of the (2w + 1)^2 neighbours (ties: the earlier start, then the earlier
+    end).
+    :func:`refine_reference` is the plain log-space version it is tested against.
+    """
+    if not scorer.scaled():
+        return refine_reference(scorer, start, end, value)
+    m, n = scorer.model, len(scorer.log_emis)
+    band: Band | None = None
+    while True:
+        w = -(-(end - start) // m.psm.n_states)
+        if band is None or not band.covers(max(0, start - w), min(n - m.min_length, start + w)):
+            band = Band(scorer, max(0, start - 3 * w),
+                         max(0, min(n - m.min_length, start + 3 * w)))
+            band.resolve_above(value)  # the climb only rises: NaN entries can never be chosen
+        ss, ee = neighbours(scorer, start, end)
+        near = band.scores(ss, ee)
+        near = np.where(np.isnan(near), -np.inf, near)
+        k = int(np.argmax(near))
+        if not near[k] > value:
+            return start, end, value
+        start, end, value = int(ss[k]), int(ee[k]), float(near[k])
+
+
+def refine_reference(
+    scorer: Scorer, start: int, end: int, value: float
+) -> tuple[int, int, float]:
+    """The slow reference of :func:`refine`: log-space batched passes.
+
+    The scores of all windows starting within three bins of the current start come from one
+    batched pass (:func:`band_table`); the band is recomputed only when the climb leaves it.
+    """
+    m, n = scorer.model, len(scorer.log_emis)
+    lo = hi = -1
+    table = np.zeros((0, 0))
+    while True:
+        w = -(-(end - start) // m.psm.n_states)
+        if start - w < lo or start + w > hi:
+            lo, hi = max(0, start - 3 * w), max(0, min(n - m.min_length, start + 3 * w))
+            table = band_table(scorer, lo, hi)
+        ss, ee = np.meshgrid(np.arange(max(lo, start - w), min(hi, start + w) + 1),
+                             np.arange(end - w, end + w + 1), indexing="ij")
+        length = ee - ss
+        ok = (length >= m.min_length) & (length <= m.max_length) & (ee <= n)
+        near = np.where(ok, table[ss - lo, np.clip(length - 1, 0, m.max_length - 1)], -np.inf)
+        k = np.unravel_index(int(np.argmax(near)), near.shape)
+        if not near[k] > value:
+            return start, end, value
+        start, end, value = int(ss[k]), int(ee[k]), float(near[k])
+

@@ -1,0 +1,176 @@
+"""Length-fair window scores and the per-recording tables they are read from.
+
+log p(X[s:e] | theta) adds one negative term per sample, so raw log-likelihoods favour the
+shortest window. Two scores (``score``) put windows of any length on one scale:
+
+- ``"background"`` (default): every hypothesis explains the *whole* recording, the window by
+  the action's PHMM and every other sample by a background model g (one full Gaussian over all
+  training frames of the task), so the score
+
+      log p(X[s:e] | theta) - sum_{t in [s, e)} log g(x_t)      (+ sum_t log g(x_t), the same
+                                                                   for every window)
+
+  is the log-likelihood of one segmentation of the same T samples. A sample joins the window
+  when the action explains it better than the background does, and not otherwise; this is the
+  explicit-duration view of "background, action, background" with a flat duration prior.
+  With ``competitors`` (the task's other actions' PHMMs), g is the equal-weight mixture of the
+  broad Gaussian and every competitor state's Gaussian at this recording's theta: samples
+  outside the window are then "some other action of the task (or anything else)", so a window
+  stops where a neighbouring action explains the samples better (e.g. a reach does not run on
+  into the unscrewing that follows it just because its last state sits at the bottle too).
+- ``"per_sample"``: log p(X[s:e] | theta) / (e - s). It is biased towards the core of the
+  action: dropping the worst-fitting samples at the ends raises the mean (tests/recognition
+  show it cutting planted actions short), which is why it is not the default.
+
+For a left-right PHMM the window must also end in the last state (``final_state``), so a window
+that stops half way through the action cannot score as well as one that completes it.
+
+Speed. Windows are scored with the scaled left-right forward of
+:mod:`core.recognition.scaled_forward` (S bidiagonal LAPACK solves over time, one column per
+distinct start, no Python loop over time); a window that underflows there is scored in log
+space when its upper bound says it could still win, and left out (NaN) when it provably cannot
+(:meth:`Scorer.candidates`). :class:`Band` holds one scaled table of every window from a run of
+consecutive starts, resolved the same way; :func:`band_table` is its log-space counterpart.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from core.errors import InvalidParameter
+from core.recognition.action_models import ActionModel
+from core.recognition.scaled_forward import (
+    scaled_prefix_log_likelihoods,
+    scaled_window_log_likelihoods,
+)
+from core.recognition.window_likelihoods import prefix_log_likelihoods, window_log_likelihoods
+from core.trajectory.phmm import is_bidiagonal
+
+__all__ = ["SCORES", "Band", "Scorer", "band_table"]
+
+SCORES = ("background", "per_sample")
+
+
+@dataclass(frozen=True)
+class Scorer:
+    """Per-recording tables shared by every window: log emissions and the background's sums."""
+
+    model: ActionModel
+    log_emis: NDArray[np.float64]
+    background_prefix: NDArray[np.float64]
+    score: str
+
+    @classmethod
+    def build(
+        cls, model: ActionModel, positions: NDArray[np.float64], theta: ArrayLike, score: str
+    ) -> Scorer:
+        """The tables of one recording (positions (T, D), theta (P,)) for one score.
+
+        Raises:
+            InvalidParameter: on a score not in :data:`SCORES`.
+        """
+        if score not in SCORES:
+            raise InvalidParameter(f"score={score!r} is unknown; allowed: {SCORES}")
+        log_emis = model.phmm.log_emissions(positions, theta)
+        density = model.background_log_density(positions, theta)
+        prefix = np.concatenate([[0.0], np.cumsum(density)])
+        return cls(model, log_emis, prefix, score)
+
+    def fair(self, loglik: NDArray, starts: NDArray, ends: NDArray) -> NDArray[np.float64]:
+        """The length-fair score of windows with PHMM log-likelihoods ``loglik``."""
+        if self.score == "per_sample":
+            return loglik / (ends - starts)
+        return loglik - (self.background_prefix[ends] - self.background_prefix[starts])
+
+    def windows(self, starts: NDArray, ends: NDArray) -> NDArray[np.float64]:
+        """The length-fair score of windows [starts, ends)."""
+        ll = window_log_likelihoods(self.model.phmm, self.log_emis, starts, ends,
+                                    self.model.final_state)
+        return self.fair(ll, starts, ends)
+
+    def scaled(self) -> bool:
+        """Whether the scaled forward applies (left-right A, finite emissions)."""
+        return is_bidiagonal(self.model.phmm.transmat) and bool(np.all(np.isfinite(self.log_emis)))
+
+    def candidates(self, starts: NDArray, ends: NDArray, floor: float) -> NDArray[np.float64]:
+        """Length-fair scores of windows, exact where they could exceed ``floor``.
+
+        The scaled forward (:mod:`core.recognition.scaled_forward`) scores every window; one
+        it cannot resolve is scored exactly (log space) when its upper bound reaches ``floor``
+        or the best resolved score, whichever is lower, and is NaN otherwise: such a window is
+        provably below both, so neither an argmax nor a "does any beat floor" test needs it.
+        """
+        m = self.model
+        if not self.scaled():
+            return self.windows(starts, ends)
+        ll, bound = scaled_window_log_likelihoods(m.phmm, self.log_emis, starts, ends,
+                                                  m.final_state)
+        fair, upper = self.fair(ll, starts, ends), self.fair(bound, starts, ends)
+        resolved = ~np.isnan(fair)
+        level = min(floor, float(fair[resolved].max())) if resolved.any() else -np.inf
+        need = ~resolved & (upper >= level)
+        if need.any():
+            fair[need] = self.windows(starts[need], ends[need])
+        return fair
+
+
+class Band:
+    """Length-fair scores of every window from the starts first..last, resolved on demand.
+
+    The scaled forward (:func:`scaled_prefix_log_likelihoods`) fills the table once; the
+    windows it cannot resolve (NaN) and that could exceed a caller's floor are scored exactly
+    in log space, all in one batched call (:meth:`resolve_above`), and stored. A private cache
+    of the refinement and the PHMM-only baseline.
+    """
+
+    def __init__(self, scorer: Scorer, first: int, last: int) -> None:
+        m = scorer.model
+        self.scorer, self.first, self.last = scorer, first, last
+        ll, bound = scaled_prefix_log_likelihoods(m.phmm, scorer.log_emis, first, last,
+                                                  m.max_length, m.final_state)
+        starts = np.arange(first, last + 1)[:, None]
+        ends = np.minimum(starts + np.arange(1, m.max_length + 1)[None], len(scorer.log_emis))
+        self.fair = scorer.fair(ll, starts, ends)
+        self.upper = scorer.fair(bound, starts, ends)
+        self.fair[:, : m.min_length - 1] = -np.inf
+        self.upper[:, : m.min_length - 1] = -np.inf
+
+    def covers(self, first: int, last: int) -> bool:
+        """Whether every start in [first, last] is in the band."""
+        return self.first <= first and last <= self.last
+
+    def resolve_above(self, floor: float) -> None:
+        """Score exactly every unresolved window whose upper bound exceeds ``floor``.
+
+        One batched log-space call; afterwards a NaN entry provably scores <= floor.
+        """
+        r, c = np.nonzero(np.isnan(self.fair) & (self.upper > floor))
+        if r.size:
+            starts = r + self.first
+            self.fair[r, c] = self.scorer.windows(starts, starts + c + 1)
+
+    def scores(self, starts: NDArray, ends: NDArray) -> NDArray[np.float64]:
+        """Length-fair scores of windows in the band (NaN: at most the last resolve floor)."""
+        return self.fair[starts - self.first, ends - starts - 1]
+
+    def best(self) -> tuple[int, int, float]:
+        """The best window of the band (ties: the earlier start, then the earlier end)."""
+        resolved = ~np.isnan(self.fair)
+        self.resolve_above(float(self.fair[resolved].max()) if resolved.any() else -np.inf)
+        k = int(np.nanargmax(np.where(np.isnan(self.fair), -np.inf, self.fair)))
+        r0, c0 = divmod(k, self.fair.shape[1])
+        return r0 + self.first, r0 + self.first + c0 + 1, float(self.fair[r0, c0])
+
+def band_table(scorer: Scorer, lo: int, hi: int) -> NDArray[np.float64]:
+    """Length-fair scores of every window starting in [lo, hi], (hi - lo + 1, max_length)."""
+    m = scorer.model
+    starts = np.arange(lo, hi + 1, dtype=np.int64)
+    ll = prefix_log_likelihoods(m.phmm, scorer.log_emis, starts, m.max_length, m.final_state)
+    ends = np.minimum(starts[:, None] + np.arange(1, m.max_length + 1)[None], len(scorer.log_emis))
+    fair = scorer.fair(ll, starts[:, None], ends)
+    fair[:, : m.min_length - 1] = -np.inf
+    return fair
+
