@@ -46,6 +46,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from core.figures import save_png  # noqa: E402
 from core.io.recordings import list_recordings, load_recording  # noqa: E402
 from core.semantic import (  # noqa: E402
     PSM,
@@ -60,13 +61,12 @@ from core.semantic import (  # noqa: E402
     expected_log_likelihood_enumerated,
     leave_one_out_log_likelihood,
     psm_bar_figure,
-    save_png,
     score_subsequences,
     score_subsequences_naive,
     train_kde_psm,
     train_psm,
 )
-from core.semantic.psm import _hypergeometric_log_tables  # noqa: E402
+from core.semantic.cross_validation import _hypergeometric_log_tables  # noqa: E402
 
 SEED = 20240601
 N_STATES = 10

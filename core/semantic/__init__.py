@@ -1,9 +1,25 @@
 """The semantic level: event sequences, PSMs (thesis 2.1.2), SECs (2.1.1), subsequence scoring.
 
-Notation is fixed once in :mod:`core.semantic.events` (E, phi, N_s, O_i), the PSM and its
-cross-validation in :mod:`core.semantic.psm`, the SEC conventions in :mod:`core.semantic.sec`.
+Notation is fixed once in :mod:`core.semantic.events` (E, phi, N_s, O_i), the PSM in
+:mod:`core.semantic.psm` (classification in :mod:`core.semantic.classification`, the exact
+cross-validation in :mod:`core.semantic.cross_validation`), the SEC conventions in
+:mod:`core.semantic.sec`; the vision pipeline (RGB-D -> relations -> events) is the subpackage
+:mod:`core.semantic.vision`.
 """
 
+from core.semantic.classification import (
+    Classification,
+    SemanticModel,
+    classify,
+    unknown_threshold,
+)
+from core.semantic.cross_validation import (
+    CrossTaskResult,
+    cross_task_likelihoods,
+    expected_log_likelihood,
+    expected_log_likelihood_enumerated,
+    leave_one_out_log_likelihood,
+)
 from core.semantic.events import (
     EventSequence,
     arc_length_phase,
@@ -17,25 +33,16 @@ from core.semantic.events import (
     uniform_state_index,
 )
 from core.semantic.kde_psm import DEFAULT_FLOOR, KDEPSM, event_phases, train_kde_psm
-from core.semantic.plots import confusion_figure, psm_bar_figure, save_png
+from core.semantic.plots import confusion_figure, psm_bar_figure
 from core.semantic.psm import (
     DEFAULT_EPS,
     PSM,
-    Classification,
-    CrossTaskResult,
-    SemanticModel,
     check_eps,
-    classify,
-    cross_task_likelihoods,
-    expected_log_likelihood,
-    expected_log_likelihood_enumerated,
-    leave_one_out_log_likelihood,
     log_likelihood,
     log_likelihood_observations,
     sample_events,
     train_psm,
     train_psm_from_observations,
-    unknown_threshold,
 )
 from core.semantic.sec import (
     ABSENT,
@@ -124,5 +131,4 @@ __all__ = [
     # plots
     "confusion_figure",
     "psm_bar_figure",
-    "save_png",
 ]

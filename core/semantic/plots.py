@@ -1,21 +1,21 @@
 """Figures of the semantic level: PSM bar charts (Fig. 9-15) and the likelihood matrix (Fig. 16).
 
-Matplotlib's object API only (``matplotlib.figure.Figure``, no pyplot, no display); PNG files
-are written through the Agg renderer.
+Matplotlib's object API only (``matplotlib.figure.Figure``, no pyplot, no display); write them
+with :func:`core.figures.save_png`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from core.errors import InvalidData, StoreError
-from core.semantic.psm import PSM, CrossTaskResult
+from core.errors import InvalidData
+from core.semantic.cross_validation import CrossTaskResult
+from core.semantic.psm import PSM
 
-__all__ = ["confusion_figure", "psm_bar_figure", "save_png"]
+__all__ = ["confusion_figure", "psm_bar_figure"]
 
 
 def psm_bar_figure(models: Mapping[str, PSM], title: str | None = None) -> Figure:
@@ -69,17 +69,3 @@ def confusion_figure(result: CrossTaskResult, title: str | None = None) -> Figur
     if title is not None:
         ax.set_title(title)
     return fig
-
-
-def save_png(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
-    """Write a figure as PNG (Agg renderer) and return the path.
-
-    Raises:
-        StoreError: if the file cannot be written.
-    """
-    out = Path(path)
-    try:
-        fig.savefig(out, format="png", dpi=dpi)
-    except OSError as exc:
-        raise StoreError(f"cannot write the figure to {out}: {exc}") from exc
-    return out

@@ -5,24 +5,15 @@ one semantic event, B[2, i] = P(O_i = 1) = N_i / N_ex, Eq. (11), and B[1, i] = 1
 Eq. (12)-(13), both clamped to [eps, 1 - eps] (end of 2.1.2.2) so that no bin has probability 0.
 We store the counts N_i and N_ex and derive B, so a model round-trips exactly through JSON.
 
-The cross-task comparison of 4.1.2 averages the log-likelihood (15) of a recording over every
-training set of size k drawn from a pool of m examples. Each bin's count in a uniformly random
-k-subset is hypergeometric, X_i ~ Hyp(m, c_i, k), and (15) is a sum over bins, so by linearity
-
-    E[L*] = sum_i E[log clamp(X_i / k)]          if O*_i = 1,
-            sum_i E[log (1 - clamp(X_i / k))]    if O*_i = 0,
-
-exactly, with the clamp applied per training set as in the enumeration: no enumeration needed.
+Classification by the highest L* is in :mod:`core.semantic.classification`, the exact
+cross-validation of 4.1.2 in :mod:`core.semantic.cross_validation`.
 """
 
 from __future__ import annotations
 
-import functools
-import itertools
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -38,21 +29,13 @@ from core.semantic.events import (
 __all__ = [
     "DEFAULT_EPS",
     "PSM",
-    "Classification",
-    "SemanticModel",
-    "CrossTaskResult",
     "check_eps",
-    "classify",
-    "cross_task_likelihoods",
-    "expected_log_likelihood",
-    "expected_log_likelihood_enumerated",
-    "leave_one_out_log_likelihood",
+    "check_observation_matrix",
     "log_likelihood",
     "log_likelihood_observations",
     "sample_events",
     "train_psm",
     "train_psm_from_observations",
-    "unknown_threshold",
 ]
 
 DEFAULT_EPS = 0.01
@@ -74,7 +57,12 @@ def check_eps(eps: float) -> float:
     return float(eps)
 
 
-def _check_observation_matrix(obs: ArrayLike, name: str) -> NDArray[np.uint8]:
+def check_observation_matrix(obs: ArrayLike, name: str) -> NDArray[np.uint8]:
+    """Observations (N, N_s) of 0 and 1 as uint8; ``name`` names the argument in errors.
+
+    Raises:
+        ShapeMismatch: unless 2-D; InvalidData: on a value other than 0 and 1.
+    """
     o = np.asarray(obs)
     if o.ndim != 2:
         raise ShapeMismatch(f"{name} must have shape (N, N_s), got {o.shape}")
@@ -173,7 +161,7 @@ def train_psm_from_observations(obs: ArrayLike, eps: float = DEFAULT_EPS) -> PSM
     Raises:
         InvalidData: if the training set is empty or obs is not 0/1.
     """
-    o = _check_observation_matrix(obs, "obs")
+    o = check_observation_matrix(obs, "obs")
     if o.shape[0] == 0:
         raise InvalidData("the training set is empty: at least one sequence is needed")
     return PSM(o.sum(axis=0, dtype=np.int64), o.shape[0], eps)
@@ -243,87 +231,6 @@ def log_likelihood(psm: PSM, events: ArrayLike, phase: ArrayLike | None = None) 
     """
     return float(log_likelihood_observations(psm, observations(events, psm.n_states, phase)))
 
-
-def unknown_threshold(
-    psm: PSM, held_out: Sequence[ArrayLike], phases: Sequence[ArrayLike] | None = None
-) -> float:
-    """The "unknown" threshold: the lowest L* over held-out examples of the model (2.1.2.2).
-
-    Args:
-        psm: the model.
-        held_out: examples of the model's action not used in training (at least one).
-        phases: optional phase per example.
-
-    Raises:
-        InvalidData: if ``held_out`` is empty.
-    """
-    if len(held_out) == 0:
-        raise InvalidData("the held-out set is empty: at least one example is needed")
-    scores = [
-        log_likelihood(psm, s, None if phases is None else phases[n])
-        for n, s in enumerate(held_out)
-    ]
-    return float(min(scores))
-
-
-class SemanticModel(Protocol):
-    """What :func:`classify` needs of a model: a log-likelihood of an event sequence."""
-
-    def log_likelihood(self, events: ArrayLike, phase: ArrayLike | None = None) -> float:
-        """Log-likelihood [nats] of a (T,) event sequence with an optional (T,) phase."""
-        ...
-
-
-@dataclass(frozen=True)
-class Classification:
-    """The outcome of :func:`classify`.
-
-    Attributes:
-        label: the winning model's name, or None for "unknown".
-        log_likelihoods: L* under every model, by name.
-    """
-
-    label: str | None
-    log_likelihoods: dict[str, float]
-
-
-def classify(
-    models: Mapping[str, SemanticModel],
-    events: ArrayLike,
-    thresholds: Mapping[str, float] | None = None,
-    phase: ArrayLike | None = None,
-) -> Classification:
-    """Classify an event sequence by the highest L* over several models (2.1.2.2).
-
-    Models are PSMs, Eq. (15), or anything with the same ``log_likelihood`` (the KDE PSM).
-
-    With ``thresholds``, models whose L* falls below their own threshold drop out; the label is
-    the best of the rest, and None ("unknown") when every model drops out.
-
-    Args:
-        models: at least one named model (PSMs' N_s may differ).
-        events: (T,) event sequence, T >= max(2, N_s) for every model.
-        thresholds: optional per-model threshold (see :func:`unknown_threshold`); keys must be
-            exactly the model names.
-        phase: optional (T,) phase.
-
-    Raises:
-        InvalidParameter: if there are no models or the threshold keys differ from the names.
-    """
-    if len(models) == 0:
-        raise InvalidParameter("classify needs at least one model")
-    if thresholds is not None and set(thresholds) != set(models):
-        raise InvalidParameter(
-            f"thresholds must name exactly the models {sorted(models)}, got {sorted(thresholds)}"
-        )
-    scores = {name: float(m.log_likelihood(events, phase)) for name, m in models.items()}
-    passing = {
-        n: s for n, s in scores.items() if thresholds is None or s >= thresholds[n]
-    }
-    label = max(passing, key=passing.__getitem__) if passing else None
-    return Classification(label, scores)
-
-
 def sample_events(psm: PSM, n_samples: int, rng: np.random.Generator) -> NDArray[np.uint8]:
     """Draw an event sequence from a PSM under uniform phase (a generator for tests and demos).
 
@@ -349,179 +256,3 @@ def sample_events(psm: PSM, n_samples: int, rng: np.random.Generator) -> NDArray
         members = np.flatnonzero(idx == i)
         events[members[rng.integers(members.shape[0])]] = 1
     return events
-
-
-def _check_pool(pool: ArrayLike, k: int) -> NDArray[np.uint8]:
-    p = _check_observation_matrix(pool, "pool")
-    if isinstance(k, bool) or not isinstance(k, int | np.integer) or not 1 <= k <= p.shape[0]:
-        raise InvalidParameter(f"k must be an integer in [1, {p.shape[0]}] (pool size), got {k!r}")
-    return p
-
-
-@functools.lru_cache(maxsize=256)
-def _hypergeometric_log_tables(
-    m: int, k: int, eps: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """E[log clamp(X/k)] and E[log(1 - clamp(X/k))] for X ~ Hyp(m, c, k), for c = 0..m.
-
-    The pmf C(c, x) C(m - c, k - x) / C(m, k) is formed from exact integers. Cached (the
-    tables depend on m, k, eps only) and returned read-only.
-
-    Returns:
-        Two (m + 1,) tables indexed by the pool count c.
-    """
-    x = np.arange(k + 1)
-    p = np.clip(x / k, eps, 1.0 - eps)
-    log_p1, log_p0 = np.log(p), np.log1p(-p)
-    total = math.comb(m, k)
-    pmf = np.array(
-        [[math.comb(c, j) * math.comb(m - c, k - j) / total for j in x] for c in range(m + 1)]
-    )
-    a1, a0 = pmf @ log_p1, pmf @ log_p0
-    a1.flags.writeable = False
-    a0.flags.writeable = False
-    return a1, a0
-
-
-def expected_log_likelihood(
-    pool: ArrayLike, k: int, test: ArrayLike, eps: float = DEFAULT_EPS
-) -> NDArray[np.float64]:
-    """Mean L* over every PSM trained on a k-subset of a pool, in closed form (4.1.2).
-
-    Exact: the average over all C(m, k) training sets of Eq. (15), with the clamp applied per
-    training set, equals sum_i E[log B_i(O*_i)] with the bin count hypergeometric (module doc).
-
-    Args:
-        pool: (m, N_s) observations of the m candidate training examples.
-        k: training set size, 1 <= k <= m.
-        test: (R, N_s) observations of the sequences to score.
-        eps: clamp of B.
-
-    Returns:
-        (R,) expected log-likelihoods [nats].
-    """
-    p = _check_pool(pool, k)
-    t = _check_observation_matrix(test, "test")
-    if t.shape[1] != p.shape[1]:
-        raise ShapeMismatch(f"test has {t.shape[1]} bins but pool has {p.shape[1]}")
-    a1, a0 = _hypergeometric_log_tables(p.shape[0], int(k), check_eps(eps))
-    counts = p.sum(axis=0)
-    e1, e0 = a1[counts], a0[counts]
-    return t @ (e1 - e0) + e0.sum()
-
-
-def expected_log_likelihood_enumerated(
-    pool: ArrayLike, k: int, test: ArrayLike, eps: float = DEFAULT_EPS
-) -> NDArray[np.float64]:
-    """The slow reference for :func:`expected_log_likelihood`: train all C(m, k) PSMs.
-
-    As in the thesis (4.1.2): every k-subset of the pool trains a PSM, Eq. (10)-(13), every PSM
-    scores the test sequences, Eq. (15), and the scores are averaged.
-    """
-    p = _check_pool(pool, k)
-    t = _check_observation_matrix(test, "test")
-    total = np.zeros(t.shape[0])
-    n = 0
-    for subset in itertools.combinations(range(p.shape[0]), int(k)):
-        total += log_likelihood_observations(train_psm_from_observations(p[list(subset)], eps), t)
-        n += 1
-    return total / n
-
-
-@dataclass(frozen=True)
-class CrossTaskResult:
-    """The likelihood matrix of Fig. 16.
-
-    Attributes:
-        matrix: (R, A) mean L* of recording r under action model a [nats].
-        actions: (A,) model names, in column order.
-        row_actions: (R,) the action each recording belongs to.
-        train_sizes: k used for each model, by name.
-    """
-
-    matrix: NDArray[np.float64]
-    actions: tuple[str, ...]
-    row_actions: tuple[str, ...]
-    train_sizes: dict[str, int]
-
-
-def cross_task_likelihoods(
-    examples: Mapping[str, Sequence[ArrayLike]],
-    n_states: int,
-    eps: float = DEFAULT_EPS,
-    train_fraction: float = 0.75,
-) -> CrossTaskResult:
-    """Cross-task comparison of 4.1.2 / Fig. 16, exactly, without enumeration.
-
-    For action a with n_a examples, k_a = round(train_fraction (n_a - 1)) (15 for n_a = 21).
-    Each recording r is scored under model a averaged over every k_a-subset of a's examples
-    other than r (all of them when r belongs to another action); see
-    :func:`expected_log_likelihood`.
-
-    Args:
-        examples: per action, its event sequences (each (T,), uniform phase).
-        n_states: N_s, shared by all models.
-        eps: clamp of B.
-        train_fraction: share of the other examples in each training set, in (0, 1].
-
-    Raises:
-        InvalidParameter: if an action has fewer than 2 examples or k_a would be 0.
-    """
-    check_n_states(n_states)
-    if not 0.0 < train_fraction <= 1.0:
-        raise InvalidParameter(f"train_fraction must be in (0, 1], got {train_fraction!r}")
-    actions = tuple(examples)
-    obs = {a: np.stack([observations(s, n_states) for s in examples[a]]) for a in actions}
-    rows = np.concatenate([obs[a] for a in actions])
-    row_actions = tuple(a for a in actions for _ in range(obs[a].shape[0]))
-    sizes = {a: round(train_fraction * (obs[a].shape[0] - 1)) for a in actions}
-    for a in actions:
-        if sizes[a] < 1:
-            raise InvalidParameter(
-                f"action {a!r} has {obs[a].shape[0]} examples: too few for train_fraction "
-                f"{train_fraction} (need k >= 1 from the n - 1 others)"
-            )
-    matrix = np.column_stack([_model_column(obs[a], sizes[a], eps, rows, row_actions, a)
-                              for a in actions])
-    return CrossTaskResult(matrix, actions, row_actions, sizes)
-
-
-def _model_column(
-    own: NDArray[np.uint8],
-    k: int,
-    eps: float,
-    rows: NDArray[np.uint8],
-    row_actions: tuple[str, ...],
-    action: str,
-) -> NDArray[np.float64]:
-    """One column of Fig. 16: every recording under the model of ``action``."""
-    out = expected_log_likelihood(own, k, rows, eps)
-    out[np.flatnonzero(np.array(row_actions) == action)] = leave_one_out_log_likelihood(
-        own, k, eps
-    )
-    return out
-
-
-def leave_one_out_log_likelihood(
-    obs: ArrayLike, k: int, eps: float = DEFAULT_EPS
-) -> NDArray[np.float64]:
-    """Each example's mean L* over every k-subset of the other n - 1 examples (4.1.2), exactly.
-
-    The diagonal blocks of Fig. 16: example r is scored by every PSM trained on k of the
-    others; the pool counts are the column sums minus r's own row (module docstring).
-
-    Args:
-        obs: (n, N_s) observations of one action's n >= 2 examples.
-        k: training set size, 1 <= k <= n - 1.
-        eps: clamp of B.
-
-    Returns:
-        (n,) expected log-likelihoods [nats].
-    """
-    o = _check_observation_matrix(obs, "obs")
-    if o.shape[0] < 2:
-        raise InvalidData(f"leave-one-out needs at least 2 examples, got {o.shape[0]}")
-    _check_pool(o[1:], k)
-    a1, a0 = _hypergeometric_log_tables(o.shape[0] - 1, int(k), check_eps(eps))
-    counts = o.sum(axis=0, dtype=np.int64)[None, :] - o  # pool counts without r, (n, N_s)
-    return np.sum(np.where(o == 1, a1[counts], a0[counts]), axis=1)

@@ -17,12 +17,14 @@ Layout of both figures (rows):
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from core.errors import InvalidParameter, StoreError
+from core.errors import InvalidParameter
+from core.figures import save_png
 from core.trajectory.aldmp import ALDMP, arc_length
 from core.trajectory.checks import check_demo
 from core.trajectory.dmp import DMP
@@ -30,9 +32,10 @@ from core.trajectory.integration import Rollout
 
 __all__ = ["aldmp_figure", "dmp_figure", "plot_aldmp", "plot_dmp"]
 
-_DEMO = {"color": "black", "linestyle": ":", "linewidth": 1.5}
-_REPRO = {"color": "tab:red", "linewidth": 1.2}
-_THIN = {"linewidth": 0.6, "alpha": 0.7}
+# line styles as keyword arguments of Axes.plot (Any: matplotlib types each keyword apart)
+_DEMO: dict[str, Any] = {"color": "black", "linestyle": ":", "linewidth": 1.5}
+_REPRO: dict[str, Any] = {"color": "tab:red", "linewidth": 1.2}
+_THIN: dict[str, Any] = {"linewidth": 0.6, "alpha": 0.7}
 
 
 def dmp_figure(dmp: DMP, demo_t: np.ndarray, demo_y: np.ndarray,
@@ -128,7 +131,7 @@ def plot_dmp(dmp: DMP, demo_t: np.ndarray, demo_y: np.ndarray, path: str | Path,
     Raises:
         StoreError: the file cannot be written; see :func:`dmp_figure` for the rest.
     """
-    return _save(dmp_figure(dmp, demo_t, demo_y, dofs)[0], path)
+    return save_png(dmp_figure(dmp, demo_t, demo_y, dofs)[0], path, dpi=110)
 
 
 def plot_aldmp(model: ALDMP, demo_t: np.ndarray, demo_y: np.ndarray, path: str | Path,
@@ -138,7 +141,7 @@ def plot_aldmp(model: ALDMP, demo_t: np.ndarray, demo_y: np.ndarray, path: str |
     Raises:
         StoreError: the file cannot be written; see :func:`aldmp_figure` for the rest.
     """
-    return _save(aldmp_figure(model, demo_t, demo_y, dofs)[0], path)
+    return save_png(aldmp_figure(model, demo_t, demo_y, dofs)[0], path, dpi=110)
 
 
 # ---------------------------------------------------------------- pieces
@@ -194,12 +197,3 @@ def _forcing(ax: Axes, u: np.ndarray, feats: np.ndarray, w: np.ndarray, name: st
     ax.plot(u, comp, gid="component", **_THIN)
     ax.plot(u, comp.sum(axis=1), linestyle="--", color="black", linewidth=1.4, gid="forcing")
     ax.set(xlabel=xlabel, ylabel=name)
-
-
-def _save(fig: Figure, path: str | Path, dpi: int = 110) -> Path:
-    out = Path(path)
-    try:
-        fig.savefig(out, format="png", dpi=dpi)
-    except OSError as exc:
-        raise StoreError(f"cannot write the figure to {out}: {exc}") from exc
-    return out

@@ -1,7 +1,8 @@
 import numpy as np
 from matplotlib.image import imread
 
-from core.semantic import PSM, confusion_figure, cross_task_likelihoods, psm_bar_figure, save_png
+from core.figures import save_png
+from core.semantic import PSM, confusion_figure, cross_task_likelihoods, psm_bar_figure
 
 
 def test_psm_bars_png(tmp_path):

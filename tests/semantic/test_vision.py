@@ -6,7 +6,6 @@ from core.errors import InvalidParameter, ShapeMismatch
 from core.io import KITCHEN_TASKS, CameraIntrinsics, depth_to_mm
 from core.semantic.vision import (
     VisionParams,
-    _refine_edges,
     back_project,
     event_frames,
     match_events,
@@ -14,6 +13,7 @@ from core.semantic.vision import (
     segment_frame,
     touching_pairs,
 )
+from core.semantic.vision.relations import _refine_edges
 from core.sim.kitchen import TASK_OBJECTS, KitchenScene, kinect_noise, sample_layout
 from core.sim.kitchen_demo import FINGERTIP, R_TOP, _quat
 
