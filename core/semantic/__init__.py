@@ -49,8 +49,6 @@ from core.semantic.sec import (
     NOT_TOUCHING,
     RELATION_CODES,
     TOUCHING,
-    SECClassifier,
-    SECSimilarity,
     SemanticEventChain,
     check_codes,
     check_relations,
@@ -60,6 +58,10 @@ from core.semantic.sec import (
     event_chain,
     events_from_relations,
     remove_flicker,
+)
+from core.semantic.sec_similarity import (
+    SECClassifier,
+    SECSimilarity,
     row_similarity,
     sec_similarity,
 )
