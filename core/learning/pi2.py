@@ -26,7 +26,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from core.errors import InvalidParameter, ShapeMismatch
-from core.learning.protocols import best_trials, check_costs, check_psi, check_theta, total_cost
+from core.learning.protocols import (
+    best_trials,
+    check_costs,
+    check_psi,
+    check_theta,
+    sum_to_go,
+    total_cost,
+)
 
 __all__ = ["PI2", "cost_to_go", "pi2_probabilities", "pi2_update"]
 
@@ -40,9 +47,7 @@ def cost_to_go(costs: np.ndarray) -> np.ndarray:
     Returns:
         (K, N) cost-to-go at each of the N steps.
     """
-    c = np.asarray(costs, dtype=float)
-    tail = np.cumsum(c[:, -2::-1], axis=1)[:, ::-1]
-    return tail + c[:, -1:]
+    return sum_to_go(costs)
 
 
 def pi2_probabilities(costs: np.ndarray, h: float = 10.0) -> np.ndarray:

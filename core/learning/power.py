@@ -21,7 +21,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from core.errors import InvalidData, InvalidParameter, ShapeMismatch
-from core.learning.protocols import best_trials, check_costs, check_psi, check_theta, total_cost
+from core.learning.protocols import (
+    best_trials,
+    check_costs,
+    check_psi,
+    check_theta,
+    sum_to_go,
+    total_cost,
+)
 
 __all__ = ["PoWER", "reward_to_go", "power_update", "indicator_reward"]
 
@@ -35,8 +42,7 @@ def reward_to_go(rewards: np.ndarray) -> np.ndarray:
     Returns:
         (K, N) reward to go at each of the N steps.
     """
-    r = np.asarray(rewards, dtype=float)
-    return np.cumsum(r[:, -2::-1], axis=1)[:, ::-1] + r[:, -1:]
+    return sum_to_go(rewards)
 
 
 def indicator_reward(b: np.ndarray, gamma: float = 1.0) -> np.ndarray:

@@ -29,6 +29,7 @@ __all__ = [
     "check_psi",
     "check_costs",
     "total_cost",
+    "sum_to_go",
     "best_trials",
 ]
 
@@ -100,6 +101,21 @@ def total_cost(costs: np.ndarray) -> np.ndarray:
         (K,) total costs.
     """
     return np.sum(np.asarray(costs, dtype=float), axis=-1)
+
+
+def sum_to_go(values: np.ndarray) -> np.ndarray:
+    """sum_{j=n}^{N+1} v_k(j) at each of the N steps, the terminal value included.
+
+    The cost-to-go of PI2 and the reward-to-go of PoWER.
+
+    Args:
+        values: (K, N + 1) per-step costs or rewards, terminal value last.
+
+    Returns:
+        (K, N) the sum from each step to the end.
+    """
+    v = np.asarray(values, dtype=float)
+    return np.cumsum(v[:, -2::-1], axis=1)[:, ::-1] + v[:, -1:]
 
 
 def best_trials(totals: np.ndarray, n_best: int) -> np.ndarray:
