@@ -105,6 +105,7 @@ def check_recording(
         )
     return e, x
 
+
 def extract_action(
     model: ActionModel,
     events: ArrayLike,

@@ -164,6 +164,7 @@ class Band:
         r0, c0 = divmod(k, self.fair.shape[1])
         return r0 + self.first, r0 + self.first + c0 + 1, float(self.fair[r0, c0])
 
+
 def band_table(scorer: Scorer, lo: int, hi: int) -> NDArray[np.float64]:
     """Length-fair scores of every window starting in [lo, hi], (hi - lo + 1, max_length)."""
     m = scorer.model

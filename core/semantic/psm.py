@@ -231,6 +231,7 @@ def log_likelihood(psm: PSM, events: ArrayLike, phase: ArrayLike | None = None) 
     """
     return float(log_likelihood_observations(psm, observations(events, psm.n_states, phase)))
 
+
 def sample_events(psm: PSM, n_samples: int, rng: np.random.Generator) -> NDArray[np.uint8]:
     """Draw an event sequence from a PSM under uniform phase (a generator for tests and demos).
 

@@ -52,6 +52,7 @@ class Gains:
         for name in ("alpha_z", "beta_z", "alpha_x"):
             check_positive(name, getattr(self, name))
 
+
 def gains_from_dict(data: dict[str, Any]) -> Gains:
     """Gains from their dict form."""
     if set(data) != {"alpha_z", "beta_z", "alpha_x"}:

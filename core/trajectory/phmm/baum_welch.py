@@ -78,6 +78,7 @@ class SufficientStats:
     xx: NDArray[np.float64]
     log_likelihood: float
 
+
 def _initial_transitions(n_states: int, topology: str, mean_length: float) -> tuple:
     if topology == "left-right":
         stay = max(0.0, 1.0 - n_states / mean_length)
@@ -91,6 +92,7 @@ def _initial_transitions(n_states: int, topology: str, mean_length: float) -> tu
     transmat = np.full((n_states, n_states), (1 - stay) / max(n_states - 1, 1))
     np.fill_diagonal(transmat, stay)
     return np.full(n_states, 1.0 / n_states), transmat
+
 
 def _accumulate(
     stats: dict[str, NDArray[np.float64]],

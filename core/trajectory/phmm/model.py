@@ -119,7 +119,8 @@ class PHMM:
         arrays = {k: np.asarray(data[k], dtype=np.float64) for k in keys[1:]}
         return cls(topology=str(data["topology"]), **arrays)
 
-# ----------------------------------------------------------------------------- checks
+
+# ----------------------------------------------------------------------------- checks, posteriors
 
 
 def check_topology(topology: str) -> None:
@@ -176,6 +177,7 @@ def check_sequences(
         raise InvalidData("thetas hold NaN or inf")
     return xs, th
 
+
 def posteriors(
     model: PHMM, X: NDArray[np.float64], theta: NDArray[np.float64]  # noqa: N803
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
@@ -193,7 +195,8 @@ def posteriors(
     return gamma, xi, ll
 
 
-# ----------------------------------------------------------------------------- EM steps
+# ----------------------------------------------------------------------------- alignment, sampling
+
 
 def uniform_alignment(length: int, n_states: int) -> NDArray[np.float64]:
     """The posteriors gamma (T, S) of the equal split of a sequence into S consecutive parts."""
@@ -201,6 +204,7 @@ def uniform_alignment(length: int, n_states: int) -> NDArray[np.float64]:
     gamma = np.zeros((length, n_states))
     gamma[np.arange(length), state] = 1.0
     return gamma
+
 
 def sample_phmm(
     model: PHMM, theta: ArrayLike, n_samples: int, rng: np.random.Generator
