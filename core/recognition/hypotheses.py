@@ -25,7 +25,7 @@ MAX_OVERLAP = 0.5
 def select_hypotheses(
     scores: SubsequenceScores, k: int, selection: str = "distinct", max_overlap: float = MAX_OVERLAP
 ) -> SubsequenceScores:
-    """The k windows passed to the PHMM, best first (module docstring, "Hypotheses").
+    """The k windows passed to the PHMM, best first (module docstring).
 
     Args:
         scores: every window with its PSM score.

@@ -34,7 +34,7 @@ def neighbours(
 
 
 def refine(scorer: Scorer, start: int, end: int, value: float) -> tuple[int, int, float]:
-    """Hill-climb over one-PSM-bin neighbourhoods (module docstring, "Refinement").
+    """Hill-climb over one-PSM-bin neighbourhoods (module docstring).
 
     The scores of every window starting within three bins of the current start come from one
     scaled pass (:class:`Band`), made exact, in one log-space call, for every window of the

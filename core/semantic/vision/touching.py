@@ -46,7 +46,7 @@ def _views(a: np.ndarray, dy: int, dx: int) -> tuple[np.ndarray, np.ndarray]:
 
 def touching_pairs(labels: NDArray[np.int32], points: NDArray[np.float32] | None,
                    params: VisionParams = VisionParams()) -> set[tuple[int, int]]:
-    """Pairs (a, b), a < b, of segments that touch (module docstring, step 3)."""
+    """Pairs (a, b), a < b, of segments that touch (module docstring)."""
     counts = touch_counts(labels, points, params)
     return {p for p, c in counts.items() if c >= params.min_touch_pixels}
 
