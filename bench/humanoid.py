@@ -1,12 +1,13 @@
 """Benchmark: balanced whole-body imitation on the G1, then PoWER (issue 08).
 
-Runs core.experiments.humanoid_imitation for boxing and waving while squatting and checks the
+Runs core.experiments.humanoid for boxing and waving while squatting and checks the
 targets: the balanced transfer never falls and keeps the ZMP inside the support polygon on every
 sample; the direct copy falls or leaves it on at least one motion; learning lowers Delta_d by at
 least 30 % without raising Delta_ZMP (and lowers Delta_ZMP by 30 % for waving); one controller
 step takes at most 1 ms. Delta_d is Eq. (66) on the joints the robot executed in MuJoCo (the
 same rollout whose sole sensors give Delta_ZMP); the commanded joints' Delta_d is printed beside it
-("delta_d_command"). Settings were chosen on seeds 1 and 2; the benchmark evaluates seed 0.
+("delta_d_command"). The benchmark evaluates seed 0, which the settings were not tuned on
+(docs/experiments/humanoid.md).
 
 Usage: python bench/humanoid.py [--quick] [--seed N] [--out DIR]
 """
@@ -26,8 +27,9 @@ from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from core.experiments.humanoid_imitation import (  # noqa: E402
+from core.experiments.humanoid import (  # noqa: E402
     HumanoidConfig,
+    LearnerConfig,
     plot_humanoid,
     run_humanoid,
 )
@@ -43,14 +45,16 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=None, help="write result JSON and PNGs here")
     args = parser.parse_args()
-    config = HumanoidConfig(seed=args.seed, iterations=6 if args.quick else 100)
+    config = HumanoidConfig(seed=args.seed,
+                            learner=LearnerConfig(iterations=6 if args.quick else 100))
     tic = time.perf_counter()
     result = run_humanoid(config)
     wall = time.perf_counter() - tic
 
-    print(f"humanoid imitation, G1 in MuJoCo, seed {args.seed}, {config.iterations} PoWER "
-          f"iterations x {config.rollouts} trials, lambda waving {config.zmp_weight_waving} / "
-          f"boxing {config.zmp_weight_boxing}, scale pairing '{config.scale_pairing}'")
+    learner, reward = config.learner, config.reward
+    print(f"humanoid imitation, G1 in MuJoCo, seed {args.seed}, {learner.iterations} PoWER "
+          f"iterations x {learner.rollouts} trials, lambda waving {reward.zmp_weight_waving} / "
+          f"boxing {reward.zmp_weight_boxing}, scale pairing '{reward.scale_pairing}'")
     print("Delta_d: Eq. (66) on the executed (measured) joints; Delta_d cmd: on the commanded")
     print(f"{'motion':14s} {'run':9s} {'fell':>5s} {'ZMP in':>7s} {'Delta_d':>10s} "
           f"{'Delta_d cmd':>11s} {'Delta_ZMP':>10s} {'max|CoP-MSP|':>13s}")
@@ -75,7 +79,7 @@ def main() -> None:
                "delta_d_command": _per_motion(result, "learned", "delta_d_command"),
                "initial_delta_d_command": _per_motion(result, "initial", "delta_d_command"),
                "chosen_iteration": {m.motion: m.chosen_iteration for m in result.motions},
-               "iterations": config.iterations}
+               "iterations": config.learner.iterations}
     balanced = {k: _per_motion(result, "balanced", k)
                 for k in ("fell", "zmp_inside_fraction", "delta_d", "delta_d_command",
                           "delta_zmp")}

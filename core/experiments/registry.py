@@ -59,7 +59,7 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
         ExperimentSpec("liquid", "core.experiments.liquid_transfer", "LiquidConfig",
                        "run_liquid", "plot_liquid",
                        "carry a full cup: learn the fastest speed profile that spills nothing"),
-        ExperimentSpec("humanoid", "core.experiments.humanoid_imitation", "HumanoidConfig",
+        ExperimentSpec("humanoid", "core.experiments.humanoid", "HumanoidConfig",
                        "run_humanoid", "plot_humanoid",
                        "balanced whole-body imitation on a humanoid, then PoWER"),
         ExperimentSpec("kitchen", "core.experiments.kitchen_tasks", "KitchenConfig",

@@ -3,37 +3,79 @@ from dataclasses import replace
 
 import pytest
 
+from core.config import config_to_dict, make_config, unbounded_fields
 from core.errors import InvalidParameter
-from core.experiments.humanoid_imitation import (
+from core.experiments.humanoid import (
     HumanoidConfig,
+    LearnerConfig,
     Measures,
-    _chosen_iteration,
     plot_humanoid,
     run_humanoid,
 )
+from core.experiments.humanoid.learning import chosen_iteration
 
 
 @pytest.mark.parametrize("change", [
-    {"motions": ("dance",)}, {"motions": ()}, {"scale_pairing": "other"},
-    {"control_rate": 100.0}, {"iterations": 0}, {"zmp_weight_waving": 1.5},
-    {"cog_exploration": -0.1}, {"feedforward_exploration": -1.0},
+    {"motions": ("dance",)}, {"motions": ()}, {"reward.scale_pairing": "other"},
+    {"control_rate": 100.0}, {"learner.iterations": 0}, {"reward.zmp_weight_waving": 1.5},
+    {"exploration.cog": -0.1}, {"exploration.feedforward": -1.0},
 ])
 def test_config_rejects_bad_values(change):
     with pytest.raises(InvalidParameter):
-        HumanoidConfig(**change)
+        make_config(HumanoidConfig, change)
+
+
+def test_every_config_field_declares_its_bounds():
+    assert unbounded_fields(HumanoidConfig) == []
+
+
+def test_nested_and_dotted_configs_round_trip():
+    nested = {"seed": 3, "motions": ["boxing"], "learner": {"iterations": 5, "n_best": 4},
+              "exploration": {"std": 0.25, "cog": 0.5}, "reward": {"scale_pairing": "msp"},
+              "tracker": {"filter_cutoff": 2.5}, "policy": {"n_blend": 6}}
+    dotted = {"seed": "3", "motions": "boxing", "learner.iterations": "5",
+              "learner.n_best": "4", "exploration.std": "0.25", "exploration.cog": "0.5",
+              "reward.scale_pairing": "msp", "tracker.filter_cutoff": "2.5",
+              "policy.n_blend": "6"}
+    config = make_config(HumanoidConfig, nested)
+    assert make_config(HumanoidConfig, dotted) == config
+    assert make_config(HumanoidConfig, config_to_dict(config)) == config
+    assert config.learner.iterations == 5 and config.learner.rollouts == 4  # default kept
+    assert make_config(HumanoidConfig, config_to_dict(HumanoidConfig())) == HumanoidConfig()
+
+
+@pytest.mark.parametrize(("values", "words"), [
+    ({"learner.iterations": 0}, ["learner.iterations", ">= 1", "got 0"]),
+    ({"learner": {"rollouts": 1000}}, ["learner.rollouts", "<= 64", "got 1000"]),
+    ({"exploration.std": 0.0}, ["exploration.std", "> 0.0"]),
+    ({"reward.zmp_weight_boxing": 1.5}, ["reward.zmp_weight_boxing", "<= 1.0"]),
+    ({"reward.scale_pairing": "other"}, ["reward.scale_pairing", "one of", "'initial'"]),
+    ({"tracker.filter_cutoff": 15.0}, ["tracker.filter_cutoff", "< 15.0"]),
+    ({"control_rate": 960.0}, ["control_rate", "<= 480.0"]),
+    ({"control_rate": 100.0}, ["control_rate", "whole multiple", "30 Hz"]),
+    ({"motions": ["dance"]}, ["motions[0]", "one of", "'boxing'"]),
+    ({"replay_every": -1}, ["replay_every", ">= 0"]),
+])
+def test_out_of_bounds_values_name_the_path_and_the_bound(values, words):
+    with pytest.raises(InvalidParameter) as info:
+        make_config(HumanoidConfig, values)
+    for word in words:
+        assert word in str(info.value)
 
 
 @pytest.fixture(scope="module")
 def run():
     calls = []
-    config = HumanoidConfig(motions=("waving_squat",), iterations=2, rollouts=1)
+    config = HumanoidConfig(motions=("waving_squat",),
+                            learner=LearnerConfig(iterations=2, rollouts=1))
     result = run_humanoid(config, lambda step, metrics: calls.append((step, metrics)))
     return config, result, calls
 
 
 def test_progress_is_reported_once_per_iteration_in_order(run):
     config, _, calls = run
-    assert [step for step, _ in calls] == list(range(config.iterations * len(config.motions)))
+    steps = config.learner.iterations * len(config.motions)
+    assert [step for step, _ in calls] == list(range(steps))
     assert all(isinstance(v, float) for _, m in calls for v in m.values())
 
 
@@ -69,13 +111,15 @@ def test_delta_d_is_measured_on_the_executed_joints_and_the_command_is_kept_apar
 
     import numpy as np
 
-    from core.experiments import humanoid_imitation as hi
+    from core.experiments.humanoid.measures import measure
+    from core.experiments.humanoid.plant import balanced_references, play
+    from core.experiments.humanoid.scene import motion_scene
     from core.sim.humanoid import Humanoid
 
     config = HumanoidConfig(motions=("boxing",))
-    scene = hi._scene(Humanoid(), "boxing", config, np.random.default_rng(5))
-    balanced, _, _, _ = hi._balanced_references(scene)
-    measured, rollout = hi._play(scene, balanced)
+    scene = motion_scene(Humanoid(), "boxing", config, np.random.default_rng(5))
+    balanced, _, _, _ = balanced_references(scene)
+    measured, rollout = play(scene, balanced)
     command = balanced[scene.start::scene.up]
     idx = np.arange(scene.start, rollout.planned, scene.up)
     executed = np.mean(np.sum((rollout.q[idx] - scene.q_d) ** 2, axis=1))
@@ -84,7 +128,7 @@ def test_delta_d_is_measured_on_the_executed_joints_and_the_command_is_kept_apar
         np.mean(np.sum((command - scene.q_d) ** 2, axis=1)), rel=1e-12)
     q = rollout.q.copy()
     q[idx] = scene.q_d
-    perfect = hi._measure(scene, replace(rollout, q=q), command)
+    perfect = measure(scene, replace(rollout, q=q), command)
     assert perfect.delta_d == 0.0
     assert perfect.delta_d_command == measured.delta_d_command
     assert perfect.delta_zmp == measured.delta_zmp
@@ -93,18 +137,21 @@ def test_delta_d_is_measured_on_the_executed_joints_and_the_command_is_kept_apar
 def test_measured_cog_shift_cancels_part_of_the_cop_error_it_was_fitted_to():
     import numpy as np
 
-    from core.experiments import humanoid_imitation as hi
+    from core.experiments.humanoid.plant import balanced_references
+    from core.experiments.humanoid.policy import balanced_policy
+    from core.experiments.humanoid.scene import motion_scene
+    from core.experiments.humanoid.whole_body import Prober, cancelling, cog_shifts
     from core.sim.humanoid import Humanoid
 
     config = HumanoidConfig(motions=("waving_squat",))
-    scene = hi._scene(Humanoid(), "waving_squat", config, np.random.default_rng(5))
-    balanced, _, shift, _ = hi._balanced_references(scene)
-    policy = hi._policy(scene, balanced, config.n_basis, config.n_blend)
-    prober = hi._Prober(scene, policy, balanced[: scene.start])
+    scene = motion_scene(Humanoid(), "waving_squat", config, np.random.default_rng(5))
+    balanced, _, shift, _ = balanced_references(scene)
+    policy = balanced_policy(scene, balanced, config.policy.n_basis, config.policy.n_blend)
+    prober = Prober(scene, policy, balanced[: scene.start])
     zero = np.zeros_like(policy.balanced_weights)
     error, rollout = prober.error(zero)
-    shifts = hi._cog_shifts(scene, error, shift, float(np.mean(rollout.com[:, 2])))
-    cog = hi._cancelling(scene, prober, zero, error, shifts, policy)
+    shifts = cog_shifts(scene, error, shift, float(np.mean(rollout.com[:, 2])))
+    cog = cancelling(scene, prober, zero, error, shifts, policy)
     after, moved = prober.error(cog)
     cut = slice(scene.start, None)
     assert not moved.fell
@@ -114,9 +161,10 @@ def test_measured_cog_shift_cancels_part_of_the_cop_error_it_was_fitted_to():
 
 def test_the_handed_over_policy_never_balances_worse_than_the_balanced_transfer(run):
     config, _, _ = run
-    last = run_humanoid(replace(config, keep_balance=False))
-    assert all(m.chosen_iteration == config.iterations for m in last.motions)
-    result = run_humanoid(replace(config, iterations=3, rollouts=2, n_best=2))  # the default
+    last = run_humanoid(replace(config, learner=replace(config.learner, keep_balance=False)))
+    assert all(m.chosen_iteration == config.learner.iterations for m in last.motions)
+    result = run_humanoid(replace(config, learner=replace(config.learner, iterations=3,
+                                                          rollouts=2, n_best=2)))  # the default
     for m in result.motions:
         chosen = m.curve[m.chosen_iteration]
         assert chosen.delta_zmp <= m.curve[0].delta_zmp
@@ -131,6 +179,6 @@ def test_chosen_iteration_is_the_best_admissible_one_or_the_last():
 
     curve = [measures(1.0, 0.5), measures(1.2, 0.9), measures(0.9, 0.7), measures(0.8, 0.8, True),
              measures(1.0, 0.6)]
-    assert _chosen_iteration(curve, keep_balance=True) == 2
-    assert _chosen_iteration(curve, keep_balance=False) == 4
-    assert _chosen_iteration(curve[:2], keep_balance=True) == 0
+    assert chosen_iteration(curve, keep_balance=True) == 2
+    assert chosen_iteration(curve, keep_balance=False) == 4
+    assert chosen_iteration(curve[:2], keep_balance=True) == 0

@@ -1,0 +1,180 @@
+"""Configuration of the humanoid imitation experiment: nested groups, bounds next to each field.
+
+``HumanoidConfig(seed, motions, tracker, control_rate, policy, learner, exploration, reward,
+replay_every)``; built from nested JSON or dotted keys (``learner.iterations=40``) by
+:func:`core.config.make_config`. The defaults are the settings ``bench/humanoid.py`` evaluates
+(docs/experiments/humanoid.md says how they were found).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from core.balance import MOTIONS, TRACKER_FPS
+from core.config import check_config, nested, param
+from core.errors import InvalidParameter
+
+__all__ = ["HumanoidConfig", "TrackerConfig", "PolicyConfig", "LearnerConfig",
+           "ExplorationConfig", "RewardConfig", "SCALE_PAIRINGS", "PHYSICS_RATE"]
+
+SCALE_PAIRINGS = ("initial", "msp", "units", "text")
+"""How alpha and beta of Eq. (64) are chosen (see :func:`core.experiments.humanoid.reward`)."""
+PHYSICS_RATE = 480.0  # [Hz] the G1 scene's physics rate (core.sim.humanoid.build_scene_spec)
+_MAX_FACTOR = 10.0  # exploration factors beyond this leave the linear range of every direction
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """The demonstrator's tracker (30 Hz) and the low-pass filter of the retargeted joints.
+
+    Attributes:
+        position_noise: tracker position noise [m].
+        angle_noise: tracker orientation noise [rad].
+        filter_cutoff: low-pass cut-off of the retargeted joints [Hz], below the tracker's
+            Nyquist frequency (15 Hz).
+    """
+
+    position_noise: float = param(0.01, ge=0.0, le=0.5)
+    angle_noise: float = param(0.035, ge=0.0, le=math.pi)
+    filter_cutoff: float = param(3.0, gt=0.0, lt=TRACKER_FPS / 2)
+
+    def __post_init__(self) -> None:
+        check_config(self)
+
+
+@dataclass(frozen=True)
+class PolicyConfig:
+    """The DMP that encodes the balanced transfer and the blend parameters PoWER explores.
+
+    Attributes:
+        n_basis: DMP basis functions per joint.
+        n_blend: policy parameters per direction (coarse blend basis over the DMP's basis
+            functions, see :class:`~core.experiments.humanoid.policy.Policy`).
+    """
+
+    n_basis: int = param(100, ge=1, le=400)
+    n_blend: int = param(8, ge=1, le=100)
+
+    def __post_init__(self) -> None:
+        check_config(self)
+
+
+@dataclass(frozen=True)
+class LearnerConfig:
+    """PoWER's iterations and what the experiment hands over.
+
+    Attributes:
+        iterations: PoWER iterations per motion (each runs the current policy once, to measure
+            it, and ``rollouts`` exploring trials).
+        rollouts: exploring trials per iteration.
+        n_best: PoWER's N_b, best past trials reused; the policy stays at its start until
+            N_b trials exist (as Algorithm 1).
+        keep_balance: hand over the iterate of highest reward (64) among those whose
+            Delta_ZMP does not exceed the balanced DMP's (iterate 0, which always qualifies)
+            instead of the last iterate (False, as Algorithm 1): learning may trade stability
+            for fidelity while it explores, never in what it hands over.
+    """
+
+    iterations: int = param(40, ge=1, le=1000)
+    rollouts: int = param(4, ge=1, le=64)
+    n_best: int = param(10, ge=1, le=1000)
+    keep_balance: bool = True
+
+    def __post_init__(self) -> None:
+        check_config(self)
+
+
+@dataclass(frozen=True)
+class ExplorationConfig:
+    """Standard deviation of PoWER's exploration of theta, and its factor per direction.
+
+    Attributes:
+        std: standard deviation of the exploration of theta (dimensionless: 1 moves a basis
+            function's weights all the way from the balanced to the demonstrated DMP).
+        legs: factor on ``std`` for the legs' "towards the demonstration" blend (the legs
+            keep the robot up).
+        null: factor on ``std`` for the null-space blends of every group (towards
+            q_r + (I - J_a^+ J_a)(q_d - q_r): fidelity that, to first order, moves neither the
+            CoG nor the feet, so the legs explore it too).
+        amplitude: factor on ``std`` for the amplitude blends of every group, for motions
+            with lambda > 0.5 only: shrinking a motion trades fidelity for stability (0 by
+            default: the CoG shifts give stability without that trade).
+        feedforward: factor on ``std`` for the balanced feed-forward blend (waist and arms,
+            with its CoG compensation; unit: one ILC step, see
+            :func:`~core.experiments.humanoid.whole_body.whole_body_rows`).
+        cog: factor on ``std`` for the CoG preview-shift blend (unit: the measured
+            least-squares cancellation of the initial CoP error).
+    """
+
+    std: float = param(0.5, gt=0.0, le=_MAX_FACTOR)
+    legs: float = param(0.0, ge=0.0, le=_MAX_FACTOR)
+    null: float = param(1.0, ge=0.0, le=_MAX_FACTOR)
+    amplitude: float = param(0.0, ge=0.0, le=_MAX_FACTOR)
+    feedforward: float = param(0.3, ge=0.0, le=_MAX_FACTOR)
+    cog: float = param(1.0, ge=0.0, le=_MAX_FACTOR)
+
+    def __post_init__(self) -> None:
+        check_config(self)
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Eq. (64): r = lambda / (1 + alpha Delta_ZMP) + (1 - lambda) / (1 + beta Delta_d).
+
+    Attributes:
+        zmp_weight_waving: lambda for ``waving_squat`` (more weight on the ZMP).
+        zmp_weight_boxing: lambda for ``boxing`` (more weight on fidelity).
+        scale_pairing: how alpha and beta are chosen, one of :data:`SCALE_PAIRINGS`
+            (:func:`~core.experiments.humanoid.reward.reward_scales`).
+    """
+
+    zmp_weight_waving: float = param(0.6, ge=0.0, le=1.0)
+    zmp_weight_boxing: float = param(0.4, ge=0.0, le=1.0)
+    scale_pairing: str = param("initial", choices=SCALE_PAIRINGS)
+
+    def __post_init__(self) -> None:
+        check_config(self)
+
+    def zmp_weight(self, motion: str) -> float:
+        """Lambda of Eq. (64) for ``motion``."""
+        return self.zmp_weight_waving if motion.startswith("waving") else self.zmp_weight_boxing
+
+
+@dataclass(frozen=True)
+class HumanoidConfig:
+    """Configuration of the humanoid imitation experiment (all JSON-safe).
+
+    Attributes:
+        seed: seed of the tracker noise and of PoWER's exploration.
+        motions: demonstrated motions, from ``core.balance.MOTIONS``.
+        tracker: the tracker's noise and the joints' filter.
+        control_rate: rate of the balance controller and of the servo references [Hz], a
+            whole multiple of the tracker's 30 Hz; the servos need it to divide the physics
+            rate (480 Hz).
+        policy: the DMP and the blend parameterisation.
+        learner: PoWER's iterations and the hand-over.
+        exploration: the exploration of theta.
+        reward: lambda and the scales of Eq. (64).
+        replay_every: add the current policy's commanded joints (base held standing) to the
+            progress report of a motion's iteration 1, every k-th and the last one
+            (:mod:`core.experiments.replay`; 0: never).
+    """
+
+    seed: int = param(0, ge=0, le=2**31 - 1)
+    motions: tuple[str, ...] = param(("boxing", "waving_squat"), choices=tuple(sorted(MOTIONS)),
+                                     min_items=1, max_items=8)
+    tracker: TrackerConfig = nested(TrackerConfig)
+    control_rate: float = param(120.0, ge=TRACKER_FPS, le=PHYSICS_RATE)
+    policy: PolicyConfig = nested(PolicyConfig)
+    learner: LearnerConfig = nested(LearnerConfig)
+    exploration: ExplorationConfig = nested(ExplorationConfig)
+    reward: RewardConfig = nested(RewardConfig)
+    replay_every: int = param(0, ge=0, le=1000)
+
+    def __post_init__(self) -> None:
+        check_config(self)
+        ratio = self.control_rate / TRACKER_FPS
+        if abs(ratio - round(ratio)) > 1e-9:
+            raise InvalidParameter(f"control_rate={self.control_rate} Hz must be a whole "
+                                   f"multiple of the tracker's {TRACKER_FPS:.0f} Hz")

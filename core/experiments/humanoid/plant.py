@@ -1,0 +1,56 @@
+"""The G1 in MuJoCo from its standing start: direct copy, balanced transfer, playing references.
+
+*Direct*: q_d is sent to the servos as it is. *Balanced*: the task-priority controller
+(Eq. (63)) runs at the control rate and its output q_r is sent instead. Every rollout starts
+standing (0.5 s) and blends into the motion (1 s) (:func:`~.demonstration.with_preroll`).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from core.balance import BalanceController, Rollout, play_references
+from core.experiments.humanoid.demonstration import upsample, with_preroll
+from core.experiments.humanoid.measures import measure
+from core.experiments.humanoid.results import Measures
+from core.experiments.humanoid.scene import MotionScene
+
+__all__ = ["direct", "balanced_references", "play"]
+
+
+def direct(scene: MotionScene) -> tuple[Measures, Rollout]:
+    """The direct copy: q_d upsampled to the servos, no balance control."""
+    ref = with_preroll(scene.h.stance_joints(), upsample(scene.q_d, scene.up), scene.rate)
+    rollout = play_references(scene.h, scene.qpos0, ref, scene.rate)
+    return measure(scene, rollout, ref[scene.start::scene.up]), rollout
+
+
+def balanced_references(scene: MotionScene
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Controller output q_r, its null-space target, CoG shift maps and step wall times.
+
+    Shapes: q_r and the target (T_c, 23) [rad], the maps (T_c, 23, 2) [rad / m], times (T_c,) [s].
+    The null-space target is q_r + (I - J_a^+ J_a)(q_d - q_r): the part of the fidelity gap
+    that moves neither the horizontal CoG nor the feet (to first order, Eq. (63)). The CoG shift
+    map is J_a^+'s CoG columns (:meth:`BalanceController.com_shift_map`) at each step.
+    """
+    q_d = with_preroll(scene.h.stance_joints(), upsample(scene.q_d, scene.up), scene.rate)
+    qdot_d = np.gradient(q_d, 1.0 / scene.rate, axis=0)
+    controller = BalanceController(scene.h, scene.qpos0)
+    out, null, times = np.empty_like(q_d), np.empty_like(q_d), np.empty(len(q_d))
+    shift = np.empty((len(q_d), q_d.shape[1], 2))
+    for k in range(len(q_d)):
+        tic = time.perf_counter()
+        out[k] = controller.step(q_d[k], qdot_d[k], 1.0 / scene.rate)
+        times[k] = time.perf_counter() - tic
+        null[k] = out[k] + controller.nullspace_part(q_d[k] - out[k])
+        shift[k] = controller.com_shift_map()
+    return out, null, shift, times
+
+
+def play(scene: MotionScene, ref: np.ndarray) -> tuple[Measures, Rollout]:
+    """Play references ref (T_c, 23) [rad] open loop and measure the motion's samples."""
+    rollout = play_references(scene.h, scene.qpos0, ref, scene.rate)
+    return measure(scene, rollout, ref[scene.start::scene.up]), rollout
