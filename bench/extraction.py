@@ -2,7 +2,7 @@
 
 Run: python bench/extraction.py [--quick] [--recordings DIR] [--plots DIR]
 
-1. The kitchen experiment (core.experiments.kitchen_tasks) with its defaults: per task a seeded
+1. The kitchen experiment (core.experiments.kitchen) with its defaults: per task a seeded
    3/4 - 1/4 split, PSMs and PHMMs trained on the training recordings only, every action of
    every held-out recording extracted by the hierarchical method (PSM's 30 -> PHMM), PSM only
    and PHMM only (all windows); accuracy of Eq. (76) per task. Nothing is tuned on the
@@ -53,8 +53,9 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 from hmmlearn.hmm import GaussianHMM  # noqa: E402
 
-from core.experiments.kitchen_tasks import (  # noqa: E402
+from core.experiments.kitchen import (  # noqa: E402
     DEFAULT_RECORDINGS,
+    CvConfig,
     KitchenConfig,
     frame_positions,
     load_task_recordings,
@@ -106,15 +107,17 @@ def score30(config: KitchenConfig, root: Path, result) -> dict[str, float]:
         train, test = split_recordings(recs, config.train_fraction, np.random.default_rng(seq))
         chosen = config
         if outcome.chosen:
-            chosen = replace(config, n_phmm_states=int(outcome.chosen["n_phmm_states"]),
-                             covar_reg=float(outcome.chosen["covar_reg"]))
+            chosen = replace(config, phmm=replace(
+                config.phmm, n_states=int(outcome.chosen["n_phmm_states"]),
+                covar_reg=float(outcome.chosen["covar_reg"])))
         models = train_task_models(train, tuple(s.action for s in train[0].labels), chosen)
         for rec in test:
             x, theta = frame_positions(rec), rec.object_position
             for model in models.values():
                 every = score_subsequences(model.psm, rec.events, model.min_length,
                                            model.max_length)
-                top = select_hypotheses(every, config.n_hypotheses, config.selection)
+                top = select_hypotheses(every, config.extraction.n_hypotheses,
+                                        config.extraction.selection)
 
                 def ours(m=model, top=top, x=x, theta=theta):
                     return window_log_likelihoods(m.phmm, m.phmm.log_emissions(x, theta),
@@ -147,9 +150,11 @@ def score30(config: KitchenConfig, root: Path, result) -> dict[str, float]:
 def _extract(model, rec, x, config: KitchenConfig, kernel: str | None):
     """The experiment's hierarchical call (kernel None) or its PHMM-only call on ``kernel``."""
     if kernel is None:
-        return extract_action(model, rec.events, x, rec.object_position, config.n_hypotheses,
-                              config.score, config.selection, config.refine)
-    return extract_phmm_only(model, rec.events, x, rec.object_position, config.score, kernel)
+        ex = config.extraction
+        return extract_action(model, rec.events, x, rec.object_position, ex.n_hypotheses,
+                              ex.score, ex.selection, ex.refine)
+    return extract_phmm_only(model, rec.events, x, rec.object_position, config.extraction.score,
+                             kernel)
 
 
 def paired(result, a: str = "hierarchical", b: str = "phmm_only") -> dict[str, float]:
@@ -179,7 +184,7 @@ def main() -> None:
         generate_kitchen(target, seed=0, quick=args.quick)
         root = str(target)
     # the quick set has one training recording per task: nothing to cross-validate
-    config = KitchenConfig(recordings_dir=root, cv_folds=0 if args.quick else 3)
+    config = KitchenConfig(recordings_dir=root, cv=CvConfig(folds=0 if args.quick else 3))
     t0 = time.perf_counter()
     result = run_kitchen(config)
     wall = time.perf_counter() - t0

@@ -62,7 +62,7 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
         ExperimentSpec("humanoid", "core.experiments.humanoid", "HumanoidConfig",
                        "run_humanoid", "plot_humanoid",
                        "balanced whole-body imitation on a humanoid, then PoWER"),
-        ExperimentSpec("kitchen", "core.experiments.kitchen_tasks", "KitchenConfig",
+        ExperimentSpec("kitchen", "core.experiments.kitchen", "KitchenConfig",
                        "run_kitchen", "plot_kitchen",
                        "extract known actions from kitchen recordings: PSM -> PHMM"),
     )

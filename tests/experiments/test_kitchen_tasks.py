@@ -8,15 +8,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from core.config import config_to_dict, make_config, unbounded_fields
 from core.errors import ExperimentError, InvalidParameter
-from core.experiments.kitchen_tasks import (
+from core.experiments.kitchen import (
     METHODS,
+    CvConfig,
     KitchenConfig,
+    PhmmConfig,
     frame_positions,
     plot_kitchen,
     run_kitchen,
 )
-from core.io.recordings import Recording, Segment, save_recording
+from core.io import Recording, Segment, save_recording
 
 FPS, RATE = 30.0, 100.0
 HOME = np.array([0.0, -0.4, 0.3])
@@ -74,7 +77,7 @@ def recordings(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def result(recordings: Path):
     config = KitchenConfig(recordings_dir=str(recordings), tasks=("milk", "peg"),
-                           n_phmm_states=6, em_iterations=15, cv_folds=0)
+                           phmm=PhmmConfig(n_states=6, em_iterations=15), cv=CvConfig(folds=0))
     steps = []
     out = run_kitchen(config, on_progress=lambda step, m: steps.append((step, m)))
     return out, steps
@@ -120,7 +123,7 @@ def test_confusion_has_one_row_per_held_out_segment_and_one_column_per_model(res
 def test_result_is_json_safe_and_replays_from_the_seed(result, recordings: Path) -> None:
     out, _ = result
     text = json.dumps(out.to_dict())
-    again = run_kitchen(KitchenConfig(**{**out.config, "tasks": ("milk",)}))
+    again = run_kitchen(make_config(KitchenConfig, {**out.config, "tasks": ("milk",)}))
     first = json.loads(text)["tasks"][0]
     second = json.loads(json.dumps(again.to_dict()))["tasks"][0]
     for rec in first["recordings"] + second["recordings"]:
@@ -158,13 +161,56 @@ def test_bad_config_raises(tmp_path: Path) -> None:
 def test_cross_validation_picks_from_the_grid_using_training_recordings_only(
     recordings: Path,
 ) -> None:
-    config = KitchenConfig(recordings_dir=str(recordings), tasks=("peg",), em_iterations=10,
-                           cv_folds=2, cv_phmm_states=(4, 6), cv_covar_reg=(1e-5,))
+    config = make_config(KitchenConfig, {
+        "recordings_dir": str(recordings), "tasks": ["peg"], "phmm.em_iterations": 10,
+        "cv": {"folds": 2, "phmm_states": [4, 6], "covar_reg": [1e-5]}})
     task = run_kitchen(config).tasks[0]
     assert set(task.cv_accuracy) == {"S=4,c=1e-05", "S=6,c=1e-05"}
     best = max(task.cv_accuracy, key=task.cv_accuracy.get)
     assert best == f"S={int(task.chosen['n_phmm_states'])},c={task.chosen['covar_reg']:g}"
     # the held-out recordings are those of the run without CV: CV never touches them
-    plain = run_kitchen(KitchenConfig(recordings_dir=str(recordings), tasks=("peg",),
-                                      em_iterations=10, cv_folds=0)).tasks[0]
+    plain = run_kitchen(make_config(KitchenConfig, {
+        "recordings_dir": str(recordings), "tasks": ["peg"], "phmm.em_iterations": 10,
+        "cv.folds": 0})).tasks[0]
     assert task.test_ids == plain.test_ids
+
+
+def test_every_config_field_declares_its_bounds() -> None:
+    assert unbounded_fields(KitchenConfig) == []
+
+
+def test_nested_and_dotted_configs_round_trip() -> None:
+    nested = {"seed": 4, "tasks": ["milk", "box"], "phmm": {"n_states": 6, "covar_reg": 1e-4},
+              "extraction": {"score": "per_sample", "refine": False},
+              "cv": {"folds": 2, "phmm_states": [4, 8]}, "recordings_dir": "/data/kitchen-2"}
+    dotted = {"seed": "4", "tasks": "milk,box", "phmm.n_states": "6", "phmm.covar_reg": "1e-4",
+              "extraction.score": "per_sample", "extraction.refine": "false",
+              "cv.folds": "2", "cv.phmm_states": "4,8", "recordings_dir": "/data/kitchen-2"}
+    config = make_config(KitchenConfig, nested)
+    assert make_config(KitchenConfig, dotted) == config
+    assert make_config(KitchenConfig, config_to_dict(config)) == config
+    assert config.cv.covar_reg == (1e-5, 1e-4) and config.psm.n_states == 10  # defaults kept
+    assert make_config(KitchenConfig, config_to_dict(KitchenConfig())) == KitchenConfig()
+
+
+@pytest.mark.parametrize(("values", "words"), [
+    ({"train_fraction": 1.0}, ["train_fraction", "< 1.0"]),
+    ({"tasks": ["soup"]}, ["tasks[0]", "one of", "'milk'"]),
+    ({"tasks": []}, ["tasks has 0 items", "at least 1"]),
+    ({"phmm.n_states": 0}, ["phmm.n_states", ">= 1", "got 0"]),
+    ({"phmm": {"covar_reg": -1e-5}}, ["phmm.covar_reg", ">= 0.0"]),
+    ({"psm.n_states": 1000}, ["psm.n_states", "<= 100"]),
+    ({"extraction.length_margin": 1.0}, ["extraction.length_margin", "< 1.0"]),
+    ({"extraction.score": "best"}, ["extraction.score", "one of", "'background'"]),
+    ({"cv.folds": 1}, ["cv.folds", "0 (off) or >= 2"]),
+    ({"cv.folds": -1}, ["cv.folds", ">= 0"]),
+    ({"cv.phmm_states": [4, 0]}, ["cv.phmm_states[1]", ">= 1"]),
+    ({"cv": {"folds": 3, "covar_reg": []}}, ["cv.covar_reg", "non-empty"]),
+    ({"recordings_dir": "/data/kitchen;rm -rf"}, ["recordings_dir", "must match"]),
+    ({"recordings_dir": "/" + "a" * 1100}, ["recordings_dir", "at most 1024"]),
+])
+def test_out_of_bounds_values_name_the_path_and_the_bound(values: dict, words: list) -> None:
+    with pytest.raises(InvalidParameter) as info:
+        make_config(KitchenConfig, values)
+    for word in words:
+        assert word in str(info.value)
