@@ -31,9 +31,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from core.io import KITCHEN_TASKS, depth_to_mm  # noqa: E402
 from core.semantic.vision import event_frames, match_events, process_frames  # noqa: E402
-from core.sim.kitchen import KitchenScene, sample_layout  # noqa: E402
+from core.sim.kitchen import FPS, KitchenScene, plan_demo, record_demo, sample_layout  # noqa: E402
 from core.sim.kitchen_dataset import _rng, codec_roundtrip  # noqa: E402
-from core.sim.kitchen_demo import FPS, plan_demo, record_demo  # noqa: E402
 
 TOLERANCE = 3  # [frames]
 

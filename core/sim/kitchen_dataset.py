@@ -7,7 +7,7 @@ task, the same ones a full run makes). Each recording holds rgb.mp4, depth.npz (
 trajectory.npz (hand at 100 Hz, object position), events.npz (from the vision pipeline, run on
 the decoded video and the stored depth, as on an upload) and gt_contacts.npz (MuJoCo contacts,
 for evaluating the vision only). Generation is cached: a recording already present, valid and
-made by the same generator version and seed is skipped.
+made by the same :data:`GENERATOR_VERSION` and seed is skipped.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from core.errors import InvalidParameter, RecordingFormatError
-from core.io.recordings import (
+from core.io import (
     KITCHEN_TASKS,
     Recording,
     Segment,
@@ -32,8 +32,7 @@ from core.io.recordings import (
     write_mp4,
 )
 from core.semantic.vision import VisionParams, process_frames
-from core.sim.kitchen import KitchenScene, sample_layout
-from core.sim.kitchen_demo import FPS, plan_demo, record_demo
+from core.sim.kitchen import FPS, KitchenScene, plan_demo, record_demo, sample_layout
 
 __all__ = [
     "GENERATOR_VERSION",
@@ -44,7 +43,11 @@ __all__ = [
     "generate_kitchen",
 ]
 
-GENERATOR_VERSION = "kitchen-4"  # 4: camera framed on the workspace, the cap on its thread touches
+GENERATOR_VERSION = "kitchen-4"
+"""The generator's version, stored in each recording; a recording of another is rebuilt.
+
+What each version changed: docs/experiments/kitchen.md.
+"""
 KITCHEN_COUNTS: dict[str, int] = {"milk": 20, "cereal": 23, "box": 21, "bottle": 20, "peg": 12}
 QUICK_COUNT = 2
 

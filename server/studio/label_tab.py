@@ -20,7 +20,7 @@ from viser import uplot
 from core.errors import ApprenticeError
 from core.io.labels import Segment
 from core.io.recordings import Recording
-from core.sim.kitchen_demo import ACTIONS
+from core.sim.kitchen import ACTIONS
 from server.library import Library
 from server.studio.charts import COLORS, Y_AXES, cursor_series, with_cursor
 from server.studio.playback import Playback

@@ -14,8 +14,15 @@ from core.semantic.vision import (
     segment_frame,
     touching_pairs,
 )
-from core.sim.kitchen import TASK_OBJECTS, KitchenScene, kinect_noise, sample_layout
-from core.sim.kitchen_demo import FINGERTIP, R_TOP, _quat
+from core.sim.kitchen import (
+    FINGERTIP,
+    R_TOP,
+    TASK_OBJECTS,
+    KitchenScene,
+    kinect_noise,
+    quat_of_matrix,
+    sample_layout,
+)
 
 # ----------------------------------------------------------------------------- synthetic
 
@@ -159,7 +166,7 @@ def _descend(gap_stop: float, seed: int) -> tuple:
     scene.step(120)
     lid, _ = scene.body_pose("lid")
     contact_z = lid[2] + 0.007 + FINGERTIP - 0.0008
-    quat = _quat(R_TOP)
+    quat = quat_of_matrix(R_TOP)
     lid_group = scene.group_names.index("lid")
     frames, depths, contact, truth = [], [], [], []
     z = contact_z + 0.08

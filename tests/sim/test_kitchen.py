@@ -4,8 +4,15 @@ import pytest
 
 from core.errors import InvalidParameter
 from core.io import KITCHEN_TASKS
-from core.sim.kitchen import TASK_OBJECTS, KitchenScene, kinect_noise, sample_layout
-from core.sim.kitchen_demo import ACTIONS, hand_pose, plan_demo
+from core.sim.kitchen import (
+    ACTIONS,
+    TASK_OBJECTS,
+    KitchenScene,
+    hand_pose,
+    kinect_noise,
+    plan_demo,
+    sample_layout,
+)
 
 
 @pytest.fixture(scope="module")
@@ -24,10 +31,12 @@ def scenes():
 def test_all_names_exist():
     import core.semantic.vision as v
     import core.sim.kitchen as k
+    import core.sim.kitchen.motions as kmotions
+    import core.sim.kitchen.plan as kplan
+    import core.sim.kitchen.recorder as krecorder
     import core.sim.kitchen_dataset as kd
-    import core.sim.kitchen_demo as kdemo
 
-    for mod in (k, kdemo, kd, v):
+    for mod in (k, kmotions, kplan, krecorder, kd, v):
         for name in mod.__all__:
             assert hasattr(mod, name), (mod.__name__, name)
 

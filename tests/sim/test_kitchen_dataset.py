@@ -4,7 +4,7 @@ import pytest
 import core.sim.kitchen_dataset as kd
 from core.errors import InvalidParameter, RecordingFormatError
 from core.io import load_recording, read_depth, read_rgb, validate_recording
-from core.sim.kitchen_demo import ACTIONS
+from core.sim.kitchen import ACTIONS
 
 
 @pytest.fixture(scope="module")
