@@ -26,6 +26,7 @@ import numpy as np
 import viser
 from viser import uplot
 
+from core.config import flat_fields
 from core.errors import ApprenticeError
 from core.experiments.registry import config_fields, load_experiment
 from core.experiments.replay import Replay
@@ -40,7 +41,7 @@ MAIN_FIELDS: dict[str, tuple[str, ...]] = {
     "via-point": ("series", "iterations", "rollouts_per_iteration", "n_best", "exploration_std",
                   "seed"),
     "liquid": ("trials", "iterations", "n_best", "exploration_std", "seed"),
-    "humanoid": ("iterations", "seed"),
+    "humanoid": ("learner.iterations", "seed"),
     "kitchen": ("seed",),
 }
 QUICK: dict[str, dict[str, Any]] = {  # a demo-sized first run: seconds, not minutes
@@ -54,8 +55,7 @@ _TABLE_ROWS = 5
 
 
 def _numeric_fields(config_type: type, experiment: str) -> dict[str, Any]:
-    fields = {k: d for k, (_, d) in config_fields(config_type).items()
-              if isinstance(d, int | float) and not isinstance(d, bool)}
+    fields = {f.path: f.default for f in flat_fields(config_type) if f.kind in ("int", "float")}
     main = [k for k in MAIN_FIELDS.get(experiment, ()) if k in fields]
     keys = main or list(fields)[:6]
     return {k: QUICK.get(experiment, {}).get(k, fields[k]) for k in keys}
