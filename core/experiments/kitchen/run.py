@@ -10,6 +10,7 @@ there when ``cv.folds`` > 0), and every held-out recording has each action extra
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -53,7 +54,7 @@ class _Run:
         self.tests: dict[str, list[Recording]] = {}
         self.example: dict[str, Any] = {}
 
-    def task(self, k: int, task: str, root: Any) -> TaskOutcome:
+    def task(self, k: int, task: str, root: Path) -> TaskOutcome:
         """Split, (cross-validate,) train and evaluate one task."""
         config = self.config
         recs = load_task_recordings(root, task)
@@ -61,7 +62,8 @@ class _Run:
         rng = np.random.default_rng(np.random.SeedSequence([config.seed, k_task]))
         train, test = split_recordings(recs, config.train_fraction, rng)
         actions = tuple(s.action for s in train[0].labels)
-        chosen, cv_scores = config, dict[str, float]()
+        chosen: KitchenConfig = config  # without CV: the config's own S and c
+        cv_scores: dict[str, float] = {}
         if config.cv.folds:
             chosen, cv_scores = cross_validate(train, actions, config, (config.seed, k_task))
         models = train_task_models(train, actions, chosen)
