@@ -20,7 +20,7 @@ from viser import uplot
 
 from core.errors import ApprenticeError
 from core.io import Recording, Segment
-from core.sim.kitchen_demo import ACTIONS
+from core.sim.kitchen import ACTIONS
 from server.services import Context, labels
 from server.studio.charts import COLORS, Y_AXES, cursor_series, with_cursor
 from server.studio.playback import Playback

@@ -41,7 +41,7 @@ MAIN_FIELDS: dict[str, tuple[str, ...]] = {  # config field paths, as make_confi
                   "learner.n_best", "learner.exploration_std", "seed"),
     "liquid": ("trials", "learner.iterations", "learner.n_best", "learner.exploration_std",
                "seed"),
-    "humanoid": ("iterations", "seed"),
+    "humanoid": ("learner.iterations", "seed"),
     "kitchen": ("seed",),
 }
 QUICK: dict[str, dict[str, Any]] = {  # a demo-sized first run: seconds, not minutes
