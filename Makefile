@@ -7,7 +7,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: venv serve test lint bench chromium clean
+.PHONY: venv serve test lint typecheck bench chromium clean
 
 venv: $(STAMP)
 
@@ -28,7 +28,10 @@ chromium:
 lint: venv
 	$(VENV)/bin/ruff check .
 
-test: venv chromium lint
+typecheck: venv
+	$(VENV)/bin/mypy
+
+test: venv chromium lint typecheck
 	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(PY) -m pytest
 
 bench: venv

@@ -50,6 +50,7 @@ import numpy as np
 import pinocchio as pin
 
 from core.errors import InvalidData, InvalidParameter, ShapeMismatch
+from core.sim.cup_arm_ik import IkResult, cup_ik
 
 __all__ = [
     "CUP_ARM_JOINTS",
@@ -86,21 +87,6 @@ IIWA14_VELOCITY_LIMIT = np.deg2rad([85.0, 85.0, 100.0, 75.0, 130.0, 135.0, 135.0
 def cup_arm_mjcf_path() -> Path:
     """Path of the arm's MJCF file."""
     return Path(__file__).with_name("assets") / "cup_arm.xml"
-
-
-@dataclass(frozen=True)
-class IkResult:
-    """Joint path that carries the cup along a position path, and how well it does.
-
-    Attributes:
-        q: (P, 7) joint angles [rad].
-        position_error: (P,) |cup position - target| [m].
-        orientation_error: (P,) angle between the cup's axes and the upright frame [rad].
-    """
-
-    q: np.ndarray
-    position_error: np.ndarray
-    orientation_error: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -372,66 +358,16 @@ class CupArm:
     def ik(self, targets: np.ndarray, q_init: np.ndarray | None = None, *,
            iterations: int = 50, damping: float = 1e-4, tol: float = 1e-9,
            posture_gain: float = 0.1) -> IkResult:
-        """Joint path carrying the upright cup through target positions, sample after sample.
-
-        Damped least squares on the 6-D error (position; orientation log(R^T) to R = I), in
-        pinocchio's local-world-aligned frame, with a null-space pull towards
-        :data:`REST_POSTURE`; each sample starts from the previous one's solution, and joints
-        are clipped to their limits.
-
-        Args:
-            targets: (P, 3) cup positions [m].
-            q_init: (7,) seed for the first sample (default :data:`REST_POSTURE`).
-            iterations: Gauss-Newton steps per sample (the first sample gets 10x).
-            damping: lambda^2 of the damped pseudo-inverse [m^2].
-            tol: stop a sample once the squared 6-D error is below this.
-            posture_gain: weight of the null-space step towards the rest posture.
-
-        Returns:
-            The joint path and its residual errors.
+        """Joint path carrying the upright cup through target positions (:func:`cup_ik`).
 
         Raises:
             ShapeMismatch: targets not (P, 3).
             InvalidParameter: iterations < 1.
         """
-        targets = np.asarray(targets, float)
-        if targets.ndim != 2 or targets.shape[1] != 3:
-            raise ShapeMismatch(f"targets must be (P, 3), got {targets.shape}")
-        if iterations < 1:
-            raise InvalidParameter(f"iterations must be >= 1, got {iterations}")
-        q = REST_POSTURE.copy() if q_init is None else _check_q(q_init).copy()
-        data = self.pin_model.createData()
-        out, pos_err, rot_err = [], [], []
-        for k, x in enumerate(targets):
-            n = iterations * (10 if k == 0 else 1)
-            q = self._solve(data, q, x, n, damping, tol, posture_gain)
-            p, r = self._pose(data, q)
-            out.append(q.copy())
-            pos_err.append(np.linalg.norm(p - x))
-            rot_err.append(np.linalg.norm(pin.log3(r)))
-        return IkResult(np.array(out), np.array(pos_err), np.array(rot_err))
-
-    def _pose(self, data: pin.Data, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        pin.framesForwardKinematics(self.pin_model, data, q)
-        m = data.oMf[self._pin_frame]
-        return m.translation, m.rotation
-
-    def _solve(self, data: pin.Data, q: np.ndarray, x: np.ndarray, n: int, damping: float,
-               tol: float, posture_gain: float) -> np.ndarray:
-        """Damped least-squares IK of one sample (see :meth:`ik`)."""
-        model, frame = self.pin_model, self._pin_frame
-        for _ in range(n):
-            p, r = self._pose(data, q)
-            err = np.concatenate([x - p, -pin.log3(r)])
-            if err @ err < tol:
-                break
-            pin.computeJointJacobians(model, data, q)
-            jac = pin.getFrameJacobian(model, data, frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-            inv = jac.T @ np.linalg.inv(jac @ jac.T + damping * np.eye(6))
-            null = np.eye(7) - inv @ jac
-            q = np.clip(q + inv @ err + posture_gain * null @ (REST_POSTURE - q),
-                        self.pin_model.lowerPositionLimit, self.pin_model.upperPositionLimit)
-        return q
+        q0 = REST_POSTURE if q_init is None else _check_q(q_init)
+        return cup_ik(self.pin_model, self._pin_frame, targets, q0, REST_POSTURE,
+                      iterations=iterations, damping=damping, tol=tol,
+                      posture_gain=posture_gain)
 
 
 def _check_q(q: np.ndarray) -> np.ndarray:

@@ -134,14 +134,14 @@ class Playback:
         self.slider.disabled = False
         self.slider.max = max(1, rec.frame_count - 1)
         if self.slider.value != 0:
-            self.slider.value = 0  # type: ignore[misc]  # viser's setter is apart from its getter
+            self.slider.value = 0
         else:
             self._show(0)
 
     def seek(self, k: int) -> None:
         """Move the cursor to frame ``k`` (clamped)."""
         if self.rec is not None:
-            self.slider.value = int(np.clip(k, 0, self.rec.frame_count - 1))  # type: ignore[misc]  # viser's setter is apart from its getter
+            self.slider.value = int(np.clip(k, 0, self.rec.frame_count - 1))
 
     def step(self, n: int) -> None:
         """Move the cursor ``n`` frames and pause."""

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from core.experiments.humanoid.config import HumanoidConfig
+from core.jsonsafe import jsonable
 
 __all__ = ["Measures", "MotionResult", "HumanoidResult", "PLOT_JOINTS"]
 
@@ -103,21 +104,7 @@ class HumanoidResult:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe form (arrays as nested lists, NaN as None)."""
-        return _json_safe({"config": asdict(self.config), "motions": [asdict(m) for m in
+        return jsonable({"config": asdict(self.config), "motions": [asdict(m) for m in
                            self.motions], "controller_step_us": self.controller_step_us,
                            "controller_step_p99_us": self.controller_step_p99_us,
                            "controller_step_max_us": self.controller_step_max_us})
-
-
-def _json_safe(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {k: _json_safe(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_json_safe(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _json_safe(x.tolist())
-    if isinstance(x, float | np.floating):
-        return float(x) if np.isfinite(x) else None
-    if isinstance(x, np.bool_ | np.integer):
-        return x.item()
-    return x
