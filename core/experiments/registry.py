@@ -40,7 +40,11 @@ plain values), so a map may run them in other processes or on other machines.
 
 @dataclass(frozen=True)
 class ExperimentSpec:
-    """Where an experiment lives and what its three entry points are called."""
+    """Where an experiment lives and what its entry points are called.
+
+    ``check`` names the module's ``check_demonstration(config, recording)`` for experiments
+    that take a :class:`~core.experiments.demonstration.Demonstration` ("" for none).
+    """
 
     name: str
     module: str
@@ -48,6 +52,7 @@ class ExperimentSpec:
     run: str
     plot: str
     summary: str
+    check: str = ""
 
 
 EXPERIMENTS: dict[str, ExperimentSpec] = {
@@ -71,12 +76,13 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
 
 @dataclass(frozen=True)
 class LoadedExperiment:
-    """The three entry points of one experiment."""
+    """The entry points of one experiment (``check_demonstration`` None when it has none)."""
 
     spec: ExperimentSpec
     config_type: type
     run: Callable[..., Any]
     plot: Callable[..., Any]
+    check_demonstration: Callable[..., None] | None = None
 
     @property
     def maps_series(self) -> bool:
@@ -113,8 +119,9 @@ def load_experiment(
         raise NotFound(
             f"experiment {name!r} is not available in this build ({spec.module})"
         ) from exc
+    check = getattr(module, spec.check) if spec.check else None
     return LoadedExperiment(spec, getattr(module, spec.config), getattr(module, spec.run),
-                            getattr(module, spec.plot))
+                            getattr(module, spec.plot), check)
 
 
 def config_fields(config_type: type) -> dict[str, tuple[type, Any]]:

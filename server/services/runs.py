@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from core.config import ConfigField, config_schema, flat_fields
-from core.errors import InvalidParameter, NotFound
-from core.experiments.registry import load_experiment
+from core.config import ConfigField, config_schema, config_to_dict, flat_fields, make_config
+from core.errors import InvalidData, InvalidParameter, NotFound
+from core.experiments.demonstration import Demonstration
+from core.experiments.registry import LoadedExperiment, load_experiment
 from server.runs import Listener, check_run_status
 from server.services.context import Context
 from server.store import RunEvent, RunRow
@@ -19,6 +21,10 @@ __all__ = ["start", "cancel", "list_runs", "get_run", "events", "event_summary",
 def start(ctx: Context, experiment: str, config: Mapping[str, Any] | None = None) -> RunRow:
     """Validate a run's config and queue the run; it starts when a worker is free.
 
+    A ``demonstration: {recording, start, end}`` names a recording of the library: its folder
+    is filled in here, and the experiment's ``check_demonstration`` is run on it first, so a
+    segment without the data the experiment needs is refused before anything is queued.
+
     Args:
         ctx: the server.
         experiment: the experiment's name.
@@ -26,13 +32,38 @@ def start(ctx: Context, experiment: str, config: Mapping[str, Any] | None = None
 
     Raises:
         InvalidParameter: an unknown experiment, or a bad config field (the message names
-            its path and its bound).
+            its path and its bound), or a demonstration path given by the client.
+        NotFound: the demonstration's recording does not exist.
+        InvalidData: the demonstration lacks the data the experiment needs.
         QueueFull: too many runs are waiting.
     """
     try:
-        return ctx.runner.submit(experiment, dict(config or {}))
+        exp = load_experiment(experiment, ctx.runner.experiments)
     except NotFound as exc:  # an unknown experiment is a bad request body, not a missing URL
         raise InvalidParameter(str(exc)) from exc
+    cfg = make_config(exp.config_type, dict(config or {}))
+    demo = getattr(cfg, "demonstration", None)
+    if isinstance(demo, Demonstration) and demo.given:
+        cfg = _with_demonstration(ctx, exp, cfg, demo)
+    return ctx.runner.submit(experiment, config_to_dict(cfg))
+
+
+def _with_demonstration(ctx: Context, exp: LoadedExperiment, cfg: Any,
+                        demo: Demonstration) -> Any:
+    """The config with the demonstration's folder filled in, after the experiment's check."""
+    if demo.path:
+        raise InvalidParameter("demonstration.path is set by the server from "
+                               "demonstration.recording; give the recording's id only")
+    rec = ctx.library.get(demo.recording)  # NotFound: 404
+    end = demo.end or rec.frame_count
+    if not demo.start < end <= rec.frame_count:
+        raise InvalidData(f"demonstration [{demo.start}, {end}) must lie inside recording "
+                          f"{rec.id!r} (frames 0 to {rec.frame_count})")
+    placed = dataclasses.replace(demo, end=end, path=str(ctx.store.get_recording(rec.id).path))
+    out = dataclasses.replace(cfg, demonstration=placed)
+    if exp.check_demonstration is not None:
+        exp.check_demonstration(out, rec)
+    return out
 
 
 def cancel(ctx: Context, run_id: str) -> RunRow:

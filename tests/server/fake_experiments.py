@@ -14,7 +14,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from core.config import check_config, nested, param
+from core.errors import InvalidData
+from core.experiments.demonstration import Demonstration
 from core.experiments.registry import ExperimentSpec
+from core.io import Recording
 
 
 @dataclass(frozen=True)
@@ -42,6 +45,7 @@ class CountConfig:
         crash_at: kill the worker at this step (-1: never).
         seed: offset of the values.
         scale: a nested group.
+        demonstration: a recording segment (this experiment needs its video).
     """
 
     steps: int = param(5, ge=0, le=100_000)
@@ -50,9 +54,16 @@ class CountConfig:
     crash_at: int = param(-1, ge=-1, le=100_000)
     seed: int = param(0, ge=0, le=1_000_000)
     scale: Scale = nested(Scale)
+    demonstration: Demonstration = nested(Demonstration)
 
     def __post_init__(self) -> None:
         check_config(self)
+
+
+def check_count_demonstration(config: CountConfig, recording: Recording) -> None:
+    """Counting a demonstration needs its video (a stand-in for a real experiment's needs)."""
+    if not recording.has_video:
+        raise InvalidData(f"recording {recording.id!r} has no video: counting needs one")
 
 
 @dataclass(frozen=True)
@@ -84,4 +95,4 @@ def plot_count(result: CountResult, out_dir: Path) -> list[Path]:
 
 
 COUNT = ExperimentSpec("count", __name__, "CountConfig", "run_count", "plot_count",
-                       "count up, for tests")
+                       "count up, for tests", check="check_count_demonstration")

@@ -220,3 +220,26 @@ def test_a_nested_cli_config_round_trips_through_the_result(tmp_path: Path) -> N
     config = json.loads((out / "result.json").read_text())["config"]
     assert config["learner"]["iterations"] == 2 and config["series"] == 1
     assert config["methods"] == ["pi2"]
+
+
+def test_a_demonstration_is_resolved_to_its_folder_and_checked_before_queueing(
+        client: TestClient, embedded: Path) -> None:
+    r = client.post("/api/runs", json={"experiment": "count", "config": {
+        "steps": 1, "demonstration": {"recording": "milk-01", "start": 10}}})
+    assert r.status_code == 202, r.text
+    demo = r.json()["config"]["demonstration"]
+    assert demo == {"recording": "milk-01", "start": 10, "end": 60,
+                    "path": str((embedded / "milk-01").resolve())}
+    missing = client.post("/api/runs", json={"experiment": "count", "config": {
+        "demonstration": {"recording": "nope"}}})
+    assert missing.status_code == 404 and "nope" in missing.json()["detail"]
+    no_video = client.post("/api/runs", json={"experiment": "count", "config": {
+        "demonstration": {"recording": "peg-00"}}})
+    assert no_video.status_code == 422 and "has no video" in no_video.json()["detail"]
+    outside = client.post("/api/runs", json={"experiment": "count", "config": {
+        "demonstration": {"recording": "milk-01", "start": 50, "end": 70}}})
+    assert outside.status_code == 422 and "inside recording 'milk-01'" in outside.json()["detail"]
+    path = client.post("/api/runs", json={"experiment": "count", "config": {
+        "demonstration": {"recording": "milk-01", "path": "/etc"}}})
+    assert path.status_code == 422 and "set by the server" in path.json()["detail"]
+    assert len(client.get("/api/runs").json()) == 1
