@@ -26,6 +26,7 @@ from server import studio_proxy
 from server.access import TokenMiddleware, token_required
 from server.config import Settings
 from server.databuild import DataBuilder, dataset_complete
+from server.docs_pages import add_docs_pages
 from server.library import Library
 from server.response_cache import ResponseCache
 from server.routes import health, models, recordings, runs
@@ -97,7 +98,8 @@ def create_app(
 
     app = FastAPI(title="Apprentice", version=core.__version__, lifespan=lifespan,
                   description="A teaching studio for robots: learning by demonstration.",
-                  max_body_size=settings.max_upload_bytes)
+                  max_body_size=settings.max_upload_bytes, docs_url=None, redoc_url=None)
+    add_docs_pages(app)
     for module in (health, recordings, models, runs):
         app.include_router(module.router, prefix="/api")
     app.include_router(studio_proxy.router)
