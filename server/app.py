@@ -7,7 +7,9 @@ worker would start its own studio with its own state.
 
 from __future__ import annotations
 
+import contextlib
 import shutil
+import threading
 from collections.abc import AsyncIterator, Mapping
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -82,6 +84,8 @@ def create_app(
             builder.start()
         app.state.builder = builder
         runner.start()
+        threading.Thread(target=_preload, args=(runner.experiments,), daemon=True,
+                         name="apprentice-preload").start()
         if studio is not None:
             studio.start()
         try:
@@ -117,6 +121,16 @@ def create_app(
         return FileResponse(STATIC_DIR / "index.html")
 
     return app
+
+
+def _preload(experiments: Mapping[str, ExperimentSpec]) -> None:
+    """Import every experiment's module now, so that starting a run does not wait for it.
+
+    An experiment that cannot be imported is reported when a run asks for it, not here.
+    """
+    for name in experiments:
+        with contextlib.suppress(ApprenticeError):
+            load_experiment(name, experiments)
 
 
 def _add_config_schemas(app: FastAPI, experiments: Mapping[str, ExperimentSpec] | None) -> None:
