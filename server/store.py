@@ -262,7 +262,7 @@ class Store:
     # -- generations ---------------------------------------------------------------------------
 
     def generation(self, topic: str) -> int:
-        """How many writes changed ``topic`` so far (``"recordings"`` or ``"run:<id>"``).
+        """How many writes changed ``topic`` so far (``"recordings"``, ``"models"``, ``"run:ID"``).
 
         Read it *before* reading the data a cached answer is built from: a write bumps it after
         its commit, so an answer stored under the generation read is never newer than it claims.
@@ -371,6 +371,7 @@ class Store:
                 (row.id, row.kind, row.action, json.dumps(row.recordings), json.dumps(row.params),
                  json.dumps(row.body), row.created_at or time.time()),
             )
+        self._bump("models")
         return self.get_model(row.id)
 
     def get_model(self, model_id: str) -> ModelRow:

@@ -71,10 +71,17 @@ def train_model(kind: str, examples: Sequence[Example], params: dict[str, Any]) 
     return _TRAINERS[kind](list(examples), p)
 
 
-def _events(ex: Example) -> NDArray[np.uint8]:
+def _events(ex: Example, n_states: int) -> NDArray[np.uint8]:
     if ex.recording.events is None:
-        raise InvalidData(f"recording {ex.recording.id!r} has no events: a PSM needs events")
-    return ex.recording.events[ex.segment.start:ex.segment.end]
+        raise InvalidData(f"recording {ex.recording.id!r} has no events: a PSM needs events "
+                          f"(segment {ex.where})")
+    events = ex.recording.events[ex.segment.start:ex.segment.end]
+    need = max(2, n_states)
+    if len(events) < need:
+        raise InvalidData(f"segment {ex.where} has {len(events)} event samples; a PSM of "
+                          f"{n_states} states needs at least {need}: lengthen it, or leave "
+                          f"recording {ex.recording.id!r} out")
+    return events
 
 
 def _path(ex: Example) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -94,7 +101,7 @@ def _source(ex: Example) -> dict[str, Any]:
 
 
 def _train_psm(examples: list[Example], p: dict[str, Any]) -> TrainedModel:
-    psm = train_psm([_events(ex) for ex in examples], p["n_states"], p["eps"])
+    psm = train_psm([_events(ex, p["n_states"]) for ex in examples], p["n_states"], p["eps"])
     summary = {"n_examples": psm.n_examples, "p_event": psm.p_event.tolist()}
     return TrainedModel("psm", {"psm": psm.to_dict()}, summary, p)
 

@@ -16,7 +16,7 @@ from server.services.context import Context
 from server.store import ModelRow
 
 __all__ = ["KINDS", "train", "list_models", "get_model", "recognize_recording",
-           "newest_psms", "psm_confusion"]
+           "newest_psms", "psm_confusion", "generation", "examples_of"]
 
 
 def examples_of(ctx: Context, recording_ids: Sequence[str], action: str) -> list[Example]:
@@ -49,6 +49,11 @@ def train(ctx: Context, kind: str, action: str, recording_ids: Sequence[str],
                    recordings=list(recording_ids), params=trained.params,
                    body={**trained.body, "summary": trained.summary})
     return ctx.store.add_model(row)
+
+
+def generation(ctx: Context) -> tuple[int, int]:
+    """Changes so far of (models, labels): a front end redraws when either moves."""
+    return ctx.store.generation("models"), ctx.store.generation("recordings")
 
 
 def list_models(ctx: Context, kind: str | None = None, action: str | None = None

@@ -11,6 +11,7 @@ and the speed profile sigma_dot(x) of the newest AL-DMP.
 from __future__ import annotations
 
 import threading
+import traceback
 from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
@@ -19,7 +20,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from viser import uplot
 
-from core.errors import ApprenticeError
+from core.errors import ApprenticeError, NotFound
 from core.semantic import PSM
 from server.services import Context, ModelRow, labels, models
 from server.studio.charts import Y_AXES
@@ -84,15 +85,19 @@ class ModelsTab:
                  status: Callable[[str], None]) -> None:
         self.server, self.ctx, self.status = server, ctx, status
         self._busy = threading.Lock()
+        self._seen: tuple[int, int] = (-1, -1)
         gui = server.gui
         self.action = gui.add_dropdown("Action", tuple(labels.actions(ctx)) or ("reach",))
         self.kind = gui.add_dropdown("Kind", models.KINDS, initial_value="psm")
+        self.leave_out = gui.add_text("Leave out", "",
+                                      hint="recording ids not to train on, comma-separated")
         self.train_button = gui.add_button("Train from labelled recordings",
                                            icon=viser.Icon.BRAIN)
         self.listing = gui.add_markdown("")
         with gui.add_folder("PSMs: P(O=1) per state"):
             self.bars = gui.add_image(_BLANK, format="png")
-        with gui.add_folder("Confusion of the PSMs", expand_by_default=False):
+        with gui.add_folder("Confusion of the PSMs (on their training segments)",
+                            expand_by_default=False):
             self.confusion = gui.add_image(_BLANK, format="png")
         self.speed = gui.add_uplot(
             (np.zeros(1), np.full(1, np.nan)),
@@ -118,10 +123,15 @@ class ModelsTab:
         self.train_button.disabled = True
         self.status(f"Training a {kind} of '{action}' ...")
         try:
-            ids = sorted(labels.labelled_ids(self.ctx))
+            ids = self.training_ids()
             row = models.train(self.ctx, kind, action, ids)
         except ApprenticeError as exc:
             self.status(f"Training failed: {exc}")
+            return None
+        except Exception as exc:  # a bug must not leave "Training ..." up for ever
+            traceback.print_exc()
+            self.status(f"Training failed (internal error, see the server log): "
+                        f"{type(exc).__name__}: {exc}")
             return None
         finally:
             self.train_button.disabled = False
@@ -130,8 +140,29 @@ class ModelsTab:
         self.refresh()
         return row
 
+    def training_ids(self) -> list[str]:
+        """The labelled recordings to train on: all of them but those left out.
+
+        Raises:
+            NotFound: a left-out id that is not a labelled recording.
+        """
+        labelled = labels.labelled_ids(self.ctx)
+        out = {s.strip() for s in str(self.leave_out.value).split(",") if s.strip()}
+        unknown = sorted(out - labelled)
+        if unknown:
+            raise NotFound(f"cannot leave out {unknown}: not labelled recordings "
+                           f"(labelled: {sorted(labelled)})")
+        return sorted(labelled - out)
+
+    def sync(self) -> None:
+        """Redraw when models or labels changed anywhere (REST, another tab)."""
+        seen = models.generation(self.ctx)
+        if seen != self._seen:
+            self.refresh()
+
     def refresh(self) -> None:
         """Redraw the model list and charts from the store."""
+        self._seen = models.generation(self.ctx)
         actions = tuple(labels.actions(self.ctx))
         if actions and tuple(self.action.options) != actions:
             self.action.options = actions

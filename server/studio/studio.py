@@ -193,6 +193,8 @@ class Studio:
             self.library_tab.refresh()
         if self.label_tab is not None:
             self.label_tab.sync()
+        if self.models_tab is not None:
+            self.models_tab.sync()
 
 
 def _exists(studio: Studio, recording_id: str) -> bool:

@@ -243,3 +243,42 @@ def test_a_demonstration_is_resolved_to_its_folder_and_checked_before_queueing(
         "demonstration": {"recording": "milk-01", "path": "/etc"}}})
     assert path.status_code == 422 and "set by the server" in path.json()["detail"]
     assert len(client.get("/api/runs").json()) == 1
+
+
+def _within(predicate, seconds: float = 2.5) -> bool:
+    import time
+
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.05)
+    return predicate()
+
+
+def test_the_models_tab_keeps_up_with_models_and_actions_made_over_rest(both) -> None:
+    client, studio = both
+    tab = studio.models_tab
+    r = client.post("/api/models", json={"kind": "psm", "action": "pour",
+                                         "recordings": ["milk-00", "milk-01"]})
+    assert r.status_code == 201
+    assert _within(lambda: r.json()["id"] in tab.listing.content), tab.listing.content
+    client.put("/api/recordings/milk-02/labels",
+               json={"segments": [{"action": "stir tea", "start": 0, "end": 20}]})
+    assert _within(lambda: "stir tea" in tab.action.options), tab.action.options
+
+
+def test_a_too_short_segment_is_named_and_its_recording_can_be_left_out(both) -> None:
+    client, studio = both
+    client.put("/api/recordings/milk-02/labels",
+               json={"segments": [{"action": "pour", "start": 59, "end": 60}]})
+    tab = studio.models_tab
+    tab.kind.value, tab.action.value = "psm", "pour"
+    assert tab.train() is None
+    message = studio.status_line.content
+    assert "'pour' [59, 60) of 'milk-02'" in message and "leave" in message
+    tab.leave_out.value = "milk-02"
+    row = tab.train()
+    assert row is not None and "milk-02" not in row.recordings
+    tab.leave_out.value = "milk-02, nope"
+    assert tab.train() is None and "nope" in studio.status_line.content
