@@ -30,8 +30,10 @@ from viser import uplot
 from core.config import ConfigField
 from core.errors import ApprenticeError
 from core.experiments.replay import Replay
+from core.io import Recording, Segment
 from server.services import TERMINAL, Context, RunRow, RunUpdate, runs
 from server.studio.charts import COLORS, X_LINEAR, Y_AXES, curve_chart, learning_curve
+from server.studio.demonstration_picker import DemonstrationPicker
 from server.studio.policy_replay import PolicyReplay
 
 __all__ = ["LearnTab", "MAIN_FIELDS", "QUICK", "REPLAY_EVERY", "numeric_fields"]
@@ -87,6 +89,7 @@ class LearnTab:
         gui = server.gui
         names = tuple(runs.experiments(ctx))
         self.experiment = gui.add_dropdown("Experiment", names, initial_value=names[0])
+        self.demonstration = DemonstrationPicker(server, ctx, self._demonstration_picked, status)
         self.params_folder = gui.add_folder("Parameters")
         self.params: dict[str, viser.GuiNumberHandle] = {}
         buttons = gui.add_button_group("Run", ("Start", "Cancel"))
@@ -128,8 +131,12 @@ class LearnTab:
         config: dict[str, Any] = {k: h.value for k, h in self.params.items()}
         try:
             fields = runs.config_fields(self.ctx, self.experiment.value)
-            if "replay_every" in {f.path for f in fields}:
+            paths = {f.path for f in fields}
+            if "replay_every" in paths:
                 config["replay_every"] = REPLAY_EVERY
+            demo = self.demonstration.value()
+            if demo is not None and "demonstration.recording" in paths:
+                config["demonstration"] = demo
             row = runs.start(self.ctx, self.experiment.value, config)
         except ApprenticeError as exc:
             self.status(f"Run not started: {exc}")
@@ -163,6 +170,10 @@ class LearnTab:
         if run_id is not None:
             self._draw(run_id, events)
 
+    def sync(self) -> None:
+        """Offer the library's recordings as demonstrations (the studio's ticker calls it)."""
+        self.demonstration.sync()
+
     def close(self) -> None:
         """Stop listening to the runner and stop the replay."""
         self._unsubscribe()
@@ -180,6 +191,9 @@ class LearnTab:
         except ApprenticeError as exc:
             self.status(str(exc))
             return
+        takes_demo = any(f.path == "demonstration.recording"
+                         for f in runs.config_fields(self.ctx, experiment))
+        self.demonstration.folder.visible = takes_demo
         with self.params_folder:
             for f in fields:
                 value = QUICK.get(experiment, {}).get(f.path, f.default)
@@ -187,6 +201,9 @@ class LearnTab:
                 step = 1 if f.kind == "int" else 0.01
                 self.params[f.path] = self.server.gui.add_number(
                     f.path, value, min=lo, max=hi, step=step, hint=f.bounds.doc or None)
+
+    def _demonstration_picked(self, rec: Recording | None, seg: Segment | None) -> None:
+        """A demonstration was picked (None: the built-in one)."""
 
     def _on_update(self, update: RunUpdate) -> None:
         if update.kind == "status":

@@ -22,6 +22,7 @@ from __future__ import annotations
 import threading
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -142,6 +143,19 @@ class PolicyReplay:
         self._lock = threading.RLock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self._followers: list[Callable[[float], None]] = []
+        self.solo_duration = 0.0  # [s] with no replay, followers loop over this long
+
+    def add_follower(self, follower: Callable[[float], None]) -> None:
+        """Call ``follower(t)`` whenever the robot is posed, t the demonstration's time [s].
+
+        t is the replay's time minus its ``params["demo_start_s"]`` (when the demonstrated
+        motion starts in the replay); with no replay and :attr:`solo_duration` > 0 the player
+        loops t over that long by itself, so a demonstration plays before any run has sent a
+        replay.
+        """
+        with self._lock:
+            self._followers.append(follower)
 
     @property
     def robot_root(self) -> str:
@@ -227,6 +241,8 @@ class PolicyReplay:
                     self._apply_pending()
                     if self.replay is not None and self.playing:
                         self._pose(self._loop_time())
+                    elif self.replay is None and self.playing and self.solo_duration > 0:
+                        self._tell(self._solo_time())
             except Exception:  # the player must outlive a bad frame
                 traceback.print_exc()
                 time.sleep(0.5)
@@ -236,6 +252,14 @@ class PolicyReplay:
         period = self.replay.duration / self.speed + HOLD_S
         elapsed = (time.monotonic() - self._clock) % period
         return min(elapsed * self.speed, self.replay.duration)
+
+    def _solo_time(self) -> float:
+        period = self.solo_duration + HOLD_S
+        return min((time.monotonic() - self._clock) % period, self.solo_duration)
+
+    def _tell(self, t: float) -> None:
+        for follower in list(self._followers):
+            follower(t)
 
     def _apply_pending(self) -> None:
         replay, self._pending = self._pending, None
@@ -269,4 +293,5 @@ class PolicyReplay:
         with self.server.atomic():
             self.scene.update(self._data)
         self.time = t
+        self._tell(t - float(self.replay.params.get("demo_start_s", 0.0)))
         return qpos

@@ -195,6 +195,8 @@ class Studio:
             self.label_tab.sync()
         if self.models_tab is not None:
             self.models_tab.sync()
+        if self.learn_tab is not None:
+            self.learn_tab.sync()
 
 
 def _exists(studio: Studio, recording_id: str) -> bool:

@@ -282,3 +282,24 @@ def test_a_too_short_segment_is_named_and_its_recording_can_be_left_out(both) ->
     assert row is not None and "milk-02" not in row.recordings
     tab.leave_out.value = "milk-02, nope"
     assert tab.train() is None and "nope" in studio.status_line.content
+
+
+def test_a_demonstration_picked_in_the_learn_tab_reaches_the_run(both, embedded: Path) -> None:
+    client, studio = both
+    learn = studio.learn_tab
+    learn.experiment.value = "count"
+    learn._build_params()
+    assert learn.demonstration.folder.visible
+    picker = learn.demonstration
+    assert _within(lambda: "milk-01" in picker.recording.options)
+    picker.recording.value = "milk-01"
+    assert _within(lambda: "pour [20, 40)" in picker.segment.options), picker.segment.options
+    picker.segment.value = "pour [20, 40)"
+    row = learn.start()
+    assert row is not None, studio.status_line.content
+    demo = client.get(f"/api/runs/{row.id}").json()["config"]["demonstration"]
+    assert demo == {"recording": "milk-01", "start": 20, "end": 40,
+                    "path": str((embedded / "milk-01").resolve())}
+    picker.recording.value = "peg-00"  # no video: the count experiment refuses it
+    assert _within(lambda: picker.value() is not None and picker.value()["recording"] == "peg-00")
+    assert learn.start() is None and "has no video" in studio.status_line.content
