@@ -29,6 +29,7 @@ BONES: tuple[tuple[str, str], ...] = (
     ("r_wrist", "r_hand"),
     ("pelvis", "l_hip"), ("l_hip", "l_knee"), ("l_knee", "l_ankle"), ("l_ankle", "l_toe"),
     ("pelvis", "r_hip"), ("r_hip", "r_knee"), ("r_knee", "r_ankle"), ("r_ankle", "r_toe"),
+    ("l_shoulder", "r_shoulder"), ("l_hip", "r_hip"),
 )
 """Canonical joint pairs drawn as bones (those whose two joints a stream has)."""
 _COLOR = (40, 110, 200)
