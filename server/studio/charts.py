@@ -19,13 +19,47 @@ import numpy as np
 from viser import uplot
 
 __all__ = ["Curve", "learning_curve", "with_cursor", "cursor_series", "cost_key",
-           "PHASE_NAMES", "COLORS", "X_LINEAR", "Y_AXES", "frame_trajectory", "curve_chart"]
+           "PHASE_NAMES", "COLORS", "X_LINEAR", "Y_AXES", "frame_trajectory", "curve_chart",
+           "finite_range", "y_scale", "axes"]
 
 PHASE_NAMES = {0: "knowledge base", 1: "ILC", 2: "random"}
 COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2")
 X_LINEAR: dict[str, uplot.Scale] = {"x": uplot.Scale(time=False)}  # seconds, not dates
 Y_AXES = (uplot.Axis(), uplot.Axis(size=64))  # room for long tick labels
 _COST_KEYS = ("cost_mean", "reward", "accuracy", "count")
+
+
+def finite_range(series: Sequence[np.ndarray], log: bool = False, pad: float = 0.05
+                 ) -> tuple[float, float]:
+    """A y range that holds every finite value of ``series`` (positive ones for a log axis).
+
+    uPlot's own autoscale reads NaN gaps as values and ends at [NaN, NaN], drawing nothing, so
+    every auto-scaled chart gets its range from here.
+    """
+    values = np.concatenate([np.asarray(s, float).ravel() for s in series]) if series else \
+        np.zeros(0)
+    values = values[np.isfinite(values)]
+    if log:
+        values = values[values > 0]
+    if values.size == 0:
+        return (0.1, 10.0) if log else (0.0, 1.0)
+    lo, hi = float(values.min()), float(values.max())
+    if log:
+        ratio = (hi / lo) ** pad if hi > lo else 2.0
+        return lo / ratio, hi * ratio
+    span = hi - lo if hi > lo else max(abs(hi), 1.0)
+    return lo - pad * span, hi + pad * span
+
+
+def y_scale(series: Sequence[np.ndarray], log: bool = False) -> uplot.Scale:
+    """A fixed, finite y scale for ``series`` (:func:`finite_range`), log when asked."""
+    lo, hi = finite_range(series, log)
+    return uplot.Scale(auto=False, range=(lo, hi), distr=3 if log else 1)
+
+
+def axes(x_label: str, y_label: str, y_size: int = 72) -> tuple[uplot.Axis, uplot.Axis]:
+    """An x and a y axis with their titles (quantity and unit)."""
+    return (uplot.Axis(label=x_label), uplot.Axis(label=y_label, size=y_size))
 
 
 def with_cursor(x: np.ndarray, ys: Sequence[np.ndarray], k: int) -> tuple[np.ndarray, ...]:

@@ -32,7 +32,15 @@ from core.errors import ApprenticeError
 from core.experiments.replay import Replay
 from core.io import Recording, Segment
 from server.services import TERMINAL, Context, RunRow, RunUpdate, runs
-from server.studio.charts import COLORS, X_LINEAR, Y_AXES, curve_chart, learning_curve
+from server.studio.charts import (
+    COLORS,
+    X_LINEAR,
+    Y_AXES,
+    axes,
+    curve_chart,
+    learning_curve,
+    y_scale,
+)
 from server.studio.demonstration_picker import DemonstrationPicker
 from server.studio.policy_replay import PolicyReplay
 
@@ -284,8 +292,8 @@ class LearnTab:
             data, series, bands = curve_chart(curve, METHOD_NAMES.get(row.experiment, ()))
             with self.server.atomic():
                 self.chart.series, self.chart.bands = series, bands
-                log = {"y": uplot.Scale(distr=3)} if _log_scale(curve) else {}
-                self.chart.scales = {**X_LINEAR, **log}
+                self.chart.scales = {**X_LINEAR, "y": y_scale(data[1:], _log_scale(curve))}
+                self.chart.axes = axes("iteration", f"{curve.metric} (cost, dimensionless)")
                 self.chart.title = f"Learning curve: {curve.metric} ({row.experiment})"
                 self.chart.data = data
         self._draw_profiles(row)
@@ -304,7 +312,8 @@ class LearnTab:
             for i, it in enumerate(iters[: len(arr)])]
         with self.server.atomic():
             self.profiles.series = tuple(series)
-            self.profiles.scales = X_LINEAR
+            self.profiles.scales = {**X_LINEAR, "y": y_scale(list(arr[: len(iters)]))}
+            self.profiles.axes = axes("sigma (normalised arc length)", "sigma_dot [1/s]")
             self.profiles.data = (sigma, *arr[: len(iters)])
             self.profiles.visible = True
 

@@ -23,7 +23,7 @@ from viser import uplot
 from core.errors import ApprenticeError, NotFound
 from core.semantic import PSM
 from server.services import Context, ModelRow, labels, models
-from server.studio.charts import Y_AXES
+from server.studio.charts import Y_AXES, axes, y_scale
 
 __all__ = ["ModelsTab", "figure_image", "psm_bars_figure"]
 
@@ -179,8 +179,10 @@ class ModelsTab:
             profile = aldmp.body["summary"]["speed_profile"]
             self.speed.title = f"AL-DMP speed profile: {aldmp.action} ({aldmp.id})"
             order = np.argsort(profile["x"])  # uPlot wants x ascending; the axis runs 1 -> 0
-            self.speed.data = (np.asarray(profile["x"])[order],
-                               np.asarray(profile["sigma_dot"])[order])
+            sigma_dot = np.asarray(profile["sigma_dot"])[order]
+            self.speed.scales = {"x": uplot.Scale(time=False, dir=-1), "y": y_scale([sigma_dot])}
+            self.speed.axes = axes("phase x (1 at the start, falling)", "sigma_dot [1/s]")
+            self.speed.data = (np.asarray(profile["x"])[order], sigma_dot)
             self.speed.visible = True
 
 

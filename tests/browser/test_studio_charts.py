@@ -85,3 +85,17 @@ def test_an_upload_from_the_studio_is_listed_over_rest(settings, tmp_path: Path)
         row = upload_bytes(app.state.context, "cup.zip", Path(archive).read_bytes())
         listed = client.get(f"/api/recordings/{row.id}").json()
         assert (listed["task"], listed["frames"], listed["source"]) == ("milk", 30, "uploaded")
+
+
+def test_a_finite_range_holds_every_finite_value_and_ignores_gaps() -> None:
+    from server.studio.charts import finite_range
+
+    a = np.array([np.nan, 2.0, np.inf, 5.0])
+    b = np.array([np.nan, np.nan])
+    lo, hi = finite_range([a, b])
+    assert np.isfinite([lo, hi]).all() and lo < 2.0 and hi > 5.0
+    lo, hi = finite_range([np.array([1e-3, np.nan, 10.0, -1.0])], log=True)
+    assert 0 < lo < 1e-3 and hi > 10.0
+    assert finite_range([b]) == (0.0, 1.0) and finite_range([]) == (0.0, 1.0)
+    lo, hi = finite_range([np.array([3.0, 3.0])])
+    assert lo < 3.0 < hi

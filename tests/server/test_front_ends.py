@@ -10,6 +10,7 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
@@ -303,3 +304,16 @@ def test_a_demonstration_picked_in_the_learn_tab_reaches_the_run(both, embedded:
     picker.recording.value = "peg-00"  # no video: the count experiment refuses it
     assert _within(lambda: picker.value() is not None and picker.value()["recording"] == "peg-00")
     assert learn.start() is None and "has no video" in studio.status_line.content
+
+
+def test_the_learning_curves_scale_is_finite_with_gaps_in_its_series(both) -> None:
+    _, studio = both
+    learn = studio.learn_tab
+    events = [(k, {"iteration": float(k), "cost_mean": 10.0 / (k + 1), "series": 0.0,
+                   "phase": 1.0 if k < 3 else 2.0}) for k in range(8)]
+    row = studio.ctx.runner.submit("count", {"steps": 1})
+    learn._draw(row.id, events)
+    lo, hi = learn.chart.scales["y"]["range"]
+    assert np.isfinite([lo, hi]).all() and lo < 10.0 / 8 and hi > 10.0
+    assert any(np.isnan(np.asarray(d, float)).any() for d in learn.chart.data[1:])  # gaps
+    assert learn.chart.axes[1]["label"].startswith("cost_mean")
