@@ -9,7 +9,10 @@ studio's skeleton view) reads only this. Conventions (DESIGN.md "Conventions"):
   axes), x forward where the source says so;
 - ``joints`` (J,) names from :data:`JOINTS` (importers map their skeleton's names onto them);
 - ``orientations`` (T, J, 4) unit quaternions w, x, y, z in the world frame, when the source
-  has them (BVH, DeepMimic); position-only capture leaves them None.
+  has them (DeepMimic); position-only capture leaves them None. A joint's orientation is that
+  of the segment it drives (the hip's is the thigh's), measured from the calibration pose of
+  :mod:`core.balance.tracks` (standing straight, arms hanging, palms in): the identity there,
+  so that :func:`core.motion.frames.body_frames` can take it as the part's orientation.
 
 :data:`REQUIRED_JOINTS` are what whole-body imitation needs; a stream without one of them is
 refused by :func:`check_stream` with a message naming it.
