@@ -28,8 +28,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from core.errors import RecordingFormatError
 
-__all__ = ["JOINTS", "REQUIRED_JOINTS", "MAX_JOINTS", "MAX_RATE_HZ", "SkeletonStream",
-           "check_stream", "z_up"]
+__all__ = ["JOINTS", "REQUIRED_JOINTS", "MAX_JOINTS", "MAX_RATE_HZ", "LENGTH_UNITS",
+           "UP_AXES", "SkeletonStream", "check_stream", "z_up", "unit_scale"]
 
 JOINTS: tuple[str, ...] = (
     "pelvis", "spine", "chest", "neck", "head",
@@ -47,6 +47,10 @@ REQUIRED_JOINTS: tuple[str, ...] = (
 """What whole-body imitation needs; pelvis and neck default to the hips' and shoulders' middles."""
 
 MAX_JOINTS = 128
+LENGTH_UNITS: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254}
+"""Length units of imported positions -> metres per unit."""
+UP_AXES: tuple[str, ...] = ("y", "z")
+"""Up axes an importer accepts (:func:`z_up`)."""
 MAX_RATE_HZ = 1000.0
 _QUAT_TOLERANCE = 0.01
 
@@ -195,3 +199,14 @@ def z_up(points: ArrayLike, up_axis: str) -> NDArray[np.float64]:
     if up_axis == "y":
         return np.stack([p[..., 0], -p[..., 2], p[..., 1]], axis=-1)
     raise RecordingFormatError(f"up axis {up_axis!r} must be 'y' or 'z'")
+
+
+def unit_scale(unit: str) -> float:
+    """Metres per ``unit`` (one of :data:`LENGTH_UNITS`).
+
+    Raises:
+        RecordingFormatError: an unknown unit (the message lists the known ones).
+    """
+    if unit not in LENGTH_UNITS:
+        raise RecordingFormatError(f"length unit {unit!r} must be one of {list(LENGTH_UNITS)}")
+    return LENGTH_UNITS[unit]
