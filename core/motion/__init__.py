@@ -1,13 +1,16 @@
 """Human motion: skeleton streams (joint positions over time) and what reads or builds them.
 
 :mod:`~core.motion.skeleton` (the stream, canonical joints, checks), importers
-(:mod:`~core.motion.deepmimic`, :mod:`~core.motion.bvh`), :mod:`~core.motion.resample` (even
+(:mod:`~core.motion.deepmimic`, :mod:`~core.motion.bvh`, :mod:`~core.motion.positions` with
+:mod:`~core.motion.joint_maps`), :mod:`~core.motion.resample` (even
 times at a rate) and :mod:`~core.motion.frames` (body-part frames for the retargeter).
 """
 
 from core.motion.bvh import parse_bvh, read_bvh
 from core.motion.deepmimic import DEEPMIMIC_JOINTS, parse_deepmimic, read_deepmimic
 from core.motion.frames import FOOT_PARTS, body_frames, part_matrices
+from core.motion.joint_maps import JOINT_MAPS, JointMap, apply_map, joint_map
+from core.motion.positions import parse_positions_csv, read_positions_csv, read_positions_npy
 from core.motion.resample import is_uniform, resample
 from core.motion.skeleton import (
     JOINTS,
@@ -22,4 +25,6 @@ from core.motion.skeleton import (
 __all__ = ["JOINTS", "MAX_JOINTS", "MAX_RATE_HZ", "REQUIRED_JOINTS", "SkeletonStream",
            "check_stream", "z_up", "parse_bvh", "read_bvh", "DEEPMIMIC_JOINTS",
            "parse_deepmimic", "read_deepmimic",
-           "FOOT_PARTS", "body_frames", "part_matrices", "is_uniform", "resample"]
+           "JOINT_MAPS", "JointMap", "apply_map", "joint_map", "parse_positions_csv",
+           "read_positions_csv", "read_positions_npy", "FOOT_PARTS", "body_frames",
+           "part_matrices", "is_uniform", "resample"]
