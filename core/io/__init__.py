@@ -20,6 +20,7 @@ from core.io.format import (
     RecordingLimits,
     frame_to_sample,
     segment_samples,
+    segment_skeleton,
 )
 from core.io.labels import NAME_PATTERN, Segment, check_name, check_segments
 from core.io.load import list_recordings, load_recording, recording_from
@@ -75,6 +76,7 @@ __all__ = [
     "save_recording",
     "scan_video",
     "segment_samples",
+    "segment_skeleton",
     "store_recording",
     "validate_recording",
     "write_mp4",

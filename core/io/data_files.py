@@ -1,8 +1,9 @@
 """The checks of each data file: an npz file's arrays, a video's frame count and size.
 
-Shapes, dtypes, finite values, relation codes, and frame counts that agree with
-``recording.json``'s ``frame_count`` (DESIGN.md "Data"; recordings/README.md). Used by
-:mod:`core.io.validate`, on arrays read from disk or still in memory.
+Shapes, dtypes, finite values, relation codes, skeleton streams (:func:`core.motion.check_stream`:
+canonical joints, NaN named by sample and joint, times, rate), and frame counts or sample times
+that agree with ``recording.json``'s ``frame_count`` (DESIGN.md "Data"; recordings/README.md).
+Used by :mod:`core.io.validate`, on arrays read from disk or still in memory.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import numpy as np
 from core.errors import RecordingFormatError
 from core.io.format import RELATION_CODES, CameraIntrinsics, RecordingLimits
 from core.io.video import VideoInfo
+from core.motion.skeleton import check_stream
 
 __all__ = ["check_data_file", "check_video"]
 
@@ -48,6 +50,8 @@ def check_data_file(name: str, arrays: Arrays, n: int, fps: float,
         _check_depth(arrays, n, cam, limits)
     elif name == "rgbd.npz":
         _check_rgbd(arrays, n, cam, limits)
+    elif name == "skeleton.npz":
+        _check_skeleton(arrays, n, fps, limits)
     else:
         _check_gt(arrays, n, limits)
 
@@ -91,6 +95,10 @@ def _check_trajectory(arrays: Arrays, n_frames: int, fps: float,
         _check_array(name, "object_position", obj, 1, "f")
         if not 1 <= obj.shape[0] <= limits.max_dims:
             raise _fail(f"{name}['object_position']", f"length {obj.shape[0]} not allowed")
+    _check_coverage(name, t, n_frames, fps)
+
+
+def _check_coverage(name: str, t: np.ndarray, n_frames: int, fps: float) -> None:
     span, frames_span = float(t[-1]), (n_frames - 1) / fps
     if n_frames > 1 and (t[0] > 2.0 / fps or span < frames_span - 2.0 / fps):
         raise _fail(
@@ -98,6 +106,27 @@ def _check_trajectory(arrays: Arrays, n_frames: int, fps: float,
             f"covers [{t[0]:.3f}, {span:.3f}] s but the frame clock needs [0, {frames_span:.3f}] s "
             "(within 2 frames)",
         )
+
+
+def _check_skeleton(arrays: Arrays, n_frames: int, fps: float, limits: RecordingLimits) -> None:
+    """Shapes and dtypes here; names, NaN (sample and joint), times and rate by check_stream."""
+    name = "skeleton.npz"
+    t, pos, joints = arrays["t"], arrays["positions"], arrays["joints"]
+    if t.ndim != 1 or t.dtype.kind != "f" or not 2 <= t.shape[0] <= limits.max_samples:
+        raise _fail(f"{name}['t']", f"must be (S,) floats with 2 <= S <= {limits.max_samples}, "
+                                    f"got {t.shape} {t.dtype}")
+    if joints.ndim != 1 or joints.dtype.kind != "U":
+        raise _fail(f"{name}['joints']", f"must be (J,) unicode names, got {joints.shape} "
+                                         f"{joints.dtype}")
+    if pos.dtype.kind != "f" or pos.shape != (t.shape[0], joints.shape[0], 3):
+        raise _fail(f"{name}['positions']", f"must be floats (S, J, 3) = ({t.shape[0]}, "
+                                            f"{joints.shape[0]}, 3), got {pos.shape} {pos.dtype}")
+    quats = arrays.get("orientations")
+    if quats is not None and quats.dtype.kind != "f":
+        raise _fail(f"{name}['orientations']", f"dtype {quats.dtype} must be float")
+    check_stream(t, pos, [str(j) for j in joints], quats, max_frames=limits.max_samples,
+                 required=(), where=name)
+    _check_coverage(name, t, n_frames, fps)
 
 
 def _check_events(arrays: Arrays, n_frames: int, limits: RecordingLimits) -> None:

@@ -13,13 +13,17 @@ A recording is a folder ``<root>/<id>/`` (DESIGN.md "Data"; the schema is writte
   metres, 0 = no measurement) instead of both.
 - ``gt_contacts.npz``: ground-truth contacts of a simulation, ``contacts`` (T, Q) uint8 0/1 and
   ``pairs`` (Q, 2) body names. Used only to evaluate vision, never for learning.
+- ``skeleton.npz``: a person's motion (:class:`core.motion.SkeletonStream`): ``t`` (S,) s,
+  ``positions`` (S, J, 3) m, world frame z up, ``joints`` (J,) canonical names
+  (:data:`core.motion.JOINTS`), optional ``orientations`` (S, J, 4) unit quaternions w, x, y, z
+  from the calibration pose.
 
 Two clocks. The *frame clock* runs at ``fps``: video frame k, event sample k and label
-frame k are all at time k / fps seconds. The trajectory has its own sample times ``t`` in
-seconds on the same clock (same start, t = 0 at frame 0 for generated data, typically 100 Hz).
-Labels are action segments ``{action, start, end}`` in frames, half-open [start, end)
-(:mod:`core.io.labels`); :func:`frame_to_sample` and :func:`segment_samples` map them onto
-trajectory samples.
+frame k are all at time k / fps seconds. The trajectory and the skeleton have their own sample
+times ``t`` in seconds on the same clock (same start, t = 0 at frame 0 for generated data,
+typically 100 Hz). Labels are action segments ``{action, start, end}`` in frames, half-open
+[start, end) (:mod:`core.io.labels`); :func:`frame_to_sample` and :func:`segment_samples` map
+them onto trajectory samples, :func:`segment_skeleton` onto the skeleton's.
 """
 
 from __future__ import annotations
@@ -34,8 +38,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from core.errors import InvalidParameter, NotFound
+from core.errors import InvalidData, InvalidParameter, NotFound
 from core.io.labels import Segment
+from core.motion.skeleton import SkeletonStream
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -56,6 +61,7 @@ __all__ = [
     "Recording",
     "frame_to_sample",
     "segment_samples",
+    "segment_skeleton",
 ]
 
 SCHEMA_VERSION = 1
@@ -81,6 +87,7 @@ DATA_FILES: tuple[str, ...] = (
     "rgbd.npz",
     "gt_contacts.npz",
     "rgb.avi",
+    "skeleton.npz",
 )
 NPZ_KEYS: Mapping[str, tuple[frozenset[str], frozenset[str]]] = {  # file -> (required, optional)
     "trajectory.npz": (frozenset({"t", "position"}), frozenset({"object_position"})),
@@ -88,9 +95,11 @@ NPZ_KEYS: Mapping[str, tuple[frozenset[str], frozenset[str]]] = {  # file -> (re
     "depth.npz": (frozenset({"depth_mm"}), frozenset()),
     "rgbd.npz": (frozenset({"rgb", "depth"}), frozenset()),
     "gt_contacts.npz": (frozenset({"contacts", "pairs"}), frozenset()),
+    "skeleton.npz": (frozenset({"t", "positions", "joints"}), frozenset({"orientations"})),
 }
 RELATION_CODES = (1, 2, 9)
-UNITS = {"t": "s", "position": "m", "object_position": "m", "depth": "m", "fps": "1/s"}
+UNITS = {"t": "s", "position": "m", "object_position": "m", "depth": "m", "fps": "1/s",
+         "positions": "m"}
 ID_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,127}$"
 """Recording ids (folder names)."""
 _ID_RE = re.compile(ID_PATTERN)
@@ -189,6 +198,7 @@ class Recording:
         pairs: (P, 2) int32 track ids of the relation rows, or None.
         gt_contacts: (T, Q) uint8 ground-truth contacts, or None.
         gt_pairs: (Q, 2) body names of the contact columns, or None.
+        skeleton: a person's joint positions (and maybe orientations) over time, or None.
         camera: intrinsics, required when depth is present.
         rgb: in-memory video (T, H, W, 3) uint8 RGB, or None (then read from ``path``).
         depth: in-memory depth (T, H, W) float32 [m], 0 = no measurement, or None.
@@ -212,6 +222,7 @@ class Recording:
     pairs: NDArray[np.int32] | None = None
     gt_contacts: NDArray[np.uint8] | None = None
     gt_pairs: NDArray[np.str_] | None = None
+    skeleton: SkeletonStream | None = field(default=None, repr=False)
     camera: CameraIntrinsics | None = None
     rgb: NDArray[np.uint8] | None = field(default=None, repr=False)
     depth: NDArray[np.float32] | None = field(default=None, repr=False)
@@ -267,3 +278,26 @@ def segment_samples(rec: Recording, segment: Segment) -> slice:
     lo = int(np.searchsorted(rec.t, segment.start / rec.fps - 1e-9))
     hi = int(np.searchsorted(rec.t, segment.end / rec.fps - 1e-9))
     return slice(lo, hi)
+
+
+def segment_skeleton(rec: Recording, segment: Segment) -> SkeletonStream:
+    """The skeleton samples of a labelled segment: those with t in [start, end) / fps.
+
+    Frame k of the frame clock is at k / fps seconds; the skeleton's own times ``t`` are on the
+    same clock, so a segment keeps the samples whose times fall inside it (at the skeleton's own
+    rate, whatever the frame rate). The times are kept as they are (not shifted to 0).
+
+    Raises:
+        NotFound: the recording has no skeleton.
+        InvalidData: fewer than 2 samples inside the segment.
+    """
+    sk = rec.skeleton
+    if sk is None:
+        raise NotFound(f"recording {rec.id!r} has no skeleton (skeleton.npz)")
+    lo = int(np.searchsorted(sk.t, segment.start / rec.fps - 1e-9))
+    hi = int(np.searchsorted(sk.t, segment.end / rec.fps - 1e-9))
+    if hi - lo < 2:
+        raise InvalidData(f"segment [{segment.start}, {segment.end}) of recording {rec.id!r} "
+                          f"holds {hi - lo} skeleton samples; at least 2 are needed")
+    quats = None if sk.orientations is None else sk.orientations[lo:hi]
+    return SkeletonStream(sk.t[lo:hi], sk.positions[lo:hi], sk.joints, quats)

@@ -1,6 +1,7 @@
 """Loading recordings: a folder into a :class:`Recording`, and the folders under a root.
 
-The arrays of ``trajectory.npz``, ``events.npz`` and ``gt_contacts.npz`` are read eagerly; the
+The arrays of ``trajectory.npz``, ``events.npz``, ``gt_contacts.npz`` and ``skeleton.npz``
+(a :class:`core.motion.SkeletonStream`) are read eagerly; the
 video and depth frames stay on disk until asked for (:mod:`core.io.video`). A recording is
 built from what validation read (:func:`recording_from`), so loading a validated folder reads
 each file once.
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +22,7 @@ from core.io.format import META_FILE, Recording, RecordingLimits
 from core.io.labels import Segment
 from core.io.npz import read_format_npz
 from core.io.validate import EAGER_FILES, RecordingContents, check_recording, parse_camera
+from core.motion.skeleton import SkeletonStream
 
 __all__ = ["load_recording", "recording_from", "list_recordings"]
 
@@ -74,11 +77,25 @@ def recording_from(contents: RecordingContents, folder: Path) -> Recording:
         pairs=_as(arrays.get("events.npz:pairs"), np.int32),
         gt_contacts=_as(arrays.get("gt_contacts.npz:contacts"), np.uint8),
         gt_pairs=arrays.get("gt_contacts.npz:pairs"),
+        skeleton=_skeleton(contents.arrays.get("skeleton.npz")),
         camera=contents.camera,
         path=Path(folder),
         files=tuple(meta["files"]),
         extra=meta.get("extra", {}),
     )
+
+
+def _skeleton(arrays: Mapping[str, np.ndarray] | None) -> SkeletonStream | None:
+    """The stream of skeleton.npz's arrays (already checked), quaternions renormalised."""
+    if arrays is None:
+        return None
+    q = arrays.get("orientations")
+    if q is not None:
+        q = np.asarray(q, dtype=np.float64)
+        q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return SkeletonStream(np.asarray(arrays["t"], dtype=np.float64),
+                          np.asarray(arrays["positions"], dtype=np.float64),
+                          tuple(str(j) for j in arrays["joints"]), q)
 
 
 def _f64(a: np.ndarray | None) -> NDArray[np.float64] | None:

@@ -43,8 +43,8 @@ from core.io.video import VideoInfo, depth_to_mm, write_mp4
 
 __all__ = ["save_recording", "store_recording", "adopt_recording", "recording_meta"]
 
-_FILE_ORDER = ("trajectory.npz", "events.npz", "rgbd.npz", "rgb.mp4", "rgb.avi", "depth.npz",
-               "gt_contacts.npz")
+_FILE_ORDER = ("trajectory.npz", "skeleton.npz", "events.npz", "rgbd.npz", "rgb.mp4", "rgb.avi",
+               "depth.npz", "gt_contacts.npz")
 _UNCOMPRESSED = ("trajectory.npz",)
 
 FilePlan = dict[str, dict[str, np.ndarray]]
@@ -83,6 +83,10 @@ def _plan(rec: Recording, video_format: str) -> FilePlan:
 
     if rec.t is not None or rec.position is not None:
         put("trajectory.npz", t=rec.t, position=rec.position, object_position=rec.object_position)
+    if rec.skeleton is not None:
+        sk = rec.skeleton
+        put("skeleton.npz", t=sk.t, positions=sk.positions, joints=np.array(sk.joints, dtype=str),
+            orientations=sk.orientations)
     put("events.npz", events=rec.events, relations=rec.relations, pairs=rec.pairs)
     if rec.rgb is not None and video_format == "npz":
         if rec.depth is None:

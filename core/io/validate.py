@@ -51,7 +51,8 @@ __all__ = [
     "parse_camera",
 ]
 
-EAGER_FILES: tuple[str, ...] = ("trajectory.npz", "events.npz", "gt_contacts.npz")
+EAGER_FILES: tuple[str, ...] = ("trajectory.npz", "events.npz", "gt_contacts.npz",
+                                "skeleton.npz")
 """The data files whose arrays a :class:`core.io.Recording` holds in memory."""
 
 Arrays = Mapping[str, np.ndarray]

@@ -4,11 +4,16 @@
 (:mod:`~core.motion.deepmimic`, :mod:`~core.motion.bvh`, :mod:`~core.motion.positions` with
 :mod:`~core.motion.joint_maps`), :mod:`~core.motion.resample` (even
 times at a rate) and :mod:`~core.motion.frames` (body-part frames for the retargeter).
+
+The names of :mod:`~core.motion.frames` are imported on first use: it builds
+:class:`core.balance.tracks.SkeletonTracks`, and the balance package loads the robot's models,
+which the recording format (:mod:`core.io`, a user of the skeleton stream) must not wait for.
 """
+
+from typing import Any
 
 from core.motion.bvh import parse_bvh, read_bvh
 from core.motion.deepmimic import DEEPMIMIC_JOINTS, parse_deepmimic, read_deepmimic
-from core.motion.frames import FOOT_PARTS, body_frames, part_matrices
 from core.motion.joint_maps import JOINT_MAPS, JointMap, apply_map, joint_map
 from core.motion.positions import parse_positions_csv, read_positions_csv, read_positions_npy
 from core.motion.resample import is_uniform, resample
@@ -28,3 +33,14 @@ __all__ = ["JOINTS", "MAX_JOINTS", "MAX_RATE_HZ", "REQUIRED_JOINTS", "SkeletonSt
            "JOINT_MAPS", "JointMap", "apply_map", "joint_map", "parse_positions_csv",
            "read_positions_csv", "read_positions_npy", "FOOT_PARTS", "body_frames",
            "part_matrices", "is_uniform", "resample"]
+
+_FRAMES = ("FOOT_PARTS", "body_frames", "part_matrices")
+
+
+def __getattr__(name: str) -> Any:
+    """The names of :mod:`core.motion.frames`, imported on first use (module docstring)."""
+    if name in _FRAMES:
+        from core.motion import frames
+
+        return getattr(frames, name)
+    raise AttributeError(f"module 'core.motion' has no attribute {name!r}")
