@@ -3,7 +3,12 @@
 An upload is either a ``.zip`` of a recording folder (DESIGN.md "Data") or loose files:
 ``recording.json`` with its data files, or data files alone (``trajectory.npz`` or ``.csv``,
 ``events.npz`` or ``.json``, ``rgbd.npz``, a video ``.mp4``/``.avi``) with the ``task`` (and
-``fps``) given as form fields. Everything is written into a private staging folder first; only
+``fps``) given as form fields, or one motion file alone (``.bvh``, a DeepMimic ``.txt`` or
+``.json``, joint positions as ``.csv`` or ``.npy`` with the form field ``joint_map``; ``unit``
+and ``up_axis`` where the kind needs them, :mod:`core.motion.read`), which becomes a recording
+with ``skeleton.npz`` and a joint's path as ``trajectory.npz`` (:mod:`core.io.motion`: the frame
+clock runs at the capture's rate unless ``fps`` is given; an NPY's ``fps`` is its rate).
+Everything is written into a private staging folder first; only
 a recording that validates is moved into place, under a fresh id. Whatever fails leaves no file
 behind.
 
@@ -50,14 +55,17 @@ from core.io import (
     VideoInfo,
     adopt_recording,
     check_recording,
+    motion_recording,
     scan_video,
     store_recording,
 )
 from core.io.npz import read_npz
+from core.motion.read import MotionOptions, motion_kind, read_motion
 
-__all__ = ["UploadTooLarge", "StagedFile", "Staging", "assemble_recording", "LOOSE_SUFFIXES"]
+__all__ = ["UploadTooLarge", "StagedFile", "Staging", "assemble_recording", "LOOSE_SUFFIXES",
+           "MotionOptions"]
 
-LOOSE_SUFFIXES = (".zip", ".json", ".npz", ".csv", ".mp4", ".avi")
+LOOSE_SUFFIXES = (".zip", ".json", ".npz", ".csv", ".mp4", ".avi", ".bvh", ".txt", ".npy")
 _CHUNK = 1 << 20
 _KINECT_FOVY_DEG = 43.0  # default vertical field of view when an upload names no intrinsics
 
@@ -191,11 +199,22 @@ def assemble_recording(
     fps: float | None,
     target_root: Path,
     limits: RecordingLimits,
+    motion: MotionOptions = MotionOptions(),
+    path_joint: str = "pelvis",
 ) -> tuple[Recording, Path]:
     """Turn staged files into a validated recording under ``target_root/<new id>``.
 
     The staged files are moved (a folder's data files, a loose video) or consumed (loose
-    arrays, written again in the format's files); each is read once.
+    arrays and motion files, written again in the format's files); each is read once.
+
+    Args:
+        files: the staged files.
+        task: the task of loose files.
+        fps: the frame rate of loose files (a motion's: its capture rate by default).
+        target_root: where recordings go.
+        limits: size limits.
+        motion: what the person said about a motion file (joint map, unit, up axis).
+        path_joint: the joint of a motion whose path becomes the trajectory.
 
     Returns:
         The recording (built from what was checked, as loading its folder would give) and its
@@ -207,7 +226,14 @@ def assemble_recording(
     """
     by_name = _classify(files)
     new_id = f"up-{uuid.uuid4().hex[:10]}"
-    if "recording.json" in by_name:
+    motion_file = _motion_file(by_name, motion)
+    if motion_file is not None:
+        rec = _from_motion(motion_file, by_name[motion_file], task, fps, motion, path_joint,
+                           new_id, target_root, limits)
+    elif motion != MotionOptions():
+        raise InvalidData("joint_map, unit and up_axis describe a motion file "
+                          "(.bvh, .txt, .json of DeepMimic, .csv, .npy); this upload has none")
+    elif "recording.json" in by_name:
         rec = _from_folder(by_name, task, new_id, target_root, limits)
     else:
         rec = _from_loose(by_name, task, fps, new_id, target_root, limits)
@@ -228,6 +254,54 @@ def _classify(files: Iterable[StagedFile]) -> dict[str, Path]:
     if not out:
         raise InvalidData("the upload has no files")
     return out
+
+
+def _motion_file(by_name: dict[str, Path], motion: MotionOptions) -> str | None:
+    """The upload's motion file, if it has one.
+
+    That is a .bvh, .txt or .npy, a .csv with a joint map, or a .json that is a DeepMimic
+    motion (an object with "Frames").
+
+    Raises:
+        InvalidData: a motion file that does not come alone.
+    """
+    def is_motion(name: str) -> bool:
+        suffix = PurePosixPath(name).suffix.lower()
+        if suffix == ".csv":
+            return motion.joint_map is not None
+        if suffix == ".json":
+            return name not in ("recording.json",) and _is_deepmimic(by_name[name])
+        return motion_kind(name) is not None
+
+    found = [n for n in by_name if is_motion(n)]
+    if found and len(by_name) > 1:
+        raise InvalidData(f"a motion file ({found[0]}) comes alone; this upload also has "
+                          f"{sorted(set(by_name) - {found[0]})}")
+    return found[0] if found else None
+
+
+def _is_deepmimic(path: Path) -> bool:
+    """Whether a .json holds a DeepMimic motion: its first bytes name "Frames" or "Loop"."""
+    with open(path, "rb") as fh:
+        head = fh.read(4096)
+    return b'"Frames"' in head or b'"Loop"' in head
+
+
+def _from_motion(name: str, path: Path, task: str | None, fps: float | None,
+                 motion: MotionOptions, path_joint: str, new_id: str, root: Path,
+                 limits: RecordingLimits) -> Recording:
+    if task is None or task not in KNOWN_TASKS:
+        raise InvalidData(f"a motion upload needs the form field 'task' (one of "
+                          f"{', '.join(KNOWN_TASKS)}), got {task!r}")
+    kind = motion_kind(name)
+    options = motion if kind != "positions_npy" else MotionOptions(
+        motion.joint_map, motion.unit, motion.up_axis, fps)
+    stream = read_motion(name, path, options, max_frames=limits.max_samples)
+    extra = {"uploaded_files": [name], "motion_format": kind,
+             **{k: v for k, v in vars(options).items() if v is not None}}
+    rec = motion_recording(stream, rec_id=new_id, task=task, fps=fps, path_joint=path_joint,
+                           extra=extra)
+    return store_recording(root, rec, limits=limits, tasks=KNOWN_TASKS)
 
 
 def _from_folder(by_name: dict[str, Path], task: str | None, new_id: str, root: Path,

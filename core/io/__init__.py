@@ -4,7 +4,7 @@ One concept a module: :mod:`~core.io.format` (names, units, limits, :class:`Reco
 :mod:`~core.io.labels` (segments and the name rule), :mod:`~core.io.npz` (safe array reads),
 :mod:`~core.io.video` (every video decode and encode, colour and depth frames),
 :mod:`~core.io.validate` (with :mod:`~core.io.data_files`), :mod:`~core.io.load` and
-:mod:`~core.io.save` (atomic writes).
+:mod:`~core.io.save` (atomic writes), :mod:`~core.io.motion` (a motion capture as a recording).
 """
 
 from core.io.format import (
@@ -24,6 +24,7 @@ from core.io.format import (
 )
 from core.io.labels import NAME_PATTERN, Segment, check_name, check_segments
 from core.io.load import list_recordings, load_recording, recording_from
+from core.io.motion import motion_recording, path_of
 from core.io.save import adopt_recording, save_recording, store_recording
 from core.io.validate import RecordingContents, check_recording, validate_recording
 from core.io.video import (
@@ -68,6 +69,8 @@ __all__ = [
     "iter_video",
     "list_recordings",
     "load_recording",
+    "motion_recording",
+    "path_of",
     "read_depth",
     "read_frame",
     "read_rgb",

@@ -43,10 +43,19 @@ def upload_recording(
                                              "loose files")],
     task: Annotated[str | None, Form(max_length=64)] = None,
     fps: Annotated[float | None, Form(gt=0, le=1000)] = None,
+    joint_map: Annotated[str | None, Form(max_length=32, description=(
+        "a motion's joint map (CSV/NPY of joint positions): canonical, kinect_v2, coco17, "
+        "h36m17, smpl24, deepmimic, bvh"))] = None,
+    unit: Annotated[str | None, Form(pattern="^(m|cm|mm|inch)$", description=(
+        "a motion's length unit (needed for .bvh)"))] = None,
+    up_axis: Annotated[str | None, Form(pattern="^(y|z)$")] = None,
+    path_joint: Annotated[str, Form(max_length=32, description=(
+        "the joint of a motion whose path becomes the trajectory"))] = "pelvis",
 ) -> RecordingOut:
     """Upload a recording; it is validated whole before anything is kept."""
     incoming = [recordings.Incoming(f.filename or "", f.file) for f in files]
-    row = recordings.ingest(ctx, incoming, task=task, fps=fps)
+    row = recordings.ingest(ctx, incoming, task=task, fps=fps, joint_map=joint_map, unit=unit,
+                            up_axis=up_axis, path_joint=path_joint)
     return recording_out(row, labelled=recordings.get(ctx, row.id)[1])
 
 

@@ -20,7 +20,7 @@ from core.errors import InvalidData
 from core.io import Recording, RecordingLimits, read_frame
 from server.services.context import Context
 from server.store import RecordingRow
-from server.uploads import StagedFile, Staging, assemble_recording
+from server.uploads import MotionOptions, StagedFile, Staging, assemble_recording
 
 __all__ = ["Incoming", "RecordingPage", "ingest", "page", "get", "load", "delete",
            "frame_image", "tasks", "IMAGE_FORMATS"]
@@ -53,14 +53,20 @@ class RecordingPage:
 
 
 def ingest(ctx: Context, files: Sequence[Incoming], task: str | None = None,
-           fps: float | None = None) -> RecordingRow:
+           fps: float | None = None, joint_map: str | None = None, unit: str | None = None,
+           up_axis: str | None = None, path_joint: str = "pelvis") -> RecordingRow:
     """Validate an upload whole and keep it as a new recording.
 
     Args:
         ctx: the server.
-        files: a lone ``.zip`` of a recording folder, or loose files.
+        files: a lone ``.zip`` of a recording folder, loose files, or one motion file.
         task: the task of loose files (a recording.json names its own).
-        fps: the frame rate of loose files (30 by default).
+        fps: the frame rate of loose files (30 by default; a motion's: its capture rate; an
+            NPY of joint positions: its sample rate).
+        joint_map: a motion's joint map (CSV and NPY of joint positions).
+        unit: a motion's length unit (BVH; CSV and NPY: metres by default).
+        up_axis: a motion's up axis (``y`` or ``z``).
+        path_joint: the joint of a motion whose path becomes the trajectory.
 
     Returns:
         The new recording's index row.
@@ -83,7 +89,9 @@ def ingest(ctx: Context, files: Sequence[Incoming], task: str | None = None,
             else:
                 staged.append(StagedFile(PurePosixPath(path).name, path))
         rec, folder = assemble_recording(staged, task=task, fps=fps,
-                                         target_root=ctx.library.uploads, limits=limits)
+                                         target_root=ctx.library.uploads, limits=limits,
+                                         motion=MotionOptions(joint_map, unit, up_axis),
+                                         path_joint=path_joint)
     try:
         return ctx.library.add(rec, folder)
     except BaseException:
