@@ -1,6 +1,8 @@
 """Build the embedded demonstration data on first start, without holding up the server.
 
-``make serve`` on a fresh machine finds ``recordings/`` empty. The server starts at once and a
+``make serve`` on a fresh machine finds ``recordings/`` empty. The server starts at once; the
+builder's thread first writes the real motion-capture examples (:mod:`core.motion.examples`,
+five DeepMimic clips from the pybullet wheel, well under a second) and indexes them, then a
 child process renders the kitchen data set (``apprentice generate kitchen``): a quick subset
 first (a few recordings per task, ready in about a minute), then the rest. The generator is
 deterministic and cached, so a build cut short by a stop resumes where it was. While it runs,
@@ -19,12 +21,19 @@ from pathlib import Path
 
 from server.library import Library
 
-__all__ = ["DataBuilder", "dataset_complete"]
+__all__ = ["DataBuilder", "dataset_complete", "kitchen_complete"]
 
 _POLL_S = 3.0
 
 
 def dataset_complete(out: Path) -> bool:
+    """Whether ``out`` holds the motion examples and the whole kitchen set, current versions."""
+    from core.motion.examples import examples_complete
+
+    return examples_complete(out) and kitchen_complete(out)
+
+
+def kitchen_complete(out: Path) -> bool:
     """Whether ``out`` holds the whole kitchen set of the current generator version."""
     from core.sim.kitchen_dataset import GENERATOR_VERSION, KITCHEN_COUNTS
 
@@ -45,13 +54,17 @@ class DataBuilder:
         out: the embedded recordings folder.
         library: re-indexed while the build runs and once at the end.
         log: file that receives the generator's output (progress bar, errors).
-        stages: the generator's extra arguments, one build per entry, in order.
+        stages: the generator's extra arguments, one build per entry, in order (skipped when
+            the kitchen set is complete).
+        motion_examples: write the motion-capture examples first.
     """
 
     def __init__(self, out: Path, library: Library, log: Path,
-                 stages: tuple[tuple[str, ...], ...] = (("--quick",), ())) -> None:
+                 stages: tuple[tuple[str, ...], ...] = (("--quick",), ()),
+                 motion_examples: bool = True) -> None:
         self.out = Path(out)
         self.stages = stages
+        self.motion_examples = motion_examples
         self.library = library
         self.log = Path(log)
         self.status = "idle"
@@ -80,16 +93,33 @@ class DataBuilder:
             self._thread.join(timeout=15)
 
     def _run(self) -> None:
-        for i, args in enumerate(self.stages):
+        if self.motion_examples and not self._write_examples():
+            return
+        stages = () if kitchen_complete(self.out) else self.stages
+        for i, args in enumerate(stages):
             if self._stop.is_set():
                 return
-            self.status = f"building the demonstration data ({i + 1}/{len(self.stages)})"
+            self.status = f"building the demonstration data ({i + 1}/{len(stages)})"
             code = self._generate(list(args))
             if code != 0:
                 self.status = f"failed (exit code {code}; see {self.log})"
                 return
         self.status = "done"
         self.library.sync()
+
+    def _write_examples(self) -> bool:
+        """Write and index the motion examples; False (status failed) if that fails."""
+        from core.errors import ApprenticeError
+        from core.motion.examples import write_motion_examples
+
+        self.status = "writing the motion-capture examples"
+        try:
+            write_motion_examples(self.out)
+        except (ApprenticeError, OSError) as exc:
+            self.status = f"failed (motion examples: {exc})"
+            return False
+        self.library.sync()
+        return True
 
     def _generate(self, extra: list[str]) -> int:
         self.log.parent.mkdir(parents=True, exist_ok=True)

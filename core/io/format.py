@@ -72,6 +72,10 @@ KNOWN_TASKS: tuple[str, ...] = KITCHEN_TASKS + (
     "via_point",
     "liquid",
     "pick_place",
+    "squat",
+    "jump",
+    "kick",
+    "walk",
     "other",
 )
 SOURCES: tuple[str, ...] = ("generated", "uploaded")

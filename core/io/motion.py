@@ -8,7 +8,8 @@ hips' middle when the skeleton names no pelvis), so that everything that reads a
 The frame clock: the stream's times are shifted to start at 0; the clock runs at ``fps`` if
 given, else at the capture's own (median) rate rounded to 1 mHz. Frame k is at k / fps seconds
 and holds the skeleton samples with t in [k / fps, (k + 1) / fps); ``frame_count`` =
-floor(t_end fps) + 1, so the last frame starts at or before the last sample.
+floor(t_end fps + 0.01) + 1, so the last frame starts at (within a hundredth of a frame) or
+before the last sample.
 """
 
 from __future__ import annotations
@@ -23,6 +24,10 @@ from core.io.format import Recording
 from core.motion.skeleton import JOINTS, SkeletonStream
 
 __all__ = ["motion_recording", "path_of"]
+
+_FRAME_SLACK = 0.01
+"""A sample this close (in frames) before a frame's start counts as at it: a clip sampled at its
+own rate gets one frame per sample although its durations are rounded (1/60 s as 0.016666)."""
 
 
 def path_of(stream: SkeletonStream, joint: str) -> np.ndarray:
@@ -63,7 +68,7 @@ def motion_recording(stream: SkeletonStream, *, rec_id: str, task: str, fps: flo
     if not (np.isfinite(rate) and 0 < rate <= 1000):
         raise InvalidData(f"the frame rate {rate!r} must be in (0, 1000] Hz")
     t = stream.t - stream.t[0]
-    frames = int(np.floor(t[-1] * rate + 1e-9)) + 1
+    frames = int(np.floor(t[-1] * rate + _FRAME_SLACK)) + 1
     shifted = SkeletonStream(t, stream.positions, stream.joints, stream.orientations)
     return Recording(id=rec_id, task=task, source=source, fps=rate, frame_count=frames,
                      t=t, position=path_of(stream, path_joint), skeleton=shifted,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from core.motion.examples import MOTION_EXAMPLES
 from server.databuild import DataBuilder, dataset_complete
 from server.library import Library
 from server.store import Store
@@ -23,7 +24,10 @@ def test_builder_renders_and_indexes_recordings(tmp_path: Path) -> None:
             time.sleep(0.5)
         builder.stop()
         assert builder.status == "done"
-        rows, total = store.list_recordings()
+        rows, total = store.list_recordings(task="box")
         assert total == 1 and rows[0].task == "box" and rows[0].frames > 30
         assert [s.action for s in store.get_labels(rows[0].id)] == ["reach", "open", "withdraw"]
+        motion = {r.id: r for r in store.list_recordings(limit=100)[0] if r.id.startswith("mocap")}
+        assert set(motion) == {e.id for e in MOTION_EXAMPLES}  # the clips, indexed, labelled
+        assert [s.action for s in store.get_labels("mocap-kick")] == ["step", "kick"]
     assert not dataset_complete(out)  # one recording is not the whole set
