@@ -155,3 +155,27 @@ def test_resampling_is_exact_for_linear_paths_and_constant_turns() -> None:
     want = Rotation.from_rotvec(out.t[:, None] * w)
     got = Rotation.from_quat(out.orientations[:, 1], scalar_first=True)
     assert (want.inv() * got).magnitude().max() < 1e-9
+
+
+def test_face_forward_undoes_a_turn_and_a_shift_of_the_whole_body() -> None:
+    from core.motion import face_forward, heading
+
+    walk = read_deepmimic(Path(pybullet_data.getDataPath()) / "data/motions/humanoid3d_walk.txt")
+    base = face_forward(walk)
+    assert abs(heading(base)) < 1e-12
+    feet = 0.5 * (base.joint("l_ankle")[0] + base.joint("r_ankle")[0])
+    np.testing.assert_allclose(feet[:2], 0.0, atol=1e-12)
+    turn = Rotation.from_rotvec([0, 0, 2.5])
+    moved = SkeletonStream(base.t, turn.apply(base.positions.reshape(-1, 3)).reshape(
+        base.positions.shape) + [3.0, -1.0, 0.0], base.joints, (turn * Rotation.from_quat(
+            base.orientations.reshape(-1, 4), scalar_first=True)).as_quat(
+                scalar_first=True).reshape(base.orientations.shape))
+    assert heading(moved) == pytest.approx(heading(base) + 2.5)
+    back = face_forward(moved)
+    np.testing.assert_allclose(back.positions, base.positions, atol=1e-12)
+    np.testing.assert_allclose(np.abs(np.sum(back.orientations * base.orientations, -1)), 1.0)
+    # the frames turn with the body: the pelvis faces +x at the start
+    tracks = body_frames(back)
+    x_axis = Rotation.from_quat(tracks.orientation[0, tracks.part("pelvis")],
+                                scalar_first=True).apply([1.0, 0, 0])
+    assert x_axis[0] > 0.9
