@@ -30,7 +30,7 @@ from viser import uplot
 from core.config import ConfigField
 from core.errors import ApprenticeError
 from core.experiments.replay import Replay
-from core.io import Recording, Segment
+from core.io import Recording, Segment, segment_skeleton
 from server.services import TERMINAL, Context, RunRow, RunUpdate, runs
 from server.studio.charts import (
     COLORS,
@@ -43,6 +43,7 @@ from server.studio.charts import (
 )
 from server.studio.demonstration_picker import DemonstrationPicker
 from server.studio.policy_replay import PolicyReplay
+from server.studio.skeleton_view import SkeletonView
 
 __all__ = ["LearnTab", "MAIN_FIELDS", "QUICK", "REPLAY_EVERY", "numeric_fields"]
 
@@ -110,6 +111,8 @@ class LearnTab:
                                       title="Speed profiles (Fig. 35)", visible=False,
                                       scales=X_LINEAR)
         self.replay = PolicyReplay(server)
+        self.skeleton = SkeletonView(server)
+        self.replay.add_follower(self.skeleton.pose)
         self._look_for: str | None = None  # a run started here: look at its robot once
         with gui.add_folder("Replay in 3-D"):
             self.replay_info = gui.add_markdown("No replay yet.")
@@ -211,7 +214,19 @@ class LearnTab:
                     f.path, value, min=lo, max=hi, step=step, hint=f.bounds.doc or None)
 
     def _demonstration_picked(self, rec: Recording | None, seg: Segment | None) -> None:
-        """A demonstration was picked (None: the built-in one)."""
+        """Show the picked demonstration's skeleton beside the robot (None: built-in)."""
+        if rec is None or seg is None or rec.skeleton is None:
+            self.skeleton.clear()
+            self.replay.solo_duration = 0.0
+            return
+        try:
+            stream = segment_skeleton(rec, seg)
+        except ApprenticeError as exc:
+            self.skeleton.clear()
+            self.status(f"The segment's skeleton is not shown: {exc}")
+            return
+        self.skeleton.show(stream)
+        self.replay.solo_duration = self.skeleton.duration
 
     def _on_update(self, update: RunUpdate) -> None:
         if update.kind == "status":

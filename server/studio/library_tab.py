@@ -9,10 +9,13 @@ from __future__ import annotations
 
 import io
 from collections.abc import Callable
+from typing import Any
 
 import viser
 
 from core.errors import ApprenticeError
+from core.motion.joint_maps import JOINT_MAPS
+from core.motion.skeleton import LENGTH_UNITS, UP_AXES
 from server.services import Context, RecordingRow, recordings
 
 __all__ = ["LibraryTab", "listing_markdown"]
@@ -56,9 +59,21 @@ class LibraryTab:
         self._playback_folder = gui.add_folder("Playback", expand_by_default=True)
         with gui.add_folder("All recordings", expand_by_default=False):
             self.table = gui.add_markdown("")
-        self.upload = gui.add_upload_button("Upload a recording", icon=viser.Icon.UPLOAD,
-                                            hint=".zip of a recording folder (small files; "
-                                                 "big ones go over REST)")
+        self.upload = gui.add_upload_button(
+            "Upload a recording", icon=viser.Icon.UPLOAD,
+            hint=".zip of a recording folder, or a motion file (.bvh, DeepMimic .txt/.json, "
+                 "joint positions .csv/.npy); big files go over REST")
+        with gui.add_folder("Upload options", expand_by_default=False):
+            self.task_input = gui.add_text("Task", "", hint="the task of loose files "
+                                                            "(a recording folder names its own)")
+            self.fps_input = gui.add_number("Frame rate [1/s]", 0.0, min=0.0, max=1000.0,
+                                            step=1.0, hint="0: the file's own rate (30 for "
+                                                           "loose files without one)")
+            self.unit_input = gui.add_dropdown("Length unit", ("(file's)", *LENGTH_UNITS),
+                                               hint="BVH needs it; CSV/NPY default to metres")
+            self.up_input = gui.add_dropdown("Up axis", ("(file's)", *UP_AXES))
+            self.map_input = gui.add_dropdown("Joint map", ("(none)", *sorted(JOINT_MAPS)),
+                                              hint="names of a CSV/NPY of joint positions")
         self._seen: tuple = ()
         self.task.on_update(lambda _: self.refresh(force=True))
         self.recording.on_update(lambda _: self._selected())
@@ -102,6 +117,21 @@ class LibraryTab:
         file = self.upload.value
         self.upload_file(file.name, file.content)
 
+    def upload_options(self) -> dict[str, Any]:
+        """The upload options set in the tab (those left at their default are not passed)."""
+        out: dict[str, Any] = {}
+        if str(self.task_input.value).strip():
+            out["task"] = str(self.task_input.value).strip()
+        if float(self.fps_input.value) > 0:
+            out["fps"] = float(self.fps_input.value)
+        if self.unit_input.value in LENGTH_UNITS:
+            out["unit"] = self.unit_input.value
+        if self.up_input.value in UP_AXES:
+            out["up_axis"] = self.up_input.value
+        if self.map_input.value in JOINT_MAPS:
+            out["joint_map"] = self.map_input.value
+        return out
+
     def upload_file(self, name: str, content: bytes) -> RecordingRow | None:
         """Store an uploaded file as ``POST /api/recordings`` does, select it, say what happened.
 
@@ -110,7 +140,8 @@ class LibraryTab:
         """
         self.status(f"Checking upload {name} ({len(content) / 1e6:.1f} MB) ...")
         try:
-            row = recordings.ingest(self.ctx, [recordings.Incoming(name, io.BytesIO(content))])
+            row = recordings.ingest(self.ctx, [recordings.Incoming(name, io.BytesIO(content))],
+                                    **self.upload_options())
         except ApprenticeError as exc:
             self.status(f"Upload rejected: {exc}")
             return None

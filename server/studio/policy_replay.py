@@ -143,10 +143,10 @@ class PolicyReplay:
         self._lock = threading.RLock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self._followers: list[Callable[[float], None]] = []
+        self._followers: list[Callable[[float], object]] = []
         self.solo_duration = 0.0  # [s] with no replay, followers loop over this long
 
-    def add_follower(self, follower: Callable[[float], None]) -> None:
+    def add_follower(self, follower: Callable[[float], object]) -> None:
         """Call ``follower(t)`` whenever the robot is posed, t the demonstration's time [s].
 
         t is the replay's time minus its ``params["demo_start_s"]`` (when the demonstrated

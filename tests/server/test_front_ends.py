@@ -317,3 +317,26 @@ def test_the_learning_curves_scale_is_finite_with_gaps_in_its_series(both) -> No
     assert np.isfinite([lo, hi]).all() and lo < 10.0 / 8 and hi > 10.0
     assert any(np.isnan(np.asarray(d, float)).any() for d in learn.chart.data[1:])  # gaps
     assert learn.chart.axes[1]["label"].startswith("cost_mean")
+
+
+def test_a_motion_demonstration_shows_its_skeleton_moving_beside_the_robot(
+        settings, tmp_path: Path) -> None:
+    from core.motion.examples import write_motion_examples
+
+    root = tmp_path / "motions"
+    write_motion_examples(root)
+    app = create_app(settings.replace(recordings_dir=root))
+    with TestClient(app):
+        learn = app.state.studio.learn_tab
+        learn.experiment.value = "humanoid"
+        learn._build_params()
+        picker = learn.demonstration
+        assert _within(lambda: "mocap-punch" in picker.recording.options)
+        picker.recording.value = "mocap-punch"
+        assert _within(lambda: learn.skeleton.stream is not None)
+        picker.segment.value = next(o for o in picker.segment.options if o.startswith("punch"))
+        assert _within(lambda: learn.skeleton.duration > 0.5)
+        scene = app.state.studio.server.scene
+        assert scene.get_handle_by_name("/demonstration/bones") is not None
+        seen = set()
+        assert _within(lambda: seen.add(round(learn.skeleton.time, 2)) or len(seen) > 3, 5.0)
