@@ -12,6 +12,10 @@ projection M(n) of PI2. The update is applied to each of the D parameter groups 
 W(n). Importance sampling: only the N_b trials of the whole history with the highest total
 reward enter the update. PoWER maximises reward, which must be non-negative: Eq. (75) gives
 one way to make such rewards from a constraint signal (:func:`indicator_reward`).
+
+When every one of the N_b best trials has reward 0 (each of them failed, e.g. a transfer that
+already leaves its support), the update is undetermined: :meth:`PoWER.step` then keeps the
+policy and says so in its :class:`PowerStep`, instead of raising.
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ from core.learning.protocols import (
     total_cost,
 )
 
-__all__ = ["PoWER", "reward_to_go", "power_update", "indicator_reward"]
+__all__ = ["PoWER", "PowerStep", "reward_to_go", "power_update", "indicator_reward"]
 
 
 def reward_to_go(rewards: np.ndarray) -> np.ndarray:
@@ -113,10 +117,10 @@ class PoWER:
         if self.n_best < 1:
             raise InvalidParameter(f"n_best must be >= 1, got {self.n_best}")
 
-    def update(
+    def step(
         self, theta: np.ndarray, thetas: np.ndarray, rewards: np.ndarray, psi: np.ndarray
-    ) -> np.ndarray:
-        """Update ``theta`` from the N_b most rewarded of all past trials.
+    ) -> PowerStep:
+        """Update ``theta`` from the N_b most rewarded of all past trials, or keep it.
 
         Args:
             theta: (D, M) current policy.
@@ -125,7 +129,38 @@ class PoWER:
             psi: (N, M) basis activations.
 
         Returns:
-            (D, M) the new policy.
+            The new policy; when every one of the N_b best trials has reward 0 the policy is
+            ``theta`` unchanged, ``updated`` is False and ``message`` says why.
+
+        Raises:
+            ShapeMismatch, InvalidData: as :func:`power_update` (a negative reward, shapes).
         """
-        keep = best_trials(-total_cost(rewards), self.n_best)
-        return power_update(theta, np.asarray(thetas)[keep], np.asarray(rewards)[keep], psi)
+        r = np.asarray(rewards, dtype=float)
+        keep = best_trials(-total_cost(r), self.n_best)
+        if r.ndim == 2 and len(keep) and not np.any(r[keep]):
+            kept = check_theta(theta).copy()
+            check_costs(r, r.shape[0], r.shape[1] - 1)
+            return PowerStep(kept, False, f"all {len(keep)} best trials have reward 0: no "
+                             "update is determined, the policy is kept")
+        return PowerStep(power_update(theta, np.asarray(thetas)[keep], r[keep], psi), True, "")
+
+    def update(
+        self, theta: np.ndarray, thetas: np.ndarray, rewards: np.ndarray, psi: np.ndarray
+    ) -> np.ndarray:
+        """:meth:`step`'s new policy (D, M) alone (``theta`` itself if all rewards are 0)."""
+        return self.step(theta, thetas, rewards, psi).theta
+
+
+@dataclass(frozen=True)
+class PowerStep:
+    """The outcome of one :meth:`PoWER.step`.
+
+    Attributes:
+        theta: (D, M) the policy after the step.
+        updated: whether PoWER changed it (False when all the trials it uses have reward 0).
+        message: why it was kept ("" when updated).
+    """
+
+    theta: np.ndarray
+    updated: bool
+    message: str

@@ -89,3 +89,24 @@ def test_negative_or_all_zero_rewards_are_rejected(quad):
         power_update(theta, trials, -np.ones((2, psi.shape[0] + 1)), psi)
     with pytest.raises(InvalidData, match="singular"):
         power_update(theta, trials, np.zeros((2, psi.shape[0] + 1)), psi)
+
+
+def test_all_zero_rewards_keep_the_policy_and_say_so(quad):
+    psi = quad.gaussian_psi()
+    rng = np.random.default_rng(3)
+    theta = rng.normal(size=(2, psi.shape[1]))
+    trials = theta + rng.normal(size=(5, *theta.shape))
+    zero = np.zeros((5, psi.shape[0] + 1))
+    step = PoWER(n_best=3).step(theta, trials, zero, psi)
+    assert not step.updated
+    assert "reward 0" in step.message and "kept" in step.message
+    np.testing.assert_array_equal(step.theta, theta)
+    assert step.theta is not theta
+    np.testing.assert_array_equal(PoWER(n_best=3).update(theta, trials, zero, psi), theta)
+    some = zero.copy()
+    some[4, -1] = 1.0  # one rewarded trial (terminal reward): PoWER moves to it
+    moved = PoWER(n_best=3).step(theta, trials, some, psi)
+    assert moved.updated and moved.message == ""
+    np.testing.assert_allclose(moved.theta, trials[4], atol=1e-9)
+    with pytest.raises(InvalidData, match="rewards >= 0"):
+        PoWER(n_best=3).step(theta, trials, -np.ones_like(zero), psi)

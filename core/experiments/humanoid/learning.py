@@ -46,6 +46,8 @@ class Learned:
         curve: the current policy's Measures per iteration (index 0: ``initial``).
         chosen: the iteration handed over (:func:`chosen_iteration`).
         q_learned: (T, 23) [rad] the handed-over policy's commands at the tracker samples.
+        kept_updates: PoWER updates that kept the policy because every trial they would use
+            had reward 0 (each fell or left its support).
     """
 
     initial: Measures
@@ -53,6 +55,7 @@ class Learned:
     curve: tuple[Measures, ...]
     chosen: int
     q_learned: np.ndarray
+    kept_updates: int = 0
 
 
 class _Trials:
@@ -98,20 +101,22 @@ def learn(scene: MotionScene, balanced: np.ndarray, null: np.ndarray, shift: np.
         whole_body_rows(scene, policy, balanced, shift, preroll, initial_rollout)]))
     trial.policy = policy
     learner = PoWER(n_best=cfg.learner.n_best)
-    curve, thetas = [initial], [theta]
+    curve, thetas, kept = [initial], [theta], 0
     for _ in range(cfg.learner.iterations):
         for _ in range(cfg.learner.rollouts):
             trial(theta + rng.normal(0.0, 1.0, theta.shape) * sigma[:, None])
         if len(trial.theta) >= cfg.learner.n_best:  # as Algorithm 1: wait for N_b trials
-            theta = learner.update(theta, np.array(trial.theta), np.array(trial.reward),
-                                   policy.psi)
+            step = learner.step(theta, np.array(trial.theta), np.array(trial.reward),
+                                policy.psi)
+            theta, kept = step.theta, kept + (not step.updated)
         curve.append(trial(theta)[0])
         thetas.append(theta)
         report(curve[-1], policy.references(preroll, theta)[scene.start::scene.up])
     chosen = chosen_iteration(curve, cfg.learner.keep_balance)
     learned_ref = policy.references(preroll, thetas[chosen])
     learned, _ = play(scene, learned_ref)
-    return Learned(initial, learned, tuple(curve), chosen, learned_ref[scene.start::scene.up])
+    return Learned(initial, learned, tuple(curve), chosen, learned_ref[scene.start::scene.up],
+                   kept)
 
 
 def chosen_iteration(curve: list[Measures], keep_balance: bool) -> int:
