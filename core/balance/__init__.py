@@ -11,7 +11,7 @@ Notation and conventions, used the same way in every module here:
 """
 
 from core.balance.controller import BalanceController, BalanceGains
-from core.balance.playback import FALL_HEIGHT, Rollout, com_acceleration, play_references
+from core.balance.playback import FallRule, Rollout, com_acceleration, play_references
 from core.balance.retarget import (
     CALIBRATION,
     JointGroup,
@@ -22,6 +22,7 @@ from core.balance.retarget import (
     smooth_joints,
 )
 from core.balance.skeleton import MOTIONS, TRACKER_FPS, body_poses, demonstrate
+from core.balance.squat import FALL_MARGIN, SquatDepth, deepest_squat, fall_rule, squat_pose
 from core.balance.task_priority import (
     CoMReference,
     FeetFixedJacobians,
@@ -42,6 +43,7 @@ from core.balance.tracks import (
 )
 from core.balance.zmp import (
     GRAVITY,
+    LOADED_FORCE,
     center_of_pressure,
     distance_outside,
     inside_polygon,
@@ -50,12 +52,14 @@ from core.balance.zmp import (
     polygon_center,
     polygon_radius,
     project_to_polygon,
+    support_in_force,
     support_polygon,
 )
 
 __all__ = [
     "BalanceController", "BalanceGains",
-    "FALL_HEIGHT", "Rollout", "com_acceleration", "play_references",
+    "FallRule", "Rollout", "com_acceleration", "play_references",
+    "FALL_MARGIN", "SquatDepth", "deepest_squat", "fall_rule", "squat_pose",
     "CALIBRATION", "JointGroup", "Retargeter", "compose", "decompose", "joint_groups",
     "smooth_joints",
     "MOTIONS", "TRACKER_FPS", "body_poses", "demonstrate",
@@ -63,7 +67,8 @@ __all__ = [
     "nullspace_projector", "pole_placement_gains", "task_priority_velocity",
     "PARTS", "SkeletonTracks", "tracks_from_csv", "tracks_from_json", "tracks_to_csv",
     "tracks_to_json", "validate_tracks",
-    "GRAVITY", "center_of_pressure", "distance_outside", "inside_polygon", "pendulum_inverse",
+    "GRAVITY", "LOADED_FORCE", "center_of_pressure", "distance_outside", "inside_polygon", "pendulum_inverse",
     "pendulum_zmp",
-    "polygon_center", "polygon_radius", "project_to_polygon", "support_polygon",
+    "polygon_center", "polygon_radius", "project_to_polygon", "support_in_force",
+    "support_polygon",
 ]  # fmt: skip

@@ -6,7 +6,8 @@ chosen window, for the inverted-pendulum ZMP of Eqs. (55)-(57)), the sole sensor
 positions (for the CoP, Eq. (67)), and the measured joints.
 
 The robot has fallen when any geom other than the sole spheres touches the floor, or when the
-pelvis drops below ``FALL_HEIGHT``; the rollout stops there.
+pelvis drops below the :class:`FallRule`'s height (:func:`core.balance.squat.fall_rule` sets it
+from the robot's deepest balanced squat); the rollout stops there.
 """
 
 from __future__ import annotations
@@ -19,9 +20,24 @@ import numpy as np
 from core.errors import InvalidParameter, ShapeMismatch
 from core.sim.humanoid import Humanoid
 
-__all__ = ["FALL_HEIGHT", "Rollout", "play_references", "com_acceleration"]
+__all__ = ["FallRule", "Rollout", "play_references", "com_acceleration"]
 
-FALL_HEIGHT = 0.45  # [m] pelvis height below which the robot has fallen
+
+@dataclass(frozen=True)
+class FallRule:
+    """When a rollout has fallen: a body but the soles on the floor, or the pelvis too low.
+
+    Attributes:
+        min_pelvis_height: pelvis height [m] below which the robot has fallen (0: contacts
+            only).
+    """
+
+    min_pelvis_height: float
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.min_pelvis_height < 2.0:
+            raise InvalidParameter(f"min_pelvis_height {self.min_pelvis_height} m must be in "
+                                   "[0, 2) m")
 
 
 @dataclass(frozen=True)
@@ -35,6 +51,7 @@ class Rollout:
         com_vel: CoG velocity (T, 3) [m / s].
         sole_forces: sensor forces (T, 2, 4) [N].
         sole_points: sensor contact points (T, 2, 4, 3) [m].
+        pelvis_height: the pelvis's height (T,) [m].
         fell: whether the robot fell.
         fall_time: time of the fall [s], or None.
         planned: number of samples requested (T == planned unless it fell).
@@ -46,13 +63,15 @@ class Rollout:
     com_vel: np.ndarray
     sole_forces: np.ndarray
     sole_points: np.ndarray
+    pelvis_height: np.ndarray
     fell: bool
     fall_time: float | None
     planned: int
 
 
-def _fallen(h: Humanoid, data: mujoco.MjData, floor: int, soles: set[int], pelvis: int) -> bool:
-    if data.xpos[pelvis][2] < FALL_HEIGHT:
+def _fallen(data: mujoco.MjData, floor: int, soles: set[int], pelvis: int, rule: FallRule
+            ) -> bool:
+    if data.xpos[pelvis][2] < rule.min_pelvis_height:
         return True
     for c in data.contact[: data.ncon]:
         other = c.geom2 if c.geom1 == floor else c.geom1 if c.geom2 == floor else -1
@@ -61,9 +80,17 @@ def _fallen(h: Humanoid, data: mujoco.MjData, floor: int, soles: set[int], pelvi
     return False
 
 
-def play_references(h: Humanoid, qpos0: np.ndarray, q_ref: np.ndarray, rate: float
-                    ) -> Rollout:
-    """Send joint references (T, 23) at ``rate`` [Hz] to the servos, starting at rest at qpos0.
+def play_references(h: Humanoid, qpos0: np.ndarray, q_ref: np.ndarray, rate: float, *,
+                    fall: FallRule, qvel0: np.ndarray | None = None) -> Rollout:
+    """Send joint references (T, 23) at ``rate`` [Hz] to the servos, starting at qpos0.
+
+    Args:
+        h: the G1.
+        qpos0: the start (nq,).
+        q_ref: joint references (T, 23) [rad].
+        rate: their rate [Hz], a whole fraction of the physics rate.
+        fall: when the robot has fallen (the rollout stops there).
+        qvel0: the start's velocity (nv,) (a push); at rest when None.
 
     Raises:
         ShapeMismatch: q_ref is not (T, 23).
@@ -77,13 +104,15 @@ def play_references(h: Humanoid, qpos0: np.ndarray, q_ref: np.ndarray, rate: flo
                                f"{1 / h.model.opt.timestep:.0f} Hz")
     m, data = h.model, mujoco.MjData(h.model)
     data.qpos[:] = qpos0
+    if qvel0 is not None:
+        data.qvel[:] = qvel0
     data.ctrl[:] = q_ref[0]
     mujoco.mj_forward(m, data)
     floor = m.geom("floor").id
     feet = {m.body(f"{s}_ankle_roll_link").id for s in ("l", "r")}
     soles = {g for g in range(m.ngeom) if m.geom_bodyid[g] in feet and m.geom_type[g] == 2}
     pelvis = m.body("pelvis").id
-    rows: dict[str, list[np.ndarray]] = {k: [] for k in ("q", "com", "vel", "f", "p")}
+    rows: dict[str, list[np.ndarray]] = {k: [] for k in ("q", "com", "vel", "f", "p", "z")}
     fell, fall_time, previous = False, None, q_ref[0]
     for k, target in enumerate(q_ref):
         for s in range(substeps):
@@ -92,7 +121,7 @@ def play_references(h: Humanoid, qpos0: np.ndarray, q_ref: np.ndarray, rate: flo
         previous = target
         mujoco.mj_forward(m, data)
         mujoco.mj_subtreeVel(m, data)
-        if _fallen(h, data, floor, soles, pelvis):
+        if _fallen(data, floor, soles, pelvis, fall):
             fell, fall_time = True, k / rate
             break
         rows["q"].append(data.qpos[h.qpos_index].copy())
@@ -100,10 +129,12 @@ def play_references(h: Humanoid, qpos0: np.ndarray, q_ref: np.ndarray, rate: flo
         rows["vel"].append(data.subtree_linvel[h.base_body].copy())
         rows["f"].append(h.sole_forces(data))
         rows["p"].append(h.sole_points(data))
+        rows["z"].append(np.array(data.xpos[pelvis][2]))
     n = len(rows["q"])
     stack = {k: np.array(v) if v else np.zeros((0,)) for k, v in rows.items()}
     return Rollout(t=np.arange(n) / rate, q=stack["q"], com=stack["com"], com_vel=stack["vel"],
-                   sole_forces=stack["f"], sole_points=stack["p"], fell=fell,
+                   sole_forces=stack["f"], sole_points=stack["p"],
+                   pelvis_height=stack["z"].reshape(-1), fell=fell,
                    fall_time=fall_time, planned=len(q_ref))
 
 

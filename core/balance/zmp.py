@@ -23,7 +23,11 @@ __all__ = [
     "inside_polygon",
     "distance_outside",
     "project_to_polygon",
+    "LOADED_FORCE",
+    "support_in_force",
 ]
+
+LOADED_FORCE = 2.0  # [N] a sole sensor above this force is in contact
 
 GRAVITY = 9.81  # [m / s^2]
 
@@ -228,3 +232,55 @@ def project_to_polygon(point: np.ndarray, polygon: np.ndarray, margin: float = 0
     s = np.clip(((p - starts) * seg).sum(axis=1) / (seg * seg).sum(axis=1), 0.0, 1.0)
     candidates = starts + s[:, None] * seg
     return candidates[np.argmin(np.linalg.norm(candidates - p, axis=1))]
+
+
+def support_in_force(points: np.ndarray, forces: np.ndarray, zmp: np.ndarray,
+                     min_force: float = LOADED_FORCE) -> tuple[np.ndarray, np.ndarray]:
+    """The ZMP against the support polygon in force at each sample, and that polygon's centre.
+
+    The polygon in force is the convex hull of the sensors loaded above ``min_force``: both
+    soles in double support, the stance sole when a foot is lifted, a sole's edge when it
+    rolls. A sample with fewer than three loaded, non-collinear sensors has no polygon (its ZMP
+    is outside, its centre NaN).
+
+    Args:
+        points: sensor positions (T, K, 2 or 3) [m].
+        forces: their normal forces (T, K) [N].
+        zmp: ZMP (T, 2) [m] (NaN: none).
+        min_force: the least force of a loaded sensor [N].
+
+    Returns:
+        Whether each ZMP is inside (T,) and the polygons' centres, the MSP (T, 2) [m].
+
+    Raises:
+        ShapeMismatch: the shapes disagree.
+    """
+    points, forces = np.asarray(points, dtype=float), np.asarray(forces, dtype=float)
+    zmp = np.asarray(zmp, dtype=float)
+    if points.shape[:2] != forces.shape or zmp.shape != (len(forces), 2):
+        raise ShapeMismatch(f"points {points.shape}, forces {forces.shape} and zmp {zmp.shape}"
+                            " must be (T, K, 2|3), (T, K) and (T, 2)")
+    inside = np.zeros(len(forces), dtype=bool)
+    centre = np.full((len(forces), 2), np.nan)
+    cache: dict[bytes, np.ndarray | None] = {}
+    for k, (pts, f) in enumerate(zip(points, forces, strict=True)):
+        loaded = pts[f > min_force, :2]
+        key = np.round(loaded, 4).tobytes()
+        if key not in cache:
+            cache[key] = _hull_or_none(loaded)
+        polygon = cache[key]
+        if polygon is not None:
+            inside[k] = bool(inside_polygon(zmp[k][None], polygon)[0])
+            centre[k] = polygon_center(polygon)
+    return inside, centre
+
+
+def _hull_or_none(points: np.ndarray) -> np.ndarray | None:
+    if len(points) < 3:
+        return None
+    try:
+        polygon = support_polygon(points)
+        polygon_center(polygon)
+    except InvalidData:
+        return None
+    return polygon

@@ -17,7 +17,8 @@ from core.experiments.humanoid.learning import chosen_iteration
 
 @pytest.mark.parametrize("change", [
     {"motions": ("dance",)}, {"motions": ()}, {"reward.scale_pairing": "other"},
-    {"control_rate": 100.0}, {"learner.iterations": 0}, {"reward.zmp_weight_waving": 1.5},
+    {"control_rate": 100.0}, {"learner.iterations": 0}, {"reward.zmp_weight": 1.5},
+    {"stance.min_width": 0.4, "stance.max_width": 0.3}, {"exploration.legs_share": 1.5},
     {"exploration.cog": -0.1}, {"exploration.feedforward": -1.0},
 ])
 def test_config_rejects_bad_values(change):
@@ -48,11 +49,13 @@ def test_nested_and_dotted_configs_round_trip():
     ({"learner.iterations": 0}, ["learner.iterations", ">= 1", "got 0"]),
     ({"learner": {"rollouts": 1000}}, ["learner.rollouts", "<= 64", "got 1000"]),
     ({"exploration.std": 0.0}, ["exploration.std", "> 0.0"]),
-    ({"reward.zmp_weight_boxing": 1.5}, ["reward.zmp_weight_boxing", "<= 1.0"]),
+    ({"reward.zmp_weight": 1.5}, ["reward.zmp_weight", "<= 1.0"]),
     ({"reward.scale_pairing": "other"}, ["reward.scale_pairing", "one of", "'initial'"]),
     ({"tracker.filter_cutoff": 15.0}, ["tracker.filter_cutoff", "< 15.0"]),
     ({"control_rate": 960.0}, ["control_rate", "<= 480.0"]),
     ({"control_rate": 100.0}, ["control_rate", "whole multiple", "30 Hz"]),
+    ({"stance.max_stagger": 0.5}, ["stance.max_stagger", "<= 0.35"]),
+    ({"demonstration.recording": "../x"}, ["demonstration.recording"]),
     ({"motions": ["dance"]}, ["motions[0]", "one of", "'boxing'"]),
     ({"replay_every": -1}, ["replay_every", ">= 0"]),
 ])
@@ -114,10 +117,12 @@ def test_delta_d_is_measured_on_the_executed_joints_and_the_command_is_kept_apar
     from core.experiments.humanoid.measures import measure
     from core.experiments.humanoid.plant import balanced_references, play
     from core.experiments.humanoid.scene import motion_scene
+    from core.experiments.humanoid.sources import builtin_demonstrator
     from core.sim.humanoid import Humanoid
 
     config = HumanoidConfig(motions=("boxing",))
-    scene = motion_scene(Humanoid(), "boxing", config, np.random.default_rng(5))
+    demo = builtin_demonstrator("boxing", np.random.default_rng(5), config)
+    scene = motion_scene(Humanoid(), demo, config)
     balanced, _, _, _ = balanced_references(scene)
     measured, rollout = play(scene, balanced)
     command = balanced[scene.start::scene.up]
@@ -140,11 +145,13 @@ def test_measured_cog_shift_cancels_part_of_the_cop_error_it_was_fitted_to():
     from core.experiments.humanoid.plant import balanced_references
     from core.experiments.humanoid.policy import balanced_policy
     from core.experiments.humanoid.scene import motion_scene
+    from core.experiments.humanoid.sources import builtin_demonstrator
     from core.experiments.humanoid.whole_body import Prober, cancelling, cog_shifts
     from core.sim.humanoid import Humanoid
 
     config = HumanoidConfig(motions=("waving_squat",))
-    scene = motion_scene(Humanoid(), "waving_squat", config, np.random.default_rng(5))
+    demo = builtin_demonstrator("waving_squat", np.random.default_rng(5), config)
+    scene = motion_scene(Humanoid(), demo, config)
     balanced, _, shift, _ = balanced_references(scene)
     policy = balanced_policy(scene, balanced, config.policy.n_basis, config.policy.n_blend)
     prober = Prober(scene, policy, balanced[: scene.start])

@@ -1,9 +1,9 @@
 """Configuration of the humanoid imitation experiment: nested groups, bounds next to each field.
 
-``HumanoidConfig(seed, motions, tracker, control_rate, policy, learner, exploration, reward,
-replay_every)``; built from nested JSON or dotted keys (``learner.iterations=40``) by
-:func:`core.config.make_config`. The defaults are the settings ``bench/humanoid.py`` evaluates
-(docs/experiments/humanoid.md says how they were found).
+``HumanoidConfig(seed, demonstration, motions, tracker, stance, control_rate, policy, learner,
+exploration, reward, replay_every)``; built from nested JSON or dotted keys
+(``learner.iterations=40``) by :func:`core.config.make_config`. The defaults are the settings
+``bench/humanoid.py`` evaluates (docs/experiments/humanoid.md says how they were found).
 """
 
 from __future__ import annotations
@@ -11,36 +11,63 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from core.balance import MOTIONS, TRACKER_FPS
 from core.config import check_config, nested, param
 from core.errors import InvalidParameter
+from core.experiments.demonstration import Demonstration
+from core.experiments.humanoid.motions import MOTIONS
 
-__all__ = ["HumanoidConfig", "TrackerConfig", "PolicyConfig", "LearnerConfig",
-           "ExplorationConfig", "RewardConfig", "SCALE_PAIRINGS", "PHYSICS_RATE"]
+__all__ = ["HumanoidConfig", "TrackerConfig", "StanceConfig", "PolicyConfig", "LearnerConfig",
+           "ExplorationConfig", "RewardConfig", "SCALE_PAIRINGS", "PHYSICS_RATE", "SAMPLE_RATE"]
 
 SCALE_PAIRINGS = ("initial", "msp", "units", "text")
 """How alpha and beta of Eq. (64) are chosen (see :func:`core.experiments.humanoid.reward`)."""
 PHYSICS_RATE = 480.0  # [Hz] the G1 scene's physics rate (core.sim.humanoid.build_scene_spec)
+SAMPLE_RATE = 30.0  # [Hz] the experiment's clock of measures and policy samples (any data rate)
 _MAX_FACTOR = 10.0  # exploration factors beyond this leave the linear range of every direction
 
 
 @dataclass(frozen=True)
 class TrackerConfig:
-    """The demonstrator's tracker (30 Hz) and the low-pass filter of the retargeted joints.
+    """The scripted demonstrator's tracker noise, and the low-pass filter of retargeted joints.
 
     Attributes:
-        position_noise: tracker position noise [m].
-        angle_noise: tracker orientation noise [rad].
-        filter_cutoff: low-pass cut-off of the retargeted joints [Hz], below the tracker's
-            Nyquist frequency (15 Hz).
+        position_noise: tracker position noise [m] (scripted motions only: recorded motion
+            capture brings its own).
+        angle_noise: tracker orientation noise [rad] (scripted motions only).
+        filter_cutoff: low-pass cut-off of the retargeted joints [Hz], applied at the data's
+            own rate, below the Nyquist frequency of the experiment's 30 Hz clock.
     """
 
     position_noise: float = param(0.01, ge=0.0, le=0.5)
     angle_noise: float = param(0.035, ge=0.0, le=math.pi)
-    filter_cutoff: float = param(3.0, gt=0.0, lt=TRACKER_FPS / 2)
+    filter_cutoff: float = param(3.0, gt=0.0, lt=SAMPLE_RATE / 2)
 
     def __post_init__(self) -> None:
         check_config(self)
+
+
+@dataclass(frozen=True)
+class StanceConfig:
+    """Where the robot's feet stand: the demonstrator's stance, scaled, within these limits.
+
+    Attributes:
+        min_width: least lateral distance of the foot centres [m].
+        max_width: largest lateral distance of the foot centres [m].
+        max_stagger: largest fore-aft distance of the foot centres [m].
+        from_demonstrator: place the feet as the person's (scaled by the leg lengths) or, if
+            False, side by side at the robot's default width (0.236 m).
+    """
+
+    min_width: float = param(0.16, ge=0.12, le=0.5)
+    max_width: float = param(0.36, ge=0.12, le=0.5)
+    max_stagger: float = param(0.24, ge=0.0, le=0.35)
+    from_demonstrator: bool = True
+
+    def __post_init__(self) -> None:
+        check_config(self)
+        if self.min_width > self.max_width:
+            raise InvalidParameter(f"stance.min_width={self.min_width} must be <= "
+                                   f"stance.max_width={self.max_width}")
 
 
 @dataclass(frozen=True)
@@ -92,14 +119,17 @@ class ExplorationConfig:
     Attributes:
         std: standard deviation of the exploration of theta (dimensionless: 1 moves a basis
             function's weights all the way from the balanced to the demonstrated DMP).
-        legs: factor on ``std`` for the legs' "towards the demonstration" blend (the legs
-            keep the robot up).
+        legs: factor on ``std`` for the legs' "towards the demonstration" blend while their
+            error does not dominate (the legs keep the robot up).
+        legs_dominant: that factor when the legs' share of the balanced transfer's Delta_d
+            is at least ``legs_share``: then fidelity is mostly the legs'.
+        legs_share: the share of Delta_d (Eq. (66)) over which the legs' error dominates.
         null: factor on ``std`` for the null-space blends of every group (towards
             q_r + (I - J_a^+ J_a)(q_d - q_r): fidelity that, to first order, moves neither the
             CoG nor the feet, so the legs explore it too).
-        amplitude: factor on ``std`` for the amplitude blends of every group, for motions
-            with lambda > 0.5 only: shrinking a motion trades fidelity for stability (0 by
-            default: the CoG shifts give stability without that trade).
+        amplitude: factor on ``std`` for the amplitude blends of every group: shrinking a
+            motion trades fidelity for stability (0 by default: the CoG shifts give stability
+            without that trade).
         feedforward: factor on ``std`` for the balanced feed-forward blend (waist and arms,
             with its CoG compensation; unit: one ILC step, see
             :func:`~core.experiments.humanoid.whole_body.whole_body_rows`).
@@ -109,6 +139,8 @@ class ExplorationConfig:
 
     std: float = param(0.5, gt=0.0, le=_MAX_FACTOR)
     legs: float = param(0.0, ge=0.0, le=_MAX_FACTOR)
+    legs_dominant: float = param(0.5, ge=0.0, le=_MAX_FACTOR)
+    legs_share: float = param(0.5, ge=0.0, le=1.0)
     null: float = param(1.0, ge=0.0, le=_MAX_FACTOR)
     amplitude: float = param(0.0, ge=0.0, le=_MAX_FACTOR)
     feedforward: float = param(0.3, ge=0.0, le=_MAX_FACTOR)
@@ -123,22 +155,17 @@ class RewardConfig:
     """Eq. (64): r = lambda / (1 + alpha Delta_ZMP) + (1 - lambda) / (1 + beta Delta_d).
 
     Attributes:
-        zmp_weight_waving: lambda for ``waving_squat`` (more weight on the ZMP).
-        zmp_weight_boxing: lambda for ``boxing`` (more weight on fidelity).
+        zmp_weight: lambda, the weight of the ZMP term (1 - lambda weighs fidelity). The
+            thesis took 0.6 for waving while squatting and 0.4 for boxing (Section 4.2).
         scale_pairing: how alpha and beta are chosen, one of :data:`SCALE_PAIRINGS`
             (:func:`~core.experiments.humanoid.reward.reward_scales`).
     """
 
-    zmp_weight_waving: float = param(0.6, ge=0.0, le=1.0)
-    zmp_weight_boxing: float = param(0.4, ge=0.0, le=1.0)
+    zmp_weight: float = param(0.5, ge=0.0, le=1.0)
     scale_pairing: str = param("initial", choices=SCALE_PAIRINGS)
 
     def __post_init__(self) -> None:
         check_config(self)
-
-    def zmp_weight(self, motion: str) -> float:
-        """Lambda of Eq. (64) for ``motion``."""
-        return self.zmp_weight_waving if motion.startswith("waving") else self.zmp_weight_boxing
 
 
 @dataclass(frozen=True)
@@ -147,11 +174,15 @@ class HumanoidConfig:
 
     Attributes:
         seed: seed of the tracker noise and of PoWER's exploration.
-        motions: demonstrated motions, from ``core.balance.MOTIONS``.
-        tracker: the tracker's noise and the joints' filter.
+        demonstration: a recording segment whose skeleton stream the robot imitates; when
+            none is given, the built-in ``motions``.
+        motions: built-in motions (:data:`~core.experiments.humanoid.motions.MOTIONS`),
+            imitated when no demonstration is given.
+        tracker: the scripted tracker's noise and the joints' filter.
+        stance: where the feet stand.
         control_rate: rate of the balance controller and of the servo references [Hz], a
-            whole multiple of the tracker's 30 Hz; the servos need it to divide the physics
-            rate (480 Hz).
+            whole multiple of the experiment's 30 Hz clock; the servos need it to divide the
+            physics rate (480 Hz).
         policy: the DMP and the blend parameterisation.
         learner: PoWER's iterations and the hand-over.
         exploration: the exploration of theta.
@@ -162,10 +193,12 @@ class HumanoidConfig:
     """
 
     seed: int = param(0, ge=0, le=2**31 - 1)
+    demonstration: Demonstration = nested(Demonstration)
     motions: tuple[str, ...] = param(("boxing", "waving_squat"), choices=tuple(sorted(MOTIONS)),
                                      min_items=1, max_items=8)
     tracker: TrackerConfig = nested(TrackerConfig)
-    control_rate: float = param(120.0, ge=TRACKER_FPS, le=PHYSICS_RATE)
+    stance: StanceConfig = nested(StanceConfig)
+    control_rate: float = param(120.0, ge=SAMPLE_RATE, le=PHYSICS_RATE)
     policy: PolicyConfig = nested(PolicyConfig)
     learner: LearnerConfig = nested(LearnerConfig)
     exploration: ExplorationConfig = nested(ExplorationConfig)
@@ -174,7 +207,7 @@ class HumanoidConfig:
 
     def __post_init__(self) -> None:
         check_config(self)
-        ratio = self.control_rate / TRACKER_FPS
+        ratio = self.control_rate / SAMPLE_RATE
         if abs(ratio - round(ratio)) > 1e-9:
             raise InvalidParameter(f"control_rate={self.control_rate} Hz must be a whole "
-                                   f"multiple of the tracker's {TRACKER_FPS:.0f} Hz")
+                                   f"multiple of the experiment's {SAMPLE_RATE:.0f} Hz clock")

@@ -1,29 +1,100 @@
-"""The demonstration of one motion: tracked (30 Hz, noisy), retargeted, filtered, resampled.
+"""The demonstration of one motion: the person's body frames, retargeted, filtered, resampled.
 
-q_d (T, 23) [rad] at the tracker's samples is the demonstrator's skeleton tracked with noise
-(:func:`core.balance.demonstrate`), retargeted to the G1's joints and low-pass filtered. For the
-servos it is interpolated to the control rate and preceded by a stand and a blend-in from the
-stance.
+A :class:`Demonstrator` holds the person's body-part frames (:class:`core.balance.SkeletonTracks`)
+and their hips and ankles at the data's own rate. q_d (T, 23) [rad] is the retargeted and
+low-pass filtered joints, computed at that rate and then read on the experiment's clock
+(:data:`~core.experiments.humanoid.config.SAMPLE_RATE`, 30 Hz) by linear interpolation in
+time, so that capture at 120 Hz and at 30 Hz of one motion give one robot motion in time
+(:func:`demonstrated_joints`). For the servos q_d is interpolated to the control rate and
+preceded by a stand and a blend-in from the stance (:func:`with_preroll`).
 """
 
 from __future__ import annotations
 
-import numpy as np
+from dataclasses import dataclass
 
-from core.balance import Retargeter, demonstrate, smooth_joints
-from core.experiments.humanoid.config import TrackerConfig
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from core.balance import Retargeter, SkeletonTracks, demonstrate, smooth_joints
+from core.errors import InvalidData
+from core.experiments.humanoid.config import SAMPLE_RATE, TrackerConfig
 from core.sim.humanoid import Humanoid
 
-__all__ = ["STAND", "BLEND", "demonstrated_joints", "upsample", "with_preroll"]
+__all__ = ["STAND", "BLEND", "MIN_DURATION", "Demonstrator", "scripted_demonstrator",
+           "demonstrated_joints", "on_clock", "upsample", "with_preroll"]
 
 STAND, BLEND = 0.5, 1.0  # [s] standing still, then blending into the motion
+MIN_DURATION = 1.0  # [s] the shortest motion the experiment imitates
+_SHANK = 0.42  # [m] knee to ankle of the scripted demonstrator (core.balance.skeleton)
 
 
-def demonstrated_joints(h: Humanoid, motion: str, tracker: TrackerConfig,
-                        rng: np.random.Generator) -> np.ndarray:
-    """q_d (T, 23) [rad] of ``motion`` at the tracker's samples (tracked, retargeted, filtered)."""
-    tracks = demonstrate(motion, rng, tracker.position_noise, tracker.angle_noise)
-    return smooth_joints(Retargeter(h).joints(tracks), tracks.fps, tracker.filter_cutoff)
+@dataclass(frozen=True)
+class Demonstrator:
+    """A person's motion as the experiment reads it, at the data's own rate.
+
+    Attributes:
+        name: the motion's name.
+        source: where it comes from (a recording, a clip's file and licence, a script).
+        tracks: body-part frames (``tracks.fps`` is the data's rate [Hz]).
+        hips: (T, 2, 3) left and right hip joints [m], world frame, z up.
+        ankles: (T, 2, 3) left and right ankles [m].
+    """
+
+    name: str
+    source: str
+    tracks: SkeletonTracks
+    hips: np.ndarray
+    ankles: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        """Length of the motion [s]."""
+        return (self.tracks.frames - 1) / self.tracks.fps
+
+
+def scripted_demonstrator(motion: str, rng: np.random.Generator, tracker: TrackerConfig,
+                          fps: float = SAMPLE_RATE, source: str = "") -> Demonstrator:
+    """The scripted demonstrator (:mod:`core.balance.skeleton`) seen by a noisy tracker.
+
+    The hips and ankles are those of the tracked frames (hip = the thigh's origin, ankle =
+    the shank's end), so they carry the tracker's noise too.
+    """
+    tracks = demonstrate(motion, rng, tracker.position_noise, tracker.angle_noise, fps)
+    rot = Rotation.from_quat(tracks.orientation.reshape(-1, 4), scalar_first=True)
+    mats = rot.as_matrix().reshape(tracks.frames, len(tracks.parts), 3, 3)
+    hips = np.stack([tracks.position[:, tracks.part(f"{s}_upper_leg")] for s in "lr"], axis=1)
+    ankles = np.stack([tracks.position[:, tracks.part(f"{s}_lower_leg")]
+                       - _SHANK * mats[:, tracks.part(f"{s}_lower_leg"), :, 2] for s in "lr"],
+                      axis=1)
+    return Demonstrator(motion, source or f"scripted {motion}", tracks, hips, ankles)
+
+
+def on_clock(values: np.ndarray, fps: float, rate: float = SAMPLE_RATE) -> np.ndarray:
+    """Samples (T, ...) at ``fps`` [Hz] read at ``rate`` [Hz] by linear interpolation in time.
+
+    The clock starts with the first sample and ends at the last whole tick before the data
+    ends: (floor((T - 1) rate / fps) + 1, ...).
+    """
+    t_in = np.arange(len(values)) / fps
+    t_out = np.arange(int(np.floor(t_in[-1] * rate + 1e-9)) + 1) / rate
+    flat = values.reshape(len(values), -1)
+    out = np.stack([np.interp(t_out, t_in, flat[:, j]) for j in range(flat.shape[1])], axis=1)
+    return out.reshape(len(t_out), *values.shape[1:])
+
+
+def demonstrated_joints(h: Humanoid, demonstrator: Demonstrator, cutoff: float) -> np.ndarray:
+    """q_d (T, 23) [rad] on the experiment's clock: retargeted and filtered at the data's rate.
+
+    Raises:
+        InvalidData: the motion is shorter than :data:`MIN_DURATION`.
+    """
+    if demonstrator.duration < MIN_DURATION:
+        raise InvalidData(f"the motion {demonstrator.name!r} lasts {demonstrator.duration:.2f} s;"
+                          f" at least {MIN_DURATION} s is needed")
+    fps = demonstrator.tracks.fps
+    q = smooth_joints(Retargeter(h).joints(demonstrator.tracks), fps, cutoff)
+    return on_clock(q, fps)
 
 
 def upsample(q: np.ndarray, up: int) -> np.ndarray:

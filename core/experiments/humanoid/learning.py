@@ -15,15 +15,16 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from core.balance import Rollout, play_references
+from core.balance import Rollout
 from core.experiments.humanoid.config import HumanoidConfig
 from core.experiments.humanoid.measures import measure_steps
-from core.experiments.humanoid.plant import play
+from core.experiments.humanoid.plant import play, rollout
 from core.experiments.humanoid.policy import (
     Policy,
     balanced_policy,
     directions,
     exploration_std,
+    legs_share,
 )
 from core.experiments.humanoid.results import Measures
 from core.experiments.humanoid.scene import MotionScene
@@ -48,6 +49,7 @@ class Learned:
         q_learned: (T, 23) [rad] the handed-over policy's commands at the tracker samples.
         kept_updates: PoWER updates that kept the policy because every trial they would use
             had reward 0 (each fell or left its support).
+        legs_share: the legs' share of the balanced DMP's Delta_d (their exploration follows).
     """
 
     initial: Measures
@@ -56,6 +58,7 @@ class Learned:
     chosen: int
     q_learned: np.ndarray
     kept_updates: int = 0
+    legs_share: float = 0.0
 
 
 class _Trials:
@@ -69,11 +72,11 @@ class _Trials:
     def __call__(self, params: np.ndarray) -> tuple[Measures, Rollout]:
         scene = self.scene
         ref = self.policy.references(self.preroll, params)
-        rollout = play_references(scene.h, scene.qpos0, ref, scene.rate)
-        measures, steps = measure_steps(scene, rollout, ref[scene.start::scene.up])
+        played = rollout(scene, ref)
+        measures, steps = measure_steps(scene, played, ref[scene.start::scene.up])
         self.theta.append(params)
         self.reward.append(np.append(steps, 0.0))
-        return measures, rollout
+        return measures, played
 
 
 def learn(scene: MotionScene, balanced: np.ndarray, null: np.ndarray, shift: np.ndarray,
@@ -91,11 +94,14 @@ def learn(scene: MotionScene, balanced: np.ndarray, null: np.ndarray, shift: np.
     """
     policy = balanced_policy(scene, balanced, cfg.policy.n_basis, cfg.policy.n_blend)
     preroll = balanced[: scene.start]
-    sigma = exploration_std(cfg.exploration, scene.zmp_weight)
-    theta = np.zeros((len(sigma), cfg.policy.n_blend))
-    policy = replace(policy, directions=np.zeros((len(sigma), *policy.balanced_weights.shape)))
+    n_rows = len(exploration_std(cfg.exploration, False))
+    theta = np.zeros((n_rows, cfg.policy.n_blend))
+    policy = replace(policy, directions=np.zeros((n_rows, *policy.balanced_weights.shape)))
     trial = _Trials(scene, policy, preroll)
     initial, initial_rollout = trial(theta)  # theta = 0: the balanced DMP, any directions
+    samples = np.arange(scene.start, len(initial_rollout.t), scene.up)
+    share = legs_share(initial_rollout.q[samples], scene.q_d)
+    sigma = exploration_std(cfg.exploration, share >= cfg.exploration.legs_share)
     policy = replace(policy, directions=np.concatenate([
         directions(scene, policy, balanced, null),
         whole_body_rows(scene, policy, balanced, shift, preroll, initial_rollout)]))
@@ -116,7 +122,7 @@ def learn(scene: MotionScene, balanced: np.ndarray, null: np.ndarray, shift: np.
     learned_ref = policy.references(preroll, thetas[chosen])
     learned, _ = play(scene, learned_ref)
     return Learned(initial, learned, tuple(curve), chosen, learned_ref[scene.start::scene.up],
-                   kept)
+                   kept, share)
 
 
 def chosen_iteration(curve: list[Measures], keep_balance: bool) -> int:

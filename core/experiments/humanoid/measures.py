@@ -1,8 +1,9 @@
 """Balance and fidelity of a rollout on the tracker's samples of the motion.
 
-``zmp_inside_fraction``: the pendulum ZMP (Eqs. (55)-(57)) inside the stance support polygon (a
+``zmp_inside_fraction``: the pendulum ZMP (Eqs. (55)-(57)) inside the support polygon in force
+at that sample, the hull of the loaded sole sensors (:func:`core.balance.support_in_force`; a
 sample after a fall counts as outside); Delta_ZMP (Eq. (65)): the CoP of the sole sensors
-(Eq. (67)) minus the MSP, squared; Delta_d (Eq. (66)): the executed joints minus q_d, squared,
+(Eq. (67)) minus the MSP, the centre of that polygon, squared; Delta_d (Eq. (66)): the executed joints minus q_d, squared,
 summed over the 23 joints. Both criteria of Eq. (64) come from the same executed rollout
 (Delta_d on the joints the robot executed, not on those commanded: the servos lag); the
 commanded Delta_d is kept apart as ``delta_d_command``. A trial that falls or whose pendulum
@@ -13,7 +14,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.balance import Rollout, center_of_pressure, com_acceleration, inside_polygon, pendulum_zmp
+from core.balance import (
+    Rollout,
+    center_of_pressure,
+    com_acceleration,
+    pendulum_zmp,
+    support_in_force,
+)
 from core.experiments.humanoid.results import Measures
 from core.experiments.humanoid.reward import reward
 from core.experiments.humanoid.scene import MotionScene
@@ -42,10 +49,11 @@ def measure_steps(scene: MotionScene, rollout: Rollout, q_cmd: np.ndarray
     if len(ok) >= 2:
         acc = com_acceleration(rollout.com_vel[ok], scene.rate / scene.up)
         zmp = pendulum_zmp(rollout.com[ok], acc)
-        inside[: len(ok)] = inside_polygon(zmp, scene.polygon)
-        cop = center_of_pressure(rollout.sole_points[ok].reshape(len(ok), 8, 3),
-                                 rollout.sole_forces[ok].reshape(len(ok), 8))
-        cop_d2[: len(ok)] = np.sum((cop - scene.msp) ** 2, axis=1)
+        points = rollout.sole_points[ok].reshape(len(ok), 8, 3)
+        forces = rollout.sole_forces[ok].reshape(len(ok), 8)
+        inside[: len(ok)], msp = support_in_force(points, forces, zmp)
+        cop = center_of_pressure(points, forces)
+        cop_d2[: len(ok)] = np.sum((cop - msp) ** 2, axis=1)
         d2[: len(ok)] = np.sum((rollout.q[ok] - scene.q_d[: len(ok)]) ** 2, axis=1)
     delta_zmp = float(np.nanmean(cop_d2)) if np.isfinite(cop_d2).any() else float("inf")
     delta_d = float(np.nanmean(d2)) if np.isfinite(d2).any() else float("inf")
@@ -74,13 +82,16 @@ def zmp_path(scene: MotionScene, rollout: Rollout) -> np.ndarray:
 def cop_error(scene: MotionScene, rollout: Rollout, length: int) -> np.ndarray:
     """x_CoP - x_MSP (length, 2) [m] of a rollout at the control samples of the motion.
 
-    Eq. (67) from the sole sensors; 0 before the motion and after a fall (none for the trials
-    this is used on: the balanced DMP and its feed-forward probe).
+    Eq. (67) from the sole sensors, the MSP the centre of the polygon in force; 0 before the
+    motion, after a fall and where no polygon is in force (none for the trials this is used
+    on: the balanced DMP and its feed-forward probe).
     """
     n = len(rollout.t)
     cop = np.zeros((length, 2))
     if n:
-        cop[:n] = center_of_pressure(rollout.sole_points.reshape(n, 8, 3),
-                                     rollout.sole_forces.reshape(n, 8)) - scene.msp
+        points, forces = rollout.sole_points.reshape(n, 8, 3), rollout.sole_forces.reshape(n, 8)
+        centre = center_of_pressure(points, forces)
+        _, msp = support_in_force(points, forces, np.nan_to_num(centre))
+        cop[:n] = centre - msp
     cop[: scene.start] = 0.0
     return np.nan_to_num(cop)

@@ -17,14 +17,20 @@ from core.experiments.humanoid.measures import measure
 from core.experiments.humanoid.results import Measures
 from core.experiments.humanoid.scene import MotionScene
 
-__all__ = ["direct", "balanced_references", "play"]
+__all__ = ["direct", "balanced_references", "play", "rollout"]
+
+
+def rollout(scene: MotionScene, ref: np.ndarray) -> Rollout:
+    """Play references ref (T_c, 23) [rad] open loop from the stance, counted in the tally."""
+    scene.tally.rollouts += 1
+    return play_references(scene.h, scene.qpos0, ref, scene.rate, fall=scene.fall)
 
 
 def direct(scene: MotionScene) -> tuple[Measures, Rollout]:
     """The direct copy: q_d upsampled to the servos, no balance control."""
-    ref = with_preroll(scene.h.stance_joints(), upsample(scene.q_d, scene.up), scene.rate)
-    rollout = play_references(scene.h, scene.qpos0, ref, scene.rate)
-    return measure(scene, rollout, ref[scene.start::scene.up]), rollout
+    ref = with_preroll(scene.q0, upsample(scene.q_d, scene.up), scene.rate)
+    played = rollout(scene, ref)
+    return measure(scene, played, ref[scene.start::scene.up]), played
 
 
 def balanced_references(scene: MotionScene
@@ -36,7 +42,7 @@ def balanced_references(scene: MotionScene
     that moves neither the horizontal CoG nor the feet (to first order, Eq. (63)). The CoG shift
     map is J_a^+'s CoG columns (:meth:`BalanceController.com_shift_map`) at each step.
     """
-    q_d = with_preroll(scene.h.stance_joints(), upsample(scene.q_d, scene.up), scene.rate)
+    q_d = with_preroll(scene.q0, upsample(scene.q_d, scene.up), scene.rate)
     qdot_d = np.gradient(q_d, 1.0 / scene.rate, axis=0)
     controller = BalanceController(scene.h, scene.qpos0)
     out, null, times = np.empty_like(q_d), np.empty_like(q_d), np.empty(len(q_d))
@@ -52,5 +58,5 @@ def balanced_references(scene: MotionScene
 
 def play(scene: MotionScene, ref: np.ndarray) -> tuple[Measures, Rollout]:
     """Play references ref (T_c, 23) [rad] open loop and measure the motion's samples."""
-    rollout = play_references(scene.h, scene.qpos0, ref, scene.rate)
-    return measure(scene, rollout, ref[scene.start::scene.up]), rollout
+    played = rollout(scene, ref)
+    return measure(scene, played, ref[scene.start::scene.up]), played

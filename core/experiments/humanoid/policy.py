@@ -26,7 +26,7 @@ from core.sim.humanoid import G1_JOINTS
 from core.trajectory import DMP
 
 __all__ = ["RIDGE", "GROUPS", "KINDS", "WHOLE", "Policy", "balanced_policy", "directions",
-           "group_masks", "exploration_std"]
+           "group_masks", "exploration_std", "legs_share"]
 
 RIDGE = 1e-7  # relative ridge of the position least-squares fit of the DMP weights
 GROUPS = ("_leg_", "torso", "r_shoulder|r_elbow", "l_shoulder|l_elbow")
@@ -139,14 +139,22 @@ def directions(scene: MotionScene, policy: Policy, balanced: np.ndarray, null: n
     return np.array([whole[kind] * mask for mask in masks for kind in KINDS])
 
 
-def exploration_std(cfg: ExplorationConfig, zmp_weight: float) -> np.ndarray:
+def legs_share(q_exec: np.ndarray, q_d: np.ndarray) -> float:
+    """The legs' share of Delta_d (Eq. (66)) of executed joints (T, 23) against q_d (T, 23)."""
+    d2 = np.sum((q_exec - q_d[: len(q_exec)]) ** 2, axis=0)
+    total = float(d2.sum())
+    return float(d2[group_masks()[0][:, 0]].sum() / total) if total > 0 else 0.0
+
+
+def exploration_std(cfg: ExplorationConfig, legs_dominate: bool) -> np.ndarray:
     """Standard deviation (3 G + 2,) of each theta row: per group ``KINDS``, then ``WHOLE``.
 
-    The amplitude rows explore only for motions whose lambda (``zmp_weight``) exceeds 0.5.
+    The legs' "towards" row explores by ``cfg.legs_dominant`` when the legs' error dominates
+    (``legs_dominate``), else by ``cfg.legs``.
     """
-    amplitude = cfg.amplitude if zmp_weight > 0.5 else 0.0
-    per_group = [{"towards": cfg.legs if g == 0 else 1.0,
-                  "null": cfg.null, "amplitude": amplitude}
+    legs = cfg.legs_dominant if legs_dominate else cfg.legs
+    per_group = [{"towards": legs if g == 0 else 1.0,
+                  "null": cfg.null, "amplitude": cfg.amplitude}
                  for g in range(len(GROUPS))]
     factors = [p[kind] for p in per_group for kind in KINDS]
     factors += [cfg.feedforward, cfg.cog]

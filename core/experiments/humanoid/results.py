@@ -47,6 +47,12 @@ class MotionResult:
 
     Attributes:
         motion: its name.
+        source: where it comes from.
+        stance: the feet's (stagger, width) [m] on the robot, and the demonstrator's.
+        fall_height: the pelvis height below which the robot has fallen [m].
+        legs_share: the legs' share of the balanced DMP's Delta_d.
+        kept_updates: PoWER updates that kept the policy (all their trials had reward 0).
+        rollouts: every rollout played for this motion, probes included.
         zmp_weight: lambda used.
         alpha: scale of Delta_ZMP in Eq. (64) [1 / m^2].
         beta: scale of Delta_d in Eq. (64) [1 / rad^2].
@@ -56,7 +62,7 @@ class MotionResult:
         learned: the learned DMP (the policy of iteration ``chosen_iteration``).
         curve: per iteration, the current policy's Measures (index 0: before learning).
         chosen_iteration: the iterate handed over (see ``LearnerConfig.keep_balance``).
-        t: tracker sample times (T,) [s] of the motion.
+        t: sample times (T,) [s] of the motion on the experiment's 30 Hz clock.
         plot_joints: joint names of the traces.
         q_demo, q_balanced, q_learned: traces (T, J) [rad] of ``plot_joints``.
         zmp_direct, zmp_balanced: pendulum ZMP paths (T, 2) [m] (NaN after a fall).
@@ -64,6 +70,12 @@ class MotionResult:
     """
 
     motion: str
+    source: str
+    stance: dict[str, tuple[float, float]]
+    fall_height: float
+    legs_share: float
+    kept_updates: int
+    rollouts: int
     zmp_weight: float
     alpha: float
     beta: float

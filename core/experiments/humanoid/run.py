@@ -14,13 +14,14 @@ from typing import Any
 
 import numpy as np
 
-from core.balance import TRACKER_FPS
-from core.experiments.humanoid.config import HumanoidConfig
+from core.experiments.humanoid.config import SAMPLE_RATE, HumanoidConfig
+from core.experiments.humanoid.demonstration import Demonstrator
 from core.experiments.humanoid.learning import Report, learn
 from core.experiments.humanoid.measures import measure, zmp_path
 from core.experiments.humanoid.plant import balanced_references, direct, play
 from core.experiments.humanoid.results import PLOT_JOINTS, HumanoidResult, Measures, MotionResult
 from core.experiments.humanoid.scene import MotionScene, motion_scene
+from core.experiments.humanoid.sources import demonstrators
 from core.experiments.replay import g1_replay, replay_due
 from core.sim.humanoid import G1_JOINTS, Humanoid
 
@@ -50,14 +51,14 @@ class _Progress:
                                    "fell": float(m.fell)}
         iterations = self.config.learner.iterations
         if replay_due(self.config.replay_every, self.step % iterations + 1, iterations):
-            metrics["replay"] = g1_replay(q_cmd, TRACKER_FPS, scene.qpos0[:7]).to_dict()
+            metrics["replay"] = g1_replay(q_cmd, SAMPLE_RATE, scene.qpos0[:7]).to_dict()
         return metrics
 
 
-def _run_motion(h: Humanoid, index: int, motion: str, config: HumanoidConfig,
+def _run_motion(h: Humanoid, index: int, demonstrator: Demonstrator, config: HumanoidConfig,
                 rng: np.random.Generator, progress: _Progress) -> tuple[MotionResult, np.ndarray]:
     """Parts (a) and (b) for one motion; also the controller's step wall times (T_c,) [s]."""
-    scene = motion_scene(h, motion, config, rng)
+    scene = motion_scene(h, demonstrator, config)
     direct_measures, direct_rollout = direct(scene)
     balanced_ref, null_ref, shift, times = balanced_references(scene)
     balanced, balanced_rollout = play(scene, balanced_ref)
@@ -67,11 +68,16 @@ def _run_motion(h: Humanoid, index: int, motion: str, config: HumanoidConfig,
     out = learn(scene, balanced_ref, null_ref, shift, config, rng,
                 progress.reporter(index, scene))
     cols = [G1_JOINTS.index(n) for n in PLOT_JOINTS]
+    feet = scene.feet
     result = MotionResult(
-        motion=motion, zmp_weight=scene.zmp_weight, alpha=scene.alpha, beta=scene.beta,
+        motion=scene.name, source=scene.source,
+        stance={"robot": (feet.stagger, feet.width), "demonstrator": feet.demonstrated},
+        fall_height=scene.fall.min_pelvis_height, legs_share=out.legs_share,
+        kept_updates=out.kept_updates, rollouts=scene.tally.rollouts,
+        zmp_weight=scene.zmp_weight, alpha=scene.alpha, beta=scene.beta,
         direct=direct_measures, balanced=balanced, initial=out.initial, learned=out.learned,
         curve=out.curve, chosen_iteration=out.chosen,
-        t=np.arange(len(scene.q_d)) / TRACKER_FPS, plot_joints=PLOT_JOINTS,
+        t=np.arange(len(scene.q_d)) / SAMPLE_RATE, plot_joints=PLOT_JOINTS,
         q_demo=scene.q_d[:, cols], q_balanced=balanced_ref[scene.start::scene.up][:, cols],
         q_learned=out.q_learned[:, cols], zmp_direct=zmp_path(scene, direct_rollout),
         zmp_balanced=zmp_path(scene, balanced_rollout), polygon=scene.polygon, msp=scene.msp)
@@ -80,7 +86,7 @@ def _run_motion(h: Humanoid, index: int, motion: str, config: HumanoidConfig,
 
 def run_humanoid(config: HumanoidConfig = HumanoidConfig(),
                  on_progress: ProgressFn | None = None) -> HumanoidResult:
-    """Run parts (a) and (b) for every motion of ``config``.
+    """Run parts (a) and (b) for the demonstration of ``config``, or each built-in motion.
 
     Args:
         config: the experiment configuration.
@@ -95,8 +101,8 @@ def run_humanoid(config: HumanoidConfig = HumanoidConfig(),
     rng = np.random.default_rng(config.seed)
     progress = _Progress(config, on_progress)
     results, step_times = [], []
-    for i, motion in enumerate(config.motions):
-        result, times = _run_motion(h, i, motion, config, rng, progress)
+    for i, demonstrator in enumerate(demonstrators(config, rng)):
+        result, times = _run_motion(h, i, demonstrator, config, rng, progress)
         results.append(result)
         step_times.append(times)
     all_times = np.concatenate(step_times)

@@ -1,4 +1,4 @@
-"""The scene of one motion: the robot, its standing start, the demonstration and the clocks."""
+"""The scene of one motion: the robot, its stance, the demonstration, the clocks, the fall rule."""
 
 from __future__ import annotations
 
@@ -6,13 +6,40 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.balance import TRACKER_FPS, BalanceController, polygon_center
-from core.experiments.humanoid.config import HumanoidConfig
-from core.experiments.humanoid.demonstration import BLEND, STAND, demonstrated_joints
+from core.balance import (
+    BalanceController,
+    FallRule,
+    fall_rule,
+    polygon_center,
+)
+from core.balance.stance import (
+    DEFAULT_WIDTH,
+    FeetPlacement,
+    StanceLimits,
+    demonstrated_feet,
+    place_feet,
+    stance_configuration,
+)
+from core.experiments.humanoid.config import SAMPLE_RATE, HumanoidConfig
+from core.experiments.humanoid.demonstration import (
+    BLEND,
+    STAND,
+    Demonstrator,
+    demonstrated_joints,
+)
 from core.experiments.humanoid.reward import reward_scales
 from core.sim.humanoid import Humanoid
 
-__all__ = ["MotionScene", "motion_scene"]
+__all__ = ["MotionScene", "Tally", "motion_scene", "robot_stance", "STANCE_WINDOW"]
+
+STANCE_WINDOW = 0.25  # [s] of the demonstration's start that places the stance
+
+
+@dataclass
+class Tally:
+    """How many rollouts one motion has played (every one, probes included)."""
+
+    rollouts: int = 0
 
 
 @dataclass(frozen=True)
@@ -21,20 +48,32 @@ class MotionScene:
 
     Attributes:
         h: the G1.
+        name: the motion's name.
+        source: where it comes from.
+        q0: (23,) [rad] the stance joints.
         qpos0: the standing start (MuJoCo qpos).
+        feet: where the feet stand.
+        fall: when a rollout has fallen.
         rate: control rate [Hz].
-        up: control samples per tracker sample.
+        up: control samples per sample of the experiment's clock.
         start: first control sample of the motion (after the stand and the blend-in).
-        q_d: (T, 23) [rad] demonstrated joints at the tracker samples.
-        polygon: (M, 2) [m] stance support polygon.
+        q_d: (T, 23) [rad] demonstrated joints on the experiment's clock.
+        polygon: (M, 2) [m] the stance's support polygon.
         msp: (2,) [m] its centre, the MSP.
         alpha: scale of Delta_ZMP in Eq. (64) [1 / m^2] (NaN until set, ``"initial"``).
         beta: scale of Delta_d in Eq. (64) [1 / rad^2] (likewise).
-        zmp_weight: lambda of Eq. (64) for this motion.
+        zmp_weight: lambda of Eq. (64).
+        tally: the rollouts played so far (:func:`~core.experiments.humanoid.plant.rollout`
+            counts them).
     """
 
     h: Humanoid
+    name: str
+    source: str
+    q0: np.ndarray
     qpos0: np.ndarray
+    feet: FeetPlacement
+    fall: FallRule
     rate: float
     up: int
     start: int
@@ -44,18 +83,36 @@ class MotionScene:
     alpha: float
     beta: float
     zmp_weight: float
+    tally: Tally
 
 
-def motion_scene(h: Humanoid, motion: str, cfg: HumanoidConfig, rng: np.random.Generator
-                 ) -> MotionScene:
-    """Demonstrate ``motion`` (drawing the tracker noise from ``rng``) and set up its scene."""
-    q_d = demonstrated_joints(h, motion, cfg.tracker, rng)
-    q0 = h.stance_joints()
-    qpos0 = h.standing_qpos(q0)
+def robot_stance(h: Humanoid, demonstrator: Demonstrator, q_first: np.ndarray,
+                 cfg: HumanoidConfig) -> tuple[FeetPlacement, np.ndarray, np.ndarray]:
+    """The feet placed from the demonstrator's start, and the stance's q0 and qpos0.
+
+    The start is the mean of the hips and ankles over the first :data:`STANCE_WINDOW` (tracker
+    noise averages out). The legs' IK is pulled towards the first demonstrated posture
+    ``q_first`` (23,) [rad]; the other joints are those of ``q_first``.
+    """
+    limits = StanceLimits(cfg.stance.min_width, cfg.stance.max_width, cfg.stance.max_stagger)
+    n = max(1, round(STANCE_WINDOW * demonstrator.tracks.fps))
+    person, leg = demonstrated_feet(demonstrator.ankles[:n].mean(axis=0),
+                                    demonstrator.hips[:n].mean(axis=0))
+    feet = (place_feet(person, leg, limits) if cfg.stance.from_demonstrator
+            else FeetPlacement(0.0, DEFAULT_WIDTH, person, 1.0))
+    q0, qpos0 = stance_configuration(h, feet, q_first)
+    return feet, q0, qpos0
+
+
+def motion_scene(h: Humanoid, demonstrator: Demonstrator, cfg: HumanoidConfig) -> MotionScene:
+    """Retarget ``demonstrator``, place the robot's stance from it, and set up its scene."""
+    q_d = demonstrated_joints(h, demonstrator, cfg.tracker.filter_cutoff)
+    feet, q0, qpos0 = robot_stance(h, demonstrator, q_d[0], cfg)
     polygon = BalanceController(h, qpos0).polygon
     msp = polygon_center(polygon)
     alpha, beta = reward_scales(cfg.reward.scale_pairing, h, polygon)
-    up = round(cfg.control_rate / TRACKER_FPS)
+    up = round(cfg.control_rate / SAMPLE_RATE)
     start = round(STAND * cfg.control_rate) + round(BLEND * cfg.control_rate)
-    return MotionScene(h, qpos0, cfg.control_rate, up, start, q_d, polygon, msp, alpha, beta,
-                       cfg.reward.zmp_weight(motion))
+    return MotionScene(h, demonstrator.name, demonstrator.source, q0, qpos0, feet,
+                       fall_rule(h), cfg.control_rate, up, start, q_d, polygon, msp, alpha,
+                       beta, cfg.reward.zmp_weight, Tally())

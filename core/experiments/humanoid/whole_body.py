@@ -13,8 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.balance import GRAVITY, Rollout, pendulum_inverse, play_references
+from core.balance import GRAVITY, Rollout, pendulum_inverse
 from core.experiments.humanoid.measures import cop_error
+from core.experiments.humanoid.plant import rollout
 from core.experiments.humanoid.policy import Policy, group_masks
 from core.experiments.humanoid.scene import MotionScene
 
@@ -44,7 +45,7 @@ def cog_shifts(scene: MotionScene, error: np.ndarray, shift: np.ndarray, height:
     return np.stack([np.einsum("tjk,tk->tj", shift, u) for u in (dc, lead)])
 
 
-def feedforward(scene: MotionScene, policy: Policy, balanced: np.ndarray, rollout: Rollout
+def feedforward(scene: MotionScene, policy: Policy, balanced: np.ndarray, played: Rollout
                 ) -> np.ndarray:
     """Servo feed-forward (23, N): the rollout's q_r - q_exec added to the command (waist, arms).
 
@@ -54,9 +55,9 @@ def feedforward(scene: MotionScene, policy: Policy, balanced: np.ndarray, rollou
     """
     motion = balanced[scene.start:]
     executed = motion.copy()
-    done = len(rollout.t) - scene.start
+    done = len(played.t) - scene.start
     if done > 0:
-        executed[:done] = rollout.q[scene.start:]
+        executed[:done] = played.q[scene.start:]
     legs = group_masks()[0]
     return policy.fit_change(motion - executed) * ~legs
 
@@ -79,8 +80,8 @@ class Prober:
         motion = p.position_offset + p.position_matrix @ (p.balanced_weights
                                                           + weights_change).T
         ref = np.vstack([self.preroll, motion])
-        rollout = play_references(self.scene.h, self.scene.qpos0, ref, self.scene.rate)
-        return cop_error(self.scene, rollout, len(ref)), rollout
+        played = rollout(self.scene, ref)
+        return cop_error(self.scene, played, len(ref)), played
 
 
 def cancelling(scene: MotionScene, prober: Prober, base: np.ndarray, target: np.ndarray,
