@@ -67,8 +67,8 @@ __all__ = [
     "nullspace_projector", "pole_placement_gains", "task_priority_velocity",
     "PARTS", "SkeletonTracks", "tracks_from_csv", "tracks_from_json", "tracks_to_csv",
     "tracks_to_json", "validate_tracks",
-    "GRAVITY", "LOADED_FORCE", "center_of_pressure", "distance_outside", "inside_polygon", "pendulum_inverse",
-    "pendulum_zmp",
+    "GRAVITY", "LOADED_FORCE", "center_of_pressure", "distance_outside", "inside_polygon",
+    "pendulum_inverse", "pendulum_zmp",
     "polygon_center", "polygon_radius", "project_to_polygon", "support_in_force",
     "support_polygon",
 ]  # fmt: skip

@@ -1,13 +1,14 @@
-"""Balance and fidelity of a rollout on the tracker's samples of the motion.
+"""Balance and fidelity of a rollout on the samples of the motion (the experiment's clock).
 
 ``zmp_inside_fraction``: the pendulum ZMP (Eqs. (55)-(57)) inside the support polygon in force
 at that sample, the hull of the loaded sole sensors (:func:`core.balance.support_in_force`; a
 sample after a fall counts as outside); Delta_ZMP (Eq. (65)): the CoP of the sole sensors
-(Eq. (67)) minus the MSP, the centre of that polygon, squared; Delta_d (Eq. (66)): the executed joints minus q_d, squared,
-summed over the 23 joints. Both criteria of Eq. (64) come from the same executed rollout
-(Delta_d on the joints the robot executed, not on those commanded: the servos lag); the
-commanded Delta_d is kept apart as ``delta_d_command``. A trial that falls or whose pendulum
-ZMP leaves the polygon on any sample is discarded (reward 0, as in Section 4.2).
+(Eq. (67)) minus the MSP, the centre of that polygon, squared; Delta_d (Eq. (66)): the
+executed joints minus q_d, squared, summed over the 23 joints. Both criteria of Eq. (64) come
+from the same executed rollout (Delta_d on the joints the robot executed, not on those
+commanded: the servos lag); the commanded Delta_d is kept apart as ``delta_d_command``. A
+trial that falls or whose pendulum ZMP leaves the polygon on any sample is discarded (reward 0,
+as in Section 4.2).
 """
 
 from __future__ import annotations

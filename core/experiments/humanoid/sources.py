@@ -28,8 +28,9 @@ def builtin_demonstrator(name: str, rng: np.random.Generator, cfg: HumanoidConfi
 
 
 def demonstrators(cfg: HumanoidConfig, rng: np.random.Generator) -> Iterator[Demonstrator]:
-    """The run's motions in order, each made when its turn comes (the scripted tracker's
-    noise is drawn from ``rng`` then, between the motions' learning).
+    """The run's motions in order, each made when its turn comes.
+
+    The scripted tracker's noise is drawn from ``rng`` then, between the motions' learning.
     """
     for name in cfg.motions:
         yield builtin_demonstrator(name, rng, cfg)
