@@ -27,7 +27,7 @@ __all__ = ["StanceLimits", "FeetPlacement", "heading", "demonstrated_feet", "pla
 
 ROBOT_LEG_LENGTH = 0.58  # [m] the G1's hip-to-ankle distance with the legs straight
 DEFAULT_WIDTH = 0.236  # [m] lateral distance of the foot centres in the G1's default stance
-_IK_ITERATIONS, _IK_TOLERANCE, _IK_DAMPING = 200, 1e-7, 1e-6
+_IK_ITERATIONS, _IK_TOLERANCE, _IK_DAMPING = 300, 1e-7, 1e-6
 
 
 @dataclass(frozen=True)
@@ -153,11 +153,12 @@ def stance_configuration(h: Humanoid, feet: FeetPlacement, hint: np.ndarray
     q = standing.copy()
     q[h.pin_q_index] = np.where(np.isin(np.arange(h.njoints), _legs(h)), q[h.pin_q_index], hint)
     cols = np.concatenate([np.arange(6), h.pin_v_index[_legs(h)]])
-    for _ in range(_IK_ITERATIONS):
+    for k in range(_IK_ITERATIONS):
         err, jac = _tasks(model, data, q, ids, goals, cols)
         if np.linalg.norm(err) < _IK_TOLERANCE:
             break
-        step = _step(jac, err, cols, h, q, hint)
+        pulled = k < _IK_ITERATIONS // 2  # then the tasks alone: the damped null space leaks
+        step = _step(jac, err, cols, h, q, hint if pulled else q[h.pin_q_index])
         v = np.zeros(model.nv)
         v[cols] = step
         q = pin.integrate(model, q, v)

@@ -109,3 +109,22 @@ def test_pendulum_inverse_rejects_bad_arguments():
         pendulum_inverse(np.zeros(5), 0.0, 120.0)
     with pytest.raises(InvalidData):
         pendulum_inverse(np.array([0.0, np.nan]), 0.25, 120.0)
+
+
+def test_support_in_force_is_the_hull_of_the_loaded_sensors():
+    from core.balance import support_in_force
+
+    left = np.array([[0.0, 0.1], [0.0, 0.14], [0.2, 0.1], [0.2, 0.14]])
+    points = np.tile(np.vstack([left, left * [1, -1]]), (4, 1, 1))
+    forces = np.array([[40.0] * 8, [40.0] * 4 + [0.0] * 4, [40.0] * 2 + [0.0] * 6,
+                       [40.0, 40.0, 40.0, 40.0, 1.0, 1.0, 1.0, 1.0]])
+    between = np.array([[0.1, 0.0]] * 4)  # between the feet
+    inside, msp = support_in_force(points, forces, between)
+    np.testing.assert_array_equal(inside, [True, False, False, False])
+    np.testing.assert_allclose(msp[0], [0.1, 0.0], atol=1e-12)
+    np.testing.assert_allclose(msp[1], [0.1, 0.12], atol=1e-12)  # the left sole alone
+    assert np.isnan(msp[2]).all()  # two loaded sensors: no polygon
+    np.testing.assert_allclose(msp[3], msp[1])  # 1 N is below the contact force
+    on_left = np.array([[0.1, 0.12]] * 4)
+    inside, _ = support_in_force(points, forces, on_left)
+    np.testing.assert_array_equal(inside, [True, True, False, True])
