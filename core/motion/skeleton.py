@@ -9,7 +9,10 @@ studio's skeleton view) reads only this. Conventions (DESIGN.md "Conventions"):
   axes), x forward where the source says so;
 - ``joints`` (J,) names from :data:`JOINTS` (importers map their skeleton's names onto them);
 - ``orientations`` (T, J, 4) unit quaternions w, x, y, z in the world frame, when the source
-  has them (BVH, DeepMimic); position-only capture leaves them None.
+  has them (DeepMimic); position-only capture leaves them None. A joint's orientation is that
+  of the segment it drives (the hip's is the thigh's), measured from the calibration pose of
+  :mod:`core.balance.tracks` (standing straight, arms hanging, palms in): the identity there,
+  so that :func:`core.motion.frames.body_frames` can take it as the part's orientation.
 
 :data:`REQUIRED_JOINTS` are what whole-body imitation needs; a stream without one of them is
 refused by :func:`check_stream` with a message naming it.
@@ -25,8 +28,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from core.errors import RecordingFormatError
 
-__all__ = ["JOINTS", "REQUIRED_JOINTS", "MAX_JOINTS", "MAX_RATE_HZ", "SkeletonStream",
-           "check_stream", "z_up"]
+__all__ = ["JOINTS", "REQUIRED_JOINTS", "MAX_JOINTS", "MAX_RATE_HZ", "LENGTH_UNITS",
+           "UP_AXES", "SkeletonStream", "check_stream", "z_up", "unit_scale"]
 
 JOINTS: tuple[str, ...] = (
     "pelvis", "spine", "chest", "neck", "head",
@@ -44,6 +47,10 @@ REQUIRED_JOINTS: tuple[str, ...] = (
 """What whole-body imitation needs; pelvis and neck default to the hips' and shoulders' middles."""
 
 MAX_JOINTS = 128
+LENGTH_UNITS: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254}
+"""Length units of imported positions -> metres per unit."""
+UP_AXES: tuple[str, ...] = ("y", "z")
+"""Up axes an importer accepts (:func:`z_up`)."""
 MAX_RATE_HZ = 1000.0
 _QUAT_TOLERANCE = 0.01
 
@@ -192,3 +199,14 @@ def z_up(points: ArrayLike, up_axis: str) -> NDArray[np.float64]:
     if up_axis == "y":
         return np.stack([p[..., 0], -p[..., 2], p[..., 1]], axis=-1)
     raise RecordingFormatError(f"up axis {up_axis!r} must be 'y' or 'z'")
+
+
+def unit_scale(unit: str) -> float:
+    """Metres per ``unit`` (one of :data:`LENGTH_UNITS`).
+
+    Raises:
+        RecordingFormatError: an unknown unit (the message lists the known ones).
+    """
+    if unit not in LENGTH_UNITS:
+        raise RecordingFormatError(f"length unit {unit!r} must be one of {list(LENGTH_UNITS)}")
+    return LENGTH_UNITS[unit]
