@@ -17,8 +17,9 @@ angles of a 1- or 2-joint group nearest zero, is taken, then clipped to the limi
 first shifted by 2 pi where that brings them inside). Robot link orientations are
 R_link = R_part O_link, where O_link is the link's orientation at the calibration pose
 (:data:`CALIBRATION`, the robot standing straight with the arms hanging) and R_part the tracked
-part orientation (identity in the calibration pose). The feet are not tracked: the soles are
-asked to stay level, turned like the pelvis.
+part orientation (identity in the calibration pose). The soles are asked to stay level, turned
+to the tracked feet's heading (the parts ``l_foot``/``r_foot`` of tracks built from a skeleton
+stream) or, for tracks without feet, turned like the pelvis.
 """
 
 from __future__ import annotations
@@ -196,9 +197,10 @@ class Retargeter:
 
     def _links(self, tracks: SkeletonTracks, mats: np.ndarray) -> dict[str, np.ndarray]:
         parts = {p: mats[tracks.part(p)] for p in _LINK if not p.endswith("foot")}
-        yaw = Rotation.from_matrix(parts["pelvis"]).as_euler("ZYX")[0]
-        level = Rotation.from_rotvec([0.0, 0.0, yaw]).as_matrix()
-        parts["l_foot"] = parts["r_foot"] = level
+        for foot in ("l_foot", "r_foot"):
+            turned = mats[tracks.part(foot)] if foot in tracks.parts else parts["pelvis"]
+            yaw = Rotation.from_matrix(turned).as_euler("ZYX")[0]
+            parts[foot] = Rotation.from_rotvec([0.0, 0.0, yaw]).as_matrix()
         return {p: r @ self.calibration[p] for p, r in parts.items()}
 
 

@@ -39,11 +39,13 @@ class StanceLimits:
         max_width: largest lateral distance [m].
         max_stagger: largest fore-aft distance [m] (a step the legs reach while both soles
             stay flat).
+        max_yaw: the most a foot turns from the heading [rad].
     """
 
     min_width: float = 0.16
     max_width: float = 0.36
     max_stagger: float = 0.24
+    max_yaw: float = 0.4
 
     def __post_init__(self) -> None:
         if not 0.0 < self.min_width <= self.max_width or self.max_stagger < 0.0:
@@ -61,12 +63,14 @@ class FeetPlacement:
         width: left foot's y minus the right foot's [m] (> 0).
         demonstrated: the person's (stagger, width) [m], unscaled, for reports.
         scale: robot leg length / the person's.
+        yaw: (left, right) feet turned about z [rad] from the heading (positive: to the left).
     """
 
     stagger: float
     width: float
     demonstrated: tuple[float, float]
     scale: float
+    yaw: tuple[float, float] = (0.0, 0.0)
 
     def offsets(self) -> np.ndarray:
         """Foot-centre offsets (2, 2) [m] of the left and right foot from their middle."""
@@ -108,8 +112,11 @@ def demonstrated_feet(ankles: np.ndarray, hips: np.ndarray) -> tuple[tuple[float
 
 
 def place_feet(demonstrated: tuple[float, float], person_leg: float,
-               limits: StanceLimits = StanceLimits()) -> FeetPlacement:
+               limits: StanceLimits = StanceLimits(), yaw: tuple[float, float] = (0.0, 0.0)
+               ) -> FeetPlacement:
     """The robot's feet: the person's (stagger, width) scaled by the leg ratio, then clamped.
+
+    ``yaw`` [rad], the person's feet turned from the heading, is clamped to ``max_yaw``.
 
     Raises:
         InvalidData: a person's leg length that is not positive.
@@ -119,7 +126,8 @@ def place_feet(demonstrated: tuple[float, float], person_leg: float,
     scale = ROBOT_LEG_LENGTH / person_leg
     stagger = float(np.clip(scale * demonstrated[0], -limits.max_stagger, limits.max_stagger))
     width = float(np.clip(scale * demonstrated[1], limits.min_width, limits.max_width))
-    return FeetPlacement(stagger, width, demonstrated, scale)
+    turned = tuple(float(np.clip(a, -limits.max_yaw, limits.max_yaw)) for a in yaw)
+    return FeetPlacement(stagger, width, demonstrated, scale, (turned[0], turned[1]))
 
 
 def _legs(h: Humanoid) -> np.ndarray:
@@ -148,7 +156,10 @@ def stance_configuration(h: Humanoid, feet: FeetPlacement, hint: np.ndarray
     goals = []
     for k, fid in enumerate(ids):
         goal = data.oMf[fid].copy()
-        goal.translation = np.array([*offsets[k] + _sole_middle_offset(h, k), goal.translation[2]])
+        turn = pin.utils.rotate("z", feet.yaw[k])
+        shift = turn[:2, :2] @ _sole_middle_offset(h, k)
+        goal.translation = np.array([*offsets[k] + shift, goal.translation[2]])
+        goal.rotation = turn @ goal.rotation
         goals.append(goal)
     q = standing.copy()
     q[h.pin_q_index] = np.where(np.isin(np.arange(h.njoints), _legs(h)), q[h.pin_q_index], hint)

@@ -153,7 +153,7 @@ def test_measured_cog_shift_cancels_part_of_the_cop_error_it_was_fitted_to():
     demo = builtin_demonstrator("waving_squat", np.random.default_rng(5), config)
     scene = motion_scene(Humanoid(), demo, config)
     balanced, _, shift, _ = balanced_references(scene)
-    policy = balanced_policy(scene, balanced, config.policy.n_basis, config.policy.n_blend)
+    policy = balanced_policy(scene, balanced, config.policy.basis_rate, config.policy.n_blend)
     prober = Prober(scene, policy, balanced[: scene.start])
     zero = np.zeros_like(policy.balanced_weights)
     error, rollout = prober.error(zero)

@@ -54,6 +54,7 @@ class StanceConfig:
         min_width: least lateral distance of the foot centres [m].
         max_width: largest lateral distance of the foot centres [m].
         max_stagger: largest fore-aft distance of the foot centres [m].
+        max_yaw: the most a foot turns from the heading [rad] (the person's feet turned out).
         from_demonstrator: place the feet as the person's (scaled by the leg lengths) or, if
             False, side by side at the robot's default width (0.236 m).
     """
@@ -61,6 +62,7 @@ class StanceConfig:
     min_width: float = param(0.16, ge=0.12, le=0.5)
     max_width: float = param(0.36, ge=0.12, le=0.5)
     max_stagger: float = param(0.24, ge=0.0, le=0.35)
+    max_yaw: float = param(0.4, ge=0.0, le=0.8)
     from_demonstrator: bool = True
 
     def __post_init__(self) -> None:
@@ -75,12 +77,13 @@ class PolicyConfig:
     """The DMP that encodes the balanced transfer and the blend parameters PoWER explores.
 
     Attributes:
-        n_basis: DMP basis functions per joint.
+        basis_rate: DMP basis functions per joint per second of motion [1 / s] (at least 2,
+            at most one per two control samples): fast punches need about 14 / s.
         n_blend: policy parameters per direction (coarse blend basis over the DMP's basis
             functions, see :class:`~core.experiments.humanoid.policy.Policy`).
     """
 
-    n_basis: int = param(100, ge=1, le=400)
+    basis_rate: float = param(14.0, gt=0.0, le=60.0)
     n_blend: int = param(8, ge=1, le=100)
 
     def __post_init__(self) -> None:

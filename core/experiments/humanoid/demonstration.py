@@ -19,13 +19,14 @@ from scipy.spatial.transform import Rotation
 from core.balance import Retargeter, SkeletonTracks, demonstrate, smooth_joints
 from core.errors import InvalidData
 from core.experiments.humanoid.config import SAMPLE_RATE, TrackerConfig
+from core.motion import SkeletonStream, body_frames, is_uniform, resample
 from core.sim.humanoid import Humanoid
 
 __all__ = ["STAND", "BLEND", "MIN_DURATION", "Demonstrator", "scripted_demonstrator",
-           "demonstrated_joints", "on_clock", "upsample", "with_preroll"]
+           "stream_demonstrator", "demonstrated_joints", "on_clock", "upsample", "with_preroll"]
 
 STAND, BLEND = 0.5, 1.0  # [s] standing still, then blending into the motion
-MIN_DURATION = 1.0  # [s] the shortest motion the experiment imitates
+MIN_DURATION = 0.5  # [s] the shortest motion the experiment imitates
 _SHANK = 0.42  # [m] knee to ankle of the scripted demonstrator (core.balance.skeleton)
 
 
@@ -68,6 +69,28 @@ def scripted_demonstrator(motion: str, rng: np.random.Generator, tracker: Tracke
                        - _SHANK * mats[:, tracks.part(f"{s}_lower_leg"), :, 2] for s in "lr"],
                       axis=1)
     return Demonstrator(motion, source or f"scripted {motion}", tracks, hips, ankles)
+
+
+def stream_demonstrator(stream: SkeletonStream, name: str, source: str) -> Demonstrator:
+    """A person's skeleton stream (any importer, any rate) as the experiment reads it.
+
+    Uneven times are first resampled at the stream's median rate; body-part frames come from
+    :func:`core.motion.body_frames` (the stream's orientations when it has them, else limb
+    directions), at the stream's own rate.
+
+    Raises:
+        InvalidData: the stream is shorter than :data:`MIN_DURATION`, or its frames cannot be
+            built (two joints at one point).
+    """
+    duration = float(stream.t[-1] - stream.t[0])
+    if duration < MIN_DURATION:
+        raise InvalidData(f"the motion {name!r} lasts {duration:.2f} s; at least "
+                          f"{MIN_DURATION} s is needed")
+    even = stream if is_uniform(stream) else resample(stream, stream.rate)
+    tracks = body_frames(even, name=name)
+    hips = np.stack([even.joint(f"{s}_hip") for s in "lr"], axis=1)
+    ankles = np.stack([even.joint(f"{s}_ankle") for s in "lr"], axis=1)
+    return Demonstrator(name, source, tracks, hips, ankles)
 
 
 def on_clock(values: np.ndarray, fps: float, rate: float = SAMPLE_RATE) -> np.ndarray:

@@ -92,7 +92,7 @@ def learn(scene: MotionScene, balanced: np.ndarray, null: np.ndarray, shift: np.
         rng: PoWER's exploration noise.
         report: called once per iteration.
     """
-    policy = balanced_policy(scene, balanced, cfg.policy.n_basis, cfg.policy.n_blend)
+    policy = balanced_policy(scene, balanced, cfg.policy.basis_rate, cfg.policy.n_blend)
     preroll = balanced[: scene.start]
     n_rows = len(exploration_std(cfg.exploration, False))
     theta = np.zeros((n_rows, cfg.policy.n_blend))

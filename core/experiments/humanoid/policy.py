@@ -1,6 +1,6 @@
 """The learned policy: a DMP whose shape parameters are time-varying blends of directions.
 
-The balanced q_r is encoded as a DMP (23 DOF, ``n_basis`` functions; the weights are the
+The balanced q_r is encoded as a DMP (23 DOF, :func:`basis_count` functions; the weights are the
 least-squares fit of the DMP's exact rollout, which is linear in them, to q_r). PoWER's
 parameters theta (R, M) are the DMP's shape parameters restricted to R fixed directions in
 weight space, each modulated in time by M = ``n_blend`` coarse parameters.
@@ -26,7 +26,7 @@ from core.sim.humanoid import G1_JOINTS
 from core.trajectory import DMP
 
 __all__ = ["RIDGE", "GROUPS", "KINDS", "WHOLE", "Policy", "balanced_policy", "directions",
-           "group_masks", "exploration_std", "legs_share"]
+           "group_masks", "exploration_std", "legs_share", "basis_count"]
 
 RIDGE = 1e-7  # relative ridge of the position least-squares fit of the DMP weights
 GROUPS = ("_leg_", "torso", "r_shoulder|r_elbow", "l_shoulder|l_elbow")
@@ -96,7 +96,16 @@ class Policy:
         return np.vstack([preroll, motion])
 
 
-def balanced_policy(scene: MotionScene, balanced: np.ndarray, n_basis: int, n_blend: int
+def basis_count(samples: int, rate: float, basis_rate: float) -> int:
+    """DMP basis functions for ``samples`` control samples at ``rate`` [Hz].
+
+    ``basis_rate`` per second, at least 2, at most one per two samples (a least-squares fit
+    needs more samples than weights).
+    """
+    return int(np.clip(round(basis_rate * (samples - 1) / rate), 2, samples // 2))
+
+
+def balanced_policy(scene: MotionScene, balanced: np.ndarray, basis_rate: float, n_blend: int
                     ) -> Policy:
     """The balanced DMP (fitted to q_r ``balanced`` (T_c, 23)) and its linear rollout map.
 
@@ -107,6 +116,7 @@ def balanced_policy(scene: MotionScene, balanced: np.ndarray, n_basis: int, n_bl
     """
     motion = balanced[scene.start:]
     t = np.arange(len(motion)) / scene.rate
+    n_basis = basis_count(len(motion), scene.rate, basis_rate)
     dmp = DMP.fit(t, motion, n_basis)
     lin = dmp.linear_map(1.0 / scene.rate, t[-1])
     if lin.position_matrix.shape[0] != len(motion):

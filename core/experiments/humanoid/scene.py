@@ -5,10 +5,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from core.balance import (
     BalanceController,
     FallRule,
+    SkeletonTracks,
     fall_rule,
     polygon_center,
 )
@@ -17,6 +19,7 @@ from core.balance.stance import (
     FeetPlacement,
     StanceLimits,
     demonstrated_feet,
+    heading,
     place_feet,
     stance_configuration,
 )
@@ -94,14 +97,28 @@ def robot_stance(h: Humanoid, demonstrator: Demonstrator, q_first: np.ndarray,
     noise averages out). The legs' IK is pulled towards the first demonstrated posture
     ``q_first`` (23,) [rad]; the other joints are those of ``q_first``.
     """
-    limits = StanceLimits(cfg.stance.min_width, cfg.stance.max_width, cfg.stance.max_stagger)
+    limits = StanceLimits(cfg.stance.min_width, cfg.stance.max_width, cfg.stance.max_stagger,
+                          cfg.stance.max_yaw)
     n = max(1, round(STANCE_WINDOW * demonstrator.tracks.fps))
-    person, leg = demonstrated_feet(demonstrator.ankles[:n].mean(axis=0),
-                                    demonstrator.hips[:n].mean(axis=0))
-    feet = (place_feet(person, leg, limits) if cfg.stance.from_demonstrator
-            else FeetPlacement(0.0, DEFAULT_WIDTH, person, 1.0))
+    hips = demonstrator.hips[:n].mean(axis=0)
+    person, leg = demonstrated_feet(demonstrator.ankles[:n].mean(axis=0), hips)
+    feet = (place_feet(person, leg, limits, _feet_yaw(demonstrator.tracks, n, hips))
+            if cfg.stance.from_demonstrator else FeetPlacement(0.0, DEFAULT_WIDTH, person, 1.0))
     q0, qpos0 = stance_configuration(h, feet, q_first)
     return feet, q0, qpos0
+
+
+def _feet_yaw(tracks: SkeletonTracks, n: int, hips: np.ndarray) -> tuple[float, float]:
+    """The tracked feet's yaw from the heading [rad] over the first n samples (0 untracked)."""
+    if "l_foot" not in tracks.parts:
+        return 0.0, 0.0
+    yaw = heading(hips[0], hips[1])
+    out = []
+    for foot in ("l_foot", "r_foot"):
+        x = tracks.orientation[:n, tracks.part(foot)]
+        forward = Rotation.from_quat(x, scalar_first=True).apply([1.0, 0.0, 0.0]).mean(axis=0)
+        out.append(float(np.angle(np.exp(1j * (np.arctan2(forward[1], forward[0]) - yaw)))))
+    return out[0], out[1]
 
 
 def motion_scene(h: Humanoid, demonstrator: Demonstrator, cfg: HumanoidConfig) -> MotionScene:
