@@ -6,6 +6,16 @@ step computes J_CoG and J_F (Eqs. (59)-(61)), a CoG reference velocity towards t
 into the null space of J_a (Eq. (63)), integrates, clips to the joint limits, and re-anchors the
 base so that the primary foot does not drift. The output, joint positions (23,) [rad], is sent to
 the robot's position servos.
+
+Changing support (beyond the thesis, :mod:`core.balance.support`): each step may name a
+:class:`Support`, the planned phase and the support the CoG is to be brought over. The CoG
+reference then converges to the centre of that support's polygon (one sole, or both), its ZMP
+kept inside the polygon of the feet that are down; a foot is
+lifted only once the CoG reference and the model's CoG lie inside the stance sole's polygon
+(shrunk by the margin), so the CoG is over the stance foot before the foot leaves the ground.
+In single support the stance foot is the fixed (primary) one and J_F's task drives the swing
+foot to the planned place relative to it; at touchdown both feet hold their relative pose
+again. The controller's phase, which may lag the plan, is :attr:`BalanceController.phase`.
 """
 
 from __future__ import annotations
@@ -16,19 +26,39 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from core.balance.support import DOUBLE, LEFT, RIGHT
 from core.balance.task_priority import (
     CoMReference,
     augmented_jacobian,
     feet_fixed_jacobians,
     task_priority_velocity,
 )
-from core.balance.zmp import polygon_center, support_polygon
+from core.balance.zmp import inside_polygon, polygon_center, support_polygon
 from core.errors import InvalidParameter, ShapeMismatch
 from core.sim.humanoid import FOOT_BODIES, Humanoid
 
-__all__ = ["BalanceGains", "BalanceController"]
+__all__ = ["BalanceGains", "BalanceController", "Support"]
 
 _LIMIT_MARGIN = 1e-3  # [rad] kept from every joint limit
+_SIDE = {LEFT: "l", RIGHT: "r"}
+_MAX_FOOT_SPEED = 1.0  # [m / s] the swing foot's commanded speed at most
+
+
+@dataclass(frozen=True)
+class Support:
+    """The planned support at one control step.
+
+    Attributes:
+        phase: :data:`~core.balance.support.DOUBLE`, ``LEFT`` or ``RIGHT`` (stance foot).
+        shift: the support whose polygon the CoG is to be over (the coming stance foot
+            ahead of a lift).
+        swing: (3,) [m] the swing foot's target relative to the stance foot, in the world
+            frame (the robot's heading at the start: x forward, z up); used in single support.
+    """
+
+    phase: int
+    shift: int
+    swing: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -69,8 +99,10 @@ class BalanceController:
         pin.framesForwardKinematics(self.model, self.data, self.q)
         self.anchor = self.data.oMf[self.primary].copy()
         self.feet_goal = self.anchor.actInv(self.data.oMf[self.secondary])
+        self.sole_offsets = self._sole_offsets(qpos0)
         self.polygon = self._stance_polygon(qpos0)
         self.msp = polygon_center(self.polygon)
+        self.phase = DOUBLE
         com = pin.centerOfMass(self.model, self.data, self.q)
         self.reference = CoMReference(com[:2], self.polygon, self.msp, gains.poles, gains.margin)
 
@@ -80,18 +112,43 @@ class BalanceController:
         mujoco.mj_kinematics(self.h.model, data)
         return support_polygon(self.h.sole_points(data).reshape(-1, 3))
 
+    def _sole_offsets(self, qpos0: np.ndarray) -> dict[str, np.ndarray]:
+        """Each sole's sensor points (4, 3) [m] in its foot frame (MuJoCo at ``qpos0``)."""
+        data = mujoco.MjData(self.h.model)
+        data.qpos[:] = qpos0
+        mujoco.mj_kinematics(self.h.model, data)
+        points = self.h.sole_points(data)
+        out = {}
+        for k, side in enumerate("lr"):
+            body = self.h.model.body(FOOT_BODIES[side]).id
+            rot = data.xmat[body].reshape(3, 3)
+            out[side] = (points[k] - data.xpos[body]) @ rot
+        return out
+
+    def sole_polygon(self, support: int) -> np.ndarray:
+        """The model's support polygon (M, 2) [m] of ``support``: one sole or both."""
+        sides = "lr" if support == DOUBLE else _SIDE[support]
+        points = []
+        for side in sides:
+            frame = self.model.getFrameId(FOOT_BODIES[side], pin.BODY)
+            placement = self.data.oMf[frame]
+            points.append(self.sole_offsets[side] @ placement.rotation.T + placement.translation)
+        return support_polygon(np.concatenate(points))
+
     @property
     def joints(self) -> np.ndarray:
         """Current joint reference q_r (23,) [rad]."""
         return self.q[self.h.pin_q_index].copy()
 
-    def step(self, q_d: np.ndarray, qdot_d: np.ndarray, dt: float) -> np.ndarray:
+    def step(self, q_d: np.ndarray, qdot_d: np.ndarray, dt: float,
+             support: Support | None = None) -> np.ndarray:
         """One control step, Eq. (63).
 
         Args:
             q_d: demonstrated joints (23,) [rad] at the end of the step.
             qdot_d: demonstrated joint velocities (23,) [rad / s].
             dt: step [s], > 0.
+            support: the planned support (None: both feet down, as in the thesis).
 
         Returns:
             The joint reference q_r (23,) [rad] for the servos.
@@ -101,9 +158,12 @@ class BalanceController:
             raise ShapeMismatch(f"q_d {q_d.shape} and qdot_d {qdot_d.shape} must be ({n},)")
         if dt <= 0:
             raise InvalidParameter(f"dt {dt} s must be > 0")
+        if support is not None:
+            self._follow(support)
         jac = feet_fixed_jacobians(self.model, self.data, self.q, self.h.pin_v_index,
                                    self.primary, self.secondary)
-        xdot_a = np.concatenate([self._com_velocity(jac.com_position, dt), self._feet_velocity()])
+        xdot_a = np.concatenate([self._com_velocity(jac.com_position, dt),
+                                 self._feet_velocity(dt)])
         j_a = augmented_jacobian(jac.com[:2], jac.feet)
         qdot_imitate = qdot_d + self.gains.k_q * (q_d - self.joints)
         qdot_r = task_priority_velocity(j_a, xdot_a, qdot_imitate)
@@ -138,11 +198,52 @@ class BalanceController:
         velocity = self.reference.step(height, dt)
         return velocity + self.gains.k_com * (self.reference.position - com[:2])
 
-    def _feet_velocity(self) -> np.ndarray:
+    def _feet_velocity(self, dt: float) -> np.ndarray:
         relative = self.data.oMf[self.primary].actInv(self.data.oMf[self.secondary])
-        lin = relative.translation - self.feet_goal.translation
+        lin = -self.gains.k_foot * (relative.translation - self.feet_goal.translation)
+        if self.phase != DOUBLE:
+            speed = float(np.linalg.norm(lin))
+            lin *= min(1.0, _MAX_FOOT_SPEED / max(speed, 1e-12))
         ang = pin.log3(relative.rotation @ self.feet_goal.rotation.T)
-        return -self.gains.k_foot * np.concatenate([lin, ang])
+        return np.concatenate([lin, -self.gains.k_foot * ang])
+
+    def _follow(self, support: Support) -> None:
+        """Move to the planned phase when it is safe; aim the CoG and the swing foot."""
+        if support.phase != self.phase:
+            if self.phase != DOUBLE:
+                self._touch_down()
+            elif self._over(support.phase):
+                self._lift(support.phase)
+        target = support.shift if self.phase == DOUBLE else self.phase
+        self.reference.polygon = self.sole_polygon(self.phase)  # the ZMP stays in the support
+        self.reference.msp = polygon_center(self.sole_polygon(target))
+        if self.phase != DOUBLE:
+            self.feet_goal.translation = self._in_primary(support.swing)
+
+    def _over(self, stance: int) -> bool:
+        """Whether the CoG reference and the model's CoG are inside the stance sole (shrunk)."""
+        polygon = self.sole_polygon(stance)
+        com = pin.centerOfMass(self.model, self.data, self.q)[:2]
+        points = np.array([self.reference.position, com])
+        return bool(inside_polygon(points, polygon, self.gains.margin / 2).all())
+
+    def _lift(self, stance: int) -> None:
+        """Single support on ``stance``: it becomes the fixed foot, the other may move."""
+        if FOOT_BODIES[_SIDE[stance]] != self.model.frames[self.primary].name:
+            self.primary, self.secondary = self.secondary, self.primary
+            self.anchor = self.data.oMf[self.primary].copy()
+        self.feet_goal = self.anchor.actInv(self.data.oMf[self.secondary])
+        self.phase = stance
+
+    def _touch_down(self) -> None:
+        """Both feet down: the swing foot set level with the stance foot, held there."""
+        relative = self.data.oMf[self.primary].actInv(self.data.oMf[self.secondary])
+        self.feet_goal = pin.SE3(self.feet_goal.rotation, relative.translation * [1, 1, 0])
+        self.phase = DOUBLE
+
+    def _in_primary(self, swing: np.ndarray) -> np.ndarray:
+        """A world vector (3,) expressed in the primary foot's frame."""
+        return self.data.oMf[self.primary].rotation.T @ np.asarray(swing, dtype=float)
 
     def _integrate(self, qdot_r: np.ndarray, v_base: np.ndarray, dt: float) -> None:
         v = np.zeros(self.model.nv)

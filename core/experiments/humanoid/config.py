@@ -16,7 +16,8 @@ from core.errors import InvalidParameter
 from core.experiments.demonstration import Demonstration
 from core.experiments.humanoid.motions import MOTIONS
 
-__all__ = ["HumanoidConfig", "TrackerConfig", "StanceConfig", "PolicyConfig", "LearnerConfig",
+__all__ = ["HumanoidConfig", "TrackerConfig", "StanceConfig", "SupportConfig", "PolicyConfig",
+           "LearnerConfig",
            "ExplorationConfig", "RewardConfig", "SCALE_PAIRINGS", "PHYSICS_RATE", "SAMPLE_RATE"]
 
 SCALE_PAIRINGS = ("initial", "msp", "units", "text")
@@ -70,6 +71,35 @@ class StanceConfig:
         if self.min_width > self.max_width:
             raise InvalidParameter(f"stance.min_width={self.min_width} must be <= "
                                    f"stance.max_width={self.max_width}")
+
+
+@dataclass(frozen=True)
+class SupportConfig:
+    """Changing support (beyond the thesis): a lifted foot of the demonstrator's is lifted too.
+
+    Attributes:
+        change: follow the demonstrator's lifted feet (False: both feet stay down, as in the
+            thesis).
+        lead: how long before a planned lift the CoG starts moving over the stance foot [s].
+        lift_height: ankle rise that counts as a lifted foot [m].
+        lift_speed: ankle speed above which a third of that rise counts [m / s].
+        min_swing: shortest lift that counts [s].
+        reach_x: farthest fore-aft place of the swing foot from the stance foot [m].
+        max_width: farthest lateral place of the swing foot [m].
+        max_height: highest the swing foot is lifted [m].
+    """
+
+    change: bool = True
+    lead: float = param(0.6, ge=0.0, le=3.0)
+    lift_height: float = param(0.05, gt=0.0, le=0.5)
+    lift_speed: float = param(0.4, gt=0.0, le=10.0)
+    min_swing: float = param(0.15, ge=0.0, le=2.0)
+    reach_x: float = param(0.3, ge=0.0, le=0.5)
+    max_width: float = param(0.4, ge=0.16, le=0.6)
+    max_height: float = param(0.25, ge=0.0, le=0.5)
+
+    def __post_init__(self) -> None:
+        check_config(self)
 
 
 @dataclass(frozen=True)
@@ -183,6 +213,7 @@ class HumanoidConfig:
             imitated when no demonstration is given.
         tracker: the scripted tracker's noise and the joints' filter.
         stance: where the feet stand.
+        support: changing support (a lifted foot of the demonstrator's).
         control_rate: rate of the balance controller and of the servo references [Hz], a
             whole multiple of the experiment's 30 Hz clock; the servos need it to divide the
             physics rate (480 Hz).
@@ -201,6 +232,7 @@ class HumanoidConfig:
                                      min_items=1, max_items=8)
     tracker: TrackerConfig = nested(TrackerConfig)
     stance: StanceConfig = nested(StanceConfig)
+    support: SupportConfig = nested(SupportConfig)
     control_rate: float = param(120.0, ge=SAMPLE_RATE, le=PHYSICS_RATE)
     policy: PolicyConfig = nested(PolicyConfig)
     learner: LearnerConfig = nested(LearnerConfig)

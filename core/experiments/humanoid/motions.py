@@ -57,7 +57,7 @@ def _clip(file: str, start: float, end: float, what: str) -> MotionSource:
 
 SCRIPTED = ("boxing", "waving_squat")
 CLIPS: dict[str, MotionSource] = {
-    "punch_stance": _clip("humanoid3d_punch.txt", 1.0, 1.8, "planted"),
+    "punch_stance": _clip("humanoid3d_punch.txt", 1.0, 1.6, "planted"),
     "jump_crouch": _clip("humanoid3d_jump.txt", 0.0, 0.72, "squat"),
     "kick": _clip("humanoid3d_kick.txt", 0.0, 0.0, "kick"),
     "walk": _clip("humanoid3d_walk.txt", 0.0, 0.0, "steps"),

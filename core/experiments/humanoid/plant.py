@@ -12,6 +12,8 @@ import time
 import numpy as np
 
 from core.balance import BalanceController, Rollout, play_references
+from core.balance.controller import Support
+from core.balance.support import DOUBLE
 from core.experiments.humanoid.demonstration import upsample, with_preroll
 from core.experiments.humanoid.measures import measure
 from core.experiments.humanoid.results import Measures
@@ -45,15 +47,39 @@ def balanced_references(scene: MotionScene
     q_d = with_preroll(scene.q0, upsample(scene.q_d, scene.up), scene.rate)
     qdot_d = np.gradient(q_d, 1.0 / scene.rate, axis=0)
     controller = BalanceController(scene.h, scene.qpos0)
+    supports = control_supports(scene, len(q_d))
     out, null, times = np.empty_like(q_d), np.empty_like(q_d), np.empty(len(q_d))
     shift = np.empty((len(q_d), q_d.shape[1], 2))
     for k in range(len(q_d)):
         tic = time.perf_counter()
-        out[k] = controller.step(q_d[k], qdot_d[k], 1.0 / scene.rate)
+        out[k] = controller.step(q_d[k], qdot_d[k], 1.0 / scene.rate, supports[k])
         times[k] = time.perf_counter() - tic
         null[k] = out[k] + controller.nullspace_part(q_d[k] - out[k])
         shift[k] = controller.com_shift_map()
     return out, null, shift, times
+
+
+def control_supports(scene: MotionScene, n: int) -> list[Support | None]:
+    """The plan's support at each of the n control steps (None: both feet down throughout).
+
+    Before the motion both feet are down; in double support the CoG is sent over the coming
+    stance foot ``scene.lead`` s before a planned lift.
+    """
+    plan = scene.plan
+    if not np.any(plan.phase != DOUBLE):
+        return [None] * n
+    k = np.clip((np.arange(n) - scene.start) / scene.up, 0, len(plan.phase) - 1)
+    phase = np.where(np.arange(n) < scene.start, DOUBLE, plan.phase[np.floor(k).astype(int)])
+    swing = np.stack([np.interp(k, np.arange(len(plan.phase)), plan.swing[:, i])
+                      for i in range(3)], axis=1)
+    ahead = round(scene.lead * scene.rate)
+    out: list[Support | None] = []
+    for i in range(n):
+        coming = phase[i:i + ahead + 1]
+        single = coming[coming != DOUBLE]
+        shift = phase[i] if phase[i] != DOUBLE or not len(single) else int(single[0])
+        out.append(Support(int(phase[i]), int(shift), swing[i]))
+    return out
 
 
 def play(scene: MotionScene, ref: np.ndarray) -> tuple[Measures, Rollout]:

@@ -23,6 +23,7 @@ from core.balance.stance import (
     place_feet,
     stance_configuration,
 )
+from core.balance.support import SupportLimits, SupportPlan, double_support, support_plan
 from core.experiments.humanoid.config import SAMPLE_RATE, HumanoidConfig
 from core.experiments.humanoid.demonstration import (
     BLEND,
@@ -66,6 +67,9 @@ class MotionScene:
         alpha: scale of Delta_ZMP in Eq. (64) [1 / m^2] (NaN until set, ``"initial"``).
         beta: scale of Delta_d in Eq. (64) [1 / rad^2] (likewise).
         zmp_weight: lambda of Eq. (64).
+        plan: the support plan on the experiment's clock (both feet down throughout unless
+            ``support.change``).
+        lead: how long before a lift the CoG moves over the stance foot [s].
         tally: the rollouts played so far (:func:`~core.experiments.humanoid.plant.rollout`
             counts them).
     """
@@ -86,6 +90,8 @@ class MotionScene:
     alpha: float
     beta: float
     zmp_weight: float
+    plan: SupportPlan
+    lead: float
     tally: Tally
 
 
@@ -130,6 +136,20 @@ def motion_scene(h: Humanoid, demonstrator: Demonstrator, cfg: HumanoidConfig) -
     alpha, beta = reward_scales(cfg.reward.scale_pairing, h, polygon)
     up = round(cfg.control_rate / SAMPLE_RATE)
     start = round(STAND * cfg.control_rate) + round(BLEND * cfg.control_rate)
+    plan = _plan(demonstrator, feet, cfg, len(q_d))
     return MotionScene(h, demonstrator.name, demonstrator.source, q0, qpos0, feet,
                        fall_rule(h), cfg.control_rate, up, start, q_d, polygon, msp, alpha,
-                       beta, cfg.reward.zmp_weight, Tally())
+                       beta, cfg.reward.zmp_weight, plan, cfg.support.lead, Tally())
+
+
+def _plan(demonstrator: Demonstrator, feet: FeetPlacement, cfg: HumanoidConfig, n: int
+          ) -> SupportPlan:
+    """The demonstrator's support plan on the experiment's clock (n samples)."""
+    if not cfg.support.change:
+        return double_support(n, SAMPLE_RATE)
+    s = cfg.support
+    limits = SupportLimits(s.lift_height, s.lift_speed, s.min_swing, s.reach_x,
+                           cfg.stance.min_width, s.max_width, s.max_height)
+    plan = support_plan(demonstrator.ankles, demonstrator.hips, demonstrator.tracks.fps,
+                        SAMPLE_RATE, feet.scale, limits)
+    return SupportPlan(plan.phase[:n], plan.swing[:n], plan.rate)
