@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from core.errors import InvalidParameter, NotFound
+from core.experiments.humanoid.check import demonstration_stream
 from core.experiments.humanoid.config import HumanoidConfig
 from core.experiments.humanoid.demonstration import (
     Demonstrator,
@@ -72,9 +73,13 @@ def builtin_demonstrator(name: str, rng: np.random.Generator, cfg: HumanoidConfi
 
 
 def demonstrators(cfg: HumanoidConfig, rng: np.random.Generator) -> Iterator[Demonstrator]:
-    """The run's motions in order, each made when its turn comes.
+    """The run's motions in order: the demonstration's, or else each built-in motion's.
 
     The scripted tracker's noise is drawn from ``rng`` then, between the motions' learning.
     """
+    if cfg.demonstration.given:
+        name, source, stream = demonstration_stream(cfg.demonstration)
+        yield stream_demonstrator(stream, name, source)
+        return
     for name in cfg.motions:
         yield builtin_demonstrator(name, rng, cfg)
