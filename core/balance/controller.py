@@ -103,6 +103,7 @@ class BalanceController:
         self.polygon = self._stance_polygon(qpos0)
         self.msp = polygon_center(self.polygon)
         self.phase = DOUBLE
+        self._polygons: dict[int, np.ndarray] = {}
         com = pin.centerOfMass(self.model, self.data, self.q)
         self.reference = CoMReference(com[:2], self.polygon, self.msp, gains.poles, gains.margin)
 
@@ -215,10 +216,16 @@ class BalanceController:
             elif self._over(support.phase):
                 self._lift(support.phase)
         target = support.shift if self.phase == DOUBLE else self.phase
-        self.reference.polygon = self.sole_polygon(self.phase)  # the ZMP stays in the support
-        self.reference.msp = polygon_center(self.sole_polygon(target))
+        self.reference.polygon = self._polygon(self.phase)  # the ZMP stays in the support
+        self.reference.msp = polygon_center(self._polygon(target))
         if self.phase != DOUBLE:
             self.feet_goal.translation = self._in_primary(support.swing)
+
+    def _polygon(self, support: int) -> np.ndarray:
+        """:meth:`sole_polygon`, kept until the phase changes (the feet down do not move)."""
+        if support not in self._polygons:
+            self._polygons[support] = self.sole_polygon(support)
+        return self._polygons[support]
 
     def _over(self, stance: int) -> bool:
         """Whether the CoG reference and the model's CoG are inside the stance sole (shrunk)."""
@@ -234,12 +241,14 @@ class BalanceController:
             self.anchor = self.data.oMf[self.primary].copy()
         self.feet_goal = self.anchor.actInv(self.data.oMf[self.secondary])
         self.phase = stance
+        self._polygons = {}
 
     def _touch_down(self) -> None:
         """Both feet down: the swing foot set level with the stance foot, held there."""
         relative = self.data.oMf[self.primary].actInv(self.data.oMf[self.secondary])
         self.feet_goal = pin.SE3(self.feet_goal.rotation, relative.translation * [1, 1, 0])
         self.phase = DOUBLE
+        self._polygons = {}
 
     def _in_primary(self, swing: np.ndarray) -> np.ndarray:
         """A world vector (3,) expressed in the primary foot's frame."""

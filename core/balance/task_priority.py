@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from core.balance.zmp import GRAVITY, project_to_polygon
+from core.balance.zmp import GRAVITY, polygon_center, polygon_radius
 from core.errors import InvalidParameter, ShapeMismatch
 
 __all__ = [
@@ -149,13 +149,45 @@ class CoMReference:
         self.velocity = np.zeros(2)
         self.polygon, self.msp, self.poles, self.margin = polygon, np.asarray(msp), poles, margin
         self.zmp = self.position.copy()
+        self._region: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._region_of: np.ndarray | None = None
 
     def step(self, height: float, dt: float) -> np.ndarray:
         """Advance by ``dt`` [s] with the CoG at ``height`` [m]; return the velocity (2,) [m/s]."""
         omega = np.sqrt(GRAVITY / height)
         k1, k2 = pole_placement_gains(self.poles, omega)
         zmp = self.msp + k1 * (self.position - self.msp) + k2 * self.velocity
-        self.zmp = project_to_polygon(zmp, self.polygon, self.margin)
+        self.zmp = self._project(zmp)
         self.velocity = self.velocity + omega**2 * (self.position - self.zmp) * dt
         self.position = self.position + self.velocity * dt
         return self.velocity.copy()
+
+    def _project(self, point: np.ndarray) -> np.ndarray:
+        """:func:`~core.balance.zmp.project_to_polygon`, its edges kept for the same polygon.
+
+        The shrunk polygon is computed again only when ``self.polygon`` is another object.
+        """
+        if self._region is None or self._region_of is not self.polygon:
+            shrunk = _shrunk(self.polygon, self.margin)
+            starts, seg = shrunk, np.roll(shrunk, -1, axis=0) - shrunk
+            normals = np.stack([-seg[:, 1], seg[:, 0]], axis=1)
+            self._region = (starts, seg, normals, (seg * seg).sum(axis=1))
+            self._region_of = self.polygon
+        starts, seg, normals, length2 = self._region
+        rel = point - starts
+        if np.all(np.einsum("mk,mk->m", rel, normals) >= 0.0):
+            return point.copy()
+        s = np.clip(np.einsum("mk,mk->m", rel, seg) / length2, 0.0, 1.0)
+        candidates = starts + s[:, None] * seg
+        return candidates[np.argmin(np.sum((candidates - point) ** 2, axis=1))]
+
+
+def _shrunk(polygon: np.ndarray, margin: float) -> np.ndarray:
+    """The polygon scaled about its centre so that its vertices move in by ``margin`` [m]."""
+    poly = np.asarray(polygon, dtype=float)
+    centre = polygon_center(poly)
+    scale = 1.0 - margin / max(polygon_radius(poly), 1e-12)
+    if scale <= 0:
+        raise InvalidParameter(f"margin {margin} m is larger than the polygon (d(MSP) "
+                               f"{polygon_radius(poly):.4f} m)")
+    return centre + scale * (poly - centre)

@@ -182,3 +182,19 @@ def test_controller_com_shift_moves_the_com_by_the_asked_amount_and_not_the_feet
     dcom, dfeet = _com_and_feet_change(h, controller, dq, eps)
     np.testing.assert_allclose(dcom / eps, dc, rtol=1e-3, atol=1e-6)
     assert np.linalg.norm(dfeet) < 1e-3 * eps * np.linalg.norm(dq)
+
+
+def test_the_reference_projection_equals_project_to_polygon():
+    from core.balance import CoMReference, project_to_polygon
+
+    rng = np.random.default_rng(4)
+    polygon = np.array([[-0.06, -0.14], [0.13, -0.14], [0.13, 0.14], [-0.06, 0.14]])
+    ref = CoMReference(np.zeros(2), polygon, np.array([0.035, 0.0]), margin=0.02)
+    for point in rng.uniform(-0.3, 0.3, (200, 2)):
+        np.testing.assert_allclose(ref._project(point), project_to_polygon(point, polygon, 0.02),
+                                   atol=1e-12)
+    other = polygon * 0.5
+    ref.polygon = other  # a new polygon object: the edges are computed again
+    point = np.array([0.2, 0.2])
+    np.testing.assert_allclose(ref._project(point), project_to_polygon(point, other, 0.02),
+                               atol=1e-12)
