@@ -1,15 +1,27 @@
-"""Benchmark: balanced whole-body imitation on the G1, then PoWER (issue 08).
+"""Benchmark: a person's real motion capture on the G1, direct copy vs balanced, then PoWER.
 
-Runs core.experiments.humanoid for boxing and waving while squatting and checks the
-targets: the balanced transfer never falls and keeps the ZMP inside the support polygon on every
-sample; the direct copy falls or leaves it on at least one motion; learning lowers Delta_d by at
-least 30 % without raising Delta_ZMP (and lowers Delta_ZMP by 30 % for waving); one controller
-step takes at most 1 ms. Delta_d is Eq. (66) on the joints the robot executed in MuJoCo (the
-same rollout whose sole sensors give Delta_ZMP); the commanded joints' Delta_d is printed beside it
-("delta_d_command"). The benchmark evaluates seed 0, which the settings were not tuned on
-(docs/experiments/humanoid.md).
+Motions (default): four real motion-capture clips of the DeepMimic humanoid shipped in the
+pybullet wheel (core.experiments.humanoid.motions.CLIPS, each with its source): a stance with
+the feet planted (punch_stance), a squat (jump_crouch), a kick with a step (kick) and steps
+(walk). The scripted motions (boxing, waving_squat) stay test fixtures.
 
-Usage: python bench/humanoid.py [--quick] [--seed N] [--out DIR]
+For each motion and evaluation seed: the direct copy, the balanced transfer (the task-priority
+controller, Eq. (63), with changing support where the person lifts a foot), then PoWER on the
+balanced DMP. ``learned`` is PoWER's last iterate, ``chosen`` the iterate handed over (the best
+whose Delta_ZMP does not rise). zmp_inside_fraction is measured against the support polygon in
+force at each sample (the hull of the loaded sole sensors); Delta_d on the executed joints.
+
+Seeds: the settings were chosen on TUNING_SEEDS only (docs/experiments/humanoid.md), then
+frozen; the evaluation seeds are run once. ``--tune`` runs the tuning seeds instead, and
+``--quick`` (a smoke test, a few iterations) the first tuning seed, never an evaluation seed.
+
+Targets: on the planted and squat clips the balanced transfer never falls and keeps the ZMP
+inside on every sample; PoWER's last iterate lowers Delta_d by >= 30 % without raising
+Delta_ZMP; the controller step <= 200 us mean (measured beside one MuJoCo step of the same
+robot, in the same run). Stretch: the kick and step clips stay up with the ZMP inside the
+current support on >= 95 % of the samples.
+
+Usage: python bench/humanoid.py [--quick] [--tune] [--motions a,b] [--out DIR]
 """
 
 from __future__ import annotations
@@ -25,90 +37,135 @@ import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from core.experiments.humanoid import (  # noqa: E402
-    HumanoidConfig,
-    LearnerConfig,
-    plot_humanoid,
-    run_humanoid,
-)
+from core.config import config_to_dict, make_config  # noqa: E402
+from core.experiments.humanoid import HumanoidConfig, plot_humanoid, run_humanoid  # noqa: E402
+from core.experiments.humanoid.motions import CLIPS, MOTIONS  # noqa: E402
+from core.jsonsafe import jsonable  # noqa: E402
+from core.sim.humanoid import Humanoid  # noqa: E402
+
+TUNING_SEEDS = (1, 2)
+EVAL_SEEDS = (200,)  # seed 100 was seen in a quick run before the settings froze: spent
+ITERATIONS, QUICK_ITERATIONS = 40, 3
+FIELDS = ("fell", "zmp_inside_fraction", "delta_d", "delta_zmp")
 
 
-def _per_motion(result, part: str, field: str) -> dict:
-    return {m.motion: getattr(getattr(m, part), field) for m in result.motions}
+def _mj_step_us(h: Humanoid, n: int = 2000) -> float:
+    """Mean wall time of one MuJoCo step of the G1 standing [us] (the peer of a control step)."""
+    data = mujoco.MjData(h.model)
+    data.qpos[:] = h.standing_qpos(h.stance_joints())
+    tic = time.perf_counter()
+    for _ in range(n):
+        mujoco.mj_step(h.model, data)
+    return (time.perf_counter() - tic) / n * 1e6
+
+
+def _row(name: str, kind: str, m) -> str:
+    return (f"{name:13s} {kind:9s} {str(m.fell):>5s} {m.zmp_inside_fraction:7.3f} "
+            f"{m.delta_d:9.4f} {m.delta_zmp:10.6f} {m.max_zmp_distance:8.4f}")
+
+
+def _measure(m) -> dict:
+    return {k: getattr(m, k) for k in FIELDS}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a few learning iterations only")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--tune", action="store_true", help="run the tuning seeds instead")
+    parser.add_argument("--motions", default=",".join(CLIPS),
+                        help=f"comma-separated, from {sorted(MOTIONS)}")
     parser.add_argument("--out", type=Path, default=None, help="write result JSON and PNGs here")
+    parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                        help="a config change to try on the tuning seeds (refused otherwise)")
     args = parser.parse_args()
-    config = HumanoidConfig(seed=args.seed,
-                            learner=LearnerConfig(iterations=6 if args.quick else 100))
+    motions = [m for m in args.motions.split(",") if m]
+    seeds = TUNING_SEEDS[:1] if args.quick else TUNING_SEEDS if args.tune else EVAL_SEEDS
+    if args.set and seeds == EVAL_SEEDS:
+        parser.error("--set changes settings: only on the tuning seeds (--tune or --quick)")
+    changes = dict(item.split("=", 1) for item in args.set)
+    iterations = QUICK_ITERATIONS if args.quick else ITERATIONS
+    frozen = make_config(HumanoidConfig, {"learner.iterations": iterations, **changes})
     tic = time.perf_counter()
-    result = run_humanoid(config)
+    results, times = {}, []
+    for motion in motions:
+        for seed in seeds:
+            config = make_config(HumanoidConfig, {**config_to_dict(frozen), "seed": seed,
+                                                  "motions": [motion]})
+            result = run_humanoid(config)
+            results[(motion, seed)] = result
+            times.append(result.controller_step_us)
+            if args.out is not None:
+                args.out.mkdir(parents=True, exist_ok=True)
+                (args.out / f"humanoid_{motion}_{seed}.json").write_text(
+                    json.dumps(result.to_dict()))
+                plot_humanoid(result, args.out)
     wall = time.perf_counter() - tic
-
-    learner, reward = config.learner, config.reward
-    print(f"humanoid imitation, G1 in MuJoCo, seed {args.seed}, {learner.iterations} PoWER "
-          f"iterations x {learner.rollouts} trials, lambda waving {reward.zmp_weight_waving} / "
-          f"boxing {reward.zmp_weight_boxing}, scale pairing '{reward.scale_pairing}'")
-    print("Delta_d: Eq. (66) on the executed (measured) joints; Delta_d cmd: on the commanded")
-    print(f"{'motion':14s} {'run':9s} {'fell':>5s} {'ZMP in':>7s} {'Delta_d':>10s} "
-          f"{'Delta_d cmd':>11s} {'Delta_ZMP':>10s} {'max|CoP-MSP|':>13s}")
-    for m in result.motions:
-        for name in ("direct", "balanced", "initial", "learned"):
-            r = getattr(m, name)
-            print(f"{m.motion:14s} {name:9s} {str(r.fell):>5s} {r.zmp_inside_fraction:7.3f} "
-                  f"{r.delta_d:10.5f} {r.delta_d_command:11.5f} {r.delta_zmp:10.6f} "
-                  f"{r.max_zmp_distance:13.4f}")
-        d_change = m.learned.delta_d / m.initial.delta_d - 1
-        z_change = m.learned.delta_zmp / m.initial.delta_zmp - 1
-        print(f"{'':14s} learning: Delta_d {d_change:+.1%}, Delta_ZMP {z_change:+.1%} "
-              f"(vs the initial DMP)")
-    print(f"controller step: mean {result.controller_step_us:.0f} us, p99 "
-          f"{result.controller_step_p99_us:.0f} us, max {result.controller_step_max_us:.0f} us; "
-          f"wall time {wall:.0f} s")
-
-    learned = {"delta_d": _per_motion(result, "learned", "delta_d"),
-               "delta_zmp": _per_motion(result, "learned", "delta_zmp"),
-               "initial_delta_d": _per_motion(result, "initial", "delta_d"),
-               "initial_delta_zmp": _per_motion(result, "initial", "delta_zmp"),
-               "delta_d_command": _per_motion(result, "learned", "delta_d_command"),
-               "initial_delta_d_command": _per_motion(result, "initial", "delta_d_command"),
-               "chosen_iteration": {m.motion: m.chosen_iteration for m in result.motions},
-               "iterations": config.learner.iterations}
-    balanced = {k: _per_motion(result, "balanced", k)
-                for k in ("fell", "zmp_inside_fraction", "delta_d", "delta_d_command",
-                          "delta_zmp")}
-    direct = {k: _per_motion(result, "direct", k) for k in ("fell", "zmp_inside_fraction")}
-    targets = {
-        "balanced_never_falls_zmp_always_inside": all(
-            not balanced["fell"][m] and balanced["zmp_inside_fraction"][m] == 1.0
-            for m in config.motions),
-        "direct_fails_on_some_motion": any(
-            direct["fell"][m] or direct["zmp_inside_fraction"][m] < 1.0 for m in config.motions),
-        "learning_delta_d_down_30pct": all(
-            learned["delta_d"][m] <= 0.7 * learned["initial_delta_d"][m] for m in config.motions),
-        "learning_delta_zmp_not_up": all(
-            learned["delta_zmp"][m] <= learned["initial_delta_zmp"][m] for m in config.motions),
-        "waving_delta_zmp_down_30pct": all(
-            learned["delta_zmp"][m] <= 0.7 * learned["initial_delta_zmp"][m]
-            for m in config.motions if m.startswith("waving")),
-        "controller_step_le_1ms": result.controller_step_us <= 1000.0,
-    }
-    if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "humanoid.json").write_text(json.dumps(result.to_dict()))
-        plot_humanoid(result, args.out)
-    print(json.dumps({"bench": "humanoid", "motions": list(config.motions), "direct": direct,
-                      "balanced": balanced, "learned": learned,
-                      "controller_step_us": result.controller_step_us,
-                      "controller_step_p99_us": result.controller_step_p99_us,
-                      "controller_step_max_us": result.controller_step_max_us,
-                      "targets": targets, "quick": args.quick, "seed": args.seed}))
+    mj_us = _mj_step_us(Humanoid())
+    config = frozen
+    role = "evaluation" if seeds == EVAL_SEEDS else "tuning"
+    print(f"humanoid imitation of real motion capture, G1 in MuJoCo, seeds {list(seeds)} "
+          f"({role}; tuning {list(TUNING_SEEDS)}, evaluation {list(EVAL_SEEDS)}), "
+          f"{iterations} PoWER iterations x {config.learner.rollouts} trials, lambda "
+          f"{config.reward.zmp_weight}, scale pairing '{config.reward.scale_pairing}'")
+    print("ZMP in: inside the support polygon in force; Delta_d on the executed joints")
+    print(f"{'motion':13s} {'run':9s} {'fell':>5s} {'ZMP in':>7s} {'Delta_d':>9s} "
+          f"{'Delta_ZMP':>10s} {'max|e|':>8s}")
+    out: dict = {"direct": {k: {} for k in FIELDS}, "balanced": {k: {} for k in FIELDS},
+                 "learned": {k: {} for k in FIELDS}, "chosen": {k: {} for k in FIELDS}}
+    extra: dict = {"sources": {}, "rollouts": {}, "what": {}, "stance": {}, "lifts": {},
+                   "legs_share": {}, "kept_updates": {}, "chosen_iteration": {}}
+    targets: dict = {}
+    for (motion, seed), result in results.items():
+        [m] = result.motions
+        key = motion if len(seeds) == 1 else f"{motion}@{seed}"
+        runs = {"direct": m.direct, "balanced": m.balanced, "learned": m.curve[-1],
+                "chosen": m.learned}
+        for kind, measures in runs.items():
+            print(_row(key, kind, measures))
+            for k, v in _measure(measures).items():
+                out[kind][k][key] = v
+        extra["sources"][key] = m.source
+        extra["rollouts"][key] = m.rollouts
+        extra["what"][key] = MOTIONS[motion].what
+        extra["stance"][key] = m.stance
+        extra["legs_share"][key] = m.legs_share
+        extra["kept_updates"][key] = m.kept_updates
+        extra["chosen_iteration"][key] = m.chosen_iteration
+        extra["lifts"][key] = m.lifts
+        initial = m.curve[0]
+        d_change = m.curve[-1].delta_d / initial.delta_d - 1
+        z_change = m.curve[-1].delta_zmp / initial.delta_zmp - 1
+        print(f"{'':13s} PoWER's last iterate vs the balanced DMP: Delta_d {d_change:+.1%}, "
+              f"Delta_ZMP {z_change:+.1%}; {m.rollouts} rollouts, {m.lifts} lifts planned")
+        bal = m.balanced
+        stable = not bal.fell and bal.zmp_inside_fraction == 1.0
+        what = MOTIONS[motion].what
+        targets[key] = {
+            "balanced_never_falls_zmp_always_inside": stable if what in ("planted", "squat")
+            else None,
+            "learned_delta_d_down_30pct_zmp_not_up": bool(
+                m.curve[-1].delta_d <= 0.7 * initial.delta_d
+                and m.curve[-1].delta_zmp <= initial.delta_zmp and not m.curve[-1].fell),
+            "stretch_stays_up_zmp_inside_95pct": bool(not bal.fell
+                                                      and bal.zmp_inside_fraction >= 0.95)
+            if what in ("kick", "steps") else None,
+        }
+    step_us = float(np.mean(times))
+    targets["controller_step_le_200us"] = step_us <= 200.0
+    print(f"controller step: mean {step_us:.0f} us; one MuJoCo step of the G1 {mj_us:.0f} us "
+          f"(ratio {step_us / mj_us:.1f}); wall time {wall:.0f} s")
+    print(json.dumps(jsonable({"bench": "humanoid", "motions": motions, **out, **extra,
+                      "controller_step_us": step_us, "mj_step_us": mj_us,
+                      "controller_step_per_mj_step": step_us / mj_us,
+                      "eval_seeds": list(EVAL_SEEDS), "tuning_seeds": list(TUNING_SEEDS),
+                      "seeds_run": list(seeds), "iterations": iterations,
+                      "targets": targets, "quick": args.quick, "wall_s": wall,
+                      "settings": config_to_dict(frozen)}), allow_nan=False))
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from core.config import check_config, nested, param
 from core.errors import InvalidParameter
 from core.experiments.demonstration import Demonstration
-from core.experiments.humanoid.motions import MOTIONS
+from core.experiments.humanoid.motions import CLIPS, MOTIONS
 
 __all__ = ["HumanoidConfig", "TrackerConfig", "StanceConfig", "SupportConfig", "PolicyConfig",
            "LearnerConfig",
@@ -210,7 +210,8 @@ class HumanoidConfig:
         demonstration: a recording segment whose skeleton stream the robot imitates; when
             none is given, the built-in ``motions``.
         motions: built-in motions (:data:`~core.experiments.humanoid.motions.MOTIONS`),
-            imitated when no demonstration is given.
+            imitated when no demonstration is given: by default the real clips (the scripted
+            ``boxing`` and ``waving_squat`` are test fixtures).
         tracker: the scripted tracker's noise and the joints' filter.
         stance: where the feet stand.
         support: changing support (a lifted foot of the demonstrator's).
@@ -228,7 +229,7 @@ class HumanoidConfig:
 
     seed: int = param(0, ge=0, le=2**31 - 1)
     demonstration: Demonstration = nested(Demonstration)
-    motions: tuple[str, ...] = param(("boxing", "waving_squat"), choices=tuple(sorted(MOTIONS)),
+    motions: tuple[str, ...] = param(tuple(CLIPS), choices=tuple(sorted(MOTIONS)),
                                      min_items=1, max_items=8)
     tracker: TrackerConfig = nested(TrackerConfig)
     stance: StanceConfig = nested(StanceConfig)

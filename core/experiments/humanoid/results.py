@@ -53,6 +53,7 @@ class MotionResult:
         legs_share: the legs' share of the balanced DMP's Delta_d.
         kept_updates: PoWER updates that kept the policy (all their trials had reward 0).
         rollouts: every rollout played for this motion, probes included.
+        lifts: the feet the support plan lifts (0: both feet stay down).
         zmp_weight: lambda used.
         alpha: scale of Delta_ZMP in Eq. (64) [1 / m^2].
         beta: scale of Delta_d in Eq. (64) [1 / rad^2].
@@ -76,6 +77,7 @@ class MotionResult:
     legs_share: float
     kept_updates: int
     rollouts: int
+    lifts: int
     zmp_weight: float
     alpha: float
     beta: float

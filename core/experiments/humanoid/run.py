@@ -74,6 +74,7 @@ def _run_motion(h: Humanoid, index: int, demonstrator: Demonstrator, config: Hum
         stance={"robot": (feet.stagger, feet.width), "demonstrator": feet.demonstrated},
         fall_height=scene.fall.min_pelvis_height, legs_share=out.legs_share,
         kept_updates=out.kept_updates, rollouts=scene.tally.rollouts,
+        lifts=scene.plan.changes,
         zmp_weight=scene.zmp_weight, alpha=scene.alpha, beta=scene.beta,
         direct=direct_measures, balanced=balanced, initial=out.initial, learned=out.learned,
         curve=out.curve, chosen_iteration=out.chosen,
