@@ -1,7 +1,8 @@
 """Changing support: which of the demonstrator's feet carry the body, and where a lifted foot goes.
 
 Beyond the thesis (its own future work): the balance controller of Section 3.1 keeps both feet
-down. Here a demonstrator's foot counts as lifted when its ankle rises more than
+down. Here a demonstrator's foot counts as lifted when its ankle (low-passed without lag at
+``cutoff``, against a tracker's jitter) rises more than
 ``lift_height`` above that foot's ground level (the 5th percentile of its height over the
 motion), or more than a third of that while it moves faster than ``lift_speed``; lifts
 shorter than ``min_swing`` are ignored, and when both feet are off the ground (a hop, a foot
@@ -18,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.signal import butter, filtfilt
 
 from core.balance.stance import heading
 from core.errors import InvalidParameter, ShapeMismatch
@@ -41,6 +43,8 @@ class SupportLimits:
         min_width: least lateral distance of the foot frames [m] (the soles must not touch).
         max_width: largest lateral distance [m].
         max_height: highest the swing foot is lifted [m].
+        cutoff: the ankles' zero-phase low-pass before detection [Hz] (none when the data's
+            Nyquist frequency is below it).
     """
 
     lift_height: float = 0.05
@@ -50,11 +54,12 @@ class SupportLimits:
     min_width: float = 0.16
     max_width: float = 0.4
     max_height: float = 0.25
+    cutoff: float = 3.0
 
     def __post_init__(self) -> None:
         if not (self.lift_height > 0 and self.lift_speed > 0 and self.min_swing >= 0
                 and self.reach_x >= 0 and 0 < self.min_width <= self.max_width
-                and self.max_height >= 0):
+                and self.max_height >= 0 and self.cutoff > 0):
             raise InvalidParameter(f"support limits {self} must be positive, with "
                                    "min_width <= max_width")
 
@@ -103,6 +108,9 @@ def lifted_feet(ankles: np.ndarray, fps: float, limits: SupportLimits = SupportL
     ankles = np.asarray(ankles, dtype=float)
     if ankles.ndim != 3 or ankles.shape[1:] != (2, 3) or len(ankles) < 2:
         raise ShapeMismatch(f"ankles must be (T, 2, 3) with T >= 2, got {ankles.shape}")
+    if limits.cutoff < fps / 2 and len(ankles) > 9:
+        b, a = butter(2, limits.cutoff, fs=fps)
+        ankles = filtfilt(b, a, ankles, axis=0)
     rise = ankles[..., 2] - np.percentile(ankles[..., 2], 5, axis=0)
     speed = np.linalg.norm(np.gradient(ankles, 1.0 / fps, axis=0), axis=-1)
     lifted = (rise > limits.lift_height) | ((rise > limits.lift_height / 3)

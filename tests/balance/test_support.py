@@ -6,7 +6,7 @@ import pytest
 
 from core.balance import inside_polygon
 from core.balance.controller import BalanceController, Support
-from core.balance.support import DOUBLE, LEFT, RIGHT, lifted_feet, support_plan
+from core.balance.support import DOUBLE, LEFT, RIGHT, SupportLimits, lifted_feet, support_plan
 from core.sim.humanoid import Humanoid
 
 RATE = 120.0
@@ -24,7 +24,7 @@ def _ankles(t):
 def test_a_lifted_foot_is_found_from_its_height_and_speed():
     t = np.arange(0, 3.0, 1 / 60)
     ankles = _ankles(t)
-    lifted = lifted_feet(ankles, 60.0)
+    lifted = lifted_feet(ankles, 60.0, SupportLimits(cutoff=100.0))  # no filter: exact
     assert not lifted[:, 0].any()
     rise = ankles[:, 1, 2] - 0.08
     speed = np.linalg.norm(np.gradient(ankles[:, 1], 1 / 60, axis=0), axis=1)
@@ -36,6 +36,9 @@ def test_a_lifted_foot_is_found_from_its_height_and_speed():
     landed = plan.swing[-1]  # double support again: the left foot relative to the right one
     np.testing.assert_allclose(landed[:2], [-0.7 * 0.2, 0.16], atol=1e-9)  # width clamped
     assert RIGHT not in plan.phase
+    jitter = ankles[:, :1] * 0 + np.random.default_rng(0).normal(0, 0.01, (len(t), 1, 3))
+    noisy = np.concatenate([ankles[:, :1] + jitter, ankles[:, 1:]], axis=1)
+    assert not lifted_feet(noisy, 60.0)[:, 0].any()  # a tracker's 1 cm jitter lifts nothing
 
 
 @pytest.fixture(scope="module")

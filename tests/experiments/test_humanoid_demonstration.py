@@ -102,9 +102,9 @@ def test_the_stance_is_placed_from_the_demonstrators_feet_within_limits(h):
     assert abs(soles[0, :, 0].mean() - soles[1, :, 0].mean()) < 2e-3
 
 
-def test_a_motion_shorter_than_a_second_is_refused(h):
-    with pytest.raises(InvalidData, match="at least 1.0 s"):
-        demonstrated_joints(h, _staggered(0.1, frames=20), 3.0)
+def test_a_motion_shorter_than_half_a_second_is_refused(h):
+    with pytest.raises(InvalidData, match="lasts 0.37 s; at least 0.5 s"):
+        demonstrated_joints(h, _staggered(0.1, frames=12), 3.0)
 
 
 def test_the_legs_are_explored_when_their_error_dominates():
