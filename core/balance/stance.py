@@ -2,9 +2,10 @@
 
 A person rarely stands with the feet side by side: a guard, a lunge, a relaxed stance staggers
 them. The demonstrator's feet are read from the ankles (world positions [m], z up) in the
-person's heading frame (x forward, perpendicular to the hip line; y left), scaled by the ratio
-of the robot's leg length to the person's and clamped to :class:`StanceLimits` (the robot's feet
-must neither collide nor stand beyond a safe reach). The robot's starting configuration is then
+person's heading frame (x forward, perpendicular to the hip line; y left), each foot turned as
+the person's (within ``max_yaw``), scaled by the ratio of the robot's leg length to the
+person's and clamped to :class:`StanceLimits` (the robot's feet must neither collide nor stand
+beyond a safe reach). The robot's starting configuration is then
 found by inverse kinematics on the pinocchio model (:func:`stance_configuration`): both soles
 flat on the floor at the placed positions, the CoG over the middle of the feet, and, in the
 null space of those tasks, the legs as near as they can be to a hint (the retargeted first
