@@ -3,21 +3,32 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import sys
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 
-from protocol import (  # noqa: E402
-    Protocol,
-    SeedError,
-    add_seed_arguments,
-    confidence_interval,
-    headline,
-)
+def _load_protocol() -> ModuleType:
+    """bench/protocol.py by path: bench/ on sys.path would let bench/server.py shadow `server`."""
+    path = Path(__file__).resolve().parents[2] / "bench" / "protocol.py"
+    spec = importlib.util.spec_from_file_location("bench_protocol", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+_protocol = _load_protocol()
+Protocol = _protocol.Protocol
+SeedError = _protocol.SeedError
+add_seed_arguments = _protocol.add_seed_arguments
+confidence_interval = _protocol.confidence_interval
+headline = _protocol.headline
 
 
 def _args(protocol: Protocol, argv: list[str]) -> argparse.Namespace:
@@ -35,8 +46,11 @@ def test_the_protocol_refuses_an_evaluation_seed_that_is_a_tuning_seed() -> None
     assert p.seeds(_args(p, ["--seeds", "20", "21"])) == (20, 21)
     assert p.seeds(_args(p, ["--quick"])) == (10, 11)
     assert p.seeds(_args(p, [])) == (10, 11, 12, 13, 14)
-    assert p.fields((10, 11), True) == {"eval_seeds": [10, 11], "tuning_seeds": [1, 2],
-                                        "quick": True}
+    assert p.fields((10, 11), True) == {
+        "eval_seeds": [10, 11],
+        "tuning_seeds": [1, 2],
+        "quick": True,
+    }
 
 
 def test_the_interval_of_a_known_distribution_covers_its_mean_in_about_95_percent() -> None:
