@@ -131,10 +131,31 @@ def bench_aldmp(t, y, reps):
     for k in range(8):
         pts = rv.position[k, rv.t <= rv.duration[k]]
         worst = max(worst, float(tree.query(pts)[0].max()))
+    plain_ms, plain = median_ms(lambda: ALDMP.fit(t, y, N, match_duration=False), reps)
+    rp = plain.rollout(dt)
+    n_plain = min(T, rp.position.shape[1])
     return {"fit_ms": fit_ms, "integrate_ms": int_ms, "rmse_time": rmse(r.position[0, :n], y[:n]),
             "path_error_max": float(np.abs(path - ref).max()), "length": length,
             "duration": float(r.duration[0]), "demo_duration": float(t[-1]),
-            "path_invariance": worst / length}
+            "duration_error": float(r.duration[0] / t[-1] - 1.0),
+            "path_invariance": worst / length,
+            "plain": {"fit_ms": plain_ms, "duration_error": float(rp.duration[0] / t[-1] - 1.0),
+                      "rmse_time": rmse(rp.position[0, :n_plain], y[:n_plain])}}
+
+
+def aldmp_duration_errors(seeds):
+    """Relative duration error of the reproduction (rollout) on more benchmark-like paths.
+
+    Returns (matched, plain): per seed, duration / demonstration's - 1, for the fit with the
+    duration constraint and for the plain least squares (46).
+    """
+    out = {"matched": [], "plain": []}
+    for seed in seeds:
+        t, y = trajectory(np.random.default_rng(seed))
+        for key, match in (("matched", True), ("plain", False)):
+            m = ALDMP.fit(t, y, N, match_duration=match)
+            out[key].append(float(m.rollout(t[1] - t[0]).duration[0] / t[-1] - 1.0))
+    return out
 
 
 def main():
@@ -149,6 +170,7 @@ def main():
     mp = bench_movement_primitives(t, y, reps)
     pd = bench_pydmps(t, y, reps)
     al = bench_aldmp(t, y, max(3, reps // 2))
+    more = aldmp_duration_errors(range(1, 5 if args.quick else 11))
     print(f"trajectory: {D} DOF, {T} samples over {TAU} s, {N} basis functions, range {rng_y:.3f}")
     print(f"{'library':22s} {'fit ms':>9s} {'integrate ms':>13s} {'rmse':>11s} {'rmse/range':>11s}")
     for name, r in (("apprentice", ours), ("movement_primitives", mp), ("pydmps", pd)):
@@ -163,12 +185,22 @@ def main():
           f"path error max {al['path_error_max']:.2e} (length {al['length']:.3f}), "
           f"rmse in time {al['rmse_time']:.3e}, duration {al['duration']:.3f} s "
           f"(demo {al['demo_duration']:.3f} s), path invariance {al['path_invariance']:.2e}")
+    print(f"AL-DMP duration error: {al['duration_error']:+.2e} with the duration constraint, "
+          f"{al['plain']['duration_error']:+.2e} with the plain least squares (46) "
+          f"(rmse in time {al['plain']['rmse_time']:.3e}, fit {al['plain']['fit_ms']:.3f} ms); "
+          f"on {len(more['matched'])} more paths worst |error| "
+          f"{max(map(abs, more['matched'])):.2e} vs plain {max(map(abs, more['plain'])):.2e}")
     out = {"bench": "dmp", "fit_ms": ours["fit_ms"], "integrate_ms": ours["integrate_ms"],
            "rmse": ours["rmse"], "rmse_over_range": ours["rmse"] / rng_y,
            "batch64_integrate_ms": ours["batch64_integrate_ms"],
            "batch64_linear_map_ms": ours["batch64_linear_map_ms"],
            "aldmp_rmse": al["rmse_time"], "aldmp_path_error": al["path_error_max"],
            "aldmp_path_invariance": al["path_invariance"],
+           "aldmp_duration_error": al["duration_error"],
+           "aldmp_duration_error_max": max(map(abs, more["matched"] + [al["duration_error"]])),
+           "aldmp_fit_ms": al["fit_ms"],
+           "aldmp_plain": {**al["plain"], "duration_error_max": max(
+               map(abs, more["plain"] + [al["plain"]["duration_error"]]))},
            "peers": {"movement_primitives": mp, "pydmps": pd}}
     if args.plots is not None:
         from core.trajectory.plots import plot_aldmp, plot_dmp

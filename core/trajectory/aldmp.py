@@ -16,6 +16,9 @@ Choices where the thesis leaves room (each stated where it is used):
 - sigma_dot near zero: the fitted (45) can touch or cross zero where the demonstration rests,
   which would make t(sigma) blow up. The rollout uses max(sigma_dot(x), speed_floor), with
   speed_floor = floor_fraction / duration of the demonstration (default 2% of its mean sigma_dot).
+- Speed weights: the least squares (46) subject to the reproduced duration equalling the
+  demonstration's (:mod:`core.trajectory.speed_profile`: why (46) alone comes out 1-3.5 % short
+  on a rest-to-rest demonstration, and how the constraint is solved).
 """
 
 from __future__ import annotations
@@ -49,6 +52,7 @@ from core.trajectory.integration import (
     simulate,
 )
 from core.trajectory.regression import solve_normal_equations
+from core.trajectory.speed_profile import fit_speed_weights, speed_rate
 
 __all__ = ["ALDMP", "arc_length"]
 
@@ -86,19 +90,6 @@ def _moving_span(t: np.ndarray, sigma: np.ndarray, stop_tol: float) -> tuple[int
                           f"{t[still[-1] + 1]:.4g} s); the AL-DMP cannot represent a pause: "
                           f"trim it or split the demonstration")
     return first, last + 1
-
-
-def _sigma_dot_rate(basis: GaussianBasis, v: np.ndarray, floor: float) -> RateFn:
-    """max(sigma_dot(x), floor) and its x-derivative, Eq. (45); v (K, M)."""
-
-    def rate(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        m = np.einsum("k...m,km->k...", basis.normalized(x), v)
-        dm = np.einsum("k...m,km->k...", basis.normalized_derivative(x), v)
-        r = 1.0 + m * x
-        low = r < floor
-        return np.where(low, floor, r), np.where(low, 0.0, dm * x + m)
-
-    return rate
 
 
 @dataclass(frozen=True)
@@ -150,7 +141,8 @@ class ALDMP:
     @classmethod
     def fit(cls, t: np.ndarray, y: np.ndarray, n_basis: int = 30, *,
             n_speed_basis: int | None = None, ridge: float = 0.0, gains: Gains | None = None,
-            stop_tol: float = 1e-10, floor_fraction: float = 0.02) -> ALDMP:
+            stop_tol: float = 1e-10, floor_fraction: float = 0.02,
+            match_duration: bool = True) -> ALDMP:
         """Fit path and speed to a demonstration, Eq. (37)-(46).
 
         Args:
@@ -162,6 +154,9 @@ class ALDMP:
             gains: system constants (default :class:`Gains`).
             stop_tol: sigma increments <= stop_tol count as standing still.
             floor_fraction: speed_floor = floor_fraction / moving duration.
+            match_duration: fit the speed weights by (46) subject to the reproduced duration
+                equalling the demonstration's (:mod:`core.trajectory.speed_profile`); False
+                gives the plain least squares (46), which comes out 1-3.5 % short from rest.
 
         Returns:
             The fitted AL-DMP.
@@ -187,10 +182,11 @@ class ALDMP:
         t, y, speed, sigma = t[a:b], y[a:b], speed[a:b], sigma[a:b]
         yd = np.gradient(y, t, axis=0)
         w, slope = _fit_path(y, yd, sigma, length, basis, gains, ridge)
-        x = np.exp(-gains.alpha_x * sigma)
-        v = solve_normal_equations(*speed_basis.normal_equations(
-            x, (speed / length - 1.0)[:, None]), ridge)[0]
-        floor = floor_fraction / float(t[-1] - t[0])
+        duration = float(t[-1] - t[0])
+        floor = floor_fraction / duration
+        v = fit_speed_weights(speed_basis, np.exp(-gains.alpha_x * sigma), speed / length,
+                              duration if match_duration else None, floor, gains.alpha_x,
+                              ridge)
         return cls(w, y[0].copy(), y[-1].copy(), basis, v, speed_basis, length, floor, slope,
                    gains)
 
@@ -229,7 +225,7 @@ class ALDMP:
         v = check_batch("speed_weights", v, (self.speed_basis.n,))
         if v.shape[0] not in (1, k):
             raise ShapeMismatch(f"speed_weights batch {v.shape[0]} != weights batch {k}")
-        return _sigma_dot_rate(self.speed_basis, np.broadcast_to(v, (k, v.shape[1])),
+        return speed_rate(self.speed_basis, np.broadcast_to(v, (k, v.shape[1])),
                                self.speed_floor)
 
     def durations(self, speed_weights: np.ndarray | None = None,

@@ -88,14 +88,15 @@ def test_speed_transfer_from_a_donor(demo, model):
     r = moved.rollout(0.005)
     d_own = donor.rollout(0.005)
     assert abs(r.duration[0] - d_own.duration[0]) < 1e-3 * d_own.duration[0]
-    assert abs(r.duration[0] - t_b[-1]) < 0.06 * t_b[-1]
+    assert abs(r.duration[0] - t_b[-1]) < 0.005 * t_b[-1]  # the donor's duration, kept
     # speed profile sigma_dot(t) of the donor's demonstration on the recipient's path
     speed_b, _, length_b = arc_length(t_b, y_b)
     upto = r.t <= min(r.duration[0], t_b[-1])
     sd_rec = np.linalg.norm(r.velocity[0, upto], axis=1) / model.length
     sd_don = np.interp(r.t[upto], t_b, speed_b / length_b)
     assert np.sqrt(np.mean((sd_rec - sd_don) ** 2)) < 0.05 * sd_don.max()
-    dense = model.rollout(0.0002).position[0]
+    # densely sampled a little past sigma = 1, so the path's very end is on it too
+    dense = model.rollout(0.0002, float(model.durations()[0]) + 0.01).position[0]
     assert polyline_distance(r.position[0, upto], dense).max() < 1e-7 * model.length
 
 
@@ -161,7 +162,9 @@ def test_linear_map_equals_rollout(model):
 
 
 def test_online_steps_follow_the_rollout(model):
-    r = model.rollout(0.002)
+    # a fine sigma grid: the fitted sigma_dot rises steeply from its slow start (the time the
+    # demonstration spends there), where Simpson on the default 1000 steps is off by ~1e-4
+    r = model.rollout(0.002, path_steps=8000)
     s = model.initial_state()
     for _ in range(1, 300):
         s = model.step(s, 0.002)
@@ -173,3 +176,60 @@ def test_dict_round_trip_gives_identical_rollouts(model):
     a, b = model.rollout(0.01), m2.rollout(0.01)
     np.testing.assert_array_equal(a.position, b.position)
     np.testing.assert_array_equal(a.duration, b.duration)
+
+
+def _via_point_path(seed: int, n: int = 900, tau: float = 2.5):
+    """A smooth 3-D path through 5 random via points, travelled from rest to rest (min-jerk)."""
+    from scipy.interpolate import CubicSpline
+
+    rng = np.random.default_rng(seed)
+    via = np.cumsum(rng.normal(0.0, 0.3, size=(5, 3)), axis=0)
+    t = np.linspace(0.0, tau, n)
+    return t, CubicSpline(np.linspace(0.0, 1.0, 5), via)(min_jerk(t / tau))
+
+
+def _uneven(t, y, seed: int):
+    """The same motion sampled at uneven times (jittered clock), interpolated."""
+    rng = np.random.default_rng(seed)
+    steps = np.diff(t).mean() * rng.uniform(0.5, 1.5, size=len(t) - 1)
+    tu = np.concatenate([[0.0], np.cumsum(steps)]) * t[-1] / steps.sum()
+    return tu, np.stack([np.interp(tu, t, y[:, j]) for j in range(y.shape[1])], 1)
+
+
+DURATION_PATHS = {
+    "min-jerk curve": lambda: demo_path(),
+    "slow-fast law, other curve": lambda: demo_path(n=700, tau=3.0, law=slow_fast, curve=1),
+    "via points, seed 11": lambda: _via_point_path(11),
+    "via points, seed 12, 4 s": lambda: _via_point_path(12, n=400, tau=4.0),
+    "uneven sampling": lambda: _uneven(*_via_point_path(13), seed=14),
+    "sensor noise 0.2 mm": lambda: (lambda t, y: (t, y + np.random.default_rng(15).normal(
+        0.0, 2e-4, size=y.shape)))(*_via_point_path(16, n=500, tau=5.0)),
+}
+
+
+@pytest.mark.parametrize("name", list(DURATION_PATHS))
+@pytest.mark.parametrize("n_basis", [20, 50])
+def test_the_reproduction_takes_the_demonstrations_duration(name, n_basis):
+    t, y = DURATION_PATHS[name]()
+    m = ALDMP.fit(t, y, n_basis=n_basis)
+    r = m.rollout(0.002)  # the time-domain integration (51)-(53) on its default sigma grid
+    assert abs(r.duration[0] - t[-1]) < 0.005 * t[-1]
+    assert abs(m.durations(path_steps=20_000)[0] - t[-1]) < 1e-5 * t[-1]  # the exact integral
+
+
+@pytest.mark.parametrize("name", ["min-jerk curve", "via points, seed 11"])
+def test_the_plain_least_squares_of_eq_46_comes_out_short_from_rest(name):
+    # the cause: sigma_dot rises like sigma^(2/3) from rest; the smooth fit is too fast there
+    t, y = DURATION_PATHS[name]()
+    plain = ALDMP.fit(t, y, n_basis=40, match_duration=False)
+    matched = ALDMP.fit(t, y, n_basis=40)
+    assert plain.durations()[0] < 0.99 * t[-1]
+    _, sigma, _ = arc_length(t, y)
+    start = sigma < 1e-3  # the first thousandth of the path
+    x = np.exp(-plain.gains.alpha_x * sigma[start])
+    assert np.all(plain.sigma_dot(x) > np.gradient(sigma, t)[start])
+    # the constrained fit stays as close to the samples as the plain one (within 5 %)
+    speed, _, length = arc_length(t, y)
+    xs = np.exp(-plain.gains.alpha_x * sigma)
+    rms = [np.sqrt(np.mean((m.sigma_dot(xs) - speed / length) ** 2)) for m in (plain, matched)]
+    assert rms[1] < 1.05 * rms[0]
