@@ -357,7 +357,8 @@ class CupArm:
 
     def ik(self, targets: np.ndarray, q_init: np.ndarray | None = None, *,
            iterations: int = 50, damping: float = 1e-4, tol: float = 1e-9,
-           posture_gain: float = 0.1) -> IkResult:
+           posture_gain: float = 0.1,
+           stop_beyond: tuple[float, float] | None = None) -> IkResult:
         """Joint path carrying the upright cup through target positions (:func:`cup_ik`).
 
         Raises:
@@ -367,7 +368,7 @@ class CupArm:
         q0 = REST_POSTURE if q_init is None else _check_q(q_init)
         return cup_ik(self.pin_model, self._pin_frame, targets, q0, REST_POSTURE,
                       iterations=iterations, damping=damping, tol=tol,
-                      posture_gain=posture_gain)
+                      posture_gain=posture_gain, stop_beyond=stop_beyond)
 
 
 def _check_q(q: np.ndarray) -> np.ndarray:

@@ -36,7 +36,8 @@ class IkResult:
 
 def cup_ik(model: pin.Model, frame: int, targets: np.ndarray, q_init: np.ndarray,
            rest: np.ndarray, *, iterations: int = 50, damping: float = 1e-4, tol: float = 1e-9,
-           posture_gain: float = 0.1) -> IkResult:
+           posture_gain: float = 0.1,
+           stop_beyond: tuple[float, float] | None = None) -> IkResult:
     """Joint path carrying the upright cup through target positions, sample after sample.
 
     Args:
@@ -49,9 +50,11 @@ def cup_ik(model: pin.Model, frame: int, targets: np.ndarray, q_init: np.ndarray
         damping: lambda^2 of the damped pseudo-inverse [m^2].
         tol: stop a sample once the squared 6-D error is below this.
         posture_gain: weight of the null-space step towards the rest posture.
+        stop_beyond: (position [m], angle [rad]): stop after the first sample whose errors
+            exceed either (the result then ends with it); None: solve every sample.
 
     Returns:
-        The joint path and its residual errors.
+        The joint path and its residual errors (P samples, or fewer with ``stop_beyond``).
 
     Raises:
         ShapeMismatch: targets not (P, 3).
@@ -72,6 +75,9 @@ def cup_ik(model: pin.Model, frame: int, targets: np.ndarray, q_init: np.ndarray
         out.append(q.copy())
         pos_err.append(np.linalg.norm(p - x))
         rot_err.append(np.linalg.norm(pin.log3(r)))
+        if stop_beyond is not None and (pos_err[-1] > stop_beyond[0]
+                                        or rot_err[-1] > stop_beyond[1]):
+            break
     return IkResult(np.array(out), np.array(pos_err), np.array(rot_err))
 
 

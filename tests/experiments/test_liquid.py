@@ -46,7 +46,10 @@ def test_cup_motion_integrates_to_the_path_and_times_like_the_aldmp(task):
     thetas = _random_thetas(task, 3, 1)
     motion = task.cup_motion(thetas)
     v = thetas[:, 0] / task.centers
-    np.testing.assert_allclose(motion["duration"], task.dmp.durations(v), rtol=2e-3)
+    # against the AL-DMP's time integral on a fine grid (random thetas hit the speed floor,
+    # where quadratures on the experiment's 1000 sigma steps differ by ~1e-3)
+    exact = task.dmp.durations(v, path_steps=20_000)
+    np.testing.assert_allclose(motion["duration"], exact, rtol=2e-3)
     # the velocity integrates (rectangle rule, dt) to the end of the path
     end = task.path[0] + motion["velocity"].sum(axis=1) * task.config.plant.dt
     np.testing.assert_allclose(end, np.broadcast_to(task.path[-1], end.shape), atol=5e-3)

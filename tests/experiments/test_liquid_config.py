@@ -13,6 +13,9 @@ from core.experiments.registry import load_experiment
 
 DEFAULTS = {
     "seed": 0, "trials": 8, "handover": "shortest_dry", "profile_every": 10, "replay_every": 0,
+    "demonstration.recording": "", "demonstration.start": 0, "demonstration.end": 0,
+    "demonstration.path": "", "hand_path.start": (0.72, -0.30, 0.16), "hand_path.scale": 0.0,
+    "hand_path.smoothing_hz": 4.0, "hand_path.rest_radius": 0.005,
     "learner.iterations": 58, "learner.n_best": 5, "learner.exploration_std": 0.02,
     "learner.std_decay": 0.97, "learner.h": 10.0, "learner.shape_rate": 0.4,
     "learner.shape_bound": 3.0, "learner.use_knowledge_base": True, "learner.use_ilc": True,
@@ -25,7 +28,7 @@ DEFAULTS = {
     "ilc.xi_nu": 0.1, "ilc.xi_d": 0.05, "ilc.nu_max": 1.0, "ilc.eta": 0.08, "ilc.kappa": 1.0,
     "ilc.dt": 0.1, "ilc.nu_min": 0.33,
 }  # fmt: skip
-"""The defaults, field by field (the flat config's 39 fields under their group paths)."""
+"""The defaults, field by field (the flat config's 47 fields under their group paths)."""
 
 
 def test_every_field_is_bounded_and_documented() -> None:

@@ -3,10 +3,15 @@
 The robot (:mod:`core.sim.cup_arm`, a 7-DOF arm of the LWR / iiwa class) carries a full cup from
 a tray to the table along a demonstrated path. The path is fixed; only the speed is learned.
 
-- :mod:`.demonstration`: the kinaesthetic demonstration, a smooth path through via points (lift
-  off the tray, over, down onto the table; 0.88 m) timed like a careful person over
-  ``policy.demo_duration`` (10 s): slow lift, faster transfer, slow set-down; and the knowledge
-  base (Fig. 32), five profiles of two similar tasks along other paths.
+- :mod:`.demonstration`: the built-in kinaesthetic demonstration, a smooth path through via
+  points (lift off the tray, over, down onto the table; 0.88 m) timed like a careful person
+  over ``policy.demo_duration`` (10 s): slow lift, faster transfer, slow set-down; and the
+  knowledge base (Fig. 32), five profiles of two similar tasks along other paths.
+- :mod:`.recorded`: a person's demonstration instead (``demonstration: {recording, start,
+  end}``): the segment's hand path, smoothed, its still ends cut, placed on the tray and
+  scaled into the arm's reach by a stated rule (``hand_path``); its duration is the
+  demonstration's. :func:`check_demonstration` refuses, before a run is queued, a segment the
+  run could not use, naming the first point the arm cannot reach with the cup upright.
 - :mod:`.policy`: the demonstration's AL-DMP (:class:`core.trajectory.ALDMP`) and the policy
   theta, its rescaled speed weights: sigma_dot(x) = 1 + sum_j theta_j psi_j(x) x / (c_j sum psi)
   (Eq. (45)), t(sigma) by quadrature.
@@ -32,9 +37,11 @@ measures with them: docs/experiments/liquid.md.
 """
 
 from core.experiments.liquid.config import (
+    CUP_WORKSPACE,
     HANDOVERS,
     CupConfig,
     CupPlantConfig,
+    HandPathConfig,
     LiquidConfig,
     LiquidCostConfig,
     LiquidIlcConfig,
@@ -53,17 +60,25 @@ from core.experiments.liquid.ilc import ilc_from_sensor
 from core.experiments.liquid.plant import CupPlant, CupTrials
 from core.experiments.liquid.plots import plot_liquid
 from core.experiments.liquid.policy import SpeedPolicy
+from core.experiments.liquid.recorded import (
+    PlacedPath,
+    check_demonstration,
+    place_hand_path,
+    recorded_path,
+)
 from core.experiments.liquid.result import LiquidResult
 from core.experiments.liquid.run import run_liquid
 from core.experiments.liquid.task import LiquidTask, uniform_speedup_limit
 
 __all__ = [
+    "CUP_WORKSPACE",
     "HANDOVERS",
     "CUBE_TIMING",
     "HUMAN_CUP_TIMING",
     "TASK_VIA_POINTS",
     "CupConfig",
     "CupPlantConfig",
+    "HandPathConfig",
     "LiquidConfig",
     "LiquidCostConfig",
     "LiquidIlcConfig",
@@ -73,11 +88,15 @@ __all__ = [
     "CupTrials",
     "LiquidResult",
     "LiquidTask",
+    "PlacedPath",
     "SpeedPolicy",
+    "check_demonstration",
     "demonstration",
     "ilc_from_sensor",
     "knowledge_base_demos",
+    "place_hand_path",
     "plot_liquid",
+    "recorded_path",
     "run_liquid",
     "step_costs",
     "step_phases",

@@ -1,6 +1,7 @@
 """The liquid-transfer experiment's configuration: one frozen group per concept.
 
-``LiquidConfig(seed, trials, handover, ..., learner, policy, plant, cup, costs, ilc)``; every
+``LiquidConfig(seed, trials, handover, ..., demonstration, hand_path, learner, policy, plant,
+cup, costs, ilc)``; every
 field declares its bounds next to it (:func:`core.config.param`), so the CLI
 (``--set ilc.eta=0.08``), REST (``{"ilc": {"eta": 0.08}}``) and the studio refuse the same
 values with the same message (:func:`core.config.make_config`). Rules that tie fields of
@@ -13,12 +14,16 @@ from dataclasses import dataclass
 
 from core.config import check_config, nested, param
 from core.errors import InvalidParameter
+from core.experiments.demonstration import Demonstration
+from core.experiments.liquid.demonstration import TASK_VIA_POINTS
 from core.learning import DirectedExplorationConfig
 from core.sim.cup_arm import CUP_ARM_TIMESTEP
 from core.sim.slosh import SloshParams
 
 __all__ = [
     "HANDOVERS",
+    "CUP_WORKSPACE",
+    "HandPathConfig",
     "LiquidLearnerConfig",
     "SpeedPolicyConfig",
     "CupPlantConfig",
@@ -34,6 +39,41 @@ shortest trial kept dry (see ``LiquidConfig.handover``)."""
 
 MAX_ITERATIONS = 1000
 """Most learning iterations (and profile / replay periods) a run may ask for."""
+
+CUP_WORKSPACE = ((0.65, 0.85), (-0.40, 0.40), (0.05, 0.55))
+"""[m] the box (x, y, z ranges of the cup's bottom centre, robot base frame) a recorded hand
+path is fitted into: the arm reaches every point of a 1.25 x 2.5 x 2.5 cm grid over it with the
+cup upright, each point solved alone from the rest posture (tests/experiments/
+test_liquid_recorded.py checks a 10 cm grid). The built-in path lies inside it."""
+
+
+@dataclass(frozen=True)
+class HandPathConfig:
+    """How a recorded hand path becomes the cup's path (:mod:`.recorded`; with a demonstration).
+
+    Attributes:
+        start: where the path's start is put, the cup on the tray [m] (inside
+            :data:`CUP_WORKSPACE`).
+        scale: uniform scale of the path about its start; 0: the largest factor <= 1 that keeps
+            the whole path inside :data:`CUP_WORKSPACE` (a path that fits keeps its size).
+        smoothing_hz: cut-off of the zero-phase low-pass (4th-order Butterworth, forward and
+            backward) on the positions [Hz]; 0: none.
+        rest_radius: the still ends are cut: the motion starts at the last sample within this
+            distance of the first one and ends at the first sample within it of the last one
+            [m]; 0: keep every sample.
+    """
+
+    start: tuple[float, float, float] = param(TASK_VIA_POINTS[0], ge=-2.0, le=2.0)
+    scale: float = param(0.0, ge=0.0, le=10.0)
+    smoothing_hz: float = param(4.0, ge=0.0, le=100.0)
+    rest_radius: float = param(0.005, ge=0.0, le=0.5)
+
+    def __post_init__(self) -> None:
+        check_config(self)
+        for axis, value, (lo, hi) in zip("xyz", self.start, CUP_WORKSPACE, strict=True):
+            if not lo < value < hi:
+                raise InvalidParameter(f"hand_path.start {axis} = {value} m must lie inside the "
+                                       f"arm's workspace ({lo}, {hi}) m")
 
 
 @dataclass(frozen=True)
@@ -82,7 +122,7 @@ class SpeedPolicyConfig:
     """The demonstration and its AL-DMP, whose speed weights are the policy.
 
     Attributes:
-        demo_duration: duration of the demonstration [s].
+        demo_duration: duration of the built-in demonstration [s] (a recorded one keeps its own).
         n_basis: AL-DMP path basis functions.
         n_speed_basis: M, speed basis functions (parameters learned).
     """
@@ -222,6 +262,9 @@ class LiquidConfig:
         replay_every: add the arm's joint path, timed by the iteration's rollout, to the
             progress report of iteration 1, every k-th and the last one
             (:mod:`core.experiments.replay`; 0: never).
+        demonstration: a recording segment whose hand path the cup follows (its duration is
+            the demonstration's); none: the built-in demonstration (``policy.demo_duration``).
+        hand_path: how the recorded hand path is placed in the arm's reach.
         learner: Algorithm 1's learning parameters.
         policy: the demonstration and the AL-DMP speed parameterisation.
         plant: the simulated arm and the time grids of a rollout.
@@ -235,6 +278,8 @@ class LiquidConfig:
     handover: str = param("shortest_dry", choices=HANDOVERS)
     profile_every: int = param(10, ge=1, le=MAX_ITERATIONS)
     replay_every: int = param(0, ge=0, le=MAX_ITERATIONS)
+    demonstration: Demonstration = nested(Demonstration)
+    hand_path: HandPathConfig = nested(HandPathConfig)
     learner: LiquidLearnerConfig = nested(LiquidLearnerConfig)
     policy: SpeedPolicyConfig = nested(SpeedPolicyConfig)
     plant: CupPlantConfig = nested(CupPlantConfig)

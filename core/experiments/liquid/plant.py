@@ -24,10 +24,33 @@ from scipy.interpolate import CubicSpline
 
 from core.errors import ExperimentError
 from core.experiments.liquid.config import LiquidConfig
-from core.sim.cup_arm import IIWA14_VELOCITY_LIMIT, ArmRun, CupArm, PathDynamics, ServoGains
+from core.sim.cup_arm import (
+    IIWA14_VELOCITY_LIMIT,
+    ArmRun,
+    CupArm,
+    IkResult,
+    PathDynamics,
+    ServoGains,
+)
 from core.sim.slosh import simulate_slosh
 
-__all__ = ["CupTrials", "CupPlant"]
+__all__ = ["CupTrials", "CupPlant", "IK_POSITION_TOLERANCE", "IK_TILT_TOLERANCE", "IK_ITERATIONS",
+           "IK_DAMPING", "ik_misses"]
+
+IK_POSITION_TOLERANCE = 1e-5
+"""[m] largest IK position error at which a point of the cup's path counts as reached."""
+IK_TILT_TOLERANCE = 1e-4
+"""[rad] largest tilt of the cup from upright at which a point counts as reached."""
+IK_ITERATIONS = 200
+"""Gauss-Newton steps per sample of the plant's IK (:meth:`core.sim.cup_arm.CupArm.ik`)."""
+IK_DAMPING = 1e-8
+"""[m^2] damping of the plant's IK."""
+
+
+def ik_misses(res: IkResult) -> np.ndarray:
+    """(P,) whether each IK sample misses the cup's position or keeps it tilted."""
+    tilted = res.orientation_error > IK_TILT_TOLERANCE
+    return (res.position_error > IK_POSITION_TOLERANCE) | tilted
 
 
 @dataclass(frozen=True)
@@ -109,9 +132,11 @@ class CupPlant:
         """q(sigma): IK at ``ik_points`` samples of the path, a cubic spline in sigma between."""
         idx = np.linspace(0, self.sigma.size - 1, self.config.plant.ik_points).round()
         idx = idx.astype(int)
-        res = arm.ik(self.path[idx], iterations=200, damping=1e-8, tol=1e-20)
-        if res.position_error.max() > 1e-5:
-            raise ExperimentError(f"IK misses the cup path by {res.position_error.max():.2e} m")
+        res = arm.ik(self.path[idx], iterations=IK_ITERATIONS, damping=IK_DAMPING,
+                     tol=1e-20)
+        if ik_misses(res).any():
+            raise ExperimentError(f"IK misses the cup path by {res.position_error.max():.2e} m "
+                                  f"(tilt {res.orientation_error.max():.2e} rad)")
         return CubicSpline(self.sigma[idx], res.q)
 
     def cup_motion(self, t_sigma: np.ndarray, rate: np.ndarray) -> dict[str, np.ndarray]:

@@ -43,6 +43,9 @@ class LiquidResult:
         final_theta: (S, 1, M) the learned policies.
         knowledge_base_durations: (5,) durations of the knowledge-base profiles [s].
         ik_error_max: largest IK position error along the path [m].
+        demonstration: where the demonstration came from: {"source": "built-in"} or
+            {"source": "recording", "recording", "duration_s", "samples", "first_sample",
+            "last_sample", "scale", "offset"} (:class:`~.recorded.PlacedPath`).
         sim_steps: MuJoCo arm steps simulated (1 ms each; the slosh takes one per
             plant.arm_substeps).
         cancelled: True if ``should_stop`` ended the run early (whole trials are kept).
@@ -71,6 +74,7 @@ class LiquidResult:
     final_theta: np.ndarray
     knowledge_base_durations: np.ndarray
     ik_error_max: float
+    demonstration: dict[str, Any]
     sim_steps: int
     cancelled: bool
     wall_s: float
@@ -131,6 +135,7 @@ class LiquidResult:
             "final_theta": self.final_theta.tolist(),
             "knowledge_base_durations": self.knowledge_base_durations.tolist(),
             "ik_error_max": self.ik_error_max,
+            "demonstration": self.demonstration,
             "sim_steps": self.sim_steps,
             "cancelled": self.cancelled,
             "wall_s": self.wall_s,

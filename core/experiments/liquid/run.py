@@ -210,4 +210,6 @@ def _result(task: LiquidTask, runs: list[dict[str, Any]], cancelled: bool,
         final_profile=np.array([task.profile(r["theta"]) for r in runs]),
         final_theta=np.array([r["theta"] for r in runs]),
         knowledge_base_durations=kb.duration, ik_error_max=float(ik_err.max()),
+        demonstration=({"source": "built-in"} if task.placed is None
+                       else {"source": "recording", **task.placed.to_dict()}),
         sim_steps=int(sum(r["steps"] for r in runs)), cancelled=cancelled, wall_s=wall)

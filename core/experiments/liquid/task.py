@@ -22,6 +22,7 @@ from core.experiments.liquid.demonstration import (
 from core.experiments.liquid.ilc import ilc_from_sensor
 from core.experiments.liquid.plant import CupPlant, CupTrials
 from core.experiments.liquid.policy import SpeedPolicy
+from core.experiments.liquid.recorded import PlacedPath, recorded_path
 from core.learning import PolicySearchProblem
 from core.sim.cup_arm import CupArm
 from core.trajectory import ALDMP
@@ -37,6 +38,7 @@ class LiquidTask:
         config: the experiment configuration.
         demo_t: (T,) demonstration time [s].
         demo_y: (T, 3) demonstrated cup path [m].
+        placed: the recorded hand path and its placement (None: the built-in demonstration).
         policy: the AL-DMP of the demonstration and its speed parameterisation.
         plant: the arm along the AL-DMP's path y(sigma), the slosh and the sensor.
         knowledge_base: five theta (1, M) from the knowledge-base demonstrations.
@@ -45,15 +47,21 @@ class LiquidTask:
     config: LiquidConfig
     demo_t: np.ndarray = field(init=False)
     demo_y: np.ndarray = field(init=False)
+    placed: PlacedPath | None = field(init=False)
     policy: SpeedPolicy = field(init=False)
     plant: CupPlant = field(init=False)
     knowledge_base: tuple[np.ndarray, ...] = field(init=False)
 
     def __post_init__(self) -> None:
         c = self.config
-        t, y = demonstration(np.asarray(TASK_VIA_POINTS), c.policy.demo_duration)
+        placed = recorded_path(c) if c.demonstration.given else None
+        if placed is None:
+            t, y = demonstration(np.asarray(TASK_VIA_POINTS), c.policy.demo_duration)
+        else:
+            t, y = placed.t, placed.y
         policy = SpeedPolicy.fit(t, y, c.policy)
         set_ = object.__setattr__
+        set_(self, "placed", placed)
         set_(self, "demo_t", t)
         set_(self, "demo_y", y)
         set_(self, "policy", policy)
