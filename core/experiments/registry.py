@@ -60,7 +60,8 @@ EXPERIMENTS: dict[str, ExperimentSpec] = {
     for spec in (
         ExperimentSpec("via-point", "core.experiments.via_point", "ViaPointConfig",
                        "run_via_point", "plot_via_point",
-                       "10-link planar arm through a via point: PI2 vs directed exploration"),
+                       "10-link planar arm through a via point: PI2 vs directed exploration",
+                       check="check_demonstration"),
         ExperimentSpec("liquid", "core.experiments.liquid", "LiquidConfig",
                        "run_liquid", "plot_liquid",
                        "carry a full cup: learn the fastest speed profile that spills nothing",

@@ -6,8 +6,10 @@ are mapped by name, never by index. Joint ``j<i>`` turns about +z at the start o
 all angles zero the arm is fully extended along +x, and link i points at phi_i = q_1 + ... + q_i.
 The tip site/frame sits at the end of the last link.
 
-Vectorised forward kinematics (:func:`link_points`, :func:`tip_positions`) compute the same thing
-in numpy for many configurations at once, for batched rollouts (tests compare them with both).
+Vectorised forward kinematics (:func:`link_points`, :func:`tip_positions`, :func:`tip_jacobians`)
+compute the same thing in numpy for many configurations at once, for batched rollouts (tests
+compare them with both); :func:`follow_tip_path` is the inverse kinematics of a tip path, sample
+after sample.
 """
 
 from __future__ import annotations
@@ -25,6 +27,8 @@ __all__ = [
     "planar_arm_mjcf",
     "link_points",
     "tip_positions",
+    "tip_jacobians",
+    "follow_tip_path",
     "semicircle_configuration",
 ]
 
@@ -107,6 +111,61 @@ def tip_positions(q: np.ndarray, link_length: float = 0.1) -> np.ndarray:
     """
     phi = np.cumsum(np.asarray(q, dtype=float), axis=-1)
     return link_length * np.stack([np.cos(phi).sum(-1), np.sin(phi).sum(-1)], axis=-1)
+
+
+def tip_jacobians(q: np.ndarray, link_length: float = 0.1) -> np.ndarray:
+    """Tip Jacobians d tip / d q: column i = L sum_{j >= i} (-sin phi_j, cos phi_j).
+
+    Args:
+        q: (..., n) joint angles [rad].
+        link_length: [m].
+
+    Returns:
+        (..., 2, n) Jacobians [m/rad].
+    """
+    phi = np.cumsum(np.asarray(q, dtype=float), axis=-1)
+    tail = np.stack([-np.sin(phi), np.cos(phi)], axis=-2)[..., ::-1]
+    return link_length * np.cumsum(tail, axis=-1)[..., ::-1]
+
+
+def follow_tip_path(x_path: np.ndarray, q_start: np.ndarray, link_length: float = 0.1, *,
+                    iterations: int = 20, first_iterations: int = 200,
+                    damping: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+    """Joint path whose tip follows x_path: damped least squares, sample after sample.
+
+    Each sample starts from the previous one's solution (the first from ``q_start``) and takes
+    Gauss-Newton steps q <- q + J^T (J J^T + damping I)^-1 (x - tip(q)), so the joints move as
+    little as the tip's path needs (the arm is redundant); a sample stops once its error is
+    below 1e-12 m.
+
+    Args:
+        x_path: (N, 2) tip positions [m].
+        q_start: (n,) seed of the first sample [rad].
+        link_length: [m].
+        iterations: steps per sample after the first.
+        first_iterations: steps of the first sample.
+        damping: [m^2].
+
+    Returns:
+        q (N, n) [rad] and the tip's remaining error (N,) [m].
+
+    Raises:
+        ShapeMismatch: x_path not (N, 2).
+    """
+    x_path = np.asarray(x_path, dtype=float)
+    if x_path.ndim != 2 or x_path.shape[1] != 2:
+        raise ShapeMismatch(f"x_path must be (N, 2), got {x_path.shape}")
+    q = np.array(q_start, dtype=float)
+    out, err = np.empty((len(x_path), q.size)), np.empty(len(x_path))
+    for k, x in enumerate(x_path):
+        for _ in range(first_iterations if k == 0 else iterations):
+            e = x - tip_positions(q, link_length)
+            if e @ e < 1e-24:
+                break
+            jac = tip_jacobians(q, link_length)
+            q += jac.T @ np.linalg.solve(jac @ jac.T + damping * np.eye(2), e)
+        out[k], err[k] = q, np.linalg.norm(x - tip_positions(q, link_length))
+    return out, err
 
 
 def semicircle_configuration(n_links: int = 10) -> np.ndarray:

@@ -13,6 +13,9 @@ from core.experiments.via_point import ViaPointConfig
 
 DEFAULTS = {
     "seed": 0, "series": 15, "methods": ("pi2", "directed"), "replay_every": 0,
+    "demonstration.recording": "", "demonstration.start": 0, "demonstration.end": 0,
+    "demonstration.path": "", "hand_path.plane": "xy", "hand_path.centre": (0.4, 0.3),
+    "hand_path.radius": 0.35,
     "learner.iterations": 200, "learner.rollouts_per_iteration": 10, "learner.n_best": 10,
     "learner.exploration_std": 5.0, "learner.std_decay": 0.99, "learner.h": 10.0,
     "dmp.duration": 0.5, "dmp.dt": 0.01, "dmp.n_basis": 5, "dmp.alpha_x": 1.0,
@@ -21,7 +24,7 @@ DEFAULTS = {
     "costs.k_vp": 1e8,
     "ilc.sigma": 0.05, "ilc.kappa": 1.0, "ilc.eta": 0.4, "ilc.lead": 1, "ilc.ik_iterations": 3,
 }  # fmt: skip
-"""The defaults, field by field (the flat config's 26 fields under their group paths)."""
+"""The defaults, field by field (the flat config's 33 fields under their group paths)."""
 
 
 def test_every_field_is_bounded_and_documented() -> None:
@@ -49,7 +52,8 @@ def test_nested_json_and_dotted_keys_build_the_same_config() -> None:
 
 def test_a_config_round_trips_through_json() -> None:
     cfg = make_config(ViaPointConfig, {"seed": 7, "methods": ["directed"], "ilc.eta": 0.2,
-                                       "dmp.dt": 0.005, "arm.n_links": 6})
+                                       "dmp.dt": 0.005, "arm.n_links": 6,
+                                       "arm.link_length": 0.15})
     assert make_config(ViaPointConfig, json.loads(json.dumps(config_to_dict(cfg)))) == cfg
 
 

@@ -5,7 +5,12 @@ configuration (:func:`core.sim.planar_arm.semicircle_configuration`); its tip sh
 point (0.5, 0.5) m at t = 300 ms. The policy is a joint-space DMP with 5 basis functions per
 joint, theta = the forcing weights (10, 5), start and goal fixed by the task.
 
-- :mod:`.config`: :class:`ViaPointConfig` and its groups (learner, dmp, arm, costs, ilc).
+- :mod:`.config`: :class:`ViaPointConfig` and its groups (demonstration, hand_path, learner,
+  dmp, arm, costs, ilc).
+- :mod:`.recorded`: a person's demonstration as the first policy (``demonstration: {recording,
+  start, end}``): the segment's hand path placed on the arm's plane by a stated rule
+  (``hand_path``), its joint path by IK, the DMP fitted to it; the via point and its time are
+  the user's. :func:`check_demonstration` refuses an unusable segment before a run is queued.
 - :mod:`.task`: :class:`ViaPointTask`, the trajectories and the costs of Eqs. (77)-(78) with
   K_a = 0.1, K_u = 0.5, K_vp = 1e8; DMP gains alpha_z = 25, beta_z = 6.25 and alpha_x = 1.
 - :mod:`.ilc`: the ILC step of Algorithm 1 (Eq. (68) with Eq. (79)), kappa = 1, eta = 0.4.
@@ -20,7 +25,9 @@ Why alpha_x = 1 and how the learning parameters were chosen: docs/experiments/vi
 
 from core.experiments.via_point.config import (
     METHODS,
+    PLANES,
     PlanarArmConfig,
+    TipPathConfig,
     ViaPointConfig,
     ViaPointCostConfig,
     ViaPointDmpConfig,
@@ -29,13 +36,22 @@ from core.experiments.via_point.config import (
 )
 from core.experiments.via_point.ilc import fit_dmp_weights, ilc_error, inverse_kinematics
 from core.experiments.via_point.plots import plot_via_point
+from core.experiments.via_point.recorded import (
+    TipPath,
+    check_demonstration,
+    place_tip_path,
+    recorded_tip_path,
+)
 from core.experiments.via_point.result import MethodCurves, ViaPointResult, rollouts_to_reach
 from core.experiments.via_point.run import run_via_point
 from core.experiments.via_point.task import ViaPointTask
 
 __all__ = [
     "METHODS",
+    "PLANES",
     "PlanarArmConfig",
+    "TipPath",
+    "TipPathConfig",
     "ViaPointConfig",
     "ViaPointCostConfig",
     "ViaPointDmpConfig",
@@ -44,10 +60,13 @@ __all__ = [
     "ViaPointTask",
     "MethodCurves",
     "ViaPointResult",
+    "check_demonstration",
     "fit_dmp_weights",
     "ilc_error",
     "inverse_kinematics",
+    "place_tip_path",
     "plot_via_point",
+    "recorded_tip_path",
     "rollouts_to_reach",
     "run_via_point",
 ]

@@ -1,6 +1,7 @@
 """The via-point experiment's configuration: one frozen group per concept.
 
-``ViaPointConfig(seed, series, methods, replay_every, learner, dmp, arm, costs, ilc)``; every
+``ViaPointConfig(seed, series, methods, replay_every, demonstration, hand_path, learner, dmp,
+arm, costs, ilc)``; every
 field declares its bounds next to it (:func:`core.config.param`), so the CLI
 (``--set learner.iterations=50``), REST (``{"learner": {"iterations": 50}}``) and the studio
 refuse the same values with the same message (:func:`core.config.make_config`). Rules that tie
@@ -9,14 +10,19 @@ fields of different groups together are checked in ``ViaPointConfig.__post_init_
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from core.config import check_config, nested, param
 from core.errors import InvalidParameter
+from core.experiments.demonstration import Demonstration
 from core.learning import DirectedExplorationConfig
 
 __all__ = [
     "METHODS",
+    "PLANES",
+    "REACH_MARGIN",
+    "TipPathConfig",
     "ViaPointLearnerConfig",
     "ViaPointDmpConfig",
     "PlanarArmConfig",
@@ -30,6 +36,41 @@ METHODS = ("pi2", "directed")
 
 MAX_ITERATIONS = 10_000
 """Most learning iterations (and the longest replay period) a run may ask for."""
+
+PLANES = ("xy", "xz", "yz")
+"""Which two coordinates of a 3-D hand path are the arm's plane (x, y of the arm)."""
+
+REACH_MARGIN = 0.9
+"""A recorded tip path stays within this fraction of the arm's reach n L (off full stretch,
+where the arm is singular)."""
+
+
+@dataclass(frozen=True)
+class TipPathConfig:
+    """How a recorded hand path becomes the arm's tip path (:mod:`.recorded`).
+
+    Lengths are fractions of the arm's reach n L (1 m for the thesis's arm), so that the rule
+    fits any arm; ``|centre| + radius`` <= 0.9 keeps every placed point reachable, off full
+    stretch.
+
+    Attributes:
+        plane: the hand path's two coordinates that become the arm's (x, y) when it has three
+            or more ("xy", "xz" or "yz"); a 2-D path is taken as it is.
+        centre: where the centre of the path's bounding box is put [fraction of the reach].
+        radius: the path is scaled uniformly about its box's centre by the largest factor <= 1
+            that keeps every point within this distance of ``centre`` [fraction of the reach].
+    """
+
+    plane: str = param("xy", choices=PLANES)
+    centre: tuple[float, float] = param((0.4, 0.3), ge=-REACH_MARGIN, le=REACH_MARGIN)
+    radius: float = param(0.35, gt=0.0, le=REACH_MARGIN)
+
+    def __post_init__(self) -> None:
+        check_config(self)
+        far = math.hypot(*self.centre) + self.radius
+        if far > REACH_MARGIN + 1e-12:
+            raise InvalidParameter(f"hand_path: |centre| + radius = {far:.4g} (fractions of "
+                                   f"the arm's reach) must be <= {REACH_MARGIN}")
 
 
 @dataclass(frozen=True)
@@ -113,8 +154,8 @@ class ViaPointCostConfig:
     """The per-sample costs, Eqs. (77)-(78).
 
     Attributes:
-        via_point: (x, y) [m].
-        via_time: [s] (at most dmp.duration).
+        via_point: (x, y) [m] (within the arm's reach).
+        via_time: [s] (at most dmp.duration, or the demonstration's duration).
         k_a: weight of squared joint accelerations [1/(rad/s^2)^2].
         k_u: weight of theta^T theta per sample.
         k_vp: weight of the squared via-point distance [1/m^2].
@@ -162,6 +203,10 @@ class ViaPointConfig:
         methods: which of "pi2", "directed" to run.
         replay_every: add the policy's joint path to the progress report of iteration 1,
             of every k-th and of the last iteration (:mod:`core.experiments.replay`; 0: never).
+        demonstration: a recording segment whose hand path, mapped onto the arm, is the first
+            policy (the DMP fitted to its joint path; its duration replaces dmp.duration);
+            none: the built-in start (the DMP from the extended arm to the half circle).
+        hand_path: how the recorded hand path is mapped onto the arm's plane.
         learner: Algorithm 1's learning parameters.
         dmp: the joint-space DMP.
         arm: the planar arm.
@@ -174,6 +219,8 @@ class ViaPointConfig:
     methods: tuple[str, ...] = param(METHODS, choices=METHODS, min_items=1,
                                      max_items=len(METHODS))
     replay_every: int = param(0, ge=0, le=MAX_ITERATIONS)
+    demonstration: Demonstration = nested(Demonstration)
+    hand_path: TipPathConfig = nested(TipPathConfig)
     learner: ViaPointLearnerConfig = nested(ViaPointLearnerConfig)
     dmp: ViaPointDmpConfig = nested(ViaPointDmpConfig)
     arm: PlanarArmConfig = nested(PlanarArmConfig)
@@ -182,7 +229,12 @@ class ViaPointConfig:
 
     def __post_init__(self) -> None:
         check_config(self)
-        if not self.costs.via_time <= self.dmp.duration:
+        if not self.demonstration.given and not self.costs.via_time <= self.dmp.duration:
             raise InvalidParameter(
                 f"costs.via_time must be in (0, dmp.duration={self.dmp.duration}] s, "
                 f"got {self.costs.via_time}")
+        reach = self.arm.n_links * self.arm.link_length
+        if math.hypot(*self.costs.via_point) > reach:
+            raise InvalidParameter(f"costs.via_point {self.costs.via_point} m is out of the "
+                                   f"arm's reach ({reach:.4g} m from the base)")
+

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -78,10 +78,13 @@ class ViaPointResult:
         config: the configuration that ran.
         curves: per method (in ``config.methods`` order), the learning curves.
         t: (N,) sample times [s].
-        q_before: (N, n) joint path of the initial policy [rad].
+        q_before: (N, n) joint path of the initial policy theta_1 [rad].
         q_after: (N, n) joint path learned by the first series of the last method [rad].
         cancelled: True if ``should_stop`` ended the run early (only whole series are kept).
         wall_s: wall time [s].
+        demonstration: where the first policy came from: {"source": "built-in"} or
+            {"source": "recording", "recording", "duration_s", "samples", "first_sample",
+            "scale", "offset"} (:class:`~.recorded.TipPath`).
     """
 
     config: ViaPointConfig
@@ -91,6 +94,7 @@ class ViaPointResult:
     q_after: np.ndarray
     cancelled: bool
     wall_s: float
+    demonstration: dict[str, Any] = field(default_factory=lambda: {"source": "built-in"})
 
     def method(self, name: str) -> MethodCurves:
         """The curves of method ``name``.
@@ -143,6 +147,7 @@ class ViaPointResult:
             "q_after": self.q_after.tolist(),
             "cancelled": self.cancelled,
             "wall_s": self.wall_s,
+            "demonstration": self.demonstration,
         }
 
 

@@ -147,7 +147,7 @@ def run_via_point(
     if not any(c.policy_cost.size for c in curves):
         raise ExperimentError("via-point run was cancelled before any learning series finished")
     last = next(c for c in reversed(curves) if c.final_theta.size)
-    q_before, _ = task.joints(np.zeros((1, config.arm.n_links, config.dmp.n_basis)))
+    q_before, _ = task.joints(task.theta0[None])
     q_after, _ = task.joints(last.final_theta[:1])
     return ViaPointResult(
         config,
@@ -157,4 +157,6 @@ def run_via_point(
         q_after[0],
         cancelled,
         time.perf_counter() - start,
+        {"source": "built-in"} if task.placed is None
+        else {"source": "recording", **task.placed.to_dict()},
     )

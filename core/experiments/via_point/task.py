@@ -2,7 +2,10 @@
 
 The policy is a joint-space DMP with ``dmp.n_basis`` basis functions per joint, theta = the
 forcing weights (n, M), start (q = 0, fully extended) and goal (the half circle) fixed by the
-task. Cost per sample t_n = n dt, n = 0 .. N - 1 (Eqs. (77)-(78)):
+task, theta_1 = 0 (the DMP's spring-damper motion between them). With a demonstration
+(:mod:`.recorded`) the start and goal are its joint path's first and last joints, the
+duration its own, and theta_1 the weights fitted to its joint path. Cost per sample
+t_n = n dt, n = 0 .. N - 1 (Eqs. (77)-(78)):
 
     r(t) = sum_i (11 - i) (K_a q''_i(t)^2 + K_u theta_i^T theta_i) / sum_i (11 - i)
     r(t_300ms) += K_vp |x_vp - x(t_300ms)|^2,      terminal cost r(N + 1) = 0.
@@ -20,6 +23,7 @@ import numpy as np
 
 from core.experiments.via_point.config import ViaPointConfig
 from core.experiments.via_point.ilc import fit_dmp_weights, ilc_error, inverse_kinematics
+from core.experiments.via_point.recorded import TipPath, recorded_tip_path
 from core.learning import PolicySearchProblem, ilc_update
 from core.sim.planar_arm import PlanarArm, semicircle_configuration, tip_positions
 from core.trajectory import DMP, Gains, GaussianBasis, LinearRollout
@@ -34,32 +38,40 @@ class ViaPointTask:
     Attributes:
         config: the experiment configuration.
         arm: the planar arm (MuJoCo + pinocchio).
-        dmp: the joint-space DMP (weights zero: the initial policy theta_1 = 0).
+        dmp: the joint-space DMP, its weights zero (start, goal and duration of the task).
         linear: the DMP's affine map from weights to q, q', q'' on the sample grid.
+        placed: the recorded hand path and its joint path (None: the built-in start).
+        theta0: (n, M) the first policy theta_1 (0, or the demonstration's fitted weights).
     """
 
     config: ViaPointConfig
     arm: PlanarArm = field(init=False)
     dmp: DMP = field(init=False)
     linear: LinearRollout = field(init=False)
+    placed: TipPath | None = field(init=False)
+    theta0: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
         c, n = self.config.dmp, self.config.arm.n_links
+        placed = recorded_tip_path(self.config) if self.config.demonstration.given else None
         gains = Gains(alpha_x=c.alpha_x)
         basis = GaussianBasis.along_phase(c.n_basis, gains.alpha_x)
-        dmp = DMP(
-            np.zeros((n, c.n_basis)),
-            np.zeros(n),
-            semicircle_configuration(n),
-            c.duration,
-            basis,
-            np.zeros(c.n_basis),
-            basis,
-            gains,
-        )
-        object.__setattr__(self, "arm", PlanarArm(n, self.config.arm.link_length))
-        object.__setattr__(self, "dmp", dmp)
-        object.__setattr__(self, "linear", dmp.linear_map(c.dt))
+        ends = ((np.zeros(n), semicircle_configuration(n), c.duration) if placed is None
+                else (placed.q[0], placed.q[-1], float(placed.t[-1])))
+        start, goal, tau = ends
+        dmp = DMP(np.zeros((n, c.n_basis)), start, goal, tau, basis, np.zeros(c.n_basis), basis,
+                  gains)
+        linear = dmp.linear_map(c.dt)
+        theta0 = np.zeros((n, c.n_basis))
+        if placed is not None:
+            q = np.stack([np.interp(linear.t, placed.t, placed.q[:, j]) for j in range(n)], 1)
+            theta0 = fit_dmp_weights(linear, q)
+        set_ = object.__setattr__
+        set_(self, "arm", PlanarArm(n, self.config.arm.link_length))
+        set_(self, "dmp", dmp)
+        set_(self, "linear", linear)
+        set_(self, "placed", placed)
+        set_(self, "theta0", theta0)
 
     @property
     def t(self) -> np.ndarray:
@@ -146,6 +158,5 @@ class ViaPointTask:
         return self.fit_weights(self.inverse_kinematics(q[0], target))
 
     def problem(self) -> PolicySearchProblem:
-        """The task as a learner sees it: theta_1 = 0, Psi, and the batched cost function."""
-        theta0 = np.zeros((self.config.arm.n_links, self.config.dmp.n_basis))
-        return PolicySearchProblem(theta0=theta0, psi=self.psi, rollout=self.costs)
+        """The task as a learner sees it: theta_1, Psi, and the batched cost function."""
+        return PolicySearchProblem(theta0=self.theta0, psi=self.psi, rollout=self.costs)
