@@ -159,13 +159,27 @@ def follow_tip_path(x_path: np.ndarray, q_start: np.ndarray, link_length: float 
     out, err = np.empty((len(x_path), q.size)), np.empty(len(x_path))
     for k, x in enumerate(x_path):
         for _ in range(first_iterations if k == 0 else iterations):
-            e = x - tip_positions(q, link_length)
+            e, jac = _tip_error_and_jacobian(q, x, link_length)
             if e @ e < 1e-24:
                 break
-            jac = tip_jacobians(q, link_length)
-            q += jac.T @ np.linalg.solve(jac @ jac.T + damping * np.eye(2), e)
+            jjt = jac @ jac.T
+            jjt[0, 0] += damping
+            jjt[1, 1] += damping
+            det = jjt[0, 0] * jjt[1, 1] - jjt[0, 1] * jjt[1, 0]
+            q += jac.T @ (np.array([jjt[1, 1] * e[0] - jjt[0, 1] * e[1],
+                                    jjt[0, 0] * e[1] - jjt[1, 0] * e[0]]) / det)
         out[k], err[k] = q, np.linalg.norm(x - tip_positions(q, link_length))
     return out, err
+
+
+def _tip_error_and_jacobian(q: np.ndarray, x: np.ndarray, link_length: float
+                            ) -> tuple[np.ndarray, np.ndarray]:
+    """The tip error x - tip(q) (2,) and Jacobian (2, n) of one configuration, in one pass."""
+    phi = np.cumsum(q)
+    c, s = np.cos(phi), np.sin(phi)
+    tail_c, tail_s = np.cumsum(c[::-1])[::-1], np.cumsum(s[::-1])[::-1]
+    tip = link_length * np.array([tail_c[0], tail_s[0]])
+    return x - tip, link_length * np.stack([-tail_s, tail_c])
 
 
 def semicircle_configuration(n_links: int = 10) -> np.ndarray:

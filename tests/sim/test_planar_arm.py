@@ -8,8 +8,10 @@ import pytest
 from core.errors import InvalidParameter, ShapeMismatch
 from core.sim.planar_arm import (
     PlanarArm,
+    follow_tip_path,
     link_points,
     semicircle_configuration,
+    tip_jacobians,
     tip_positions,
 )
 
@@ -59,3 +61,22 @@ def test_bad_arguments_are_rejected(arm):
         PlanarArm(n_links=0)
     with pytest.raises(ShapeMismatch, match="q must"):
         arm.tip_position(np.zeros(3))
+
+
+def test_numpy_tip_jacobians_equal_pinocchios():
+    arm = PlanarArm(7, 0.13)
+    qs = np.random.default_rng(3).uniform(-np.pi, np.pi, size=(5, 7))
+    batch = tip_jacobians(qs, 0.13)
+    for q, jac in zip(qs, batch, strict=True):
+        np.testing.assert_allclose(jac, arm.tip_jacobian(q), atol=1e-14)
+
+
+def test_following_a_tip_path_puts_the_tip_on_it_with_small_joint_steps():
+    u = np.linspace(0.0, 1.0, 200)
+    path = np.stack([0.3 + 0.3 * np.cos(2 * u), 0.2 + 0.4 * u], axis=1)
+    q, err = follow_tip_path(path, semicircle_configuration(10))
+    assert err.max() < 1e-9
+    np.testing.assert_allclose(tip_positions(q), path, atol=1e-9)
+    # the arm is redundant: each sample moves the joints no more than the tip needs
+    tip_step = np.linalg.norm(np.diff(path, axis=0), axis=1).max()
+    assert np.abs(np.diff(q, axis=0)).max() < 10 * tip_step / 0.1

@@ -208,7 +208,7 @@ def check_demonstration(config: LiquidConfig, recording: Recording) -> None:
     steps = config.plant.path_steps
     path = policy.dmp.path(steps + 1)[0]
     idx = np.linspace(0, steps, config.plant.ik_points).round().astype(int)
-    res = _arm().ik(path[idx], iterations=IK_ITERATIONS, damping=IK_DAMPING, tol=1e-16,
+    res = _arm().ik(path[idx], iterations=IK_ITERATIONS, damping=IK_DAMPING, tol=1e-12,
                     stop_beyond=(IK_POSITION_TOLERANCE, IK_TILT_TOLERANCE))
     miss = np.flatnonzero(ik_misses(res))
     if miss.size:
