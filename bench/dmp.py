@@ -2,6 +2,11 @@
 
 Run: python bench/dmp.py [--quick] [--plots DIR]. Last line: one JSON object (issue 02).
 
+AL-DMP (issue 17): ``aldmp_duration_error`` is the reproduction's duration over the
+demonstration's, minus 1, on the benchmark path (``aldmp_duration_error_max`` the worst |error|
+over it and 4 more paths, 10 without --quick); ``aldmp_plain`` the same for the plain least
+squares (46) without the duration constraint, measured in the same run.
+
 fit_ms is a cold fit: nothing is cached between fits (basis, banded design and Cholesky are
 computed from scratch every call). --plots DIR writes the Fig. 4 / Fig. 5 equivalents
 (dmp.png, aldmp.png) for the benchmark trajectory.
