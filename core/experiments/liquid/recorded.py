@@ -47,7 +47,7 @@ from core.io import Recording, Segment, segment_samples
 from core.sim.cup_arm import CupArm
 from core.trajectory import arc_length
 
-__all__ = ["PlacedPath", "place_hand_path", "recorded_path", "check_demonstration"]
+__all__ = ["PlacedPath", "fit_scale", "place_hand_path", "recorded_path", "check_demonstration"]
 
 _FILTER_ORDER = 4
 
@@ -134,7 +134,8 @@ def _moving(p: np.ndarray, radius: float, where: str) -> slice:
     if not left.size:
         raise InvalidData(f"{where}: the hand never moves more than hand_path.rest_radius = "
                           f"{radius} m from where it starts")
-    return slice(max(int(left[0]) - 1, 0), min(int(right[-1]) + 2, len(p)))
+    stop = int(right[-1]) + 2 if right.size else len(p)
+    return slice(max(int(left[0]) - 1, 0), min(stop, len(p)))
 
 
 def fit_scale(d: np.ndarray, start: np.ndarray) -> float:
