@@ -27,6 +27,7 @@ import viser
 from core.errors import NotFound
 from core.sim.studio_arm import studio_arm_model
 from server.services import Context, recordings
+from server.studio.keyboard import keep_arrow_keys_off_the_camera
 from server.studio.label_tab import LabelTab
 from server.studio.learn_tab import LearnTab
 from server.studio.library_tab import LibraryTab
@@ -97,6 +98,7 @@ class Studio:
         self.server.initial_camera.look_at = (0.0, 0.0, 0.45)
         self.server.scene.add_light_hemisphere("/light", intensity=1.5)
         self.show_model(studio_arm_model())
+        keep_arrow_keys_off_the_camera(self.server)
         self._build_tabs()
         self._ticker = threading.Thread(target=self._tick, name="studio-sync", daemon=True)
         self._ticker.start()
