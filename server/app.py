@@ -27,7 +27,7 @@ from core.experiments.registry import EXPERIMENTS, ExperimentSpec, load_experime
 from server import studio_proxy
 from server.access import TokenMiddleware, token_required
 from server.config import Settings
-from server.databuild import DataBuilder, dataset_complete
+from server.databuild import BuildPlan, DataBuilder, dataset_complete
 from server.docs_pages import add_docs_pages
 from server.library import Library
 from server.response_cache import ResponseCache
@@ -47,6 +47,7 @@ STATIC_DIR = Path(__file__).resolve().parent.parent / "static"
 def create_app(
     settings: Settings | None = None,
     experiments: Mapping[str, ExperimentSpec] | None = None,
+    build_plan: BuildPlan | None = None,
 ) -> FastAPI:
     """Build the Apprentice application.
 
@@ -54,6 +55,8 @@ def create_app(
         settings: server settings; ``Settings()`` (loopback, default ports) when omitted.
         experiments: the experiments runs may start (``core.experiments.registry``'s table
             by default).
+        build_plan: what the first-start data build makes when ``settings.build_data`` is set
+            (default: the motion examples and the whole kitchen set).
 
     Returns:
         The FastAPI app. Its lifespan starts the store and the studio.
@@ -71,16 +74,18 @@ def create_app(
         runner = JobRunner(store, settings.max_concurrent_runs, settings.max_queued_runs,
                            experiments=experiments, executor=settings.executor,
                            ray_address=settings.ray_address)
-        context = Context(settings, store, library, runner)
+        builder = None
+        if settings.build_data and not dataset_complete(settings.recordings_path):
+            builder = DataBuilder(settings.recordings_path, library,
+                                  settings.data_dir / "logs" / "generate-kitchen.log",
+                                  build_plan or BuildPlan())
+        context = Context(settings, store, library, runner, builder)
         studio = (Studio(settings.studio_bind, settings.studio_port, context=context)
                   if settings.studio else None)
         app.state.settings, app.state.store, app.state.studio = settings, store, studio
         app.state.context = context
         app.state.response_cache = ResponseCache(store)
-        builder = None
-        if settings.build_data and not dataset_complete(settings.recordings_path):
-            builder = DataBuilder(settings.recordings_path, library,
-                                  settings.data_dir / "logs" / "generate-kitchen.log")
+        if builder is not None:
             builder.start()
         app.state.builder = builder
         runner.start()

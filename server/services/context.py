@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from server.config import Settings
+from server.databuild import DataBuilder
 from server.library import Library
 from server.runs import JobRunner
 from server.store import Store
@@ -21,9 +22,11 @@ class Context:
         store: the SQLite index.
         library: the recordings on disk (and their cache).
         runner: the job runner of learning runs.
+        builder: the first-start build of the embedded data (None: none was needed or asked).
     """
 
     settings: Settings
     store: Store
     library: Library
     runner: JobRunner
+    builder: DataBuilder | None = None

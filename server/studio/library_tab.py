@@ -1,5 +1,9 @@
 """The Library tab: the recordings (task, source, length, labelled), a task filter, upload.
 
+While the embedded demonstration data is being built (:func:`server.services.data.
+build_progress`), a line at the top says how far it got (done/total recordings, time left),
+and an empty library says that its recordings are on their way.
+
 Selecting a recording hands its id to ``on_select`` (the studio loads it into the playback).
 Uploads go through the service ``POST /api/recordings`` calls
 (:func:`server.services.recordings.ingest`), so a rejected file leaves nothing behind here too.
@@ -16,18 +20,29 @@ import viser
 from core.errors import ApprenticeError
 from core.motion.joint_maps import JOINT_MAPS
 from core.motion.skeleton import LENGTH_UNITS, UP_AXES
-from server.services import Context, RecordingRow, recordings
+from server.services import Context, RecordingRow, data, recordings
 
 __all__ = ["LibraryTab", "listing_markdown"]
 
 ALL = "all tasks"
 NONE = "(no recordings)"
+BUILDING = "(the demonstration data is being built)"
 _TABLE_ROWS = 40
 
 
-def listing_markdown(rows: list[RecordingRow], labelled: set[str], total: int) -> str:
-    """A markdown table of recordings: id, task, source, length, labelled."""
+def listing_markdown(rows: list[RecordingRow], labelled: set[str], total: int,
+                     building: str = "") -> str:
+    """A markdown table of recordings: id, task, source, length, labelled.
+
+    Args:
+        rows: the recordings shown.
+        labelled: ids of those with labels.
+        total: how many the filter matches.
+        building: the data build's progress line while it runs ("" when it does not).
+    """
     if not rows:
+        if building:
+            return f"*No recordings yet: they arrive as they are built.* {building}"
         return "*No recordings yet: upload one, or run `apprentice generate kitchen`.*"
     lines = ["| recording | task | source | length | labels |", "|---|---|---|---|---|"]
     for r in rows[:_TABLE_ROWS]:
@@ -54,6 +69,7 @@ class LibraryTab:
         self.ctx = ctx
         self.on_select, self.status = on_select, status
         gui = server.gui
+        self.data_line = gui.add_markdown("", visible=False)
         self.task = gui.add_dropdown("Task", (ALL,), initial_value=ALL)
         self.recording = gui.add_dropdown("Recording", (NONE,), initial_value=NONE)
         self._playback_folder = gui.add_folder("Playback", expand_by_default=True)
@@ -86,19 +102,24 @@ class LibraryTab:
         return self._playback_folder
 
     def refresh(self, force: bool = False) -> None:
-        """Re-read the listing (only redraws when recordings or labels changed)."""
+        """Re-read the listing (only redraws when recordings, labels or the build changed)."""
         tasks = recordings.tasks(self.ctx)
         task = None if self.task.value == ALL else self.task.value
         found = recordings.page(self.ctx, task=task, limit=500)
         rows, total, labelled = found.rows, found.total, found.labelled
-        seen = (tuple(tasks), tuple(r.id for r in rows), tuple(sorted(labelled)))
+        built = data.build_progress(self.ctx)
+        building = built.text if built.status in ("idle", "building", "failed") else ""
+        seen = (tuple(tasks), tuple(r.id for r in rows), tuple(sorted(labelled)), building)
         if seen == self._seen and not force:
             return
         self._seen = seen
+        self.data_line.content = f"**Data:** {building}" if building else ""
+        self.data_line.visible = bool(building)
         if tuple(self.task.options) != (ALL, *tasks):
             self.task.options = (ALL, *tasks)
-        self.table.content = listing_markdown(rows, labelled, total)
-        ids = tuple(r.id for r in rows) or (NONE,)
+        self.table.content = listing_markdown(rows, labelled, total, building)
+        ids = tuple(r.id for r in rows) or ((BUILDING,) if building and
+                                            built.status != "failed" else (NONE,))
         if tuple(self.recording.options) != ids:
             self.recording.options = ids
 
@@ -110,7 +131,7 @@ class LibraryTab:
         self.recording.value = recording_id
 
     def _selected(self) -> None:
-        if self.recording.value != NONE:
+        if self.recording.value not in (NONE, BUILDING):
             self.on_select(self.recording.value)
 
     def _uploaded(self) -> None:
