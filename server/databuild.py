@@ -79,8 +79,10 @@ class BuildPlan:
     motion_examples: bool = True
 
     def expected(self) -> dict[str, str]:
-        """Every recording the build ends with (the motion examples, then the kitchen's), each
-        with the generator version that writes it."""
+        """Every recording the build ends with, with the generator version that writes it.
+
+        The motion examples come first, then the kitchen's recordings.
+        """
         from core.motion.examples import EXAMPLES_VERSION, MOTION_EXAMPLES
         from core.sim.kitchen_dataset import GENERATOR_VERSION
 
@@ -111,8 +113,7 @@ class BuildProgress:
 
     @property
     def text(self) -> str:
-        """One line for people: ``Building the demonstration data: 12/101 recordings, ~4 min
-        left.``"""
+        """One line for people, e.g. ``Building the demonstration data: 12/101 recordings...``."""
         if self.status == "done":
             return f"The demonstration data is ready ({self.done} recordings)."
         if self.status == "failed":

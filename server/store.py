@@ -140,12 +140,16 @@ class RunRow:
 
 @dataclass(frozen=True)
 class RunEvent:
-    """One ``on_progress`` call of a run, numbered from 1 in order."""
+    """One ``on_progress`` call of a run, numbered from 1 in order.
+
+    ``created_at`` is when it was stored (seconds since the epoch).
+    """
 
     run_id: str
     seq: int
     step: int
     metrics: dict[str, Any]
+    created_at: float = 0.0
 
 
 class Store:
@@ -457,12 +461,13 @@ class Store:
             seq = db.execute(
                 "SELECT COALESCE(MAX(seq), 0) + 1 FROM run_events WHERE run_id = ?", (run_id,)
             ).fetchone()[0]
+            now = time.time()
             db.execute(
                 "INSERT INTO run_events VALUES (?,?,?,?,?)",
-                (run_id, seq, step, json.dumps(metrics), time.time()),
+                (run_id, seq, step, json.dumps(metrics), now),
             )
         self._bump(f"run:{run_id}")
-        return RunEvent(run_id, int(seq), step, metrics)
+        return RunEvent(run_id, int(seq), step, metrics, now)
 
     def run_event_summary(self, run_id: str) -> tuple[int, RunEvent | None]:
         """The number of a run's progress events and the last one (cheap: two indexed reads)."""
@@ -477,10 +482,12 @@ class Store:
     def run_events(self, run_id: str, after: int = 0) -> list[RunEvent]:
         """Return a run's progress events with ``seq > after``, in order."""
         rows = self._query(
-            "SELECT seq, step, metrics FROM run_events WHERE run_id = ? AND seq > ? ORDER BY seq",
+            "SELECT seq, step, metrics, created_at FROM run_events WHERE run_id = ? AND seq > ? "
+            "ORDER BY seq",
             (run_id, after),
         )
-        return [RunEvent(run_id, int(r[0]), int(r[1]), json.loads(r[2])) for r in rows]
+        return [RunEvent(run_id, int(r[0]), int(r[1]), json.loads(r[2]), float(r[3]))
+                for r in rows]
 
 
 def _read_version(db: sqlite3.Connection) -> int:

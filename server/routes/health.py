@@ -1,5 +1,7 @@
-"""``GET /api/health``: is the server up, which versions run, where is the studio, how far the
-embedded data's first-start build got."""
+"""``GET /api/health``: is the server up, which versions run, where is the studio.
+
+It also says how far the embedded data's first-start build got.
+"""
 
 from __future__ import annotations
 

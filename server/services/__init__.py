@@ -1,10 +1,11 @@
 """The use cases of Apprentice, written once: REST routes and studio tabs both call these.
 
 One module per resource (:mod:`recordings`, :mod:`labels`, :mod:`models`, :mod:`runs`,
-:mod:`data`), one function per use case, each taking the server's :class:`Context`. Only services touch the
-store, the recordings on disk and core's training; the front ends translate a service's result
-into JSON or into GUI elements and nothing more (``tests/server/test_layering.py`` checks the
-imports). The row types the services return are re-exported here for the front ends.
+:mod:`data`), one function per use case, each taking the server's :class:`Context`. Only
+services touch the store, the recordings on disk and core's training; the front ends translate
+a service's result into JSON or into GUI elements and nothing more
+(``tests/server/test_layering.py`` checks the imports). The row types the services return
+are re-exported here for the front ends.
 """
 
 from server.runs.messages import TERMINAL, RunUpdate

@@ -1,10 +1,19 @@
-"""Use cases of learning runs: start, cancel, list, follow; what each experiment's config is."""
+"""Use cases of learning runs: start, cancel, list, follow, compare; each experiment's config.
+
+Every run that can replay its policy in 3-D does so, wherever it was started: ``start`` asks
+for a replay every :data:`REPLAY_EVERY` iterations unless the config names ``replay_every``
+(0 switches it off). :func:`series` splits a run's progress into its learning series (one per
+method and seed, per trial, per motion), each with the x axes it can be drawn on (iteration,
+rollouts, wall time) and every numeric metric it reported: what a comparison of runs draws.
+"""
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
+
+import numpy as np
 
 from core.config import ConfigField, config_schema, config_to_dict, flat_fields, make_config
 from core.errors import InvalidData, InvalidParameter, NotFound
@@ -15,7 +24,15 @@ from server.services.context import Context
 from server.store import RunEvent, RunRow
 
 __all__ = ["start", "cancel", "list_runs", "get_run", "events", "event_summary", "subscribe",
-           "experiments", "config_fields", "config_schemas"]
+           "experiments", "config_fields", "config_schemas", "series", "run_series",
+           "MetricSeries", "X_AXES", "REPLAY_EVERY"]
+
+REPLAY_EVERY = 5
+"""Runs send their policy's replay every 5th iteration unless their config says otherwise."""
+X_AXES = ("iteration", "rollouts", "wall time")
+"""What a learning curve can be drawn against: the iteration, the rollouts run so far (the
+claims of Algorithm 1 are in rollouts), the seconds since the run started."""
+_BOOKKEEPING = ("method", "series", "trial", "motion", "task", "iteration", "rollouts", "phase")
 
 
 def start(ctx: Context, experiment: str, config: Mapping[str, Any] | None = None) -> RunRow:
@@ -41,7 +58,10 @@ def start(ctx: Context, experiment: str, config: Mapping[str, Any] | None = None
         exp = load_experiment(experiment, ctx.runner.experiments)
     except NotFound as exc:  # an unknown experiment is a bad request body, not a missing URL
         raise InvalidParameter(str(exc)) from exc
-    cfg = make_config(exp.config_type, dict(config or {}))
+    given = dict(config or {})
+    cfg = make_config(exp.config_type, given)
+    if hasattr(cfg, "replay_every") and "replay_every" not in given:
+        cfg = dataclasses.replace(cfg, replay_every=REPLAY_EVERY)
     demo = getattr(cfg, "demonstration", None)
     if isinstance(demo, Demonstration) and demo.given:
         cfg = _with_demonstration(ctx, exp, cfg, demo)
@@ -128,3 +148,101 @@ def config_schemas(ctx: Context) -> dict[str, dict[str, Any]]:
     for name in ctx.runner.experiments:
         out[name] = config_schema(load_experiment(name, ctx.runner.experiments).config_type)
     return out
+
+
+@dataclasses.dataclass(frozen=True)
+class MetricSeries:
+    """One learning series of a run: one seed of one method, one trial, one motion.
+
+    Attributes:
+        run_id: the run.
+        name: what it is, in words (``directed, series 1``, ``trial 0``, ``waving``).
+        group: the method it belongs to (series of one group are averaged together).
+        x: axis name (of :data:`X_AXES`) -> (N,) values; an axis the run did not report is
+            absent (``rollouts`` without a rollout count); ``wall time`` in seconds since the
+            run started [s].
+        metrics: metric name -> (N,) values (NaN where a report lacked it).
+        phase: (N,) phase of Algorithm 1 per report (-1 unknown).
+    """
+
+    run_id: str
+    name: str
+    group: str
+    x: dict[str, np.ndarray]
+    metrics: dict[str, np.ndarray]
+    phase: np.ndarray
+
+
+def series(ctx: Context, run_id: str) -> list[MetricSeries]:
+    """A run's learning series, from its stored progress (see :func:`run_series`).
+
+    Raises:
+        NotFound: no such run.
+    """
+    return run_series(ctx.store.get_run(run_id), ctx.store.run_events(run_id))
+
+
+def run_series(row: RunRow, stored: Sequence[RunEvent]) -> list[MetricSeries]:
+    """Split progress reports into learning series, in the order they first report.
+
+    A report belongs to the series named by its ``method`` and its ``series`` / ``trial`` /
+    ``motion`` / ``task`` index; its iteration is ``iteration`` when reported, else its rank
+    in the series (1, 2, ...); ``rollouts`` is an axis when every report of the series has it.
+    """
+    grouped: dict[tuple[int, str, int], list[RunEvent]] = {}
+    for event in stored:
+        m = event.metrics
+        kind = next((k for k in ("series", "trial", "motion", "task") if k in m), "")
+        key = (_int(m.get("method")), kind, _int(m.get(kind)) if kind else 0)
+        grouped.setdefault(key, []).append(event)
+    start = row.started_at if row.started_at is not None else (
+        stored[0].created_at if stored else 0.0)
+    return [_one_series(row, key, evs, start) for key, evs in grouped.items()]
+
+
+def _one_series(row: RunRow, key: tuple[int, str, int], evs: list[RunEvent], start: float
+                ) -> MetricSeries:
+    method, kind, index = key
+    ms = [e.metrics for e in evs]
+    x = {"iteration": np.array([float(m.get("iteration", i + 1)) for i, m in enumerate(ms)]),
+         "wall time": np.array([e.created_at - start for e in evs])}
+    if all(_number(m.get("rollouts")) for m in ms):
+        x["rollouts"] = np.array([float(m["rollouts"]) for m in ms])
+    names = sorted({k for m in ms for k, v in m.items()
+                    if k not in _BOOKKEEPING and _number(v)})
+    metrics = {k: np.array([float(m[k]) if _number(m.get(k)) else np.nan for m in ms])
+               for k in names}
+    phase = np.array([float(m["phase"]) if _number(m.get("phase")) else -1.0 for m in ms])
+    group, name = _names_of(row, method, kind, index)
+    return MetricSeries(row.id, name, group, x, metrics, phase)
+
+
+def _names_of(row: RunRow, method: int, kind: str, index: int) -> tuple[str, str]:
+    """The group (method) and the series' name in words, from the run's config."""
+    methods = row.config.get("methods")
+    group = (str(methods[method]) if isinstance(methods, list | tuple) and
+             0 <= method < len(methods) else (f"method {method}" if method else ""))
+    if kind == "motion":
+        demo = row.config.get("demonstration") or {}
+        motions = row.config.get("motions")
+        if isinstance(demo, dict) and demo.get("recording"):
+            name = f"{demo['recording']} [{demo.get('start', 0)}, {demo.get('end', '')})"
+        elif isinstance(motions, list | tuple) and 0 <= index < len(motions):
+            name = str(motions[index])
+        else:
+            name = f"motion {index}"
+    elif kind == "task":
+        tasks = row.config.get("tasks")
+        name = (str(tasks[index]) if isinstance(tasks, list | tuple) and 0 <= index < len(tasks)
+                else f"task {index}")
+    else:
+        name = f"{kind} {index}" if kind else "run"
+    return group, f"{group}, {name}" if group else name
+
+
+def _int(value: Any) -> int:
+    return int(value) if _number(value) else 0
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)

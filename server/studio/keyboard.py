@@ -27,7 +27,7 @@ CAMERA_KEYS_TAKEN = ("ArrowLeft", "ArrowRight", "ArrowUp", "ArrowDown")
 ARROW_KEYS_JS = """
 if (!window.__apprenticeArrowKeys) {
   window.__apprenticeArrowKeys = true;
-  const taken = new Set(%s);
+  const taken = new Set(KEYS);
   document.documentElement.addEventListener("keydown", (event) => {
     const el = event.target;
     const typing = el && (["INPUT", "TEXTAREA", "SELECT"].includes(el.tagName) ||
@@ -35,7 +35,7 @@ if (!window.__apprenticeArrowKeys) {
     if (taken.has(event.code) && !typing) event.stopPropagation();
   });
 }
-""" % json.dumps(CAMERA_KEYS_TAKEN)
+""".replace("KEYS", json.dumps(CAMERA_KEYS_TAKEN))
 
 
 def keep_arrow_keys_off_the_camera(server: viser.ViserServer) -> None:
