@@ -1,25 +1,26 @@
-"""The Learn tab: start and cancel learning runs, watch their curves live.
+"""The Learn tab: start and cancel learning runs, compare their curves live, as W&B does.
 
 Runs go through :mod:`server.services.runs` (what ``POST /api/runs`` calls), so a run started
-here is listed over REST and a run started over REST shows up here. The parameter inputs are the
-experiment's config fields with the bounds declared next to them (:mod:`core.config`). Progress
-arrives from :func:`server.services.runs.subscribe` on the dispatcher thread; it only marks the
-chart dirty, and :meth:`LearnTab.flush` (the studio's ticker, a few times a second) redraws it:
-the cost per iteration, mean +- std over series when there are several, phases of Algorithm 1 as
-markers. For the liquid task the finished run's speed profiles (Fig. 35) are drawn at the
+here is listed over REST and a run started over REST shows up here, with its replays (the
+service asks every run for them). The parameter inputs are the experiment's config fields with
+the bounds declared next to them (:mod:`core.config`).
+
+The runs table lists the latest runs with their status, timing and main config. The chart
+draws the shown run and the runs added to the comparison, one line per method (the mean over
+its series) or one per series (seed, trial, humanoid motion), of the metric and against the x
+axis picked (iteration, rollouts, wall time), smoothed when asked (:mod:`run_charts`).
+Progress arrives from :func:`server.services.runs.subscribe` on the dispatcher thread; it only
+marks the chart dirty, and :meth:`LearnTab.flush` (the studio's ticker, a few times a second)
+redraws it. For the liquid task the finished run's speed profiles (Fig. 35) are drawn at the
 iterations the experiment kept.
 
-Runs started here ask for policy replays (``replay_every``, :mod:`core.experiments.replay`):
-the newest one of the run shown loops on the experiment's robot in the 3-D scene
-(:class:`PolicyReplay`), and when the run is done its last policy stays there. The status line
-shows the run's way through queued -> running -> done / failed / cancelled with the times, and
-a table lists the latest runs with their status.
+The newest replay of the run shown loops on the experiment's robot in the 3-D scene
+(:class:`PolicyReplay`); a run without one clears the scene and says so.
 """
 
 from __future__ import annotations
 
 import threading
-import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -31,39 +32,25 @@ from core.config import ConfigField
 from core.errors import ApprenticeError
 from core.experiments.replay import Replay
 from core.io import Recording, Segment, segment_skeleton
-from server.services import TERMINAL, Context, RunRow, RunUpdate, runs
-from server.studio.charts import (
-    COLORS,
-    X_LINEAR,
-    Y_AXES,
-    axes,
-    curve_chart,
-    learning_curve,
-    y_scale,
-)
+from server.services import TERMINAL, Context, RunEvent, RunRow, RunUpdate, runs
+from server.services.runs import MetricSeries
+from server.studio.charts import COLORS, X_LINEAR, Y_AXES, axes, y_scale
 from server.studio.demonstration_picker import DemonstrationPicker
 from server.studio.policy_replay import PolicyReplay
+from server.studio.run_charts import LINE_MODES, lines, metric_names, overlay_chart
+from server.studio.runs_table import MAIN_FIELDS, replay_note, runs_table, status_line
 from server.studio.skeleton_view import SkeletonView
 
-__all__ = ["LearnTab", "MAIN_FIELDS", "QUICK", "REPLAY_EVERY", "numeric_fields"]
+__all__ = ["LearnTab", "MAIN_FIELDS", "QUICK", "numeric_fields"]
 
-MAIN_FIELDS: dict[str, tuple[str, ...]] = {  # config field paths, as make_config takes them
-    "via-point": ("series", "learner.iterations", "learner.rollouts_per_iteration",
-                  "learner.n_best", "learner.exploration_std", "seed"),
-    "liquid": ("trials", "learner.iterations", "learner.n_best", "learner.exploration_std",
-               "seed"),
-    "humanoid": ("learner.iterations", "seed"),
-    "kitchen": ("seed",),
-}
 QUICK: dict[str, dict[str, Any]] = {  # a demo-sized first run: seconds, not minutes
     "via-point": {"series": 2, "learner.iterations": 20, "learner.rollouts_per_iteration": 4,
                   "learner.n_best": 4},
     "liquid": {"trials": 1, "learner.iterations": 10},
 }
-METHOD_NAMES: dict[str, tuple[str, ...]] = {"via-point": ("pi2", "directed")}
 NONE = "(no runs)"
-REPLAY_EVERY = 5  # runs started here send their policy's joint path every 5th iteration
-_TABLE_ROWS = 5
+_TABLE_ROWS = 8
+_SMOOTHING_MAX = 0.95
 
 
 def numeric_fields(fields: list[ConfigField], experiment: str) -> list[ConfigField]:
@@ -80,7 +67,7 @@ def _input_range(f: ConfigField) -> tuple[float | None, float | None]:
 
 
 class LearnTab:
-    """Run controls and the live learning curve.
+    """Run controls, the runs table and the comparison chart of learning curves.
 
     Args:
         server: the viser server (controls go into the active GUI container).
@@ -92,7 +79,9 @@ class LearnTab:
                  status: Callable[[str], None]) -> None:
         self.server, self.ctx, self.status = server, ctx, status
         self.run_id: str | None = None
-        self.events: list[tuple[int, dict[str, Any]]] = []
+        self.events: list[RunEvent] = []
+        self.compared: list[str] = []  # runs overlaid on the shown one, in the order added
+        self._finished: dict[str, list[MetricSeries]] = {}  # series of terminal runs
         self._dirty = threading.Event()
         self._lock = threading.Lock()
         gui = server.gui
@@ -102,12 +91,29 @@ class LearnTab:
         self.params_folder = gui.add_folder("Parameters")
         self.params: dict[str, viser.GuiNumberHandle] = {}
         buttons = gui.add_button_group("Run", ("Start", "Cancel"))
-        self.run = gui.add_dropdown("Run", (NONE,), hint="newest first")
+        self.run = gui.add_dropdown("Run", (NONE,), hint="the run shown, newest first")
         self.run_status = gui.add_markdown("")
-        self.runs_table = gui.add_markdown("")
-        self.chart = gui.add_uplot(*self._empty("cost"), height=280, title="Learning curve",
+        with gui.add_folder("Runs"):
+            self.runs_table = gui.add_markdown("")
+        with gui.add_folder("Chart"):
+            compare = gui.add_button_group("Compare", ("Add shown run", "Clear"))
+            self.compare_text = gui.add_text(
+                "Compared runs", "", hint="run ids drawn with the shown run, separated by "
+                                          "spaces or commas")
+            self.metric = gui.add_dropdown("Metric", ("cost_mean",), initial_value="cost_mean")
+            self.x_axis = gui.add_dropdown("X axis", runs.X_AXES, initial_value="iteration")
+            self.mode = gui.add_dropdown("Lines", LINE_MODES, initial_value=LINE_MODES[0])
+            self.smoothing = gui.add_slider("Smoothing", min=0.0, max=_SMOOTHING_MAX, step=0.05,
+                                            initial_value=0.0, hint="exponential moving "
+                                            "average weight (0: raw)")
+            self.band = gui.add_checkbox("Std band", initial_value=False,
+                                         hint="mean +- std over the series of a method")
+            self.chart_note = gui.add_markdown("")
+        empty = ((np.zeros(1), np.full(1, np.nan)),
+                 (uplot.Series(label="iteration"), uplot.Series(label="cost")))
+        self.chart = gui.add_uplot(*empty, height=360, title="Learning curves",
                                    scales=X_LINEAR, axes=(Y_AXES[0], uplot.Axis(size=96)))
-        self.profiles = gui.add_uplot(*self._empty("sigma_dot"), height=200, axes=Y_AXES,
+        self.profiles = gui.add_uplot(*empty, height=240, axes=Y_AXES,
                                       title="Speed profiles (Fig. 35)", visible=False,
                                       scales=X_LINEAR)
         self.replay = PolicyReplay(server)
@@ -125,15 +131,14 @@ class LearnTab:
         self.replay.start()
         self.experiment.on_update(lambda _: self._build_params())
         buttons.on_click(lambda e: self._button(e.target.value))
+        compare.on_click(lambda e: self._compare(e.target.value))
+        for control in (self.compare_text, self.metric, self.x_axis, self.mode,
+                        self.smoothing, self.band):
+            control.on_update(lambda _: self._redraw())
         self.run.on_update(lambda _: self._follow(self._picked()))
         self._build_params()
         self._refresh_runs()
         self._unsubscribe = runs.subscribe(ctx, self._on_update)
-
-    @staticmethod
-    def _empty(label: str) -> tuple[tuple[np.ndarray, ...], tuple[uplot.Series, ...]]:
-        return ((np.zeros(1), np.full(1, np.nan)), (uplot.Series(label="iteration"),
-                                                    uplot.Series(label=label)))
 
     # -- public ------------------------------------------------------------------------------
 
@@ -141,10 +146,7 @@ class LearnTab:
         """Queue a run of the chosen experiment with the parameters shown."""
         config: dict[str, Any] = {k: h.value for k, h in self.params.items()}
         try:
-            fields = runs.config_fields(self.ctx, self.experiment.value)
-            paths = {f.path for f in fields}
-            if "replay_every" in paths:
-                config["replay_every"] = REPLAY_EVERY
+            paths = {f.path for f in runs.config_fields(self.ctx, self.experiment.value)}
             demo = self.demonstration.value()
             if demo is not None and "demonstration.recording" in paths:
                 config["demonstration"] = demo
@@ -158,20 +160,13 @@ class LearnTab:
         self.run.value = _label(row)
         return row
 
-    def _button(self, which: str) -> None:
-        if which == "Start":
-            self.start()
-        else:
-            self.cancel()
-
-    def cancel(self) -> None:
-        """Cancel the run shown."""
-        if self.run_id is not None:
-            row = runs.cancel(self.ctx, self.run_id)
-            self.status(f"Run {row.id}: {row.status}.")
+    def compare(self, run_ids: list[str]) -> None:
+        """Overlay these runs on the shown one (unknown ids are named in the chart's note)."""
+        self.compare_text.value = " ".join(run_ids)
+        self._redraw()
 
     def flush(self) -> None:
-        """Redraw the curve if progress arrived since the last redraw."""
+        """Redraw the chart if progress arrived since the last redraw."""
         if not self._dirty.is_set():
             return
         self._dirty.clear()
@@ -191,6 +186,34 @@ class LearnTab:
         self.replay.stop()
 
     # -- internals ---------------------------------------------------------------------------
+
+    def _button(self, which: str) -> None:
+        if which == "Start":
+            self.start()
+        else:
+            self.cancel()
+
+    def cancel(self) -> None:
+        """Cancel the run shown."""
+        if self.run_id is not None:
+            row = runs.cancel(self.ctx, self.run_id)
+            self.status(f"Run {row.id}: {row.status}.")
+
+    def _compare(self, which: str) -> None:
+        ids = self._compared_ids()
+        if which == "Clear":
+            ids = []
+        elif self.run_id is not None and self.run_id not in ids:
+            ids.append(self.run_id)
+        self.compare(ids)
+
+    def _compared_ids(self) -> list[str]:
+        text = str(self.compare_text.value).replace(",", " ")
+        return list(dict.fromkeys(t for t in text.split() if t))
+
+    def _redraw(self) -> None:
+        self._dirty.set()
+        self.flush()
 
     def _build_params(self) -> None:
         for handle in self.params.values():
@@ -235,17 +258,22 @@ class LearnTab:
             idle = self.run_id is None or self._terminal(self.run_id)
             if row is not None and row.id != self.run_id and row.status == "running" and idle:
                 self.run.value = _label(row)  # follow a run started elsewhere (REST)
-            elif update.run_id == self.run_id:
+            elif update.run_id == self.run_id or update.run_id in self._compared_ids():
                 self._dirty.set()
-                if row is not None:
+                if row is not None and update.run_id == self.run_id:
                     self.status(f"Run {row.id} ({row.experiment}): {row.status}.")
             return
+        event = update.event
+        if event is None:
+            return
+        if update.run_id in self._compared_ids():
+            self._dirty.set()
         with self._lock:
-            if update.run_id != self.run_id or update.event is None:
+            if update.run_id != self.run_id:
                 return
-            self.events.append((update.event.step, _without_replay(update.event.metrics)))
-        if "replay" in update.event.metrics:
-            self._show_replay(update.run_id, update.event.step, update.event.metrics)
+            self.events.append(_without_replay(event))
+        if "replay" in event.metrics:
+            self._show_replay(update.run_id, event.step, event.metrics)
         self._dirty.set()
 
     def _show_replay(self, run_id: str, step: int, metrics: Mapping[str, Any]) -> None:
@@ -254,10 +282,11 @@ class LearnTab:
             replay = Replay.from_dict(metrics["replay"])
             self.replay.show(replay)
         except ApprenticeError as exc:
+            self.replay.clear()
             self.replay_info.content = f"Replay of run {run_id} not shown: {exc}"
             return
         self.replay_frame.max = max(1, len(replay.t) - 1)
-        self.replay_info.content = _replay_note(run_id, step, metrics, replay)
+        self.replay_info.content = replay_note(run_id, step, metrics, replay)
         if self._look_for == run_id:
             self._look_for = None
             self.replay.look()
@@ -277,7 +306,7 @@ class LearnTab:
         labels = tuple(_label(r) for r in rows) or (NONE,)
         if tuple(self.run.options) != labels:
             self.run.options = labels
-        self.runs_table.content = _runs_table(rows[:_TABLE_ROWS])
+        self.runs_table.content = runs_table(rows[:_TABLE_ROWS], self._compared_ids())
 
     def _picked(self) -> str | None:
         value = self.run.value
@@ -287,31 +316,62 @@ class LearnTab:
         if run_id is None:
             return
         stored = runs.events(self.ctx, run_id)
-        events = [(e.step, _without_replay(e.metrics)) for e in stored]
         with self._lock:
-            self.run_id, self.events = run_id, events
+            self.run_id, self.events = run_id, [_without_replay(e) for e in stored]
         last = next((e for e in reversed(stored) if "replay" in e.metrics), None)
         if last is not None:
             self._show_replay(run_id, last.step, last.metrics)
-        elif self.replay.replay is not None:
+        else:  # never leave another run's replay (or its words) up
             self.replay.clear()
-            self.replay_info.content = f"Run {run_id} sent no replay."
-        self._dirty.set()
-        self.flush()
+            self.replay_info.content = (f"Run {run_id} sent no replay yet." if not
+                                        self._terminal(run_id) else
+                                        f"Run {run_id} sent no replay.")
+        self._redraw()
 
-    def _draw(self, run_id: str, events: list[tuple[int, dict[str, Any]]]) -> None:
+    def _series_of(self, run_id: str) -> list[MetricSeries]:
+        """A compared run's series (kept once the run has finished: they no longer change)."""
+        if run_id in self._finished:
+            return self._finished[run_id]
+        found = runs.series(self.ctx, run_id)
+        if runs.get_run(self.ctx, run_id).status in TERMINAL:
+            self._finished[run_id] = found
+        return found
+
+    def _draw(self, run_id: str, events: list[RunEvent]) -> None:
         row = runs.get_run(self.ctx, run_id)
-        self.run_status.content = _status_line(row, len(events))
-        curve = learning_curve(events)
-        if curve is not None:
-            data, series, bands = curve_chart(curve, METHOD_NAMES.get(row.experiment, ()))
-            with self.server.atomic():
-                self.chart.series, self.chart.bands = series, bands
-                self.chart.scales = {**X_LINEAR, "y": y_scale(data[1:], _log_scale(curve))}
-                self.chart.axes = axes("iteration", f"{curve.metric} (cost, dimensionless)")
-                self.chart.title = f"Learning curve: {curve.metric} ({row.experiment})"
-                self.chart.data = data
+        self.run_status.content = status_line(row, len(events))
+        shown = runs.run_series(row, events)
+        unknown = []
+        for other in self._compared_ids():
+            if other == run_id:
+                continue
+            try:
+                shown += self._series_of(other)
+            except ApprenticeError:
+                unknown.append(other)
+        self._draw_chart(row, shown, unknown)
         self._draw_profiles(row)
+
+    def _draw_chart(self, row: RunRow, shown: list[MetricSeries], unknown: list[str]) -> None:
+        names = tuple(metric_names(shown)) or ("cost_mean",)
+        if tuple(self.metric.options) != names:
+            self.metric.options = names  # keeps the value when it is still offered
+        metric, axis = self.metric.value, self.x_axis.value
+        drawn, missing = lines(shown, metric, axis, self.mode.value, float(self.smoothing.value))
+        chart = overlay_chart(drawn, metric, axis, band=bool(self.band.value))
+        notes = []
+        if missing:
+            notes.append(f"Not drawn against {axis} (not reported): {', '.join(missing)}.")
+        if unknown:
+            notes.append(f"No such run: {', '.join(unknown)}.")
+        runs_drawn = sorted({s.run_id for s in shown})
+        with self.server.atomic():
+            self.chart.series, self.chart.bands = chart.series, chart.bands
+            self.chart.scales, self.chart.axes = chart.scales, chart.axes
+            self.chart.title = (f"{metric} of {', '.join(runs_drawn)}" if len(runs_drawn) > 1
+                                else f"{metric} ({row.experiment} {row.id})")
+            self.chart.data = chart.data
+            self.chart_note.content = " ".join(notes)
 
     def _draw_profiles(self, row: RunRow) -> None:
         result = row.result or {}
@@ -333,62 +393,13 @@ class LearnTab:
             self.profiles.visible = True
 
 
-def _log_scale(curve) -> bool:
-    values = curve.mean[np.isfinite(curve.mean)]
-    return bool(values.size and values.min() > 0 and values.max() / values.min() > 100)
-
-
 def _label(row: RunRow) -> str:
     return f"{row.id} · {row.experiment}"
 
 
-def _without_replay(metrics: Mapping[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in metrics.items() if k != "replay"}
-
-
-def _clock(t: float | None) -> str:
-    return time.strftime("%H:%M:%S", time.localtime(t)) if t is not None else "?"
-
-
-def _stages(row: RunRow) -> str:
-    """The run's way so far: queued hh:mm:ss -> running hh:mm:ss -> done hh:mm:ss (n s)."""
-    parts = [f"queued {_clock(row.created_at)}"]
-    if row.started_at is not None:
-        parts.append(f"running {_clock(row.started_at)}")
-    if row.status in TERMINAL:
-        took = (f" ({row.finished_at - row.started_at:.1f} s)"
-                if row.finished_at is not None and row.started_at is not None else "")
-        parts.append(f"{row.status} {_clock(row.finished_at)}{took}")
-    return " → ".join(parts)
-
-
-def _runs_table(rows: list[RunRow]) -> str:
-    if not rows:
-        return ""
-    lines = ["| run | experiment | status | since |", "|---|---|---|---|"]
-    for r in rows:
-        since = r.finished_at or r.started_at or r.created_at
-        lines.append(f"| {r.id} | {r.experiment} | {r.status} | {_clock(since)} |")
-    return "\n".join(lines)
-
-
-def _replay_note(run_id: str, step: int, metrics: Mapping[str, Any], replay: Replay) -> str:
-    where = (f"iteration {int(metrics['iteration'])}" if "iteration" in metrics
-             else f"report {step}")
-    for key in ("series", "trial", "motion"):
-        if isinstance(metrics.get(key), int | float):
-            where += f", {key} {int(metrics[key])}"
-    return (f"Run **{run_id}**: the policy of {where} on the {replay.robot.replace('_', ' ')}, "
-            f"{len(replay.t)} frames over {replay.duration:.2f} s.")
-
-
-def _status_line(row: RunRow, n_events: int) -> str:
-    text = (f"**{row.id}** {row.experiment}: **{row.status}**, {n_events} iterations reported"
-            f"  \n{_stages(row)}")
-    if row.error:
-        text += f"  \n{row.error}"
-    summary = (row.result or {}).get("summary")
-    if row.status == "done" and isinstance(summary, dict):
-        items = [f"{k} = {v:.4g}" for k, v in summary.items() if isinstance(v, int | float)][:4]
-        text += "  \n" + ", ".join(items)
-    return text
+def _without_replay(event: RunEvent) -> RunEvent:
+    """The event without its replay (the chart needs numbers; replays are large)."""
+    if "replay" not in event.metrics:
+        return event
+    metrics = {k: v for k, v in event.metrics.items() if k != "replay"}
+    return RunEvent(event.run_id, event.seq, event.step, metrics, event.created_at)

@@ -14,7 +14,7 @@ from server.library import Library
 from server.runs import JobRunner
 from server.services import Context, recordings
 from server.store import Store
-from server.studio.charts import learning_curve, with_cursor
+from server.studio.charts import with_cursor
 from server.studio.label_tab import action_list, segment_at, timeline_rows
 
 
@@ -30,16 +30,6 @@ def test_the_cursor_repeats_one_sample_and_draws_a_vertical_line() -> None:
     assert np.array_equal(ys[xs != 2], y[x != 2])
     assert np.flatnonzero(~np.isnan(cursor)).tolist() == [2, 3]
     assert xs[2] == xs[3] == 2 and (cursor[2], cursor[3]) == (0.0, 1.0)
-
-
-def test_the_learning_curve_is_the_mean_and_std_over_series() -> None:
-    events = [(k, {"iteration": float(i), "cost_mean": c, "series": float(s), "phase": 2.0})
-              for k, (s, i, c) in enumerate([(0, 1, 4.0), (0, 2, 2.0), (1, 1, 6.0)])]
-    curve = learning_curve(events)
-    assert curve is not None
-    assert curve.x.tolist() == [1.0, 2.0] and curve.n_series.tolist() == [2]
-    assert curve.mean[0].tolist() == [5.0, 2.0] and curve.std[0].tolist() == [1.0, 0.0]
-    assert learning_curve([(1, {"unrelated": 1.0})]) is None
 
 
 def test_a_new_segment_stops_at_the_next_one_of_its_action() -> None:

@@ -18,6 +18,7 @@ from core.errors import InvalidData, RecordingFormatError
 from core.experiments.registry import EXPERIMENTS
 from core.io import check_name, save_recording, validate_recording
 from server.app import create_app
+from server.store import RunEvent
 from tests.server.conftest import make_recording
 from tests.server.fake_experiments import COUNT
 
@@ -309,9 +310,10 @@ def test_a_demonstration_picked_in_the_learn_tab_reaches_the_run(both, embedded:
 def test_the_learning_curves_scale_is_finite_with_gaps_in_its_series(both) -> None:
     _, studio = both
     learn = studio.learn_tab
-    events = [(k, {"iteration": float(k), "cost_mean": 10.0 / (k + 1), "series": 0.0,
-                   "phase": 1.0 if k < 3 else 2.0}) for k in range(8)]
     row = studio.ctx.runner.submit("count", {"steps": 1})
+    events = [RunEvent(row.id, k + 1, k, {"iteration": float(k), "cost_mean": 10.0 / (k + 1),
+                                          "series": 0.0, "phase": 1.0 if k < 3 else 2.0})
+              for k in range(8)]
     learn._draw(row.id, events)
     lo, hi = learn.chart.scales["y"]["range"]
     assert np.isfinite([lo, hi]).all() and lo < 10.0 / 8 and hi > 10.0
