@@ -86,15 +86,13 @@ class LearnTab:
         self._lock = threading.Lock()
         gui = server.gui
         names = tuple(runs.experiments(ctx))
-        self.experiment = gui.add_dropdown("Experiment", names, initial_value=names[0])
-        self.demonstration = DemonstrationPicker(server, ctx, self._demonstration_picked, status)
-        self.params_folder = gui.add_folder("Parameters")
-        self.params: dict[str, viser.GuiNumberHandle] = {}
-        buttons = gui.add_button_group("Run", ("Start", "Cancel"))
         self.run = gui.add_dropdown("Run", (NONE,), hint="the run shown, newest first")
         self.run_status = gui.add_markdown("")
-        with gui.add_folder("Runs"):
-            self.runs_table = gui.add_markdown("")
+        empty = ((np.zeros(1), np.full(1, np.nan)),
+                 (uplot.Series(label="iteration"), uplot.Series(label="cost")))
+        self.chart = gui.add_uplot(*empty, height=380, title="Learning curves",
+                                   scales=X_LINEAR, axes=(Y_AXES[0], uplot.Axis(size=96)))
+        self.chart_note = gui.add_markdown("")
         with gui.add_folder("Chart"):
             compare = gui.add_button_group("Compare", ("Add shown run", "Clear"))
             self.compare_text = gui.add_text(
@@ -108,12 +106,16 @@ class LearnTab:
                                             "average weight (0: raw)")
             self.band = gui.add_checkbox("Std band", initial_value=False,
                                          hint="mean +- std over the series of a method")
-            self.chart_note = gui.add_markdown("")
-        empty = ((np.zeros(1), np.full(1, np.nan)),
-                 (uplot.Series(label="iteration"), uplot.Series(label="cost")))
-        self.chart = gui.add_uplot(*empty, height=360, title="Learning curves",
-                                   scales=X_LINEAR, axes=(Y_AXES[0], uplot.Axis(size=96)))
-        self.profiles = gui.add_uplot(*empty, height=240, axes=Y_AXES,
+        with gui.add_folder("Runs"):
+            self.runs_table = gui.add_markdown("")
+        with gui.add_folder("New run"):
+            self.experiment = gui.add_dropdown("Experiment", names, initial_value=names[0])
+            self.demonstration = DemonstrationPicker(server, ctx, self._demonstration_picked,
+                                                     status)
+            self.params_folder = gui.add_folder("Parameters")
+            self.params: dict[str, viser.GuiNumberHandle] = {}
+            buttons = gui.add_button_group("Run", ("Start", "Cancel"))
+        self.profiles = gui.add_uplot(*empty, height=260, axes=Y_AXES,
                                       title="Speed profiles (Fig. 35)", visible=False,
                                       scales=X_LINEAR)
         self.replay = PolicyReplay(server)

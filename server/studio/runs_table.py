@@ -68,15 +68,13 @@ def config_summary(row: RunRow, limit: int = 4) -> str:
 
 
 def runs_table(rows: Sequence[RunRow], compared: Sequence[str] = ()) -> str:
-    """Markdown: run, experiment, status, started, took, config; compared runs marked."""
+    """Markdown: run, experiment, status, took, config; compared runs marked."""
     if not rows:
         return ""
-    lines = ["| run | experiment | status | started | took | config |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| run | experiment | status | took | config |", "|---|---|---|---|---|"]
     for r in rows:
         mark = " ◆" if r.id in compared else ""
-        lines.append(f"| {r.id}{mark} | {r.experiment} | {r.status} | "
-                     f"{_clock(r.started_at or r.created_at)} | {_took(r)} | "
+        lines.append(f"| {r.id}{mark} | {r.experiment} | {r.status} | {_took(r)} | "
                      f"{config_summary(r)} |")
     return "\n".join(lines)
 

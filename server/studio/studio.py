@@ -91,7 +91,7 @@ class Studio:
         """Start viser, draw the default robot, build the tabs and the sync ticker."""
         self.server = viser.ViserServer(host=self.host, port=self.requested_port, verbose=False,
                                         label="Apprentice studio")
-        self.server.gui.configure_theme(control_width="medium", dark_mode=False,
+        self.server.gui.configure_theme(control_width="large", dark_mode=False,
                                         show_logo=False)
         self.server.scene.set_up_direction("+z")
         self.server.initial_camera.position = (1.1, -1.1, 1.0)

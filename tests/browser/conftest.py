@@ -34,3 +34,18 @@ def wait_until(predicate: Callable[[], bool], timeout: float = 30.0, what: str =
             return
         time.sleep(0.1)
     raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+def open_tab(page, name: str) -> None:
+    """Open a studio tab by a mouse click at its centre.
+
+    viser's dock tabs take pointer events; Playwright's ``click()`` on them can wait for ever
+    for the element to settle while the 3-D canvas redraws, so the click goes by coordinates.
+    """
+    tab = page.get_by_role("tab", name=name)
+    tab.wait_for(timeout=15_000)
+    box = tab.bounding_box()
+    assert box is not None, f"the {name} tab is not on the page"
+    page.mouse.click(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    wait_until(lambda: tab.get_attribute("aria-selected") == "true", timeout=10,
+               what=f"the {name} tab to open")

@@ -19,7 +19,7 @@ from fastapi.testclient import TestClient
 
 from core.io import save_recording
 from server.app import create_app
-from tests.browser.conftest import wait_until
+from tests.browser.conftest import open_tab, wait_until
 from tests.server.conftest import make_recording
 
 VIEWPORT = {"width": 1400, "height": 900}
@@ -65,7 +65,7 @@ def test_a_run_from_the_learn_tab_runs_finishes_and_replays_its_robot(
         page = browser.new_page(viewport=VIEWPORT)
         page.goto(studio.url)
         wait_until(lambda: len(studio.server.get_clients()) == 1, what="the connection")
-        page.get_by_role("tab", name="Learn").click()
+        open_tab(page, "Learn")
         learn = studio.learn_tab
         for key, value in RUN.items():
             learn.params[key].value = value

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import time
 from pathlib import Path
 
 import numpy as np
@@ -311,6 +312,8 @@ def test_the_learning_curves_scale_is_finite_with_gaps_in_its_series(both) -> No
     _, studio = both
     learn = studio.learn_tab
     row = studio.ctx.runner.submit("count", {"steps": 1})
+    assert _within(lambda: studio.ctx.store.get_run(row.id).status == "done", 30)
+    time.sleep(0.6)  # the tab's own redraw of the finished run is over: draw ours
     events = [RunEvent(row.id, k + 1, k, {"iteration": float(k), "cost_mean": 10.0 / (k + 1),
                                           "series": 0.0, "phase": 1.0 if k < 3 else 2.0})
               for k in range(8)]

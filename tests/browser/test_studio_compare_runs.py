@@ -1,0 +1,93 @@
+"""Chromium: runs started over REST are listed, replayed and compared in the Learn tab.
+
+A via-point run and a liquid run are started over REST (no ``replay_every`` given, a third
+with replays switched off). The Learn tab lists them in its runs table with their config; the
+via-point run, shown, replays its arm in 3-D; the liquid run overlaid on it draws a line of its
+own, against rollouts too, on a finite y scale with titled axes; showing the run without
+replays clears the replay and its words.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from core.io import save_recording
+from server.app import create_app
+from tests.browser.conftest import open_tab, wait_until
+from tests.server.conftest import make_recording
+
+VIEWPORT = {"width": 1400, "height": 900}
+VIA = {"series": 2, "learner.iterations": 10, "learner.rollouts_per_iteration": 4,
+       "learner.n_best": 4}
+LIQUID = {"trials": 1, "learner.iterations": 6}
+
+
+@pytest.fixture
+def studio_settings(settings, tmp_path: Path):
+    root = tmp_path / "recordings"
+    save_recording(root, make_recording("milk-00", "milk", frames=30, seed=0))
+    return settings.replace(recordings_dir=root, max_concurrent_runs=2)
+
+
+def _finite_scale(chart) -> bool:
+    lo, hi = chart.scales["y"]["range"]
+    return bool(np.isfinite([lo, hi]).all() and lo < hi)
+
+
+def test_runs_from_rest_replay_and_compare_in_the_learn_tab(browser, studio_settings,
+                                                            tmp_path: Path) -> None:
+    app = create_app(studio_settings)
+    with TestClient(app) as client:
+        studio = app.state.studio
+        learn = studio.learn_tab
+        page = browser.new_page(viewport=VIEWPORT)
+        page.goto(studio.url)
+        wait_until(lambda: len(studio.server.get_clients()) == 1, what="the connection")
+        open_tab(page, "Learn")
+        via = client.post("/api/runs", json={"experiment": "via-point", "config": VIA}).json()
+        liquid = client.post("/api/runs", json={"experiment": "liquid", "config": LIQUID}).json()
+        quiet = client.post("/api/runs", json={"experiment": "via-point",
+                                               "config": {**VIA, "series": 1,
+                                                          "replay_every": 0}}).json()
+        for run in (via, liquid, quiet):
+            wait_until(lambda r=run: client.get(f"/api/runs/{r['id']}").json()["status"]
+                       == "done", timeout=240, what=f"run {run['id']} to finish")
+        wait_until(lambda: all(r["id"] in learn.runs_table.content
+                               for r in (via, liquid, quiet)), what="the runs table")
+        assert "pi2/directed, series=2, iterations=10" in learn.runs_table.content
+
+        learn.run.value = f"{via['id']} · via-point"
+        wait_until(lambda: learn.replay.replay is not None and via["id"] in
+                   learn.replay_info.content, what="the REST run's replay")
+        learn.compare([liquid["id"]])
+        wait_until(lambda: any(liquid["id"] in s["label"] for s in learn.chart.series),
+                   what="the liquid run overlaid")
+        labels = [s["label"] for s in learn.chart.series]
+        assert any(label.startswith(f"{via['id']} · directed (n=2)") for label in labels)
+        assert not any("std" in label for label in labels)
+        assert _finite_scale(learn.chart)
+        assert learn.chart.axes[1]["label"].startswith("cost_mean: cost")
+        page.get_by_text(re.compile(rf"{via['id']} via-point: done")).wait_for(timeout=10_000)
+        page.get_by_text("Runs", exact=True).first.scroll_into_view_if_needed()
+        page.screenshot(path=str(tmp_path / "compare_iteration.png"))
+
+        learn.x_axis.value = "rollouts"
+        learn.smoothing.value = 0.5
+        wait_until(lambda: learn.chart.axes[0]["label"].startswith("rollouts"),
+                   what="the rollouts axis")
+        assert _finite_scale(learn.chart) and len(learn.chart.data) >= 4
+        learn.mode.value = "every series"
+        wait_until(lambda: sum(via["id"] in s["label"] for s in learn.chart.series) == 4,
+                   what="two methods x two series of the via-point run")
+        page.wait_for_timeout(500)
+        page.screenshot(path=str(tmp_path / "compare_rollouts_series.png"))
+
+        learn.run.value = f"{quiet['id']} · via-point"
+        wait_until(lambda: learn.replay.replay is None, what="the replay cleared")
+        assert learn.replay_info.content == f"Run {quiet['id']} sent no replay."
+        page.close()
