@@ -220,7 +220,8 @@ def overlay_chart(drawn: Sequence[Line], metric: str, axis: str, band: bool = Fa
     log = _log(ys)
     scales = {"x": uplot.Scale(time=False), "y": y_scale(ys, log)}
     return OverlayChart(tuple(data), tuple(series), tuple(bands), scales,
-                        axes(x_label(axis), metric_label(metric) + (" (log)" if log else "")),
+                        axes(x_label(axis), metric_label(metric) + (" (log)" if log else ""),
+                             y_size=100),
                         log)
 
 

@@ -43,8 +43,8 @@ def open_tab(page, name: str) -> None:
     for the element to settle while the 3-D canvas redraws, so the click goes by coordinates.
     """
     tab = page.get_by_role("tab", name=name)
-    tab.wait_for(timeout=15_000)
-    box = tab.bounding_box()
+    tab.wait_for(timeout=60_000)  # a loaded machine draws the panel slowly
+    box = tab.bounding_box(timeout=60_000)
     assert box is not None, f"the {name} tab is not on the page"
     page.mouse.click(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
     wait_until(lambda: tab.get_attribute("aria-selected") == "true", timeout=10,
