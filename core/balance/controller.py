@@ -16,6 +16,17 @@ lifted only once the CoG reference and the model's CoG lie inside the stance sol
 In single support the stance foot is the fixed (primary) one and J_F's task drives the swing
 foot to the planned place relative to it; at touchdown both feet hold their relative pose
 again. The controller's phase, which may lag the plan, is :attr:`BalanceController.phase`.
+
+Joint limits (a stated choice; the thesis does not say): a joint is never sent past its range
+(less a margin), and the limits rank below the priority tasks only in that they are kept
+first: a joint that Eq. (63)'s velocity would take past a limit within the step is held at
+the velocity that brings it to the limit, and Eq. (63) is solved again over the other joints
+with the held joints' contribution taken out of x'_a (saturation in the null space, Flacco,
+De Luca and Khatib 2012), until no free joint is pushed past a limit. The CoG and the feet thus
+hold whenever the free joints can realise them. Clipping the integrated joints instead would
+leave the feet task to a joint that cannot move: a demonstration whose leg asks for more than
+the robot's range (the back ankle of a staggered stance, placed at its dorsiflexion limit)
+would tilt that foot against the other, and the robot would rock off the sole's edge.
 """
 
 from __future__ import annotations
@@ -168,6 +179,7 @@ class BalanceController:
         j_a = augmented_jacobian(jac.com[:2], jac.feet)
         qdot_imitate = qdot_d + self.gains.k_q * (q_d - self.joints)
         qdot_r = task_priority_velocity(j_a, xdot_a, qdot_imitate)
+        qdot_r = self._within_limits(j_a, xdot_a, qdot_imitate, qdot_r, dt)
         self._integrate(qdot_r, jac.base @ qdot_r, dt)
         return self.joints
 
@@ -253,6 +265,33 @@ class BalanceController:
     def _in_primary(self, swing: np.ndarray) -> np.ndarray:
         """A world vector (3,) expressed in the primary foot's frame."""
         return self.data.oMf[self.primary].rotation.T @ np.asarray(swing, dtype=float)
+
+    def _within_limits(self, j_a: np.ndarray, xdot_a: np.ndarray, qdot_d: np.ndarray,
+                       qdot_r: np.ndarray, dt: float) -> np.ndarray:
+        """q'_r with no joint leaving its limits in this step, the tasks kept by the others.
+
+        A joint whose velocity would take it past a limit (less :data:`_LIMIT_MARGIN`) is held
+        at the velocity that brings it to the limit, and Eq. (63) is solved again over the
+        free joints, the held joints' task velocities subtracted from x'_a, until none is
+        pushed past its limit (saturation in the null space, Flacco et al. 2012). Clipping
+        alone would break the priority tasks: a leg held at a limit by clipping tilts its foot
+        against the other.
+        """
+        q = self.joints
+        v_min = (self.h.lower + _LIMIT_MARGIN - q) / dt
+        v_max = (self.h.upper - _LIMIT_MARGIN - q) / dt
+        held = np.zeros(len(q), dtype=bool)
+        while True:
+            over = ~held & ((qdot_r < v_min) | (qdot_r > v_max))
+            if not over.any() or over.sum() + held.sum() == len(q):
+                return qdot_r
+            held |= over
+            out = np.where(held, np.clip(qdot_r, v_min, v_max), 0.0)
+            free = ~held
+            j_free = j_a[:, free]
+            task = xdot_a - j_a[:, held] @ out[held]
+            out[free] = task_priority_velocity(j_free, task, qdot_d[free])
+            qdot_r = out
 
     def _integrate(self, qdot_r: np.ndarray, v_base: np.ndarray, dt: float) -> None:
         v = np.zeros(self.model.nv)

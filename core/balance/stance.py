@@ -143,7 +143,10 @@ def stance_configuration(h: Humanoid, feet: FeetPlacement, hint: np.ndarray
     tasks both foot frames (flat, heading +x, at ``feet``'s positions around the origin, at
     their standing height) and the CoG's x, y over the origin (the middle of the feet, which is
     the support polygon's centre for two congruent, parallel soles); secondary task the leg
-    joints towards ``hint`` (23,) (its other joints are kept). Joints stay inside their limits.
+    joints towards ``hint`` (23,) (its other joints are kept). Joints stay inside their limits;
+    a placement may leave a leg joint at one (the back ankle of a wide stagger, at its
+    dorsiflexion limit, when the hint asks for more): the balance controller holds such a
+    joint there and keeps the feet with the others (:mod:`core.balance.controller`).
 
     Raises:
         InvalidData: the IK does not reach the feet within 1 mm (a placement out of reach).

@@ -5,6 +5,7 @@ import pinocchio as pin
 import pytest
 
 from core.balance.controller import BalanceController
+from core.balance.stance import FeetPlacement, stance_configuration
 from core.balance.task_priority import (
     CoMReference,
     augmented_jacobian,
@@ -15,7 +16,7 @@ from core.balance.task_priority import (
 )
 from core.balance.zmp import inside_polygon, polygon_center
 from core.errors import InvalidParameter
-from core.sim.humanoid import FOOT_BODIES, Humanoid
+from core.sim.humanoid import FOOT_BODIES, G1_JOINTS, Humanoid
 
 
 @pytest.fixture(scope="module")
@@ -198,3 +199,31 @@ def test_the_reference_projection_equals_project_to_polygon():
     point = np.array([0.2, 0.2])
     np.testing.assert_allclose(ref._project(point), project_to_polygon(point, other, 0.02),
                                atol=1e-12)
+
+
+def test_a_demonstration_past_a_joint_limit_keeps_the_feet_and_the_limit(h):
+    # a staggered stance whose back ankle the person bends 0.3 rad past the robot's
+    # dorsiflexion limit (the stance is placed with that ankle at the limit): the controller
+    # holds the ankle there and keeps the feet and the CoG with the other joints (clipping the
+    # ankle instead tilted the back foot by 0.12 rad against the front one)
+    ankle = G1_JOINTS.index("r_leg_ankle_pitch_joint")
+    demonstrated = h.stance_joints().copy()
+    demonstrated[[G1_JOINTS.index(f"{s}_leg_knee_joint") for s in "lr"]] += 0.5
+    demonstrated[ankle] = h.lower[ankle] - 0.3
+    q0, qpos0 = stance_configuration(h, FeetPlacement(0.24, 0.22, (0.24, 0.22), 1.0),
+                                     demonstrated)
+    assert q0[ankle] == pytest.approx(h.lower[ankle], abs=2e-3)  # the case: at the limit
+    controller = BalanceController(h, qpos0)
+    m, d = h.pin_model, h.pin_model.createData()
+    primary, secondary = _frames(h)
+    pin.framesForwardKinematics(m, d, controller.q)
+    start = d.oMf[primary].actInv(d.oMf[secondary])
+    for _ in range(240):
+        out = controller.step(demonstrated, np.zeros(h.njoints), 1 / 120)
+        assert np.all(out >= h.lower) and np.all(out <= h.upper)
+    assert out[ankle] == pytest.approx(h.lower[ankle], abs=2e-3)  # held at the limit
+    pin.framesForwardKinematics(m, d, controller.q)
+    end = d.oMf[primary].actInv(d.oMf[secondary])
+    assert np.linalg.norm(pin.log6(start.actInv(end)).vector) < 1e-6  # the feet kept
+    com = pin.centerOfMass(m, d, controller.q)
+    np.testing.assert_allclose(com[:2], controller.reference.position, atol=1e-3)

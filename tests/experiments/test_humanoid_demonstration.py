@@ -14,11 +14,14 @@ from core.experiments.humanoid.demonstration import (
     demonstrated_joints,
     on_clock,
     scripted_demonstrator,
+    stream_demonstrator,
 )
-from core.experiments.humanoid.plant import direct
+from core.experiments.humanoid.plant import balanced_references, direct, play
 from core.experiments.humanoid.policy import exploration_std, legs_share
 from core.experiments.humanoid.scene import motion_scene
-from core.sim.humanoid import FOOT_BODIES, Humanoid
+from core.motion import parse_bvh
+from core.sim.humanoid import FOOT_BODIES, G1_JOINTS, Humanoid
+from tests.server.motion_files import standing_bvh
 
 QUIET = TrackerConfig(position_noise=0.0, angle_noise=0.0)
 
@@ -121,3 +124,20 @@ def test_the_legs_are_explored_when_their_error_dominates():
     assert quiet[0] == config.std * config.legs == 0.0
     assert explored[0] == config.std * config.legs_dominant > 0.0
     np.testing.assert_array_equal(quiet[1:], explored[1:])
+
+
+@pytest.mark.slow
+def test_a_person_standing_still_in_a_staggered_stance_the_balanced_transfer_stands(h):
+    # a BVH of a person standing still in the guard of a real DeepMimic clip: the feet
+    # 29 cm apart fore and aft, placed 24 cm apart on the robot, whose back ankle this puts at
+    # its dorsiflexion limit (the person's is bent further than the G1's range)
+    stream = parse_bvh(standing_bvh(clip="punch"), unit="cm", up_axis="y")
+    scene = motion_scene(h, stream_demonstrator(stream, "stand", "test"), HumanoidConfig())
+    assert scene.feet.stagger > 0.2
+    ankle = G1_JOINTS.index("r_leg_ankle_pitch_joint")
+    assert scene.q0[ankle] == pytest.approx(h.lower[ankle], abs=2e-3)
+    balanced, rollout = play(scene, balanced_references(scene)[0])
+    assert not balanced.fell and balanced.zmp_inside_fraction == 1.0
+    # both soles keep carrying the body: neither foot rocks off its sole
+    loads = rollout.sole_forces[scene.start:].sum(axis=2)
+    assert loads.min() > 0.2 * 9.81 * h.mass
