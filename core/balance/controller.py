@@ -107,6 +107,8 @@ class BalanceController:
         self.primary = self.model.getFrameId(FOOT_BODIES[gains.primary], pin.BODY)
         self.secondary = self.model.getFrameId(FOOT_BODIES[secondary], pin.BODY)
         self.q = humanoid.pin_configuration(qpos0)
+        self._lower = humanoid.lower + _LIMIT_MARGIN
+        self._upper = humanoid.upper - _LIMIT_MARGIN
         pin.framesForwardKinematics(self.model, self.data, self.q)
         self.anchor = self.data.oMf[self.primary].copy()
         self.feet_goal = self.anchor.actInv(self.data.oMf[self.secondary])
@@ -277,9 +279,11 @@ class BalanceController:
         alone would break the priority tasks: a leg held at a limit by clipping tilts its foot
         against the other.
         """
-        q = self.joints
-        v_min = (self.h.lower + _LIMIT_MARGIN - q) / dt
-        v_max = (self.h.upper - _LIMIT_MARGIN - q) / dt
+        q = self.q[self.h.pin_q_index]
+        reached = q + dt * qdot_r
+        if (reached >= self._lower).all() and (reached <= self._upper).all():
+            return qdot_r  # the common case: no joint at a limit
+        v_min, v_max = (self._lower - q) / dt, (self._upper - q) / dt
         held = np.zeros(len(q), dtype=bool)
         while True:
             over = ~held & ((qdot_r < v_min) | (qdot_r > v_max))
@@ -297,8 +301,7 @@ class BalanceController:
         v = np.zeros(self.model.nv)
         v[:6], v[self.h.pin_v_index] = v_base, qdot_r
         q = pin.integrate(self.model, self.q, v * dt)
-        q[self.h.pin_q_index] = np.clip(q[self.h.pin_q_index], self.h.lower + _LIMIT_MARGIN,
-                                        self.h.upper - _LIMIT_MARGIN)
+        q[self.h.pin_q_index] = np.clip(q[self.h.pin_q_index], self._lower, self._upper)
         pin.framesForwardKinematics(self.model, self.data, q)
         base = pin.XYZQUATToSE3(q[:7])
         fix = self.anchor * self.data.oMf[self.primary].inverse()
