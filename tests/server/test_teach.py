@@ -71,8 +71,9 @@ def test_a_humanoid_run_on_a_recording_without_a_skeleton_is_a_422(client: TestC
 def test_an_uploaded_hand_path_drives_a_liquid_run_to_done(client: TestClient) -> None:
     t, p = carry_path(duration=4.0, rest=0.4, rate=120.0)
     rec = _upload_hand_path(client, t, p, "liquid")
-    # the segment: the person's second and a half of rest at the start is cut off
-    start, end = 6, rec["frames"]
+    # the segment starts a second in (frame 30 at 30 fps), 0.6 s into the carry: the rest
+    # and the carry's first 0.6 s are not part of the demonstration
+    start, end = 30, rec["frames"]
     run = client.post("/api/runs", json={"experiment": "liquid", "config": {
         **SMALL_LIQUID, "demonstration": {"recording": rec["id"], "start": start, "end": end}}})
     assert run.status_code == 202, run.text
@@ -84,9 +85,9 @@ def test_an_uploaded_hand_path_drives_a_liquid_run_to_done(client: TestClient) -
     # the path's samples are the segment's: none before its first frame, none after its end
     assert t[demo["first_sample"]] >= start / 30.0 - 1e-9
     assert t[demo["last_sample"]] <= (end - 1) / 30.0 + 1e-9
-    # the demonstration lasts what the person's motion lasted (the still ends cut): the
-    # moving part of the 4 s min-jerk carry, inside the segment
-    assert 3.0 < demo["duration_s"] < 4.0 + 1e-9
+    # the demonstration lasts what the person's motion lasted inside the segment (the still
+    # end cut): the carry from 1.0 s to its end at 4.4 s, less its last creeping millimetres
+    assert 3.0 < demo["duration_s"] < 3.4 + 1e-9
     assert result["initial_duration"] == pytest.approx(demo["duration_s"], rel=0.005)
 
 
