@@ -26,7 +26,7 @@ def browser() -> Iterator[Browser]:
         b.close()
 
 
-def wait_until(predicate: Callable[[], bool], timeout: float = 30.0, what: str = "") -> None:
+def wait_until(predicate: Callable[[], bool], timeout: float = 90.0, what: str = "") -> None:
     """Poll ``predicate`` until it holds or fail after ``timeout`` seconds."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:

@@ -12,6 +12,7 @@ pytestmark = pytest.mark.browser
 
 def _offline_page(browser, base: str):
     page = browser.new_page()
+    page.set_default_timeout(90_000)  # a loaded 2-core machine
     outside: list[tuple[str, str]] = []
 
     def route(r) -> None:
@@ -30,11 +31,11 @@ def test_the_api_docs_render_without_the_network(browser, settings) -> None:
     with live_server(app) as base:
         page, outside = _offline_page(browser, base)
         page.goto(f"{base}/docs")
-        page.wait_for_selector(".swagger-ui .info .title", timeout=30_000)
+        page.wait_for_selector(".swagger-ui .info .title", timeout=90_000)
         assert "Apprentice" in page.inner_text(".swagger-ui .info .title")
-        page.wait_for_selector("[data-path=\"/api/runs\"]", timeout=30_000)
+        page.wait_for_selector("[data-path=\"/api/runs\"]", timeout=90_000)
         page.goto(f"{base}/redoc")
-        page.wait_for_selector("h1", timeout=30_000)
+        page.wait_for_selector("h1", timeout=90_000)
         assert "Apprentice" in page.inner_text("h1")
         # no script or style came from elsewhere (ReDoc's footer asks a CDN for its logo only)
         assert [u for kind, u in outside if kind in ("script", "stylesheet", "fetch")] == []

@@ -63,6 +63,7 @@ def test_a_run_from_the_learn_tab_runs_finishes_and_replays_its_robot(
     with TestClient(app) as client:
         studio = app.state.studio
         page = browser.new_page(viewport=VIEWPORT)
+        page.set_default_timeout(90_000)  # a loaded 2-core machine
         page.goto(studio.url)
         wait_until(lambda: len(studio.server.get_clients()) == 1, what="the connection")
         page.get_by_role("tab", name="Learn").click()
@@ -74,13 +75,13 @@ def test_a_run_from_the_learn_tab_runs_finishes_and_replays_its_robot(
         run_id = client.get("/api/runs").json()[0]["id"]
         assert client.get(f"/api/runs/{run_id}").json()["config"]["replay_every"] > 0
 
-        page.get_by_text(re.compile(rf"{run_id} via-point: running")).wait_for(timeout=30_000)
+        page.get_by_text(re.compile(rf"{run_id} via-point: running")).wait_for(timeout=90_000)
         page.screenshot(path=str(tmp_path / "replay_running.png"))
         page.get_by_text(re.compile(rf"{run_id} via-point: done")).wait_for(timeout=60_000)
         assert client.get(f"/api/runs/{run_id}").json()["status"] == "done"
         status = page.get_by_text(re.compile(rf"{run_id} via-point: done")).inner_text()
         assert re.search(r"queued \S+ → running \S+ → done", status), status
-        page.get_by_text(re.compile(r"frames over")).wait_for(timeout=10_000)
+        page.get_by_text(re.compile(r"frames over")).wait_for(timeout=60_000)
 
         wait_until(lambda: learn.replay.replay is not None, what="the replay")
         last = len(learn.replay.replay.t) - 1

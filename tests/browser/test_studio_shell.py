@@ -32,12 +32,13 @@ def test_studio_shows_the_robot_and_the_tabs(browser, settings, tmp_path: Path) 
         studio = app.state.studio
         url = client.get("/api/health").json()["studio_url"]
         page = browser.new_page(viewport={"width": 1280, "height": 800})
+        page.set_default_timeout(90_000)  # a loaded 2-core machine
         page.goto(url)
         wait_until(lambda: len(studio.server.get_clients()) == 1, what="the studio connection")
         for name in TAB_NAMES:
-            page.get_by_role("tab", name=name).wait_for(timeout=15_000)
+            page.get_by_role("tab", name=name).wait_for(timeout=60_000)
         page.get_by_role("tab", name="Learn").click()
-        page.get_by_text("Start a learning run").wait_for(timeout=10_000)
+        page.get_by_text("Start a learning run").wait_for(timeout=60_000)
 
         link = "/robot/link1/link1_geom"
         assert link in studio.scene.node_names

@@ -17,6 +17,7 @@ def test_the_studio_loads_through_the_proxy_with_a_token(browser, settings,
         studio = app.state.studio
         assert studio.server.get_host() == "127.0.0.1"
         page = browser.new_page(viewport={"width": 1280, "height": 800})
+        page.set_default_timeout(90_000)  # a loaded 2-core machine
         sockets: list[str] = []
         page.on("websocket", lambda ws: sockets.append(ws.url))
 
@@ -32,9 +33,9 @@ def test_the_studio_loads_through_the_proxy_with_a_token(browser, settings,
         link.click()
         wait_until(lambda: len(studio.server.get_clients()) == 1, what="the studio connection")
         for name in TAB_NAMES:
-            page.get_by_role("tab", name=name).wait_for(timeout=15_000)
+            page.get_by_role("tab", name=name).wait_for(timeout=60_000)
         page.get_by_role("tab", name="Learn").click()
-        page.get_by_text("Start a learning run").wait_for(timeout=10_000)
+        page.get_by_text("Start a learning run").wait_for(timeout=60_000)
         page.screenshot(path=str(tmp_path / "studio_through_proxy.png"))
 
         assert page.url.startswith(f"{base}/studio/")

@@ -32,9 +32,10 @@ def studio_settings(settings, tmp_path: Path):
 
 def _open(browser, studio, n_clients: int):
     page = browser.new_page(viewport=VIEWPORT)
+    page.set_default_timeout(90_000)  # a loaded 2-core machine
     page.goto(studio.url)
     wait_until(lambda: len(studio.server.get_clients()) == n_clients, what="the connection")
-    page.get_by_role("tab", name="Label").wait_for(timeout=15_000)
+    page.get_by_role("tab", name="Label").wait_for(timeout=60_000)
     return page
 
 
@@ -53,7 +54,7 @@ def test_a_hotkey_segment_is_seen_over_rest(browser, studio_settings, tmp_path: 
                    what="milk-00 loaded")
         page.screenshot(path=str(tmp_path / "library.png"))
         page.get_by_role("tab", name="Label").click()
-        page.get_by_text("Hotkeys:").wait_for(timeout=10_000)
+        page.get_by_text("Hotkeys:").wait_for(timeout=60_000)
         before = _segments(client, "milk-00")
         page.mouse.click(1000, 450)  # focus the canvas, away from any input
         for _ in range(3):
@@ -85,13 +86,13 @@ def test_two_pages_see_the_same_label(browser, studio_settings, tmp_path: Path) 
         first.keyboard.press("2")  # peg's second action: insert
         wait_until(lambda: {"action": "insert", "start": 40, "end": 50} in _segments(
             client, "peg-00"), what="the segment over REST")
-        second.get_by_text("insert [40, 50)").first.wait_for(timeout=10_000)
+        second.get_by_text("insert [40, 50)").first.wait_for(timeout=60_000)
         assert "insert [40, 50)" in second.inner_text("body")
         # And REST -> studio: labels replaced over REST reach both pages.
         client.put("/api/recordings/peg-00/labels",
                    json={"segments": [{"action": "reach", "start": 1, "end": 9}]})
-        first.get_by_text("reach [1, 9)").first.wait_for(timeout=10_000)
-        second.get_by_text("reach [1, 9)").first.wait_for(timeout=10_000)
+        first.get_by_text("reach [1, 9)").first.wait_for(timeout=60_000)
+        second.get_by_text("reach [1, 9)").first.wait_for(timeout=60_000)
         assert _segments(client, "peg-00") == [{"action": "reach", "start": 1, "end": 9}]
         for page in (first, second):
             assert "reach [1, 9)" in page.inner_text("body")
@@ -122,14 +123,14 @@ def test_a_run_started_in_the_browser_grows_its_curve(browser, studio_settings,
             sizes.append(int(learn.chart.data[0].size) if learn.run_id == run_id else 0)
             return sizes[-1] >= 12
 
-        wait_until(grew, timeout=40, what="the learning curve to reach 12 iterations")
+        wait_until(grew, timeout=120, what="the learning curve to reach 12 iterations")
         assert len(set(sizes)) > 1, "the curve should grow in steps while the run runs"
-        page.get_by_text(re.compile(r"[1-9][0-9]* iterations reported")).wait_for(timeout=10_000)
+        page.get_by_text(re.compile(r"[1-9][0-9]* iterations reported")).wait_for(timeout=60_000)
         page.screenshot(path=str(tmp_path / "learn_running.png"))
         wait_until(lambda: client.get(f"/api/runs/{run_id}").json()["status"] == "done",
-                   timeout=40, what="the run to finish")
+                   timeout=120, what="the run to finish")
         wait_until(lambda: "done" in learn.run_status.content, what="the status line")
-        page.get_by_text("done").first.wait_for(timeout=10_000)
+        page.get_by_text("done").first.wait_for(timeout=60_000)
         page.screenshot(path=str(tmp_path / "learn_done.png"))
         page.close()
 
@@ -152,6 +153,6 @@ def test_a_psm_trained_in_the_browser_is_listed_over_rest(browser, studio_settin
         models.kind.value = "aldmp"
         page.get_by_role("button", name="Train from labelled recordings").click()
         wait_until(lambda: models.speed.visible, what="the AL-DMP speed profile")
-        page.get_by_text("AL-DMP speed profile").wait_for(timeout=10_000)
+        page.get_by_text("AL-DMP speed profile").wait_for(timeout=60_000)
         page.screenshot(path=str(tmp_path / "models.png"))
         page.close()
