@@ -13,14 +13,19 @@ Notation (used the same way in :mod:`core.recognition`):
 
 Modules: :mod:`~core.trajectory.phmm.model` (the model, its checks, state posteriors and
 sampling), :mod:`~core.trajectory.phmm.forward` (emissions and the forward-backward recursions
-in log space), :mod:`~core.trajectory.phmm.baum_welch` (training),
-:mod:`~core.trajectory.phmm.theta` (estimating theta of a sequence).
+in log space, the references), :mod:`~core.trajectory.phmm.scaled` (the same recursions as a
+few banded solves, the fast path), :mod:`~core.trajectory.phmm.alignment` (where EM starts),
+:mod:`~core.trajectory.phmm.baum_welch` (training), :mod:`~core.trajectory.phmm.theta`
+(estimating theta of a sequence), :mod:`~core.trajectory.phmm.synthetic` (random known PHMMs,
+to check that training recovers them).
 """
 
+from core.trajectory.phmm.alignment import START_KINDS, random_alignment, segment_alignment
 from core.trajectory.phmm.baum_welch import (
     PHMMFit,
     SufficientStats,
     e_step,
+    em,
     initial_phmm,
     m_step,
     penalty,
@@ -37,12 +42,16 @@ from core.trajectory.phmm.model import (
     TOPOLOGIES,
     check_sequences,
     posteriors,
+    posteriors_log,
     sample_phmm,
 )
+from core.trajectory.phmm.scaled import scaled_forward, scaled_log_likelihood, scaled_posteriors
+from core.trajectory.phmm.synthetic import random_phmm, training_set, w_correlation
 from core.trajectory.phmm.theta import ThetaEstimate, estimate_theta
 
 __all__ = [
     "TOPOLOGIES",
+    "START_KINDS",
     "PHMM",
     "PHMMFit",
     "SufficientStats",
@@ -53,11 +62,21 @@ __all__ = [
     "is_bidiagonal",
     "backward_log",
     "posteriors",
+    "posteriors_log",
+    "scaled_forward",
+    "scaled_log_likelihood",
+    "scaled_posteriors",
     "initial_phmm",
+    "em",
+    "random_alignment",
+    "segment_alignment",
     "e_step",
     "m_step",
     "penalty",
     "train_phmm",
     "estimate_theta",
     "sample_phmm",
+    "random_phmm",
+    "training_set",
+    "w_correlation",
 ]

@@ -13,13 +13,14 @@ J is the plain log-likelihood.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from core.errors import InvalidData, InvalidParameter
+from core.trajectory.phmm.alignment import START_KINDS, alignment, random_alignment
 from core.trajectory.phmm.model import (
     PHMM,
     check_sequences,
@@ -30,6 +31,7 @@ from core.trajectory.phmm.model import (
 
 __all__ = [
     "PHMMFit",
+    "em",
     "SufficientStats",
     "e_step",
     "initial_phmm",
@@ -48,12 +50,18 @@ class PHMMFit:
         objective: J after initialisation and after each EM iteration [nats], (n_iter + 1,).
         log_likelihood: the plain training log-likelihood of the same models [nats].
         converged: whether the gain in J fell below ``tol`` before ``n_iter`` iterations.
+        start_objectives: the final J of every start tried [nats], NaN for a dropped one.
+        start_kinds: what each start was (a name of ``START_KINDS`` or ``"random"``).
+        best_start: the index of the start this fit came from.
     """
 
     model: PHMM
     objective: NDArray[np.float64]
     log_likelihood: NDArray[np.float64]
     converged: bool
+    start_objectives: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    start_kinds: tuple[str, ...] = ()
+    best_start: int = 0
 
 
 @dataclass(frozen=True)
@@ -191,15 +199,22 @@ def initial_phmm(
     topology: str,
     covar_reg: float,
     w_ridge: float,
+    gammas: Sequence[NDArray] | None = None,
 ) -> PHMM:
-    """Start of EM: each sequence split into S equal consecutive parts, one per state.
+    """Start of EM: the M-step on a hard alignment of the sequences to the states.
 
-    Emissions come from the M-step on this hard alignment; pi and A from the topology
-    (left-right: stay probability 1 - S / mean length, ergodic: 0.9 on the diagonal).
+    Emissions come from the M-step on the alignment (``gammas``, (T_n, S) each; by default
+    each sequence split into S equal consecutive parts, one per state); pi and A from the
+    topology (left-right: stay probability 1 - S / mean length, ergodic: 0.9 on the diagonal).
+
+    Raises:
+        InvalidData: a state that the alignment gives no sample.
     """
+    if gammas is None:
+        gammas = [uniform_alignment(x.shape[0], n_states) for x in sequences]
     stats = _empty_stats(n_states, sequences[0].shape[1], thetas.shape[1])
-    for x, th in zip(sequences, thetas, strict=True):
-        _accumulate(stats, uniform_alignment(x.shape[0], n_states), x, th)
+    for x, th, gamma in zip(sequences, thetas, gammas, strict=True):
+        _accumulate(stats, gamma, x, th)
     hard = SufficientStats(start=np.ones(n_states), trans=np.eye(n_states),
                            log_likelihood=0.0, **{k: stats[k] for k in ("occupancy", "zz", "xz",
                                                                          "xx")})
@@ -221,6 +236,48 @@ def _check_training_parameters(
             raise InvalidParameter(f"{name} must be finite and >= 0, got {value!r}")
 
 
+def _check_starts(starts: Sequence[str], restarts: int, rng: np.random.Generator | None) -> None:
+    bad = [k for k in starts if k not in START_KINDS]
+    if bad or (not starts and restarts == 0):
+        raise InvalidParameter(f"starts {list(starts)!r} must be a non-empty list of "
+                               f"{START_KINDS} (or restarts > 0)")
+    if isinstance(restarts, bool) or not isinstance(restarts, int | np.integer) or restarts < 0:
+        raise InvalidParameter(f"restarts must be an integer >= 0, got {restarts!r}")
+    if restarts and rng is None:
+        raise InvalidParameter(f"restarts={restarts} random starts need an rng "
+                               "(numpy.random.Generator)")
+
+
+def em(
+    model: PHMM,
+    sequences: Sequence[NDArray],
+    thetas: NDArray,
+    n_iter: int,
+    tol: float,
+    covar_reg: float,
+    w_ridge: float,
+) -> PHMMFit:
+    """Baum-Welch from ``model``: E-step, M-step until J gains less than ``tol`` [nats].
+
+    Raises:
+        InvalidData: when a state comes to explain no sample.
+    """
+    topology = model.topology
+    stats = e_step(model, sequences, thetas)
+    lls = [stats.log_likelihood]
+    objective = [stats.log_likelihood + penalty(model, covar_reg, w_ridge)]
+    converged = False
+    for _ in range(n_iter):
+        model = m_step(stats, topology, covar_reg, w_ridge)
+        stats = e_step(model, sequences, thetas)
+        lls.append(stats.log_likelihood)
+        objective.append(stats.log_likelihood + penalty(model, covar_reg, w_ridge))
+        if objective[-1] - objective[-2] < tol:
+            converged = True
+            break
+    return PHMMFit(model, np.array(objective), np.array(lls), converged)
+
+
 def train_phmm(
     sequences: Sequence[ArrayLike],
     thetas: ArrayLike,
@@ -230,47 +287,64 @@ def train_phmm(
     tol: float = 1e-3,
     covar_reg: float = 1e-5,
     w_ridge: float = 1e-4,
+    starts: Sequence[str] = START_KINDS,
+    restarts: int = 0,
+    rng: np.random.Generator | None = None,
 ) -> PHMMFit:
     """Baum-Welch EM for {pi, A, W, b, Sigma} with theta known per sequence (Appendix A).
 
-    Driver over named steps: :func:`initial_phmm`, then repeated :func:`e_step` and
-    :func:`m_step` until J gains less than ``tol`` or ``n_iter`` iterations ran.
+    Driver over named steps: for every start (:mod:`core.trajectory.phmm.alignment`), the
+    first model (:func:`initial_phmm`) and :func:`em`; the fit with the highest final J wins
+    (ties: the earlier start). A start whose alignment or EM leaves a state without samples
+    is dropped (its J is NaN in ``start_objectives``).
 
     Args:
         sequences: N sequences (T_n, D), lengths may differ; T_n >= S for left-right.
         thetas: (N, P) the parameter of each sequence.
         n_states: S.
         topology: ``"left-right"`` or ``"ergodic"``.
-        n_iter: most EM iterations.
+        n_iter: most EM iterations per start.
         tol: stop when J gains less than this [nats].
         covar_reg: c [m^2] (module docstring).
         w_ridge: lambda [theta unit^2 ... as counts] (module docstring).
+        starts: deterministic starts, from :data:`START_KINDS`, in this order.
+        restarts: random alignments tried after them (:func:`random_alignment`).
+        rng: draws the random alignments (needed when restarts > 0).
 
     Returns:
-        The model after the last iteration, with J and the log-likelihood per iteration.
+        The best start's model, with its J and log-likelihood per iteration and the final J
+        of every start.
 
     Raises:
         InvalidParameter: on bad settings; InvalidData / ShapeMismatch: on bad sequences,
-        or when a state explains no sample.
+        or when every start leaves a state without samples.
     """
     check_topology(topology)
     _check_training_parameters(n_states, n_iter, tol, covar_reg, w_ridge)
+    _check_starts(starts, restarts, rng)
     xs, th = check_sequences(sequences, thetas)
     if topology == "left-right" and min(x.shape[0] for x in xs) < n_states:
         raise InvalidData(f"a left-right model with {n_states} states needs T_n >= {n_states}")
-    model = initial_phmm(xs, th, n_states, topology, covar_reg, w_ridge)
-    stats = e_step(model, xs, th)
-    lls = [stats.log_likelihood]
-    objective = [stats.log_likelihood + penalty(model, covar_reg, w_ridge)]
-    converged = False
-    for _ in range(n_iter):
-        candidate = m_step(stats, topology, covar_reg, w_ridge)
-        new_stats = e_step(candidate, xs, th)
-        model, stats = candidate, new_stats
-        lls.append(stats.log_likelihood)
-        objective.append(stats.log_likelihood + penalty(model, covar_reg, w_ridge))
-        if objective[-1] - objective[-2] < tol:
-            converged = True
-            break
-    return PHMMFit(model, np.array(objective), np.array(lls), converged)
-
+    lengths = [x.shape[0] for x in xs]
+    plans: list[tuple[str, Callable[[], list[NDArray]]]] = [
+        (kind, lambda kind=kind: alignment(kind, xs, n_states)) for kind in starts]
+    if restarts:
+        assert rng is not None
+        plans += [("random", lambda: random_alignment(lengths, n_states, rng))] * restarts
+    fits: list[PHMMFit | None] = []
+    errors: list[InvalidData] = []
+    for _, make in plans:
+        try:
+            model = initial_phmm(xs, th, n_states, topology, covar_reg, w_ridge, make())
+            fits.append(em(model, xs, th, n_iter, tol, covar_reg, w_ridge))
+        except InvalidData as exc:
+            fits.append(None)
+            errors.append(exc)
+    if all(f is None for f in fits):
+        raise errors[0]
+    final = np.array([-np.inf if f is None else f.objective[-1] for f in fits])
+    best = int(np.argmax(final))  # the first of equal ones
+    chosen = fits[best]
+    assert chosen is not None
+    return replace(chosen, start_objectives=np.where(np.isinf(final), np.nan, final),
+                   start_kinds=tuple(kind for kind, _ in plans), best_start=best)

@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from core.errors import InvalidData, InvalidParameter, ShapeMismatch
 from core.numerics import safe_log
 from core.trajectory.phmm.forward import backward_log, forward_log, gaussian_log_emissions
+from core.trajectory.phmm.scaled import scaled_log_likelihood, scaled_posteriors
 
 __all__ = [
     "PHMM",
@@ -24,6 +25,7 @@ __all__ = [
     "check_theta",
     "check_topology",
     "posteriors",
+    "posteriors_log",
     "sample_phmm",
     "uniform_alignment",
 ]
@@ -91,8 +93,16 @@ class PHMM:
         return gaussian_log_emissions(x, self.means(theta), self.covars)
 
     def log_likelihood(self, X: ArrayLike, theta: ArrayLike) -> float:  # noqa: N803
-        """The log-likelihood log p(X | theta, lambda) by the forward algorithm [nats]."""
-        return forward_log(self.startprob, self.transmat, self.log_emissions(X, theta))[1]
+        """The log-likelihood log p(X | theta, lambda) by the forward algorithm [nats].
+
+        The scaled banded solves of :mod:`core.trajectory.phmm.scaled`; the log-space
+        recursion where they underflow.
+        """
+        log_emis = self.log_emissions(X, theta)
+        fast = scaled_log_likelihood(self.startprob, self.transmat, log_emis)
+        if fast is not None:
+            return fast
+        return forward_log(self.startprob, self.transmat, log_emis)[1]
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-safe dict (nested lists of floats)."""
@@ -181,12 +191,32 @@ def check_sequences(
 def posteriors(
     model: PHMM, X: NDArray[np.float64], theta: NDArray[np.float64]  # noqa: N803
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
-    """State posteriors gamma (T, S), expected transitions sum_t xi_t (S, S), log p(X | theta)."""
+    """State posteriors gamma (T, S), expected transitions sum_t xi_t (S, S), log p(X | theta).
+
+    The scaled banded solves of :mod:`core.trajectory.phmm.scaled`; where they underflow,
+    :func:`posteriors_log` (the log-space reference).
+    """
     log_emis = model.log_emissions(X, theta)
+    fast = scaled_posteriors(model.startprob, model.transmat, log_emis)
+    if fast is not None:
+        return fast.gamma, fast.xi, fast.log_likelihood
+    return _posteriors_from(model, log_emis)
+
+
+def posteriors_log(
+    model: PHMM, X: NDArray[np.float64], theta: NDArray[np.float64]  # noqa: N803
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """:func:`posteriors` by the log-space forward-backward recursions (the reference)."""
+    return _posteriors_from(model, model.log_emissions(X, theta))
+
+
+def _posteriors_from(
+    model: PHMM, log_emis: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
     log_alpha, ll = forward_log(model.startprob, model.transmat, log_emis)
     log_beta = backward_log(model.transmat, log_emis)
     gamma = np.exp(log_alpha + log_beta - ll)
-    if X.shape[0] < 2:
+    if log_emis.shape[0] < 2:
         return gamma, np.zeros_like(model.transmat), ll
     # xi_t(i, j) = alpha_t(i) A_ij b_j(x_t+1) beta_t+1(j) / p(X), summed over t
     v = log_emis[1:] + log_beta[1:]
