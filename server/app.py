@@ -28,7 +28,7 @@ from server.config import Settings
 from server.databuild import DataBuilder, dataset_complete
 from server.library import Library
 from server.response_cache import ResponseCache
-from server.routes import health, models, recordings, runs
+from server.routes import extractions, health, models, recordings, runs
 from server.runs import JobRunner, QueueFull
 from server.services import Context
 from server.store import Store
@@ -92,13 +92,14 @@ def create_app(
                 studio.stop()
             if getattr(app.state, "studio_client", None) is not None:
                 await app.state.studio_client.aclose()
+            context.jobs.close()
             runner.stop()
             store.close()
 
     app = FastAPI(title="Apprentice", version=core.__version__, lifespan=lifespan,
                   description="A teaching studio for robots: learning by demonstration.",
                   max_body_size=settings.max_upload_bytes)
-    for module in (health, recordings, models, runs):
+    for module in (health, recordings, models, runs, extractions):
         app.include_router(module.router, prefix="/api")
     app.include_router(studio_proxy.router)
     app.add_middleware(TimeLimitMiddleware, limit_s=settings.request_timeout_s,

@@ -9,6 +9,7 @@ from pydantic import BaseModel, ConfigDict, Field
 __all__ = [
     "RecordingOut", "RecordingPage", "SegmentIn", "SegmentOut", "LabelsIn", "LabelsOut",
     "ModelIn", "ModelOut", "RecognizeIn", "RunIn", "RunOut", "Problem", "problems",
+    "ExtractionIn", "ExtractionOut", "ExtractionProgress",
 ]
 
 
@@ -133,4 +134,47 @@ class RunOut(BaseModel):
     error: str | None
     events: int
     metrics: dict[str, Any] | None
+    result: dict[str, Any] | None = None
+
+
+class ExtractionIn(BaseModel):
+    """Find known actions in a recording: by model ids, or by action names (newest models)."""
+
+    model_config = ConfigDict(extra="forbid")
+    recording: str = Field(min_length=1, max_length=128)
+    models: list[str] | None = Field(default=None, min_length=1, max_length=200,
+                                     description="PSM and PHMM model ids, one of each per action")
+    actions: list[str] | None = Field(default=None, min_length=1, max_length=100,
+                                      description="action names: their newest PSM and PHMM")
+    options: dict[str, Any] = Field(
+        default_factory=dict,
+        description="n_hypotheses, selection (top|distinct), refine, competitors, score "
+                    "(background|per_sample), length_margin; bounds checked in "
+                    "core.models.ExtractionOptions")
+    wait_s: float = Field(default=0.0, ge=0.0, le=20.0,
+                          description="wait up to this long for the result in this answer [s]")
+
+
+class ExtractionProgress(BaseModel):
+    """How far an extraction is: ``done`` of ``total`` actions, the last one ``action``."""
+
+    seq: int
+    done: int
+    total: int
+    action: str
+
+
+class ExtractionOut(BaseModel):
+    """An extraction job; ``result`` holds the found segments once ``status`` is done."""
+
+    id: str
+    status: str
+    recording: str
+    models: dict[str, dict[str, str]]
+    options: dict[str, Any]
+    created_at: float
+    started_at: float | None
+    finished_at: float | None
+    progress: ExtractionProgress | None
+    error: str | None
     result: dict[str, Any] | None = None

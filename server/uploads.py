@@ -43,12 +43,13 @@ import numpy as np
 from core.errors import InvalidData, RecordingFormatError
 from core.io import (
     DATA_FILES,
-    KNOWN_TASKS,
+    EXAMPLE_TASKS,
     CameraIntrinsics,
     Recording,
     RecordingLimits,
     VideoInfo,
     adopt_recording,
+    check_name,
     check_recording,
     scan_video,
     store_recording,
@@ -236,7 +237,7 @@ def _from_folder(by_name: dict[str, Path], task: str | None, new_id: str, root: 
     if extra:
         raise InvalidData(f"files {extra} are not part of the recording format "
                           f"(recording.json plus {', '.join(DATA_FILES)})")
-    contents = check_recording(by_name, limits=limits, tasks=KNOWN_TASKS)
+    contents = check_recording(by_name, limits=limits, tasks=None)
     if task is not None and task != contents.meta["task"]:
         raise InvalidData(f"task {task!r} disagrees with recording.json's "
                           f"{contents.meta['task']!r}")
@@ -246,10 +247,9 @@ def _from_folder(by_name: dict[str, Path], task: str | None, new_id: str, root: 
 def _from_loose(by_name: dict[str, Path], task: str | None, fps: float | None, new_id: str,
                 root: Path, limits: RecordingLimits) -> Recording:
     if task is None:
-        raise InvalidData("loose files need the form field 'task' "
-                          f"(one of {', '.join(KNOWN_TASKS)})")
-    if task not in KNOWN_TASKS:
-        raise InvalidData(f"task {task!r} is unknown; known tasks: {', '.join(KNOWN_TASKS)}")
+        raise InvalidData("loose files need the form field 'task' (a name like 'pour tea'; "
+                          f"the examples' tasks are {', '.join(EXAMPLE_TASKS)})")
+    check_name(task, "task")
     rate = 30.0 if fps is None else float(fps)
     if not (np.isfinite(rate) and 0 < rate <= 1000):
         raise InvalidData(f"fps {rate!r} must be a finite number in (0, 1000]")
@@ -269,7 +269,7 @@ def _from_loose(by_name: dict[str, Path], task: str | None, fps: float | None, n
     )
     video_format = "npz" if rec.depth is not None and rec.rgb is not None else "mp4"
     return store_recording(root, rec, video=video, video_format=video_format, limits=limits,
-                           tasks=KNOWN_TASKS)
+                           tasks=None)
 
 
 def _read_parts(by_name: dict[str, Path], limits: RecordingLimits

@@ -9,6 +9,7 @@ One concept a module: :mod:`~core.io.format` (names, units, limits, :class:`Reco
 
 from core.io.format import (
     DATA_FILES,
+    EXAMPLE_TASKS,
     KITCHEN_TASKS,
     KNOWN_TASKS,
     META_FILE,
@@ -46,6 +47,7 @@ __all__ = [
     "check_segments",
     "DATA_FILES",
     "KITCHEN_TASKS",
+    "EXAMPLE_TASKS",
     "KNOWN_TASKS",
     "META_FILE",
     "SCHEMA_VERSION",

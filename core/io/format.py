@@ -40,6 +40,7 @@ from core.io.labels import Segment
 __all__ = [
     "SCHEMA_VERSION",
     "KITCHEN_TASKS",
+    "EXAMPLE_TASKS",
     "KNOWN_TASKS",
     "SOURCES",
     "LABEL_SOURCES",
@@ -60,7 +61,7 @@ __all__ = [
 
 SCHEMA_VERSION = 1
 KITCHEN_TASKS: tuple[str, ...] = ("milk", "cereal", "box", "bottle", "peg")
-KNOWN_TASKS: tuple[str, ...] = KITCHEN_TASKS + (
+EXAMPLE_TASKS: tuple[str, ...] = KITCHEN_TASKS + (
     "boxing",
     "waving",
     "via_point",
@@ -68,6 +69,10 @@ KNOWN_TASKS: tuple[str, ...] = KITCHEN_TASKS + (
     "pick_place",
     "other",
 )
+"""Tasks of the embedded examples and experiments. Not a closed list: a recording's task is any
+name that follows the one name rule (:data:`core.io.labels.NAME_PATTERN`), like ``"pour tea"``."""
+KNOWN_TASKS = EXAMPLE_TASKS
+"""The former name of :data:`EXAMPLE_TASKS` (examples, not a closed list)."""
 SOURCES: tuple[str, ...] = ("generated", "uploaded")
 LABEL_SOURCES: tuple[str, ...] = ("ground_truth", "user", "none")
 META_FILE = "recording.json"
@@ -175,7 +180,8 @@ class Recording:
 
     Attributes:
         id: folder name, :data:`ID_PATTERN`.
-        task: task name (one of :data:`KNOWN_TASKS` unless validation is told otherwise).
+        task: task name (:data:`core.io.labels.NAME_PATTERN`; :data:`EXAMPLE_TASKS` are the
+            embedded examples').
         source: ``"generated"`` or ``"uploaded"``.
         fps: rate of the frame clock (video, events, labels) [1/s].
         frame_count: T, number of frames on the frame clock.

@@ -27,7 +27,6 @@ import numpy as np
 
 from core.errors import InvalidParameter, StoreError
 from core.io.format import (
-    KNOWN_TASKS,
     META_FILE,
     SCHEMA_VERSION,
     SOURCES,
@@ -162,7 +161,7 @@ def save_recording(
     *,
     overwrite: bool = False,
     video_format: str = "mp4",
-    tasks: Collection[str] | None = KNOWN_TASKS,
+    tasks: Collection[str] | None = None,
 ) -> Path:
     """Write ``rec`` to ``root/<rec.id>/`` atomically and return that folder.
 
@@ -201,7 +200,7 @@ def store_recording(
     video: tuple[str, Path, VideoInfo] | None = None,
     video_format: str = "mp4",
     limits: RecordingLimits = RecordingLimits(),
-    tasks: Collection[str] | None = KNOWN_TASKS,
+    tasks: Collection[str] | None = None,
 ) -> Recording:
     """Check ``rec`` in memory, then write it to ``root/<rec.id>/`` once, reading nothing back.
 

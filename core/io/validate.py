@@ -28,7 +28,6 @@ from core.io.data_files import check_data_file, check_video
 from core.io.format import (
     DATA_FILES,
     ID_PATTERN,
-    KNOWN_TASKS,
     LABEL_SOURCES,
     META_FILE,
     SCHEMA_VERSION,
@@ -83,7 +82,7 @@ def validate_recording(
     path_or_files: str | os.PathLike[str] | Mapping[str, str | os.PathLike[str]],
     *,
     limits: RecordingLimits = RecordingLimits(),
-    tasks: Collection[str] | None = KNOWN_TASKS,
+    tasks: Collection[str] | None = None,
 ) -> dict[str, Any]:
     """Check a recording against the format, file by file.
 
@@ -109,7 +108,7 @@ def check_recording(
     path_or_files: str | os.PathLike[str] | Mapping[str, str | os.PathLike[str]],
     *,
     limits: RecordingLimits = RecordingLimits(),
-    tasks: Collection[str] | None = KNOWN_TASKS,
+    tasks: Collection[str] | None = None,
 ) -> RecordingContents:
     """Validate a recording (as :func:`validate_recording`) and return what was read.
 
@@ -145,7 +144,7 @@ def check_contents(
     videos: Mapping[str, VideoInfo],
     *,
     limits: RecordingLimits = RecordingLimits(),
-    tasks: Collection[str] | None = KNOWN_TASKS,
+    tasks: Collection[str] | None = None,
 ) -> RecordingContents:
     """Validate a recording that is still in memory, as :func:`check_recording` would on disk.
 

@@ -5,11 +5,23 @@ The model kinds (:data:`KINDS`): ``psm`` (the events of the action's segments, E
 of all segments with the object position as the parameter theta, Appendix A). Each kind's
 parameters are a config (:mod:`core.config`) with their bounds declared next to them. A trained
 model is JSON (its ``body``) plus a short ``summary`` for listings; the server stores both.
+A PSM and a PHMM of each action together find the actions in a recording
+(:mod:`core.models.extraction`).
 """
 
+from core.models.extraction import (
+    ActionPair,
+    ExtractionOptions,
+    FoundSegment,
+    check_options,
+    extract_actions,
+    prepare_extraction,
+)
+from core.models.frames import frame_positions
 from core.models.params import KINDS, PARAMS, check_params
 from core.models.recognition import recognize
 from core.models.training import Example, TrainedModel, train_model
 
 __all__ = ["KINDS", "PARAMS", "check_params", "Example", "TrainedModel", "train_model",
-           "recognize"]
+           "recognize", "ActionPair", "ExtractionOptions", "FoundSegment", "check_options",
+           "extract_actions", "prepare_extraction", "frame_positions"]

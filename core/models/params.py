@@ -50,11 +50,18 @@ class PhmmParams:
 
     Attributes:
         n_states: S, hidden states.
-        n_iter: most EM iterations.
+        n_iter: most EM iterations per start.
+        covar_reg: covariance regulariser c [m^2].
+        restarts: random alignments tried after the equal-split and segmentation starts
+            (:func:`core.trajectory.phmm.train_phmm`); the best likelihood wins.
+        seed: seeds the random alignments.
     """
 
     n_states: int = param(8, ge=1, le=100)
     n_iter: int = param(30, ge=1, le=1000)
+    covar_reg: float = param(1e-5, ge=0.0, le=1.0)
+    restarts: int = param(0, ge=0, le=50)
+    seed: int = param(0, ge=0, le=2**31 - 1)
 
     def __post_init__(self) -> None:
         check_config(self)

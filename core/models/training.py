@@ -11,7 +11,9 @@ from numpy.typing import NDArray
 
 from core.errors import InvalidData, InvalidParameter
 from core.io import Recording, Segment, segment_samples
+from core.models.frames import CLOCK, frame_positions, object_theta
 from core.models.params import check_params
+from core.recognition import Background
 from core.semantic import train_psm
 from core.trajectory import ALDMP, DMP
 from core.trajectory.phmm import train_phmm
@@ -94,9 +96,11 @@ def _source(ex: Example) -> dict[str, Any]:
 
 
 def _train_psm(examples: list[Example], p: dict[str, Any]) -> TrainedModel:
-    psm = train_psm([_events(ex) for ex in examples], p["n_states"], p["eps"])
+    events = [_events(ex) for ex in examples]
+    psm = train_psm(events, p["n_states"], p["eps"])
     summary = {"n_examples": psm.n_examples, "p_event": psm.p_event.tolist()}
-    return TrainedModel("psm", {"psm": psm.to_dict()}, summary, p)
+    body = {"psm": psm.to_dict(), "lengths": [len(e) for e in events]}
+    return TrainedModel("psm", body, summary, p)
 
 
 def _pick(examples: list[Example], p: dict[str, Any]) -> Example:
@@ -132,21 +136,37 @@ def _train_aldmp(examples: list[Example], p: dict[str, Any]) -> TrainedModel:
 
 
 def _train_phmm(examples: list[Example], p: dict[str, Any]) -> TrainedModel:
+    """The PHMM of the segments' hand paths on the frame clock (:mod:`core.models.frames`).
+
+    Its body also holds what extraction needs: the training lengths [frames], the thetas and
+    the background g over the training recordings' frames (:class:`core.recognition.Background`).
+    """
     seqs, thetas = [], []
     for ex in examples:
-        _, y = _path(ex)
-        if ex.recording.object_position is None:
-            raise InvalidData(f"recording {ex.recording.id!r} has no object_position (the "
-                              f"PHMM's theta) for segment {ex.where}")
+        seg = ex.segment
+        y = frame_positions(ex.recording, seg.start, seg.end)
+        if len(y) < MIN_PATH_SAMPLES:
+            raise InvalidData(f"segment {ex.where} has {len(y)} frames; at least "
+                              f"{MIN_PATH_SAMPLES} are needed")
         seqs.append(y)
-        thetas.append(ex.recording.object_position)
+        thetas.append(object_theta(ex.recording, ex.where))
     sizes = {len(th) for th in thetas}
     if len(sizes) != 1:
         raise InvalidData(f"the segments' object positions have different sizes {sorted(sizes)}")
-    fit = train_phmm(seqs, np.stack(thetas), n_states=p["n_states"], n_iter=p["n_iter"])
+    rng = np.random.default_rng(p["seed"]) if p["restarts"] else None
+    fit = train_phmm(seqs, np.stack(thetas), n_states=p["n_states"], n_iter=p["n_iter"],
+                     covar_reg=p["covar_reg"], restarts=p["restarts"], rng=rng)
+    recordings = {ex.recording.id: ex.recording for ex in examples}
+    frames = np.concatenate([frame_positions(r) for r in recordings.values()])
+    background = Background.fit(frames, p["covar_reg"])
     summary = {"n_examples": len(seqs), "log_likelihood": float(fit.log_likelihood[-1]),
-               "iterations": int(len(fit.log_likelihood) - 1), "converged": bool(fit.converged)}
-    return TrainedModel("phmm", {"phmm": fit.model.to_dict()}, summary, p)
+               "iterations": int(len(fit.log_likelihood) - 1), "converged": bool(fit.converged),
+               "starts": list(fit.start_kinds), "best_start": fit.start_kinds[fit.best_start],
+               "start_objectives": [None if np.isnan(v) else float(v)
+                                    for v in fit.start_objectives]}
+    body = {"phmm": fit.model.to_dict(), "clock": CLOCK, "lengths": [len(y) for y in seqs],
+            "thetas": np.stack(thetas).tolist(), "background": background.to_dict()}
+    return TrainedModel("phmm", body, summary, p)
 
 
 _TRAINERS: dict[str, Callable[[list[Example], dict[str, Any]], TrainedModel]] = {

@@ -8,7 +8,7 @@ with the states of the task's other actions' PHMMs (``competitors``) at the reco
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -20,7 +20,7 @@ from core.semantic.events import min_sequence_length
 from core.semantic.psm import PSM, train_psm
 from core.trajectory.phmm import PHMM, gaussian_log_emissions, train_phmm
 
-__all__ = ["ActionModel", "Background", "train_action_model"]
+__all__ = ["ActionModel", "Background", "length_bounds", "train_action_model"]
 
 
 @dataclass(frozen=True)
@@ -77,6 +77,8 @@ class ActionModel:
         background: the model g of samples outside the action (``"background"`` score).
         final_state: a left-right window must end in the PHMM's last state.
         competitors: PHMMs of the task's other actions, mixed into g (module docstring).
+        thetas: (N, P) the thetas of the PHMM's training segments, where EM on an unknown
+            theta may start (:mod:`core.recognition.own_theta`); (0, P) when unknown.
     """
 
     name: str
@@ -87,8 +89,14 @@ class ActionModel:
     background: Background
     final_state: bool = True
     competitors: tuple[PHMM, ...] = ()
+    thetas: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)))
 
     def __post_init__(self) -> None:
+        if self.thetas.size == 0:
+            object.__setattr__(self, "thetas", np.zeros((0, self.phmm.n_params)))
+        if self.thetas.ndim != 2 or self.thetas.shape[1] != self.phmm.n_params:
+            raise ShapeMismatch(f"thetas must have shape (N, {self.phmm.n_params}), got "
+                                f"{self.thetas.shape}")
         low = min_sequence_length(self.psm.n_states)
         if not low <= self.min_length <= self.max_length:
             raise InvalidParameter(
@@ -101,15 +109,18 @@ class ActionModel:
         return {"name": self.name, "psm": self.psm.to_dict(), "phmm": self.phmm.to_dict(),
                 "min_length": self.min_length, "max_length": self.max_length,
                 "background": self.background.to_dict(), "final_state": self.final_state,
-                "competitors": [c.to_dict() for c in self.competitors]}
+                "competitors": [c.to_dict() for c in self.competitors],
+                "thetas": self.thetas.tolist()}
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> ActionModel:
         """Inverse of :meth:`to_dict`."""
-        return cls(str(data["name"]), PSM.from_dict(data["psm"]), PHMM.from_dict(data["phmm"]),
+        phmm = PHMM.from_dict(data["phmm"])
+        thetas = np.asarray(data.get("thetas", []), dtype=np.float64).reshape(-1, phmm.n_params)
+        return cls(str(data["name"]), PSM.from_dict(data["psm"]), phmm,
                    int(data["min_length"]), int(data["max_length"]),
                    Background.from_dict(data["background"]), bool(data["final_state"]),
-                   tuple(PHMM.from_dict(c) for c in data.get("competitors", [])))
+                   tuple(PHMM.from_dict(c) for c in data.get("competitors", [])), thetas)
 
     def background_log_density(self, X: NDArray, theta: ArrayLike) -> NDArray[np.float64]:  # noqa: N803
         """Per-frame log g(x_t), (T,): the broad Gaussian mixed with the competitors' states.
@@ -123,7 +134,11 @@ class ActionModel:
         return logsumexp(table, axis=1) - np.log(table.shape[1])
 
 
-def _length_bounds(lengths: Sequence[int], n_states: int, margin: float) -> tuple[int, int]:
+def length_bounds(lengths: Sequence[int], n_states: int, margin: float) -> tuple[int, int]:
+    """The window lengths searched: [(1 - margin) min, (1 + margin) max] of ``lengths``.
+
+    Never below max(2, N_s), the shortest window a PSM of N_s states can score.
+    """
     low = min_sequence_length(n_states)
     lo = max(low, int(np.floor(min(lengths) * (1.0 - margin))))
     hi = max(lo, int(np.ceil(max(lengths) * (1.0 + margin))))
@@ -153,7 +168,7 @@ def train_action_model(
         n_phmm_states: S of the left-right PHMM.
         length_margin: searched lengths are [(1 - m) min T_n, (1 + m) max T_n].
         **phmm_options: passed to :func:`core.trajectory.phmm.train_phmm` (n_iter, tol,
-            covar_reg, w_ridge, topology).
+            covar_reg, w_ridge, topology, starts, restarts, rng).
 
     Raises:
         ShapeMismatch: if events and positions differ in count or length.
@@ -167,5 +182,6 @@ def train_action_model(
         raise InvalidParameter(f"length_margin must lie in [0, 1), got {length_margin!r}")
     psm = train_psm(list(events), n_psm_states)
     phmm = train_phmm(list(positions), thetas, n_phmm_states, **phmm_options).model
-    lo, hi = _length_bounds(lengths, n_psm_states, length_margin)
-    return ActionModel(name, psm, phmm, lo, hi, background, phmm.topology == "left-right")
+    lo, hi = length_bounds(lengths, n_psm_states, length_margin)
+    return ActionModel(name, psm, phmm, lo, hi, background, phmm.topology == "left-right",
+                       thetas=np.asarray(thetas, dtype=np.float64).reshape(len(events), -1))

@@ -25,7 +25,7 @@ per window, as the thesis's evaluation does), it saves a factor of about L.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -33,16 +33,20 @@ from numpy.typing import ArrayLike, NDArray
 
 from core.errors import InvalidData, InvalidParameter, ShapeMismatch
 from core.recognition.action_models import ActionModel
-from core.recognition.hypotheses import N_HYPOTHESES, check_hypotheses, select_hypotheses
+from core.recognition.hypotheses import N_HYPOTHESES, check_hypotheses, psm_hypotheses
+from core.recognition.own_theta import score_at_own_theta, window_log_likelihood
 from core.recognition.refinement import refine as refine_window
 from core.recognition.scoring import Band, Scorer
 from core.recognition.window_likelihoods import all_window_log_likelihoods
 from core.semantic.events import check_events
+from core.semantic.psm import log_likelihood
 from core.semantic.subsequence import SubsequenceScores, score_subsequences
 from core.trajectory.phmm import PHMM
+from core.trajectory.phmm.model import check_theta
 
 __all__ = [
     "KERNELS",
+    "REFINE_SPAN",
     "Extraction",
     "check_recording",
     "extract_action",
@@ -52,6 +56,8 @@ __all__ = [
 ]
 
 KERNELS = ("scaled", "log")
+REFINE_SPAN = 4
+"""The refinement searches within this many max_length of the winner (bounded memory)."""
 
 
 @dataclass(frozen=True)
@@ -68,6 +74,9 @@ class Extraction:
         hypothesis_scores: (K,) the PHMM score of each hypothesis [nats / sample]; NaN for a
             hypothesis the scaled forward could not resolve and that provably scores below
             the winner (:meth:`core.recognition.scoring.Scorer.candidates`).
+        theta: (P,) the theta the winner was scored at: the one given, or its own estimate.
+        log_likelihood: the winner's PHMM log-likelihood at theta [nats] (NaN for PSM-only).
+        psm_score: the winner's PSM log-likelihood L*, Eq. (15) [nats].
     """
 
     action: str
@@ -76,6 +85,9 @@ class Extraction:
     score: float
     hypotheses: SubsequenceScores
     hypothesis_scores: NDArray[np.float64]
+    theta: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    log_likelihood: float = float("nan")
+    psm_score: float = float("nan")
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-safe dict (hypotheses as [start, end, psm score, phmm score or None] rows)."""
@@ -85,7 +97,13 @@ class Extraction:
                                   self.hypotheses.scores, self.hypothesis_scores, strict=True)
         ]
         return {"action": self.action, "start": self.start, "end": self.end,
-                "score": float(self.score), "hypotheses": rows}
+                "score": float(self.score), "hypotheses": rows, "theta": self.theta.tolist(),
+                "log_likelihood": _finite_or_none(self.log_likelihood),
+                "psm_score": _finite_or_none(self.psm_score)}
+
+
+def _finite_or_none(value: float) -> float | None:
+    return float(value) if np.isfinite(value) else None
 
 
 def check_recording(
@@ -110,7 +128,7 @@ def extract_action(
     model: ActionModel,
     events: ArrayLike,
     positions: ArrayLike,
-    theta: ArrayLike,
+    theta: ArrayLike | None = None,
     n_hypotheses: int = N_HYPOTHESES,
     score: str = "background",
     selection: str = "distinct",
@@ -122,11 +140,14 @@ def extract_action(
         model: the action's models.
         events: (T,) E(t) of the recording.
         positions: (T, D) hand positions on the same clock [m].
-        theta: (P,) the object position [m].
+        theta: (P,) the object position [m], or None: each hypothesis is scored at its own
+            estimate (:mod:`core.recognition.own_theta`).
         n_hypotheses: how many of the PSM's best windows the PHMM scores.
         score: the length-fair score, one of :data:`SCORES`.
         selection: how the hypotheses are chosen, one of :data:`SELECTIONS`.
-        refine: search the winner's one-bin neighbourhood with the PHMM too.
+        refine: search the winner's one-bin neighbourhood with the PHMM too (at the winner's
+            theta, within :data:`REFINE_SPAN` max_length of it; theta is then estimated
+            again on the refined window when it was not given).
 
     Raises:
         InvalidParameter: on bad n_hypotheses or score; ShapeMismatch / InvalidData on bad
@@ -134,15 +155,38 @@ def extract_action(
     """
     check_hypotheses(n_hypotheses)
     e, x = check_recording(events, positions, model.phmm)
-    every = score_subsequences(model.psm, e, model.min_length, model.max_length)
-    top = select_hypotheses(every, n_hypotheses, selection)
-    scorer = Scorer.build(model, x, theta, score)
-    fair = scorer.candidates(top.starts, top.ends, np.inf)
-    best = int(np.nanargmax(fair))
+    top = psm_hypotheses(model.psm, e, model.min_length, model.max_length, n_hypotheses,
+                         selection)
+    if theta is None:
+        own = score_at_own_theta(model, x, top.starts, top.ends, score)
+        fair = own.fair
+        best = int(np.nanargmax(fair))
+        th, ll = own.thetas[best], float(own.log_likelihood[best])
+    else:
+        th = check_theta(theta, model.phmm.n_params)
+        fair = Scorer.build(model, x, th, score).candidates(top.starts, top.ends, np.inf)
+        best = int(np.nanargmax(fair))
+        ll = float("nan")
     start, end, value = int(top.starts[best]), int(top.ends[best]), float(fair[best])
     if refine:
-        start, end, value = refine_window(scorer, start, end, value)
-    return Extraction(model.name, start, end, value, top, fair)
+        start, end, value = _refine_locally(model, x, th, score, start, end, value)
+    if theta is None and refine:
+        again = score_at_own_theta(model, x, np.array([start]), np.array([end]), score)
+        value, ll, th = float(again.fair[0]), float(again.log_likelihood[0]), again.thetas[0]
+    if not np.isfinite(ll):
+        ll = window_log_likelihood(model, x[start:end], th)
+    return Extraction(model.name, start, end, value, top, fair, th, ll,
+                      float(log_likelihood(model.psm, e[start:end])))
+
+
+def _refine_locally(model: ActionModel, x: NDArray[np.float64], theta: NDArray[np.float64],
+                    score: str, start: int, end: int, value: float) -> tuple[int, int, float]:
+    """The refinement on the frames within REFINE_SPAN max_length of the window."""
+    lo = max(0, start - REFINE_SPAN * model.max_length)
+    hi = min(x.shape[0], end + REFINE_SPAN * model.max_length)
+    local = Scorer.build(model, x[lo:hi], theta, score)
+    s, e, v = refine_window(local, start - lo, end - lo, value)
+    return s + lo, e + lo, v
 
 
 def extract_psm_only(model: ActionModel, events: ArrayLike) -> Extraction:

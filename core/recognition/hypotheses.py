@@ -5,6 +5,16 @@
 sit on one spot. ``"distinct"`` (default, an addition) passes the 30 best that overlap no better
 window by more than IoU ``max_overlap`` = 0.5 (greedy non-maximum suppression, as in object
 detection), so they cover 30 different places.
+
+Long recordings. :func:`psm_hypotheses` scores the windows in chunks of consecutive starts,
+at most :data:`MAX_CELLS` (start, length) cells at a time, and keeps the k best of each chunk
+for the final selection, so memory stays bounded by the chunk whatever T. For ``"top"`` this
+is the one-pass selection exactly (a window among the k best overall is among the k best of
+its chunk; N_s <= 10 scores every bit code from one table, so equal windows score equally in
+every chunk). For ``"distinct"`` each chunk is suppressed on its own first, then the survivors
+together: a window can survive that one pass would have suppressed by a better window of a
+neighbouring chunk that was itself suppressed there, so with more than one chunk the result
+can differ from one pass; it always starts with the best window and keeps the overlap bound.
 """
 
 from __future__ import annotations
@@ -13,13 +23,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from core.errors import InvalidParameter
-from core.semantic.subsequence import SubsequenceScores
+from core.semantic.psm import PSM
+from core.semantic.subsequence import SubsequenceScores, score_subsequences
 
-__all__ = ["MAX_OVERLAP", "N_HYPOTHESES", "SELECTIONS", "check_hypotheses", "select_hypotheses"]
+__all__ = ["MAX_CELLS", "MAX_OVERLAP", "N_HYPOTHESES", "SELECTIONS", "check_hypotheses",
+           "psm_hypotheses", "select_hypotheses"]
 
 N_HYPOTHESES = 30
 SELECTIONS = ("distinct", "top")
 MAX_OVERLAP = 0.5
+MAX_CELLS = 2_000_000
+"""Most (start, length) cells :func:`psm_hypotheses` scores at once (~5 arrays of 8 bytes each)."""
 
 
 def select_hypotheses(
@@ -73,3 +87,50 @@ def check_hypotheses(n_hypotheses: int) -> None:
     """Raise InvalidParameter unless ``n_hypotheses`` is an integer >= 1."""
     if isinstance(n_hypotheses, bool) or not isinstance(n_hypotheses, int) or n_hypotheses < 1:
         raise InvalidParameter(f"n_hypotheses must be an integer >= 1, got {n_hypotheses!r}")
+
+
+def _concat(parts: list[SubsequenceScores]) -> SubsequenceScores:
+    return SubsequenceScores(np.concatenate([p.starts for p in parts]),
+                             np.concatenate([p.ends for p in parts]),
+                             np.concatenate([p.scores for p in parts]))
+
+
+def psm_hypotheses(
+    psm: PSM,
+    events: NDArray[np.uint8],
+    min_length: int,
+    max_length: int,
+    k: int,
+    selection: str = "distinct",
+    max_cells: int = MAX_CELLS,
+) -> SubsequenceScores:
+    """The k windows the PSM passes on, scored in bounded chunks of starts (module docstring).
+
+    Args:
+        psm: the action's PSM.
+        events: (T,) checked events.
+        min_length: shortest window [samples].
+        max_length: longest window [samples].
+        k: how many.
+        selection: one of :data:`SELECTIONS`.
+        max_cells: most (start, length) cells scored at once, >= the number of lengths.
+
+    Raises:
+        InvalidParameter / InvalidData: as :func:`score_subsequences` and
+        :func:`select_hypotheses`.
+    """
+    n = events.shape[0]
+    lengths = max(1, min(max_length, n) - min_length + 1)
+    if n * lengths <= max_cells:
+        return select_hypotheses(score_subsequences(psm, events, min_length, max_length), k,
+                                 selection)
+    step = max(1, max_cells // lengths)
+    kept = []
+    for first in range(0, n - min_length + 1, step):
+        part = events[first:first + step + max_length - 1]
+        every = score_subsequences(psm, part, min_length, max_length)
+        own = every.take(np.flatnonzero(every.starts < step))
+        best = select_hypotheses(own, k, selection)
+        kept.append(SubsequenceScores(best.starts + first, best.ends + first, best.scores))
+    merged = _concat(kept)
+    return select_hypotheses(merged, k, selection)

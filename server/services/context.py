@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from server.config import Settings
+from server.jobs import JobTable
 from server.library import Library
 from server.runs import JobRunner
 from server.store import Store
@@ -21,9 +22,11 @@ class Context:
         store: the SQLite index.
         library: the recordings on disk (and their cache).
         runner: the job runner of learning runs.
+        jobs: short background jobs in this process (finding actions in a recording).
     """
 
     settings: Settings
     store: Store
     library: Library
     runner: JobRunner
+    jobs: JobTable = field(default_factory=JobTable)

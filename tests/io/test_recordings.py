@@ -215,11 +215,14 @@ def test_labels_of_different_actions_may_overlap(saved):
     assert validate_recording(saved)["labels"] == labels
 
 
-def test_unknown_task_fails_listing_known_tasks(saved):
-    _edit_meta(saved, task="juggling")
-    with pytest.raises(RecordingFormatError, match="juggling.*known tasks"):
+def test_any_task_that_follows_the_name_rule_is_valid(saved):
+    _edit_meta(saved, task="pour tea")
+    assert validate_recording(saved)["task"] == "pour tea"
+    with pytest.raises(RecordingFormatError, match="pour tea.*known tasks"):
+        validate_recording(saved, tasks=("milk",))  # a caller may still close the list
+    _edit_meta(saved, task="pour  tea")
+    with pytest.raises(RecordingFormatError, match="not a valid name"):
         validate_recording(saved)
-    assert validate_recording(saved, tasks=None)["task"] == "juggling"
 
 
 def test_frame_count_disagreement_fails(saved):

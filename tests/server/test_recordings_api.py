@@ -138,11 +138,18 @@ def test_bad_uploads_are_4xx_and_leave_nothing(case: str, client: TestClient, se
     assert _uploads(settings) == before
 
 
-def test_unknown_task_is_rejected(client: TestClient, settings) -> None:
-    r = client.post("/api/recordings", data={"task": "juggling"},
+def test_a_task_of_ones_own_is_accepted_and_a_bad_name_rejected(client: TestClient,
+                                                                 settings) -> None:
+    r = client.post("/api/recordings", data={"task": "pour tea"},
                     files={"files": ("events.json", b"[0, 1, 0]")})
-    assert r.status_code == 422 and "juggling" in r.json()["detail"]
-    assert _uploads(settings) == set()
+    assert r.status_code == 201, r.text
+    assert r.json()["task"] == "pour tea"
+    assert "pour tea" in client.get("/api/recordings", params={"task": "pour tea"}).text
+    before = _uploads(settings)
+    r = client.post("/api/recordings", data={"task": "pour/tea"},
+                    files={"files": ("events.json", b"[0, 1, 0]")})
+    assert r.status_code == 422 and "pour/tea" in r.json()["detail"]
+    assert _uploads(settings) == before
 
 
 def test_zip_escaping_its_folder_is_rejected(client: TestClient, tmp_path: Path,

@@ -65,8 +65,9 @@ def test_scaled_posteriors_equal_the_log_space_posteriors(length: int) -> None:
         assert ll == pytest.approx(ll_ref, rel=0, abs=1e-8)
 
 
-def test_underflow_is_reported_and_the_model_falls_back_to_log_space() -> None:
-    """A two-state reach played backwards: its first frame is 5000 nats off state 0."""
+def test_a_sequence_far_below_the_best_state_per_frame_is_still_exact() -> None:
+    """A two-state reach played backwards: its first frame is 5000 nats off state 0, where
+    every path must start, so each block is rescaled from its first row."""
     rng = np.random.default_rng(12)
     transmat = np.array([[0.9, 0.1], [0.0, 1.0]])
     model = PHMM(np.array([1.0, 0.0]), transmat, np.zeros((2, 1, 1)), np.array([[0.0], [1.0]]),
@@ -75,13 +76,27 @@ def test_underflow_is_reported_and_the_model_falls_back_to_log_space() -> None:
     x, _ = sample_phmm(model, theta, 40, rng)
     x = x[::-1].copy()
     log_emis = model.log_emissions(x, theta)
-    assert scaled_forward(model.startprob, model.transmat, log_emis) is None
+    assert log_emis[0, 1] - log_emis[0, 0] > 4000
     log_alpha, reference = forward_log(model.startprob, model.transmat, log_emis)
-    assert np.isfinite(reference)
-    assert model.log_likelihood(x, theta) == reference
-    gamma, _, _ = posteriors(model, x, theta)
+    assert model.log_likelihood(x, theta) == pytest.approx(reference, rel=1e-13)
+    gamma, _, ll = posteriors(model, x, theta)
     beta = backward_log(model.transmat, log_emis)
     np.testing.assert_allclose(gamma, np.exp(log_alpha + beta - reference), atol=1e-12)
+    assert ll == pytest.approx(reference, rel=1e-13)
+
+
+def test_a_frame_no_state_can_emit_is_reported() -> None:
+    log_emis = np.zeros((5, 2))
+    log_emis[3] = -np.inf
+    transmat = np.array([[0.5, 0.5], [0.0, 1.0]])
+    assert scaled_forward(np.array([1.0, 0.0]), transmat, log_emis) is None
+    log_emis[3, 0] = 0.0
+    log_emis[4] = [-np.inf, 0.0]  # state 1 is reachable at frame 4: not a failure
+    out = scaled_forward(np.array([1.0, 0.0]), transmat, log_emis)
+    assert out is not None
+    with np.errstate(divide="ignore"):
+        ours = np.log(out[0]) + out[1][:, None]
+    np.testing.assert_allclose(ours, forward_log(np.array([1.0, 0.0]), transmat, log_emis)[0])
 
 
 def test_best_segmentations_equal_brute_force_over_cut_points() -> None:

@@ -6,15 +6,17 @@ triangular banded system (alpha_t(j) depends on alpha_{t-1}(i), index n - S - j 
 band is at most 2 S - 1 wide), solved by one LAPACK call (``dtbtrs``) instead of T Python steps.
 
 Scaling. Every frame is divided by its best state's density, b~_t(j) = b_t(j) / max_i b_t(i), so
-every coefficient lies in [0, 1] and nothing overflows; the time axis is cut into blocks of
-:data:`BLOCK` frames, and the first frame of each block starts from the previous block's last
-alpha divided by its sum. So alpha_t = alpha^_t exp(c_t) with the returned alpha^ (T, S) and
-log scale c (T,), and every quantity is a sum of non-negative products (relative rounding
-errors of a few hundred ulps). Underflow is the only loss: a row of alpha^ that falls below
-:data:`TINY` within its block (a model that explains the frames ~645 nats worse than the best
-state per frame, in one block) is reported as a failure (None), and callers use the log-space
-recursions of :mod:`core.trajectory.phmm.forward` instead, which are also the references
-these are tested against.
+every coefficient lies in [0, 1] and nothing overflows; the time axis is cut into blocks of at
+most :data:`BLOCK` frames, and the first row of each block is computed in log space from the
+previous block's last row and scaled to a largest entry of 1. So alpha_t = alpha^_t exp(c_t)
+with the returned alpha^ (T, S) and log scale c (T,), and every quantity is a sum of
+non-negative products (relative rounding errors of a few hundred ulps). Underflow is the only
+loss, and it is avoided: a block ends early, before its first row whose sum falls below
+:data:`TINY` (the frames explained ~645 nats worse than the best state per frame since the
+block began), and the next block starts from the row before. Only a frame that no state can
+emit (every reachable state's log density -inf) is reported as a failure (None); callers then
+use the log-space recursions of :mod:`core.trajectory.phmm.forward`, which are also the
+references these are tested against.
 
 The backward recursion is the forward recursion of the time-reversed chain: v_t = b_t beta_t
 obeys v_t(j) = b_t(j) sum_i A_ji v_{t+1}(i) with v_{T-1} = b_{T-1}, so the same solves with A^T
@@ -81,7 +83,7 @@ def scaled_forward(
     best = log_emis.max(axis=1)
     if not np.all(np.isfinite(best)):
         return None
-    emis = np.exp(log_emis - best[:, None])
+    emis = np.exp(log_emis - best[:, None])  # b~, in [0, 1]
     i, j, a, kd = _band(transmat)
     rows, offset = s + j - i, np.arange(n - 1)[:, None] * s + i[None]
     ab = np.zeros((kd + 1, n * s), order="F")
@@ -89,22 +91,33 @@ def scaled_forward(
     ab[rows[None, :], offset] = -(a[None] * emis[1:, j])
     alpha = np.empty((n, s))
     log_c = np.cumsum(best)
-    shift, inject = 0.0, startprob * emis[0]
-    for t0 in range(0, n, block):
+    shift, t0 = 0.0, 0
+    with np.errstate(divide="ignore"):
+        log_inject = np.log(startprob) + log_emis[0] - best[0]
+    while t0 < n:
+        top = float(log_inject.max())
+        if not np.isfinite(top):
+            return None  # no state can emit the frame
+        shift += top  # the block's first row scaled to a largest entry of 1
         t1 = min(n, t0 + block)
         rhs = np.zeros(((t1 - t0) * s, 1))
-        rhs[:s, 0] = inject
+        rhs[:s, 0] = np.exp(log_inject - top)
         x, info = dtbtrs(ab[:, t0 * s:t1 * s], rhs, uplo="L", diag="U")
         if info != 0:
             return None
-        alpha[t0:t1] = x.reshape(t1 - t0, s)
+        rows = x.reshape(t1 - t0, s)
+        low = np.flatnonzero(~(rows.sum(axis=1) >= TINY))
+        if low.size:  # end the block before its first row out of range; restart from there
+            t1 = t0 + int(low[0])
+            rows = rows[: t1 - t0]
+        alpha[t0:t1] = rows
         log_c[t0:t1] += shift
-        total = float(alpha[t1 - 1].sum())
-        if not total >= TINY or alpha[t0:t1].sum(axis=1).min() < TINY:
-            return None
         if t1 < n:
-            inject = (transmat.T @ (alpha[t1 - 1] / total)) * emis[t1]
+            total = float(rows[-1].sum())
             shift += np.log(total)
+            with np.errstate(divide="ignore"):
+                log_inject = np.log(transmat.T @ (rows[-1] / total)) + log_emis[t1] - best[t1]
+        t0 = t1
     return alpha, log_c
 
 
