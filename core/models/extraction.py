@@ -8,8 +8,9 @@ recording (:func:`core.recognition.extract_action`):
 the PSM scores every window of the event stream in bounded chunks, the ``n_hypotheses`` best go
 to the PHMM over the hand path on the frame clock, each scored at its own theta estimated by
 the PHMM's EM (theta is never read from the recording). The options are a config
-(:class:`ExtractionOptions`); their defaults are the thesis's setting (the 30 best windows, no
-refinement, no competitors in the background).
+(:class:`ExtractionOptions`); by default the 30 best windows that overlap little
+(``"distinct"``) each refined by the PHMM, the other actions' PHMMs in the background. The
+thesis's own setting is ``selection="top", refine="none", competitors=False``.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from core.io import Recording
 from core.models.frames import CLOCK, frame_positions
 from core.recognition import (
     N_HYPOTHESES,
+    REFINEMENTS,
     SCORES,
     SELECTIONS,
     ActionModel,
@@ -52,17 +54,18 @@ class ExtractionOptions:
 
     Attributes:
         n_hypotheses: windows the PSM passes to the PHMM (30 in the thesis).
-        selection: ``"top"`` (the thesis) or ``"distinct"`` (non-maximum suppression).
-        refine: hill-climb the winner over one-PSM-bin neighbourhoods.
+        selection: ``"distinct"`` (non-maximum suppression) or ``"top"`` (the thesis).
+        refine: hill-climb over one-PSM-bin neighbourhoods from every hypothesis
+            (``"each"``), from the winner only (``"winner"``), or not (``"none"``).
         competitors: mix the other actions' PHMMs into each action's background g.
         score: the length-fair PHMM score, one of ``core.recognition.SCORES``.
         length_margin: windows of [(1 - m) min, (1 + m) max] of the training lengths.
     """
 
     n_hypotheses: int = param(N_HYPOTHESES, ge=1, le=1000)
-    selection: str = param("top", choices=SELECTIONS)
-    refine: bool = False
-    competitors: bool = False
+    selection: str = param("distinct", choices=SELECTIONS)
+    refine: str = param("each", choices=REFINEMENTS)
+    competitors: bool = True
     score: str = param("background", choices=SCORES)
     length_margin: float = param(0.25, ge=0.0, lt=1.0)
 

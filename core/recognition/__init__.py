@@ -12,6 +12,7 @@ Notation follows :mod:`core.trajectory.phmm` (S, D, P, theta) and :mod:`core.sem
 from core.recognition.action_models import ActionModel, Background, train_action_model
 from core.recognition.extraction import (
     KERNELS,
+    REFINEMENTS,
     Extraction,
     extract_action,
     extract_phmm_only,
@@ -42,6 +43,7 @@ from core.recognition.window_likelihoods import (
 
 __all__ = [
     "KERNELS",
+    "REFINEMENTS",
     # extraction
     "N_HYPOTHESES",
     "MAX_OVERLAP",

@@ -47,7 +47,9 @@ from core.trajectory.phmm.model import check_theta
 __all__ = [
     "KERNELS",
     "REFINE_SPAN",
+    "REFINEMENTS",
     "Extraction",
+    "check_refine",
     "check_recording",
     "extract_action",
     "extract_phmm_only",
@@ -57,6 +59,9 @@ __all__ = [
 
 KERNELS = ("scaled", "log")
 REFINE_SPAN = 4
+REFINEMENTS = ("none", "winner", "each")
+CLIMB_ROUNDS = 4
+"""Most rounds of climbing and estimating theta again from one hypothesis (``"each"``)."""
 """The refinement searches within this many max_length of the winner (bounded memory)."""
 
 
@@ -132,7 +137,7 @@ def extract_action(
     n_hypotheses: int = N_HYPOTHESES,
     score: str = "background",
     selection: str = "distinct",
-    refine: bool = True,
+    refine: bool | str = True,
 ) -> Extraction:
     """PSM filter, then PHMM: the hierarchical extraction of one action (module docstring).
 
@@ -145,9 +150,13 @@ def extract_action(
         n_hypotheses: how many of the PSM's best windows the PHMM scores.
         score: the length-fair score, one of :data:`SCORES`.
         selection: how the hypotheses are chosen, one of :data:`SELECTIONS`.
-        refine: search the winner's one-bin neighbourhood with the PHMM too (at the winner's
-            theta, within :data:`REFINE_SPAN` max_length of it; theta is then estimated
-            again on the refined window when it was not given).
+        refine: one of :data:`REFINEMENTS`: ``"winner"`` (or True) climbs from the winner
+            through one-bin neighbourhoods (:mod:`core.recognition.refinement`, at the
+            winner's theta, within :data:`REFINE_SPAN` max_length of it), ``"each"`` climbs
+            from every hypothesis (each at its theta, estimated again where the climb stops
+            and climbed on, :data:`CLIMB_ROUNDS` rounds at most) and keeps the best end point,
+            ``"none"`` (or False) keeps the winner; without a given theta it is then
+            estimated again on the refined window.
 
     Raises:
         InvalidParameter: on bad n_hypotheses or score; ShapeMismatch / InvalidData on bad
@@ -168,15 +177,58 @@ def extract_action(
         best = int(np.nanargmax(fair))
         ll = float("nan")
     start, end, value = int(top.starts[best]), int(top.ends[best]), float(fair[best])
-    if refine:
+    how = check_refine(refine)
+    if how == "winner":
         start, end, value = _refine_locally(model, x, th, score, start, end, value)
-    if theta is None and refine:
+    elif how == "each":
+        thetas = own.thetas if theta is None else np.broadcast_to(th, (len(top), th.size))
+        climbs = [_climb(model, x, thetas[k], theta is None, score, int(top.starts[k]),
+                         int(top.ends[k]), -np.inf if np.isnan(v) else float(v))
+                  for k, v in enumerate(fair)]
+        k = int(np.argmax([c[2] for c in climbs]))
+        start, end, value, th = climbs[k]
+    if theta is None and how != "none":
         again = score_at_own_theta(model, x, np.array([start]), np.array([end]), score)
         value, ll, th = float(again.fair[0]), float(again.log_likelihood[0]), again.thetas[0]
     if not np.isfinite(ll):
         ll = window_log_likelihood(model, x[start:end], th)
     return Extraction(model.name, start, end, value, top, fair, th, ll,
                       float(log_likelihood(model.psm, e[start:end])))
+
+
+def check_refine(refine: bool | str) -> str:
+    """The refinement named by ``refine`` (True: ``"winner"``, False: ``"none"``).
+
+    Raises:
+        InvalidParameter: a name not in :data:`REFINEMENTS`.
+    """
+    if isinstance(refine, bool):
+        return "winner" if refine else "none"
+    if refine not in REFINEMENTS:
+        raise InvalidParameter(f"refine={refine!r} is unknown; allowed: {REFINEMENTS} or a bool")
+    return refine
+
+
+def _climb(model: ActionModel, x: NDArray[np.float64], theta: NDArray[np.float64],
+           estimate: bool, score: str, start: int, end: int, value: float
+           ) -> tuple[int, int, float, NDArray[np.float64]]:
+    """One hypothesis's climb (the refinement from it).
+
+    With ``estimate``, theta is estimated again where the climb stops and the climb resumed
+    from there, until the window stays (at most :data:`CLIMB_ROUNDS` rounds).
+    """
+    for _ in range(CLIMB_ROUNDS if estimate else 1):
+        moved = _refine_locally(model, x, theta, score, start, end, value)
+        if estimate:
+            again = score_at_own_theta(model, x, np.array([moved[0]]), np.array([moved[1]]),
+                                       score)
+            theta, value = again.thetas[0], float(again.fair[0])
+        else:
+            value = moved[2]
+        if moved[:2] == (start, end):
+            break
+        start, end = moved[0], moved[1]
+    return start, end, value, np.array(theta)
 
 
 def _refine_locally(model: ActionModel, x: NDArray[np.float64], theta: NDArray[np.float64],

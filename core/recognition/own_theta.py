@@ -20,7 +20,6 @@ from core.errors import InvalidParameter
 from core.recognition.action_models import ActionModel
 from core.recognition.scoring import SCORES
 from core.trajectory.phmm import estimate_theta, forward_log, scaled_forward
-from core.trajectory.phmm.scaled import TINY
 
 __all__ = ["ThetaScores", "score_at_own_theta", "window_log_likelihood"]
 
@@ -44,17 +43,15 @@ def window_log_likelihood(model: ActionModel, window: NDArray[np.float64],
                           theta: NDArray[np.float64]) -> float:
     """The log-likelihood of one window (L, D) at theta, the final-state condition applied.
 
-    The scaled solves of :mod:`core.trajectory.phmm.scaled`; the log-space forward where the
-    read-out falls below their exact range.
+    The scaled solves of :mod:`core.trajectory.phmm.scaled`; the log-space forward where their
+    error bound refuses the read-out.
     """
     phmm = model.phmm
     log_emis = phmm.log_emissions(window, theta)
     out = scaled_forward(phmm.startprob, phmm.transmat, log_emis)
-    if out is not None:
-        alpha, log_c = out
-        value = float(alpha[-1, -1] if model.final_state else alpha[-1].sum())
-        if value >= TINY:
-            return float(np.log(value) + log_c[-1])
+    fast = None if out is None else out.log_likelihood(model.final_state)
+    if fast is not None:
+        return fast
     log_alpha, ll = forward_log(phmm.startprob, phmm.transmat, log_emis)
     return float(log_alpha[-1, -1]) if model.final_state else ll
 

@@ -42,10 +42,9 @@ def test_scaled_forward_equals_the_log_space_forward(length: int) -> None:
         log_emis = model.log_emissions(x, theta)
         log_alpha, ll = forward_log(model.startprob, model.transmat, log_emis)
         out = scaled_forward(model.startprob, model.transmat, log_emis)
-        assert out is not None
-        alpha, log_c = out
+        assert out is not None and out.exact()
         with np.errstate(divide="ignore"):
-            ours = np.log(alpha) + log_c[:, None]
+            ours = np.log(out.alpha) + out.log_scale[:, None]
         near = log_alpha > log_alpha.max(axis=1, keepdims=True) - 500  # zeros of pi, A: -inf
         np.testing.assert_allclose(ours[near], log_alpha[near], rtol=0, atol=1e-9)
         assert scaled_log_likelihood(model.startprob, model.transmat, log_emis) == \
@@ -95,7 +94,7 @@ def test_a_frame_no_state_can_emit_is_reported() -> None:
     out = scaled_forward(np.array([1.0, 0.0]), transmat, log_emis)
     assert out is not None
     with np.errstate(divide="ignore"):
-        ours = np.log(out[0]) + out[1][:, None]
+        ours = np.log(out.alpha) + out.log_scale[:, None]
     np.testing.assert_allclose(ours, forward_log(np.array([1.0, 0.0]), transmat, log_emis)[0])
 
 

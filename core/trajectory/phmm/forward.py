@@ -37,9 +37,10 @@ def gaussian_log_emissions(
         bad = [i for i in range(len(covars)) if np.any(np.linalg.eigvalsh(covars[i]) <= 0)]
         raise InvalidData(f"covariances of states {bad} are not positive definite") from None
     inv_chol = np.linalg.inv(chol)  # (S, D, D), lower triangular
-    z = np.einsum("sde,ste->std", inv_chol, X[None] - means[:, None])
+    z = np.matmul(X[None] - means[:, None], np.swapaxes(inv_chol, 1, 2))  # (S, T, D)
     log_det = 2.0 * np.log(np.diagonal(chol, axis1=1, axis2=2)).sum(axis=1)
-    return -0.5 * (np.einsum("std,std->ts", z, z) + log_det[None] + X.shape[1] * _LOG_2PI)
+    maha = np.square(z).sum(axis=2).T  # (T, S)
+    return -0.5 * (maha + log_det[None] + X.shape[1] * _LOG_2PI)
 
 
 def forward_log(
