@@ -22,7 +22,8 @@ from server.jobs import Job
 from server.services.context import Context
 from server.store import ModelRow
 
-__all__ = ["KIND", "start", "get", "list_extractions", "wait", "cancel", "pairs_for"]
+__all__ = ["KIND", "start", "get", "list_extractions", "wait", "cancel", "pairs_for",
+           "actions_with_models"]
 
 KIND = "extraction"
 _PAIRED = ("psm", "phmm")
@@ -54,6 +55,15 @@ def _newest(ctx: Context, actions: Sequence[str]) -> dict[str, dict[str, ModelRo
                                f"POST /api/models {{kind: {kind}, action: {action!r}, ...}}")
             out.setdefault(action, {})[kind] = rows[0]
     return out
+
+
+def actions_with_models(ctx: Context) -> list[str]:
+    """The actions that have both a trained PSM and a trained PHMM, sorted."""
+    kinds: dict[str, set[str]] = {}
+    for kind in _PAIRED:
+        for row in ctx.store.list_models(kind):
+            kinds.setdefault(row.action, set()).add(kind)
+    return sorted(a for a, k in kinds.items() if k == set(_PAIRED))
 
 
 def pairs_for(ctx: Context, model_ids: Sequence[str] | None = None,

@@ -103,3 +103,46 @@ def upload_files(events: NDArray, t: NDArray, path: NDArray, theta: NDArray | No
     np.savez(buf, **arrays)
     return [("files", ("trajectory.npz", buf.getvalue())),
             ("files", ("events.json", json.dumps(events.astype(int).tolist()).encode()))]
+
+
+THETAS = np.array([[0.30, 0.00], [0.38, 0.08], [0.26, 0.12]])  # the teapot's (x, y) [m]
+PLANTED = np.array([0.33, 0.05])
+
+
+def upload(client, events: NDArray, t: NDArray, path: NDArray,
+           theta: NDArray | None = None) -> str:
+    """Upload one recording of "pour tea" over REST; its id."""
+    r = client.post("/api/recordings", data={"task": "pour tea", "fps": "30"},
+                    files=upload_files(events, t, path, theta))
+    assert r.status_code == 201, r.text
+    return r.json()["id"]
+
+
+def teach(client) -> tuple[str, list[dict], int, dict[tuple[str, str], str]]:
+    """Over REST: three labelled demonstrations (teapot at THETAS), a PSM and a PHMM of each
+    action, and a fourth recording: a new demonstration's segments in a new order (pour, then
+    lift) between rests at HOME, its teapot (PLANTED) not stored.
+
+    Returns:
+        The fourth recording's id, its true labels, its frames, and the model ids by
+        (action, kind).
+    """
+    rng = np.random.default_rng(0)
+    ids = []
+    for theta in THETAS:
+        events, t, path, labels = demonstration(theta, rng)
+        rid = upload(client, events, t, path, theta)
+        r = client.put(f"/api/recordings/{rid}/labels", json={"segments": labels})
+        assert r.status_code == 200, r.text
+        ids.append(rid)
+    models = {}
+    for action in ACTIONS:
+        for kind in ("psm", "phmm"):
+            r = client.post("/api/models", json={"kind": kind, "action": action,
+                                                 "recordings": ids, "params": {"n_states": 5}})
+            assert r.status_code == 201, r.text
+            models[(action, kind)] = r.json()["id"]
+    s = segments(PLANTED, np.random.default_rng(100))
+    events, t, path, truth = assemble([s["rest0"], s["pour"], s["lift"], s["rest3"]])
+    assert [seg["action"] for seg in truth] == ["pour", "lift"]  # the new order
+    return upload(client, events, t, path), truth, len(events), models

@@ -9,42 +9,11 @@ from fastapi.testclient import TestClient
 from core.recognition import recording_accuracy
 from tests.server import tea
 
-THETAS = np.array([[0.30, 0.00], [0.38, 0.08], [0.26, 0.12]])  # the teapot's (x, y) [m]
-PLANTED = np.array([0.33, 0.05])
-
-
-def _upload(client: TestClient, events, t, path, theta=None) -> str:
-    r = client.post("/api/recordings", data={"task": "pour tea", "fps": "30"},
-                    files=tea.upload_files(events, t, path, theta))
-    assert r.status_code == 201, r.text
-    return r.json()["id"]
-
 
 @pytest.fixture
 def taught(client: TestClient):
-    """Three labelled demonstrations, a PSM and a PHMM of each action, and a fourth recording:
-    a new demonstration's segments in a new order (pour, then lift) between rests at HOME,
-    its teapot not stored."""
-    rng = np.random.default_rng(0)
-    ids = []
-    for theta in THETAS:
-        events, t, path, labels = tea.demonstration(theta, rng)
-        rid = _upload(client, events, t, path, theta)
-        r = client.put(f"/api/recordings/{rid}/labels", json={"segments": labels})
-        assert r.status_code == 200, r.text
-        ids.append(rid)
-    models = {}
-    for action in tea.ACTIONS:
-        for kind, params in (("psm", {"n_states": 5}), ("phmm", {"n_states": 5})):
-            r = client.post("/api/models", json={"kind": kind, "action": action,
-                                                 "recordings": ids, "params": params})
-            assert r.status_code == 201, r.text
-            models[(action, kind)] = r.json()["id"]
-    s = tea.segments(PLANTED, np.random.default_rng(100))
-    events, t, path, truth = tea.assemble([s["rest0"], s["pour"], s["lift"], s["rest3"]])
-    assert [seg["action"] for seg in truth] == ["pour", "lift"]  # the new order
-    test_id = _upload(client, events, t, path)
-    return test_id, truth, len(events), models
+    """A task of one's own taught over REST, and a fourth recording (:func:`tea.teach`)."""
+    return tea.teach(client)
 
 
 def test_found_segments_match_the_planted_ones(client: TestClient, taught) -> None:
@@ -71,7 +40,7 @@ def test_theta_is_estimated_near_the_planted_one(client: TestClient, taught) -> 
     job = client.post("/api/extractions", json={"recording": test_id, "actions": ["lift"],
                                                 "wait_s": 20}).json()
     (lift,) = job["result"]["segments"]
-    assert np.abs(np.array(lift["theta"]) - PLANTED).max() < 0.02  # [m]; teapots 4-12 cm apart
+    assert np.abs(np.array(lift["theta"]) - tea.PLANTED).max() < 0.02  # [m]; teapots 4-12 cm apart
 
 
 def test_models_by_id_give_the_same_segments(client: TestClient, taught) -> None:

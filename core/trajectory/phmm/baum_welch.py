@@ -13,7 +13,7 @@ J is the plain log-likelihood.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -325,17 +325,17 @@ def train_phmm(
     xs, th = check_sequences(sequences, thetas)
     if topology == "left-right" and min(x.shape[0] for x in xs) < n_states:
         raise InvalidData(f"a left-right model with {n_states} states needs T_n >= {n_states}")
-    lengths = [x.shape[0] for x in xs]
-    plans: list[tuple[str, Callable[[], list[NDArray]]]] = [
-        (kind, lambda kind=kind: alignment(kind, xs, n_states)) for kind in starts]
-    if restarts:
-        assert rng is not None
-        plans += [("random", lambda: random_alignment(lengths, n_states, rng))] * restarts
+    kinds = [*starts, *["random"] * restarts]
     fits: list[PHMMFit | None] = []
     errors: list[InvalidData] = []
-    for _, make in plans:
+    for kind in kinds:
         try:
-            model = initial_phmm(xs, th, n_states, topology, covar_reg, w_ridge, make())
+            if kind == "random":
+                assert rng is not None
+                gammas = random_alignment([x.shape[0] for x in xs], n_states, rng)
+            else:
+                gammas = alignment(kind, xs, n_states)
+            model = initial_phmm(xs, th, n_states, topology, covar_reg, w_ridge, gammas)
             fits.append(em(model, xs, th, n_iter, tol, covar_reg, w_ridge))
         except InvalidData as exc:
             fits.append(None)
@@ -347,4 +347,4 @@ def train_phmm(
     chosen = fits[best]
     assert chosen is not None
     return replace(chosen, start_objectives=np.where(np.isinf(final), np.nan, final),
-                   start_kinds=tuple(kind for kind, _ in plans), best_start=best)
+                   start_kinds=tuple(kinds), best_start=best)

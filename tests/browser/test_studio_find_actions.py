@@ -1,0 +1,58 @@
+"""Chromium: "Find actions" draws suggested segments; accepting one with a key stores a label."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from fastapi.testclient import TestClient
+
+from server.app import create_app
+from tests.browser.conftest import wait_until
+from tests.server import tea
+
+VIEWPORT = {"width": 1400, "height": 900}
+
+
+def _segments(client: TestClient, rid: str) -> list[dict]:
+    return client.get(f"/api/recordings/{rid}/labels").json()["segments"]
+
+
+def test_found_actions_are_drawn_and_an_accepted_one_is_a_label(browser, settings,
+                                                                tmp_path: Path) -> None:
+    app = create_app(settings)
+    with TestClient(app) as client:
+        test_id, truth, _, _ = tea.teach(client)
+        studio = app.state.studio
+        page = browser.new_page(viewport=VIEWPORT)
+        page.goto(studio.url)
+        wait_until(lambda: len(studio.server.get_clients()) == 1, what="the connection")
+        page.get_by_role("tab", name="Label").wait_for(timeout=15_000)
+        page.get_by_role("tab", name="Label").click()
+        studio.select(test_id)
+        tab = studio.label_tab
+        wait_until(lambda: tab.rec is not None and tab.rec.id == test_id, what="the recording")
+        assert _segments(client, test_id) == []
+        page.get_by_role("button", name="Find actions").click()
+        page.get_by_text("2 suggested").wait_for(timeout=30_000)
+        # drawn apart from the labels: the suggestion rows (after the label rows) hold them
+        n = len(tab.actions)
+        rows = [np.asarray(r) for r in tab.timeline.data[1 + n:1 + 2 * n]]
+        assert sum(int(np.isfinite(r).sum()) for r in rows) > 0
+        assert all(np.isnan(np.asarray(r)).all() for r in tab.timeline.data[1:1 + n])
+        page.screenshot(path=str(tmp_path / "suggested.png"))
+        first = tab.suggestions.chosen()
+        assert first is not None
+        page.mouse.click(1000, 450)  # focus the canvas, away from any input
+        page.keyboard.press("a")
+        expected = first.segment.to_json()
+        wait_until(lambda: _segments(client, test_id) == [expected], what="the label over REST")
+        planted = next(s for s in truth if s["action"] == expected["action"])
+        overlap = min(planted["end"], expected["end"]) - max(planted["start"], expected["start"])
+        assert overlap > 0.8 * (planted["end"] - planted["start"])
+        page.get_by_text("1 suggested").wait_for(timeout=10_000)
+        page.keyboard.press("x")  # reject the other: no label, no suggestion left
+        page.get_by_text("No suggestion left").wait_for(timeout=10_000)
+        assert _segments(client, test_id) == [expected]
+        page.screenshot(path=str(tmp_path / "accepted.png"))
+        page.close()
