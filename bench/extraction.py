@@ -2,11 +2,25 @@
 
 Run: python bench/extraction.py [--quick] [--recordings DIR] [--plots DIR]
 
-1. The kitchen experiment (core.experiments.kitchen) with its defaults: per task a seeded
-   3/4 - 1/4 split, PSMs and PHMMs trained on the training recordings only, every action of
-   every held-out recording extracted by the hierarchical method (PSM's 30 -> PHMM), PSM only
-   and PHMM only (all windows); accuracy of Eq. (76) per task. Nothing is tuned on the
-   held-out recordings: every setting is the config's default, fixed before this run.
+0. The headline: the thesis's own configuration (4.1.4) with theta estimated. Per task the
+   same seeded 3/4 - 1/4 split as the kitchen experiment, a PSM and a PHMM of every action
+   trained on the training recordings with the experiment's fixed defaults (N_s = 10, S = 8,
+   c = 1e-5; no cross-validation, as the thesis set them by hand), and every action of every
+   held-out recording extracted from the 30 best PSM windows (``selection="top"``), no
+   refinement, no competitor background, each window scored at its own theta estimated by the
+   PHMM's EM (``core.recognition.own_theta``; the recording's object position is not read).
+   Beside it, each addition with its gain over the headline, on the same models: distinct
+   windows (non-maximum suppression), refinement of the winner, refinement of every
+   hypothesis with theta estimated again where each climb stops (``"each"``), and the
+   competitors in the background (all of them: the API's default search); and the thesis
+   configuration with the theta known, for reference. None of these settings was chosen on
+   the kitchen data: the additions were developed on synthetic recordings (tests/server/tea.py,
+   seeds 0-9; tests/recognition's reach, seed 0).
+1. The kitchen experiment (core.experiments.kitchen) with its defaults, theta known: per task a
+   seeded 3/4 - 1/4 split, PSMs and PHMMs trained on the training recordings only (S and c by
+   3-fold cross-validation inside the training split), every action of every held-out
+   recording extracted by the hierarchical method (PSM's 30 -> PHMM, distinct, refined,
+   competitors), PSM only and PHMM only (all windows); accuracy of Eq. (76) per task.
    Timings are per (recording, action) extraction, wall clock, one thread, one call each
    (``hierarchical_ms``, ``phmm_only_ms``: the experiment's own means, noisy on a shared
    machine), and again best of 3 per (recording, action), the methods interleaved
@@ -16,7 +30,10 @@ Run: python bench/extraction.py [--quick] [--recordings DIR] [--plots DIR]
    emission matrix, then one batched log-space forward pass per distinct start) against
    hmmlearn's GaussianHMM.score called on each of the 30 windows (the same pi, A, Sigma and
    means mu_i(theta)); both give the plain log-likelihood (no final-state condition) and must
-   agree.
+   agree. And 30 separate sequences of 300 samples (8 states, 3-D, a random left-right PHMM
+   of core.trajectory.phmm.synthetic, seed 7; its ergodic twin beside), each scored by one
+   ``PHMM.log_likelihood`` call against one ``GaussianHMM.score`` call, best of 7, interleaved
+   (``hmmlearn_per_sequence_ratio`` = hmmlearn's time / ours).
 3. PHMM only, three implementations of the same search (every window of allowed length, the
    same known theta, emission matrix, length-fair score and end condition the hierarchical
    method applies to each hypothesis; no per-window theta estimation in either):
@@ -29,12 +46,21 @@ Run: python bench/extraction.py [--quick] [--recordings DIR] [--plots DIR]
    windows searched). With prefixes shared the PHMM costs O(S) per (start, length) cell, the
    order of the PSM's own O(N_s) per window, so the filter can save only a constant factor
    there; against window-by-window scoring it saves about a factor L.
+4. Training that recovers a known PHMM (``w_recovery``): 20 random left-right PHMMs (8 states,
+   3-D, theta 2-D; evaluation seeds 1000-1019, the starts were developed on seeds 0-9) and 20
+   sequences of each whose lengths leave some before the last states
+   (core.trajectory.phmm.synthetic); the fraction whose learned W correlates >= 0.95 with the
+   true one, for the default training (the equal-split and the segmentation starts, best J)
+   and beside it the equal split alone and 8 random alignments alone (seeded).
+5. One extraction through the REST resource (``extract_api_ms``): an in-process server, a PSM
+   and a PHMM of each action of the milk task trained over REST from the training split, and
+   a 3-minute recording (the held-out milk recordings one after another, repeated, uploaded
+   without its object position): the wall time of ``POST /api/extractions`` until its job is
+   done.
 
-The PHMM's number of states and covariance regulariser are chosen per task by 3-fold
-cross-validation inside the training split (the config's default); --quick uses the quick data
-set (2 recordings per task: 1 train, 1 test, no cross-validation), so its accuracies say
-little. Without --recordings the embedded set is used (generated and cached on first use;
-the quick set goes to out/kitchen-quick).
+--quick uses the quick data set (2 recordings per task: 1 train, 1 test, no cross-validation)
+and 5 known PHMMs, so its accuracies say little. Without --recordings the embedded set is used
+(generated and cached on first use; the quick set goes to out/kitchen-quick).
 """
 
 from __future__ import annotations
@@ -68,10 +94,19 @@ from core.io import KITCHEN_TASKS  # noqa: E402
 from core.recognition import (  # noqa: E402
     extract_action,
     extract_phmm_only,
+    recording_accuracy,
     select_hypotheses,
     window_log_likelihoods,
 )
 from core.semantic.subsequence import score_subsequences  # noqa: E402
+from core.trajectory.phmm import (  # noqa: E402
+    PHMM,
+    random_phmm,
+    sample_phmm,
+    train_phmm,
+    training_set,
+    w_correlation,
+)
 
 REPEATS = 5
 
@@ -169,6 +204,200 @@ def paired(result, a: str = "hierarchical", b: str = "phmm_only") -> dict[str, f
             "sign_test_p": float(p)}
 
 
+THESIS_ROWS = (  # name, theta known, selection, refine, competitors
+    ("thesis", False, "top", "none", False),
+    ("+ distinct", False, "distinct", "none", False),
+    ("+ refine winner", False, "distinct", "winner", False),
+    ("+ refine each", False, "distinct", "each", False),
+    ("+ competitors", False, "distinct", "each", True),
+    ("thesis, theta known", True, "top", "none", False),
+)
+THESIS_ACCURACY = {"milk": 0.90, "cereal": 0.92, "box": 0.92, "bottle": 0.89, "peg": 0.89}
+
+
+def thesis_table(config: KitchenConfig, root: Path) -> dict[str, dict[str, float]]:
+    """Accuracy (76) per task of every row of THESIS_ROWS, on models with fixed defaults."""
+    fixed = replace(config, cv=replace(config.cv, folds=0),
+                    extraction=replace(config.extraction, competitors=True))
+    acc: dict[str, dict[str, list[float]]] = {name: {} for name, *_ in THESIS_ROWS}
+    ms: dict[str, list[float]] = {name: [] for name, *_ in THESIS_ROWS}
+    for task in config.tasks:
+        recs = load_task_recordings(root, task)
+        seq = np.random.SeedSequence([config.seed, KITCHEN_TASKS.index(task)])
+        train, test = split_recordings(recs, config.train_fraction, np.random.default_rng(seq))
+        with_comp = train_task_models(train, tuple(s.action for s in train[0].labels), fixed)
+        alone = {a: replace(m, competitors=()) for a, m in with_comp.items()}
+        for rec in test:
+            x = frame_positions(rec)
+            truth = {s.action: (s.start, s.end) for s in rec.labels}
+            for name, known, selection, refine, competitors in THESIS_ROWS:
+                models = with_comp if competitors else alone
+                theta = rec.object_position if known else None
+                t0 = time.perf_counter()
+                found = {a: extract_action(m, rec.events, x, theta, 30, "background",
+                                           selection, refine) for a, m in models.items()}
+                ms[name].append(1e3 * (time.perf_counter() - t0) / len(models))
+                bounds = {a: (f.start, f.end) for a, f in found.items()}
+                acc[name].setdefault(task, []).append(
+                    recording_accuracy(bounds, truth, rec.frame_count))
+    out: dict[str, dict[str, float]] = {}
+    for name, per_task in acc.items():
+        row = {t: float(np.mean(v)) for t, v in per_task.items()}
+        out[name] = {**row, "mean": float(np.mean(list(row.values()))),
+                     "ms": float(np.mean(ms[name]))}
+    return out
+
+
+def per_sequence_speed(repeats: int = 7) -> dict[str, float]:
+    """Ours (PHMM.log_likelihood) vs hmmlearn (GaussianHMM.score) on 30 separate sequences."""
+    rng = np.random.default_rng(7)
+    left_right = random_phmm(rng, n_states=8, n_dims=3, n_params=2)
+    ergodic = PHMM(np.full(8, 1 / 8), rng.dirichlet(np.full(8, 2.0), size=8), left_right.W,
+                   left_right.b, left_right.covars, "ergodic")
+    out: dict[str, float] = {}
+    for name, model in (("left_right", left_right), ("ergodic", ergodic)):
+        thetas = rng.uniform(-0.2, 0.2, size=(30, 2))
+        seqs = [sample_phmm(model, th, 300, rng)[0] for th in thetas]
+        reference = GaussianHMM(8, covariance_type="full")
+        reference.startprob_, reference.transmat_ = model.startprob, model.transmat
+        reference.covars_ = model.covars
+
+        def ours(model=model, seqs=seqs, thetas=thetas):
+            return [model.log_likelihood(x, th) for x, th in zip(seqs, thetas, strict=True)]
+
+        def theirs(model=model, seqs=seqs, thetas=thetas, h=reference):
+            values = []
+            for x, th in zip(seqs, thetas, strict=True):
+                h.means_ = model.means(th)
+                values.append(h.score(x))
+            return values
+
+        diff = float(np.max(np.abs(np.subtract(ours(), theirs()))))
+        best_ours, best_theirs = np.inf, np.inf
+        for _ in range(repeats):  # interleaved
+            best_ours = min(best_ours, _best_of(ours, 1))
+            best_theirs = min(best_theirs, _best_of(theirs, 1))
+        out[f"{name}_ours_ms"], out[f"{name}_hmmlearn_ms"] = best_ours, best_theirs
+        out[f"{name}_ratio"] = best_theirs / best_ours
+        out[f"{name}_max_abs_diff"] = diff
+    return out
+
+
+def w_recovery(seeds: range) -> dict[str, float]:
+    """The fraction of known PHMMs whose learned W correlates >= 0.95, per way of starting."""
+    ways = {"default": {}, "equal_only": {"starts": ("equal",)}}
+    hits: dict[str, list[float]] = {"default": [], "equal_only": [], "random8": []}
+    for seed in seeds:
+        rng = np.random.default_rng(seed)
+        true = random_phmm(rng)
+        seqs, thetas = training_set(true, rng)
+        for name, kw in ways.items():
+            fit = train_phmm(seqs, thetas, 8, n_iter=200, **kw)
+            hits[name].append(w_correlation(fit.model, true))
+        fit = train_phmm(seqs, thetas, 8, n_iter=200, starts=(), restarts=8,
+                         rng=np.random.default_rng([seed, 1]))
+        hits["random8"].append(w_correlation(fit.model, true))
+    out = {name: float(np.mean(np.array(c) >= 0.95)) for name, c in hits.items()}
+    out["median_correlation_default"] = float(np.median(hits["default"]))
+    out["median_correlation_equal_only"] = float(np.median(hits["equal_only"]))
+    return out
+
+
+def extract_api(config: KitchenConfig, root: Path, task: str = "milk",
+                seconds: float = 180.0) -> dict[str, float]:
+    """The wall time of one extraction of a 3-minute recording through the REST resource."""
+    import io
+    import tempfile
+
+    from fastapi.testclient import TestClient
+
+    from server.app import create_app
+    from server.config import Settings
+
+    recs = load_task_recordings(root, task)
+    seq = np.random.SeedSequence([config.seed, KITCHEN_TASKS.index(task)])
+    train, test = split_recordings(recs, config.train_fraction, np.random.default_rng(seq))
+    with tempfile.TemporaryDirectory() as tmp:
+        settings = Settings(data_dir=Path(tmp) / "data", recordings_dir=root, studio=False,
+                            request_timeout_s=120.0)
+        with TestClient(create_app(settings)) as client:
+            actions = [s.action for s in train[0].labels]
+            for action in actions:
+                for kind in ("psm", "phmm"):
+                    r = client.post("/api/models", json={"kind": kind, "action": action,
+                                                         "recordings": [r.id for r in train]})
+                    assert r.status_code == 201, r.text
+            fps = test[0].fps
+            pieces, total = [], 0
+            while total < seconds * fps:
+                for rec in test:
+                    pieces.append(rec)
+                    total += rec.frame_count
+            events = np.concatenate([r.events for r in pieces])[: int(seconds * fps)]
+            t = np.arange(int(seconds * 100)) / 100.0
+            path = np.concatenate([frame_positions(r) for r in pieces])[: len(events)]
+            frame_t = np.arange(len(events)) / fps
+            position = np.stack([np.interp(t, frame_t, path[:, d]) for d in range(3)], axis=1)
+            buf = io.BytesIO()
+            np.savez(buf, t=t, position=position)
+            files = [("files", ("trajectory.npz", buf.getvalue())),
+                     ("files", ("events.json", json.dumps(events.astype(int).tolist()).encode()))]
+            r = client.post("/api/recordings", data={"task": task, "fps": str(fps)}, files=files)
+            assert r.status_code == 201, r.text
+            rid = r.json()["id"]
+            t0 = time.perf_counter()
+            job = client.post("/api/extractions", json={"recording": rid, "actions": actions,
+                                                        "wait_s": 20}).json()
+            while job["status"] not in ("done", "failed", "cancelled"):
+                time.sleep(0.05)
+                job = client.get(f"/api/extractions/{job['id']}").json()
+            wall = 1e3 * (time.perf_counter() - t0)
+            assert job["status"] == "done", job
+    return {"extract_api_ms": wall, "extract_api_frames": float(len(events)),
+            "extract_api_actions": float(len(actions))}
+
+
+def _print_thesis(table: dict[str, dict[str, float]], tasks: tuple[str, ...]) -> None:
+    print("thesis configuration (30 best PSM windows, no refinement, no competitors), theta "
+          "estimated; each addition beside it")
+    print(f"{'configuration':22s} " + " ".join(f"{t:>7s}" for t in tasks)
+          + f" {'mean':>7s} {'gain':>7s} {'ms':>7s}")
+    head = table["thesis"]["mean"]
+    for name, row in table.items():
+        print(f"{name:22s} " + " ".join(f"{row[t]:7.3f}" for t in tasks)
+              + f" {row['mean']:7.3f} {row['mean'] - head:+7.3f} {row['ms']:7.1f}")
+    print(f"{'thesis (reported)':22s} " + " ".join(f"{THESIS_ACCURACY[t]:7.2f}" for t in tasks))
+
+
+def _print_kitchen(result, wall: float, timing: dict[str, float]) -> None:
+    print(f"kitchen experiment, theta known, held-out recordings ({wall:.1f} s)")
+    print(f"{'task':8s} {'test':>4s} {'hier.':>7s} {'psm':>7s} {'phmm':>7s} {'thesis':>7s}"
+          f" {'F1@50':>6s} {'edit':>6s}")
+    for t in result.tasks:
+        f1 = np.mean([o.segmental["hierarchical"]["f1_50"] for o in t.recordings])
+        edit = np.mean([o.segmental["hierarchical"]["edit"] for o in t.recordings])
+        print(f"{t.task:8s} {len(t.test_ids):4d} {t.accuracy['hierarchical']:7.3f} "
+              f"{t.accuracy['psm_only']:7.3f} {t.accuracy['phmm_only']:7.3f} "
+              f"{THESIS_ACCURACY[t.task]:7.2f} {f1:6.2f} {edit:6.2f}")
+    acc, ms = result.accuracy, result.milliseconds
+    print(f"{'mean':8s} {'':4s} {acc['hierarchical']:7.3f} {acc['psm_only']:7.3f} "
+          f"{acc['phmm_only']:7.3f} {np.mean(list(THESIS_ACCURACY.values())):7.3f}")
+    print(f"ms per extraction: hierarchical {ms['hierarchical']:.1f}, PSM only "
+          f"{ms['psm_only']:.1f}, PHMM only {ms['phmm_only']:.1f} "
+          f"(speed-up {ms['phmm_only'] / ms['hierarchical']:.1f}x); PHMM only window by window "
+          f"{timing['phmm_only_per_window_ms']:.0f} ms "
+          f"({timing['phmm_only_per_window_ms'] / ms['hierarchical']:.0f}x)")
+    best_h, best_p = timing["hierarchical_best_ms"], timing["phmm_only_best_ms"]
+    best_log = timing["phmm_only_logspace_ms"]
+    print(f"best of 3, interleaved: hierarchical {best_h:.2f} ms, PHMM only {best_p:.2f} ms "
+          f"({best_p / best_h:.2f}x), PHMM only log-space {best_log:.2f} ms "
+          f"({best_log / best_h:.2f}x)")
+    print(f"30 hypotheses: ours {timing['score30_ms']:.2f} ms, hmmlearn "
+          f"{timing['hmmlearn_score30_ms']:.2f} ms "
+          f"({timing['hmmlearn_score30_ms'] / timing['score30_ms']:.1f}x), max |diff| "
+          f"{timing['phmm_vs_hmmlearn_max_abs_diff']:.2e} nats")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
@@ -186,46 +415,56 @@ def main() -> None:
     # the quick set has one training recording per task: nothing to cross-validate
     config = KitchenConfig(recordings_dir=root, cv=CvConfig(folds=0 if args.quick else 3))
     t0 = time.perf_counter()
+    table = thesis_table(config, Path(root))
+    thesis_wall = time.perf_counter() - t0
+    _print_thesis(table, config.tasks)
+    print(f"({thesis_wall:.1f} s)")
+    t0 = time.perf_counter()
     result = run_kitchen(config)
     wall = time.perf_counter() - t0
     timing = score30(config, Path(root), result)
     if args.plots:
         plot_kitchen(result, Path(args.plots))
-
-    print(f"kitchen extraction, held-out recordings ({wall:.1f} s)")
-    print(f"{'task':8s} {'test':>4s} {'hier.':>7s} {'psm':>7s} {'phmm':>7s} {'thesis':>7s}"
-          f" {'F1@50':>6s} {'edit':>6s}")
-    thesis = {"milk": 0.90, "cereal": 0.92, "box": 0.92, "bottle": 0.89, "peg": 0.89}
-    for t in result.tasks:
-        f1 = np.mean([o.segmental["hierarchical"]["f1_50"] for o in t.recordings])
-        edit = np.mean([o.segmental["hierarchical"]["edit"] for o in t.recordings])
-        print(f"{t.task:8s} {len(t.test_ids):4d} {t.accuracy['hierarchical']:7.3f} "
-              f"{t.accuracy['psm_only']:7.3f} {t.accuracy['phmm_only']:7.3f} "
-              f"{thesis[t.task]:7.2f} {f1:6.2f} {edit:6.2f}")
-    acc = result.accuracy
-    print(f"{'mean':8s} {'':4s} {acc['hierarchical']:7.3f} {acc['psm_only']:7.3f} "
-          f"{acc['phmm_only']:7.3f} {np.mean(list(thesis.values())):7.3f}")
-    ms = result.milliseconds
-    print(f"ms per extraction: hierarchical {ms['hierarchical']:.1f}, PSM only "
-          f"{ms['psm_only']:.1f}, PHMM only {ms['phmm_only']:.1f} "
-          f"(speed-up {ms['phmm_only'] / ms['hierarchical']:.1f}x); PHMM only window by window "
-          f"{timing['phmm_only_per_window_ms']:.0f} ms "
-          f"({timing['phmm_only_per_window_ms'] / ms['hierarchical']:.0f}x)")
-    best_h, best_p = timing["hierarchical_best_ms"], timing["phmm_only_best_ms"]
-    best_log = timing["phmm_only_logspace_ms"]
-    print(f"best of 3, interleaved: hierarchical {best_h:.2f} ms, PHMM only {best_p:.2f} ms "
-          f"({best_p / best_h:.2f}x), PHMM only log-space {best_log:.2f} ms "
-          f"({best_log / best_h:.2f}x)")
-    print(f"30 hypotheses: ours {timing['score30_ms']:.2f} ms, hmmlearn "
-          f"{timing['hmmlearn_score30_ms']:.2f} ms "
-          f"({timing['hmmlearn_score30_ms'] / timing['score30_ms']:.1f}x), max |diff| "
-          f"{timing['phmm_vs_hmmlearn_max_abs_diff']:.2e} nats")
+    _print_kitchen(result, wall, timing)
     pair = paired(result)
     print(f"paired, per recording, hierarchical - PHMM only: mean {pair['mean_diff']:+.4f} "
           f"(sd {pair['sd_diff']:.4f}, n {pair['n']}), wins {pair['wins']}, losses "
           f"{pair['losses']}, ties {pair['ties']}, sign test p = {pair['sign_test_p']:.3f}")
+    speed = per_sequence_speed()
+    print(f"30 separate sequences of 300 samples, 8 states, 3-D: left-right ours "
+          f"{speed['left_right_ours_ms']:.2f} ms, hmmlearn {speed['left_right_hmmlearn_ms']:.2f}"
+          f" ms ({speed['left_right_ratio']:.2f}x); ergodic ours {speed['ergodic_ours_ms']:.2f}"
+          f" ms, hmmlearn {speed['ergodic_hmmlearn_ms']:.2f} ms ({speed['ergodic_ratio']:.2f}x);"
+          f" max |diff| {max(speed['left_right_max_abs_diff'], speed['ergodic_max_abs_diff']):.1e}"
+          " nats")
+    seeds = range(1000, 1005 if args.quick else 1020)
+    recovery = w_recovery(seeds)
+    print(f"W recovered (corr >= 0.95) of {len(seeds)} known PHMMs (seeds {seeds.start}-"
+          f"{seeds.stop - 1}): default {recovery['default']:.2f}, equal split alone "
+          f"{recovery['equal_only']:.2f}, 8 random alignments {recovery['random8']:.2f}; median "
+          f"correlation {recovery['median_correlation_default']:.3f} vs "
+          f"{recovery['median_correlation_equal_only']:.3f}")
+    api = extract_api(config, Path(root))
+    print(f"one extraction through POST /api/extractions: {api['extract_api_ms']:.0f} ms for "
+          f"{api['extract_api_frames']:.0f} frames, {api['extract_api_actions']:.0f} actions")
+    acc, ms = result.accuracy, result.milliseconds
+    thesis = table["thesis"]
     out = {
         "bench": "extraction",
+        "thesis_config": {**{t: round(thesis[t], 4) for t in config.tasks},
+                          "mean": round(thesis["mean"], 4), "theta_estimated": True},
+        "theta_estimated": True,
+        "additions": {name: {"mean": round(row["mean"], 4),
+                             "gain": round(row["mean"] - thesis["mean"], 4),
+                             **{t: round(row[t], 4) for t in config.tasks},
+                             "ms": round(row["ms"], 1)}
+                      for name, row in table.items() if name != "thesis"},
+        "hmmlearn_per_sequence_ratio": round(speed["left_right_ratio"], 2),
+        "hmmlearn_per_sequence_ratio_ergodic": round(speed["ergodic_ratio"], 2),
+        "w_recovery": round(recovery["default"], 3),
+        "w_recovery_equal_only": round(recovery["equal_only"], 3),
+        "w_recovery_random8": round(recovery["random8"], 3),
+        "extract_api_ms": round(api["extract_api_ms"], 1),
         "accuracy": {t.task: round(t.accuracy["hierarchical"], 4) for t in result.tasks},
         "mean_accuracy": round(acc["hierarchical"], 4),
         "psm_only": round(acc["psm_only"], 4),
@@ -240,8 +479,10 @@ def main() -> None:
         "hierarchical_best_ms": round(timing["hierarchical_best_ms"], 3),
         "phmm_only_best_ms": round(timing["phmm_only_best_ms"], 3),
         "speedup_vs_phmm_only": round(ms["phmm_only"] / ms["hierarchical"], 2),
-        "speedup_best_vs_phmm_only": round(best_p / best_h, 2),
-        "speedup_best_vs_logspace": round(timing["phmm_only_logspace_ms"] / best_h, 2),
+        "speedup_best_vs_phmm_only": round(timing["phmm_only_best_ms"]
+                                           / timing["hierarchical_best_ms"], 2),
+        "speedup_best_vs_logspace": round(timing["phmm_only_logspace_ms"]
+                                          / timing["hierarchical_best_ms"], 2),
         "speedup_vs_per_window": round(timing["phmm_only_per_window_ms"] / ms["hierarchical"], 1),
         "paired_hier_minus_phmm": {k: round(v, 4) if isinstance(v, float) else v
                                    for k, v in pair.items()},

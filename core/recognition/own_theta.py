@@ -2,8 +2,9 @@
 
 When the object position is not known, every hypothesis [s, e) gets the theta that maximises
 its likelihood, theta_k = argmax p(X[s:e] | theta, lambda), found by
-:func:`core.trajectory.phmm.estimate_theta` (EM on theta, started from the equal-split
-alignment and from the best of the action's training thetas), and is scored at it: the
+:func:`core.trajectory.phmm.estimate_theta` (EM on theta from the equal-split alignment; in
+the directions of theta the window does not inform it stays at the training thetas' mean), and
+is scored at it: the
 log-likelihood log p(X[s:e] | theta_k) (paths ending in the last state for a left-right
 model, ``final_state``) and the same length-fair score (:mod:`core.recognition.scoring`) as
 with a known theta, the background's competitors placed at theta_k too.
@@ -74,10 +75,10 @@ def score_at_own_theta(
     k = starts.shape[0]
     fair, lls = np.empty(k), np.empty(k)
     thetas = np.empty((k, model.phmm.n_params))
-    seeds = model.thetas if model.thetas.shape[0] else None
+    center = model.thetas.mean(axis=0) if model.thetas.shape[0] else None
     for i, (s, e) in enumerate(zip(starts.tolist(), ends.tolist(), strict=True)):
         window = positions[s:e]
-        thetas[i] = estimate_theta(model.phmm, window, starts=seeds).theta
+        thetas[i] = estimate_theta(model.phmm, window, center=center).theta
         lls[i] = window_log_likelihood(model, window, thetas[i])
         if score == "per_sample":
             fair[i] = lls[i] / (e - s)

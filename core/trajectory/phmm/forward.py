@@ -13,20 +13,16 @@ from numpy.typing import NDArray
 from core.errors import InvalidData
 from core.numerics import logsumexp, safe_log
 
-__all__ = ["backward_log", "forward_log", "gaussian_log_emissions", "is_bidiagonal"]
+__all__ = ["backward_log", "forward_log", "gaussian_factors", "gaussian_log_emissions",
+           "is_bidiagonal"]
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
 
 
-def gaussian_log_emissions(
-    X: NDArray[np.float64], means: NDArray[np.float64], covars: NDArray[np.float64]  # noqa: N803
-) -> NDArray[np.float64]:
-    """Per-frame log densities log N(x_t; mu_i, Sigma_i), (T, S), by Cholesky factors.
-
-    Args:
-        X: (T, D) observations.
-        means: (S, D).
-        covars: (S, D, D) symmetric positive definite.
+def gaussian_factors(
+    covars: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Inverse Cholesky factors L_i^-1 (S, D, D) and log-determinants log |Sigma_i| (S,).
 
     Raises:
         InvalidData: if a covariance is not positive definite.
@@ -36,9 +32,29 @@ def gaussian_log_emissions(
     except np.linalg.LinAlgError:
         bad = [i for i in range(len(covars)) if np.any(np.linalg.eigvalsh(covars[i]) <= 0)]
         raise InvalidData(f"covariances of states {bad} are not positive definite") from None
-    inv_chol = np.linalg.inv(chol)  # (S, D, D), lower triangular
-    z = np.matmul(X[None] - means[:, None], np.swapaxes(inv_chol, 1, 2))  # (S, T, D)
     log_det = 2.0 * np.log(np.diagonal(chol, axis1=1, axis2=2)).sum(axis=1)
+    return np.linalg.inv(chol), log_det
+
+
+def gaussian_log_emissions(
+    X: NDArray[np.float64],  # noqa: N803
+    means: NDArray[np.float64],
+    covars: NDArray[np.float64],
+    factors: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+) -> NDArray[np.float64]:
+    """Per-frame log densities log N(x_t; mu_i, Sigma_i), (T, S), by Cholesky factors.
+
+    Args:
+        X: (T, D) observations.
+        means: (S, D).
+        covars: (S, D, D) symmetric positive definite.
+        factors: :func:`gaussian_factors` of ``covars``, when already at hand.
+
+    Raises:
+        InvalidData: if a covariance is not positive definite.
+    """
+    inv_chol, log_det = gaussian_factors(covars) if factors is None else factors
+    z = np.matmul(X[None] - means[:, None], np.swapaxes(inv_chol, 1, 2))  # (S, T, D)
     maha = np.square(z).sum(axis=2).T  # (T, S)
     return -0.5 * (maha + log_det[None] + X.shape[1] * _LOG_2PI)
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -14,7 +15,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from core.errors import InvalidData, InvalidParameter, ShapeMismatch
 from core.numerics import safe_log
-from core.trajectory.phmm.forward import backward_log, forward_log, gaussian_log_emissions
+from core.trajectory.phmm.forward import (
+    backward_log,
+    forward_log,
+    gaussian_factors,
+    gaussian_log_emissions,
+)
 from core.trajectory.phmm.scaled import scaled_log_likelihood, scaled_posteriors
 
 __all__ = [
@@ -90,7 +96,16 @@ class PHMM:
     def log_emissions(self, X: ArrayLike, theta: ArrayLike) -> NDArray[np.float64]:  # noqa: N803
         """Per-frame log N(x_t; mu_i(theta), Sigma_i), (T, S) (:func:`gaussian_log_emissions`)."""
         x = check_sequence(X, self.n_dims)
-        return gaussian_log_emissions(x, self.means(theta), self.covars)
+        return gaussian_log_emissions(x, self.means(theta), self.covars, self.factors)
+
+    @cached_property
+    def factors(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The covariances' inverse Cholesky factors and log-determinants (computed once).
+
+        Raises:
+            InvalidData: if a covariance is not positive definite.
+        """
+        return gaussian_factors(self.covars)
 
     def log_likelihood(self, X: ArrayLike, theta: ArrayLike) -> float:  # noqa: N803
         """The log-likelihood log p(X | theta, lambda) by the forward algorithm [nats].
