@@ -2,9 +2,10 @@
 
 When the object position is not known, every hypothesis [s, e) gets the theta that maximises
 its likelihood, theta_k = argmax p(X[s:e] | theta, lambda), found by
-:func:`core.trajectory.phmm.estimate_theta` (EM on theta from the equal-split alignment; in
-the directions of theta the window does not inform it stays at the training thetas' mean), and
-is scored at it: the
+:func:`core.trajectory.phmm.estimate_theta` (EM on theta from the equal-split alignment and
+from the training thetas' mean, the better of the two kept; over the paths that end in the
+last state when the model is scored so; in the directions of theta the window does not inform
+it stays at the training thetas' mean), and is scored at it: the
 log-likelihood log p(X[s:e] | theta_k) (paths ending in the last state for a left-right
 model, ``final_state``) and the same length-fair score (:mod:`core.recognition.scoring`) as
 with a known theta, the background's competitors placed at theta_k too.
@@ -20,7 +21,7 @@ from numpy.typing import NDArray
 from core.errors import InvalidParameter
 from core.recognition.action_models import ActionModel
 from core.recognition.scoring import SCORES
-from core.trajectory.phmm import estimate_theta, forward_log, scaled_forward
+from core.trajectory.phmm import estimate_theta
 
 __all__ = ["ThetaScores", "score_at_own_theta", "window_log_likelihood"]
 
@@ -42,19 +43,8 @@ class ThetaScores:
 
 def window_log_likelihood(model: ActionModel, window: NDArray[np.float64],
                           theta: NDArray[np.float64]) -> float:
-    """The log-likelihood of one window (L, D) at theta, the final-state condition applied.
-
-    The scaled solves of :mod:`core.trajectory.phmm.scaled`; the log-space forward where their
-    error bound refuses the read-out.
-    """
-    phmm = model.phmm
-    log_emis = phmm.log_emissions(window, theta)
-    out = scaled_forward(phmm.startprob, phmm.transmat, log_emis)
-    fast = None if out is None else out.log_likelihood(model.final_state)
-    if fast is not None:
-        return fast
-    log_alpha, ll = forward_log(phmm.startprob, phmm.transmat, log_emis)
-    return float(log_alpha[-1, -1]) if model.final_state else ll
+    """The log-likelihood of one window (L, D) at theta, the final-state condition applied."""
+    return model.phmm.log_likelihood(window, theta, model.final_state)
 
 
 def score_at_own_theta(
@@ -76,9 +66,14 @@ def score_at_own_theta(
     fair, lls = np.empty(k), np.empty(k)
     thetas = np.empty((k, model.phmm.n_params))
     center = model.thetas.mean(axis=0) if model.thetas.shape[0] else None
+    seeds = None if center is None else center[None]
     for i, (s, e) in enumerate(zip(starts.tolist(), ends.tolist(), strict=True)):
         window = positions[s:e]
-        thetas[i] = estimate_theta(model.phmm, window, center=center).theta
+        if model.final_state and e - s < model.phmm.n_states:  # cannot reach the last state
+            fair[i], lls[i], thetas[i] = -np.inf, -np.inf, center if center is not None else 0
+            continue
+        thetas[i] = estimate_theta(model.phmm, window, starts=seeds, center=center,
+                                   final_state=model.final_state).theta
         lls[i] = window_log_likelihood(model, window, thetas[i])
         if score == "per_sample":
             fair[i] = lls[i] / (e - s)

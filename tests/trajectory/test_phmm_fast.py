@@ -7,7 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
-from core.errors import InvalidParameter
+from core.errors import InvalidData, InvalidParameter
 from core.trajectory.phmm import (
     PHMM,
     posteriors,
@@ -51,17 +51,25 @@ def test_scaled_forward_equals_the_log_space_forward(length: int) -> None:
             pytest.approx(ll, rel=0, abs=1e-9)
 
 
+@pytest.mark.parametrize("final_state", [False, True])
 @pytest.mark.parametrize("length", [1, 5, 130])
-def test_scaled_posteriors_equal_the_log_space_posteriors(length: int) -> None:
+def test_scaled_posteriors_equal_the_log_space_posteriors(length: int, final_state: bool) -> None:
     rng = np.random.default_rng(11)
     for model in _models(rng):
         theta = rng.uniform(-0.2, 0.2, size=2)
         x, _ = sample_phmm(model, theta, length, rng)
-        gamma, xi, ll = posteriors(model, x, theta)
-        gamma_ref, xi_ref, ll_ref = posteriors_log(model, x, theta)
+        if final_state and model.topology == "left-right" and length < model.n_states:
+            with pytest.raises(InvalidData, match="ends in the last state"):
+                posteriors(model, x, theta, final_state)
+            continue
+        gamma, xi, ll = posteriors(model, x, theta, final_state)
+        gamma_ref, xi_ref, ll_ref = posteriors_log(model, x, theta, final_state)
         np.testing.assert_allclose(gamma, gamma_ref, rtol=0, atol=1e-9)
         np.testing.assert_allclose(xi, xi_ref, rtol=1e-9, atol=1e-9)
         assert ll == pytest.approx(ll_ref, rel=0, abs=1e-8)
+        if final_state and length > 1:  # the paths end in the last state
+            assert gamma[-1, -1] == pytest.approx(1.0)
+            assert ll == pytest.approx(model.log_likelihood(x, theta, final_state=True))
 
 
 def test_a_sequence_far_below_the_best_state_per_frame_is_still_exact() -> None:

@@ -89,10 +89,16 @@ def forward_log(
 
 
 def backward_log(
-    transmat: NDArray[np.float64], log_emis: NDArray[np.float64]
+    transmat: NDArray[np.float64], log_emis: NDArray[np.float64], final_state: bool = False
 ) -> NDArray[np.float64]:
-    """The backward algorithm in log space: log beta (T, S), log beta_{T-1} = 0."""
+    """The backward algorithm in log space: log beta (T, S).
+
+    log beta_{T-1} = 0, or with ``final_state`` 0 for the last state and -inf for the others
+    (only paths that end in the last state count).
+    """
     log_beta = np.zeros_like(log_emis)
+    if final_state:
+        log_beta[-1, :-1] = -np.inf
     log_trans = safe_log(transmat)
     bidiagonal = is_bidiagonal(transmat)
     stay, move = np.diag(log_trans), np.diag(log_trans, 1)

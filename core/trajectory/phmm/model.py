@@ -21,7 +21,7 @@ from core.trajectory.phmm.forward import (
     gaussian_factors,
     gaussian_log_emissions,
 )
-from core.trajectory.phmm.scaled import scaled_log_likelihood, scaled_posteriors
+from core.trajectory.phmm.scaled import scaled_forward, scaled_posteriors
 
 __all__ = [
     "PHMM",
@@ -107,17 +107,21 @@ class PHMM:
         """
         return gaussian_factors(self.covars)
 
-    def log_likelihood(self, X: ArrayLike, theta: ArrayLike) -> float:  # noqa: N803
+    def log_likelihood(self, X: ArrayLike, theta: ArrayLike,  # noqa: N803
+                       final_state: bool = False) -> float:
         """The log-likelihood log p(X | theta, lambda) by the forward algorithm [nats].
 
-        The scaled banded solves of :mod:`core.trajectory.phmm.scaled`; the log-space
-        recursion where they underflow.
+        With ``final_state``, of the paths that end in the last state only. The scaled banded
+        solves of :mod:`core.trajectory.phmm.scaled`; the log-space recursion where their
+        error bound refuses the read-out.
         """
         log_emis = self.log_emissions(X, theta)
-        fast = scaled_log_likelihood(self.startprob, self.transmat, log_emis)
+        out = scaled_forward(self.startprob, self.transmat, log_emis)
+        fast = None if out is None else out.log_likelihood(final_state)
         if fast is not None:
             return fast
-        return forward_log(self.startprob, self.transmat, log_emis)[1]
+        log_alpha, ll = forward_log(self.startprob, self.transmat, log_emis)
+        return float(log_alpha[-1, -1]) if final_state else ll
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-safe dict (nested lists of floats)."""
@@ -204,32 +208,46 @@ def check_sequences(
 
 
 def posteriors(
-    model: PHMM, X: NDArray[np.float64], theta: NDArray[np.float64]  # noqa: N803
+    model: PHMM, X: NDArray[np.float64], theta: NDArray[np.float64],  # noqa: N803
+    final_state: bool = False,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
     """State posteriors gamma (T, S), expected transitions sum_t xi_t (S, S), log p(X | theta).
 
-    The scaled banded solves of :mod:`core.trajectory.phmm.scaled`; where they underflow,
-    :func:`posteriors_log` (the log-space reference).
+    With ``final_state``, of the paths that end in the last state only (the posteriors given
+    that the sequence ends there, and the log-likelihood of those paths).
+
+    Raises:
+        InvalidData: no path has a nonzero probability (e.g. a left-right model asked to end
+            in its last state after fewer samples than states).
+
+    The scaled banded solves of :mod:`core.trajectory.phmm.scaled`; where their error bound
+    refuses them, :func:`posteriors_log` (the log-space reference).
     """
     log_emis = model.log_emissions(X, theta)
-    fast = scaled_posteriors(model.startprob, model.transmat, log_emis)
+    fast = scaled_posteriors(model.startprob, model.transmat, log_emis, final_state)
     if fast is not None:
         return fast.gamma, fast.xi, fast.log_likelihood
-    return _posteriors_from(model, log_emis)
+    return _posteriors_from(model, log_emis, final_state)
 
 
 def posteriors_log(
-    model: PHMM, X: NDArray[np.float64], theta: NDArray[np.float64]  # noqa: N803
+    model: PHMM, X: NDArray[np.float64], theta: NDArray[np.float64],  # noqa: N803
+    final_state: bool = False,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
     """:func:`posteriors` by the log-space forward-backward recursions (the reference)."""
-    return _posteriors_from(model, model.log_emissions(X, theta))
+    return _posteriors_from(model, model.log_emissions(X, theta), final_state)
 
 
 def _posteriors_from(
-    model: PHMM, log_emis: NDArray[np.float64]
+    model: PHMM, log_emis: NDArray[np.float64], final_state: bool
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
     log_alpha, ll = forward_log(model.startprob, model.transmat, log_emis)
-    log_beta = backward_log(model.transmat, log_emis)
+    if final_state:
+        ll = float(log_alpha[-1, -1])
+    if not np.isfinite(ll):
+        raise InvalidData(f"no path of the model explains the sequence of {len(log_emis)} "
+                          "samples" + (" and ends in the last state" if final_state else ""))
+    log_beta = backward_log(model.transmat, log_emis, final_state)
     gamma = np.exp(log_alpha + log_beta - ll)
     if log_emis.shape[0] < 2:
         return gamma, np.zeros_like(model.transmat), ll

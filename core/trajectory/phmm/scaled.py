@@ -179,9 +179,12 @@ def scaled_log_likelihood(
 
 
 def scaled_posteriors(
-    startprob: NDArray[np.float64], transmat: NDArray[np.float64], log_emis: NDArray[np.float64]
+    startprob: NDArray[np.float64], transmat: NDArray[np.float64], log_emis: NDArray[np.float64],
+    final_state: bool = False,
 ) -> ScaledPosteriors | None:
-    """gamma, sum_t xi_t and log p(X) of one sequence by scaled solves, or None (underflow).
+    """gamma, sum_t xi_t and log p(X) of one sequence by scaled solves, or None (inexact).
+
+    With ``final_state`` only the paths that end in the last state count (beta_{T-1} = e_S).
 
     Each time step's posteriors are normalised on their own, so the scales of alpha^ and of
     the backward variables need not match: gamma_t = alpha^_t beta^_t / (alpha^_t . beta^_t),
@@ -191,13 +194,14 @@ def scaled_posteriors(
     if forward is None or not forward.exact():
         return None
     alpha = forward.alpha
-    ll = forward.log_likelihood()
+    ll = forward.log_likelihood(final_state)
     if ll is None:
         return None
-    n = log_emis.shape[0]
+    n, s = log_emis.shape
+    end = np.eye(s)[-1] if final_state else np.ones(s)  # beta_{T-1}
     if n == 1:
-        return ScaledPosteriors(alpha / alpha.sum(), np.zeros_like(transmat), ll)
-    backward = scaled_forward(np.ones(transmat.shape[0]), transmat.T, log_emis[::-1])
+        return ScaledPosteriors(alpha * end / (alpha * end).sum(), np.zeros_like(transmat), ll)
+    backward = scaled_forward(end, transmat.T, log_emis[::-1])
     if backward is None or not backward.exact():
         return None
     v = backward.alpha[::-1]  # v^_t, t = 0 .. T-1
@@ -207,6 +211,6 @@ def scaled_posteriors(
         return None
     gamma = np.empty_like(alpha)
     gamma[:-1] = alpha[:-1] * beta / norm[:, None]
-    gamma[-1] = alpha[-1] / alpha[-1].sum()
+    gamma[-1] = alpha[-1] * end / (alpha[-1] * end).sum()
     xi = transmat * ((alpha[:-1] / norm[:, None]).T @ v[1:])
     return ScaledPosteriors(gamma, xi, ll)

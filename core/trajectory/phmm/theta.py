@@ -41,7 +41,8 @@ class ThetaEstimate:
 
     Attributes:
         theta: (P,) the estimate.
-        log_likelihood: log p(X | theta) [nats].
+        log_likelihood: log p(X | theta) [nats] (of the paths ending in the last state with
+            ``final_state``).
         information: (P, P) sum gamma W^T Sigma^-1 W at the estimate (observed information of
             the complete data; its inverse approximates the estimate's covariance).
         n_iter: EM iterations run.
@@ -76,6 +77,7 @@ def estimate_theta(
     n_iter: int = 50,
     tol: float = 1e-6,
     center: ArrayLike | None = None,
+    final_state: bool = False,
 ) -> ThetaEstimate:
     """Estimate theta of one sequence by EM (Wilson & Bobick), keeping the best of several starts.
 
@@ -92,6 +94,9 @@ def estimate_theta(
         tol: stop a run when the log-likelihood gains less than this [nats].
         center: (P,) where theta stays in the directions the sequence does not inform
             (module docstring); None: no pull (a singular information is then an error).
+        final_state: count only the paths that end in the last state (a left-right model
+            scored with that end condition): the posteriors and the likelihood maximised are
+            those of such paths.
 
     Raises:
         InvalidParameter: if P = 0 or W carries no information on theta (singular matrix).
@@ -109,9 +114,10 @@ def estimate_theta(
                 raise ShapeMismatch(
                     f"starts must have shape (K, {model.n_params}), got {extra.shape}"
                 )
-            screen = [model.log_likelihood(x, check_theta(th, model.n_params)) for th in extra]
+            screen = [model.log_likelihood(x, check_theta(th, model.n_params), final_state)
+                      for th in extra]
             initial.append(extra[int(np.argmax(screen))])
-        runs = [_theta_em(model, x, th, n_iter, tol, mid) for th in initial]
+        runs = [_theta_em(model, x, th, n_iter, tol, mid, final_state) for th in initial]
     except np.linalg.LinAlgError:
         raise InvalidParameter("W carries no information on theta: singular matrix") from None
     return max(runs, key=lambda r: r.log_likelihood)
@@ -119,16 +125,16 @@ def estimate_theta(
 
 def _theta_em(
     model: PHMM, x: NDArray[np.float64], theta: NDArray[np.float64], n_iter: int, tol: float,
-    center: NDArray[np.float64] | None,
+    center: NDArray[np.float64] | None, final_state: bool,
 ) -> ThetaEstimate:
     """One EM run on theta: posteriors at theta, then the closed-form theta step."""
     ll_prev, n_done, info = -np.inf, 0, np.zeros((model.n_params, model.n_params))
     while n_done < n_iter:
         n_done += 1
-        gamma, _, ll = posteriors(model, x, theta)
+        gamma, _, ll = posteriors(model, x, theta, final_state)
         new_theta, info = _theta_step(model, x, gamma, center)
         if ll - ll_prev < tol:
             break
         ll_prev, theta = ll, new_theta
-    return ThetaEstimate(theta, model.log_likelihood(x, theta), info, n_done)
+    return ThetaEstimate(theta, model.log_likelihood(x, theta, final_state), info, n_done)
 
