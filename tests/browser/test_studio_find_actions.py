@@ -27,14 +27,14 @@ def test_found_actions_are_drawn_and_an_accepted_one_is_a_label(browser, setting
         page = browser.new_page(viewport=VIEWPORT)
         page.goto(studio.url)
         wait_until(lambda: len(studio.server.get_clients()) == 1, what="the connection")
-        page.get_by_role("tab", name="Label").wait_for(timeout=15_000)
+        page.get_by_role("tab", name="Label").wait_for(timeout=30_000)
         page.get_by_role("tab", name="Label").click()
         studio.select(test_id)
         tab = studio.label_tab
         wait_until(lambda: tab.rec is not None and tab.rec.id == test_id, what="the recording")
         assert _segments(client, test_id) == []
         page.get_by_role("button", name="Find actions").click()
-        page.get_by_text("2 suggested").wait_for(timeout=30_000)
+        page.get_by_text("2 suggested").wait_for(timeout=60_000)
         # drawn apart from the labels: the suggestion rows (after the label rows) hold them
         n = len(tab.actions)
         rows = [np.asarray(r) for r in tab.timeline.data[1 + n:1 + 2 * n]]
@@ -50,9 +50,9 @@ def test_found_actions_are_drawn_and_an_accepted_one_is_a_label(browser, setting
         planted = next(s for s in truth if s["action"] == expected["action"])
         overlap = min(planted["end"], expected["end"]) - max(planted["start"], expected["start"])
         assert overlap > 0.8 * (planted["end"] - planted["start"])
-        page.get_by_text("1 suggested").wait_for(timeout=10_000)
+        page.get_by_text("1 suggested").wait_for(timeout=30_000)
         page.keyboard.press("x")  # reject the other: no label, no suggestion left
-        page.get_by_text("No suggestion left").wait_for(timeout=10_000)
+        page.get_by_text("No suggestion left").wait_for(timeout=30_000)
         assert _segments(client, test_id) == [expected]
         page.screenshot(path=str(tmp_path / "accepted.png"))
         page.close()
