@@ -59,8 +59,10 @@ Run: python bench/extraction.py [--quick] [--recordings DIR] [--plots DIR]
    done.
 
 --quick uses the quick data set (2 recordings per task: 1 train, 1 test, no cross-validation)
-and 5 known PHMMs, so its accuracies say little. Without --recordings the embedded set is used
-(generated and cached on first use; the quick set goes to out/kitchen-quick).
+and 5 known PHMMs (the first 5 evaluation seeds of bench/protocol.py), so its accuracies say
+little; --seeds picks other known PHMMs (never the tuning seeds 0-9). Without --recordings the
+embedded set is used (generated and cached on first use; the quick set goes to
+out/kitchen-quick).
 """
 
 from __future__ import annotations
@@ -71,10 +73,17 @@ os.environ["OMP_NUM_THREADS"] = "1"
 os.environ["OPENBLAS_NUM_THREADS"] = "1"
 
 import argparse  # noqa: E402
+import importlib.util  # noqa: E402
 import json  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
 from dataclasses import replace  # noqa: E402
 from pathlib import Path  # noqa: E402
+from types import ModuleType  # noqa: E402
+
+# the repository first: a script's own folder (bench/) holds server.py, which would shadow the
+# server package that section 5 imports
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
 from hmmlearn.hmm import GaussianHMM  # noqa: E402
@@ -107,6 +116,23 @@ from core.trajectory.phmm import (  # noqa: E402
     training_set,
     w_correlation,
 )
+
+
+def _load_protocol() -> ModuleType:
+    """bench/protocol.py by its path (bench/ is not a package)."""
+    spec = importlib.util.spec_from_file_location(
+        "bench_protocol", Path(__file__).resolve().parent / "protocol.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["bench_protocol"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+_protocol = _load_protocol()
+PROTOCOL = _protocol.Protocol("extraction", tuning_seeds=tuple(range(10)),
+                              eval_seeds=tuple(range(1000, 1020)), quick=5)
+"""W recovery: the EM starts were developed on known PHMMs 0-9, evaluated on 1000-1019."""
 
 REPEATS = 5
 
@@ -283,7 +309,7 @@ def per_sequence_speed(repeats: int = 7) -> dict[str, float]:
     return out
 
 
-def w_recovery(seeds: range) -> dict[str, float]:
+def w_recovery(seeds: tuple[int, ...]) -> dict[str, object]:
     """The fraction of known PHMMs whose learned W correlates >= 0.95, per way of starting."""
     ways = {"default": {}, "equal_only": {"starts": ("equal",)}}
     hits: dict[str, list[float]] = {"default": [], "equal_only": [], "random8": []}
@@ -297,9 +323,12 @@ def w_recovery(seeds: range) -> dict[str, float]:
         fit = train_phmm(seqs, thetas, 8, n_iter=200, starts=(), restarts=8,
                          rng=np.random.default_rng([seed, 1]))
         hits["random8"].append(w_correlation(fit.model, true))
-    out = {name: float(np.mean(np.array(c) >= 0.95)) for name, c in hits.items()}
+    out: dict[str, object] = {name: float(np.mean(np.array(c) >= 0.95))
+                              for name, c in hits.items()}
     out["median_correlation_default"] = float(np.median(hits["default"]))
     out["median_correlation_equal_only"] = float(np.median(hits["equal_only"]))
+    out.update(_protocol.headline("w_recovered", {
+        seed: float(c >= 0.95) for seed, c in zip(seeds, hits["default"], strict=True)}))
     return out
 
 
@@ -400,10 +429,11 @@ def _print_kitchen(result, wall: float, timing: dict[str, float]) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true")
+    _protocol.add_seed_arguments(parser, PROTOCOL)
     parser.add_argument("--recordings", default="")
     parser.add_argument("--plots", default="")
     args = parser.parse_args()
+    seeds = PROTOCOL.seeds(args)  # refuses a tuning seed before anything runs
     root = args.recordings
     if not root:
         from core.sim.kitchen_dataset import generate_kitchen
@@ -437,10 +467,9 @@ def main() -> None:
           f" ms, hmmlearn {speed['ergodic_hmmlearn_ms']:.2f} ms ({speed['ergodic_ratio']:.2f}x);"
           f" max |diff| {max(speed['left_right_max_abs_diff'], speed['ergodic_max_abs_diff']):.1e}"
           " nats")
-    seeds = range(1000, 1005 if args.quick else 1020)
     recovery = w_recovery(seeds)
-    print(f"W recovered (corr >= 0.95) of {len(seeds)} known PHMMs (seeds {seeds.start}-"
-          f"{seeds.stop - 1}): default {recovery['default']:.2f}, equal split alone "
+    print(f"W recovered (corr >= 0.95) of {len(seeds)} known PHMMs (seeds {list(seeds)}): "
+          f"default {recovery['default']:.2f}, equal split alone "
           f"{recovery['equal_only']:.2f}, 8 random alignments {recovery['random8']:.2f}; median "
           f"correlation {recovery['median_correlation_default']:.3f} vs "
           f"{recovery['median_correlation_equal_only']:.3f}")
@@ -461,9 +490,11 @@ def main() -> None:
                       for name, row in table.items() if name != "thesis"},
         "hmmlearn_per_sequence_ratio": round(speed["left_right_ratio"], 2),
         "hmmlearn_per_sequence_ratio_ergodic": round(speed["ergodic_ratio"], 2),
-        "w_recovery": round(recovery["default"], 3),
-        "w_recovery_equal_only": round(recovery["equal_only"], 3),
-        "w_recovery_random8": round(recovery["random8"], 3),
+        "w_recovery": round(float(recovery["default"]), 3),
+        "w_recovery_ci95": recovery["w_recovered_ci95"],
+        **PROTOCOL.fields(seeds, args.quick),
+        "w_recovery_equal_only": round(float(recovery["equal_only"]), 3),
+        "w_recovery_random8": round(float(recovery["random8"]), 3),
         "extract_api_ms": round(api["extract_api_ms"], 1),
         "accuracy": {t.task: round(t.accuracy["hierarchical"], 4) for t in result.tasks},
         "mean_accuracy": round(acc["hierarchical"], 4),
