@@ -30,9 +30,20 @@ from viser import uplot
 from core.config import ConfigField
 from core.errors import ApprenticeError
 from core.experiments.replay import Replay
+from core.io import Recording, Segment, segment_skeleton
 from server.services import TERMINAL, Context, RunRow, RunUpdate, runs
-from server.studio.charts import COLORS, X_LINEAR, Y_AXES, curve_chart, learning_curve
+from server.studio.charts import (
+    COLORS,
+    X_LINEAR,
+    Y_AXES,
+    axes,
+    curve_chart,
+    learning_curve,
+    y_scale,
+)
+from server.studio.demonstration_picker import DemonstrationPicker
 from server.studio.policy_replay import PolicyReplay
+from server.studio.skeleton_view import SkeletonView
 
 __all__ = ["LearnTab", "MAIN_FIELDS", "QUICK", "REPLAY_EVERY", "numeric_fields"]
 
@@ -87,6 +98,7 @@ class LearnTab:
         gui = server.gui
         names = tuple(runs.experiments(ctx))
         self.experiment = gui.add_dropdown("Experiment", names, initial_value=names[0])
+        self.demonstration = DemonstrationPicker(server, ctx, self._demonstration_picked, status)
         self.params_folder = gui.add_folder("Parameters")
         self.params: dict[str, viser.GuiNumberHandle] = {}
         buttons = gui.add_button_group("Run", ("Start", "Cancel"))
@@ -99,6 +111,8 @@ class LearnTab:
                                       title="Speed profiles (Fig. 35)", visible=False,
                                       scales=X_LINEAR)
         self.replay = PolicyReplay(server)
+        self.skeleton = SkeletonView(server)
+        self.replay.add_follower(self.skeleton.pose)
         self._look_for: str | None = None  # a run started here: look at its robot once
         with gui.add_folder("Replay in 3-D"):
             self.replay_info = gui.add_markdown("No replay yet.")
@@ -128,8 +142,12 @@ class LearnTab:
         config: dict[str, Any] = {k: h.value for k, h in self.params.items()}
         try:
             fields = runs.config_fields(self.ctx, self.experiment.value)
-            if "replay_every" in {f.path for f in fields}:
+            paths = {f.path for f in fields}
+            if "replay_every" in paths:
                 config["replay_every"] = REPLAY_EVERY
+            demo = self.demonstration.value()
+            if demo is not None and "demonstration.recording" in paths:
+                config["demonstration"] = demo
             row = runs.start(self.ctx, self.experiment.value, config)
         except ApprenticeError as exc:
             self.status(f"Run not started: {exc}")
@@ -163,6 +181,10 @@ class LearnTab:
         if run_id is not None:
             self._draw(run_id, events)
 
+    def sync(self) -> None:
+        """Offer the library's recordings as demonstrations (the studio's ticker calls it)."""
+        self.demonstration.sync()
+
     def close(self) -> None:
         """Stop listening to the runner and stop the replay."""
         self._unsubscribe()
@@ -180,6 +202,9 @@ class LearnTab:
         except ApprenticeError as exc:
             self.status(str(exc))
             return
+        takes_demo = any(f.path == "demonstration.recording"
+                         for f in runs.config_fields(self.ctx, experiment))
+        self.demonstration.folder.visible = takes_demo
         with self.params_folder:
             for f in fields:
                 value = QUICK.get(experiment, {}).get(f.path, f.default)
@@ -187,6 +212,21 @@ class LearnTab:
                 step = 1 if f.kind == "int" else 0.01
                 self.params[f.path] = self.server.gui.add_number(
                     f.path, value, min=lo, max=hi, step=step, hint=f.bounds.doc or None)
+
+    def _demonstration_picked(self, rec: Recording | None, seg: Segment | None) -> None:
+        """Show the picked demonstration's skeleton beside the robot (None: built-in)."""
+        if rec is None or seg is None or rec.skeleton is None:
+            self.skeleton.clear()
+            self.replay.solo_duration = 0.0
+            return
+        try:
+            stream = segment_skeleton(rec, seg)
+        except ApprenticeError as exc:
+            self.skeleton.clear()
+            self.status(f"The segment's skeleton is not shown: {exc}")
+            return
+        self.skeleton.show(stream)
+        self.replay.solo_duration = self.skeleton.duration
 
     def _on_update(self, update: RunUpdate) -> None:
         if update.kind == "status":
@@ -267,8 +307,8 @@ class LearnTab:
             data, series, bands = curve_chart(curve, METHOD_NAMES.get(row.experiment, ()))
             with self.server.atomic():
                 self.chart.series, self.chart.bands = series, bands
-                log = {"y": uplot.Scale(distr=3)} if _log_scale(curve) else {}
-                self.chart.scales = {**X_LINEAR, **log}
+                self.chart.scales = {**X_LINEAR, "y": y_scale(data[1:], _log_scale(curve))}
+                self.chart.axes = axes("iteration", f"{curve.metric} (cost, dimensionless)")
                 self.chart.title = f"Learning curve: {curve.metric} ({row.experiment})"
                 self.chart.data = data
         self._draw_profiles(row)
@@ -287,7 +327,8 @@ class LearnTab:
             for i, it in enumerate(iters[: len(arr)])]
         with self.server.atomic():
             self.profiles.series = tuple(series)
-            self.profiles.scales = X_LINEAR
+            self.profiles.scales = {**X_LINEAR, "y": y_scale(list(arr[: len(iters)]))}
+            self.profiles.axes = axes("sigma (normalised arc length)", "sigma_dot [1/s]")
             self.profiles.data = (sigma, *arr[: len(iters)])
             self.profiles.visible = True
 

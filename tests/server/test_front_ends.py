@@ -10,6 +10,7 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
@@ -243,3 +244,99 @@ def test_a_demonstration_is_resolved_to_its_folder_and_checked_before_queueing(
         "demonstration": {"recording": "milk-01", "path": "/etc"}}})
     assert path.status_code == 422 and "set by the server" in path.json()["detail"]
     assert len(client.get("/api/runs").json()) == 1
+
+
+def _within(predicate, seconds: float = 2.5) -> bool:
+    import time
+
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.05)
+    return predicate()
+
+
+def test_the_models_tab_keeps_up_with_models_and_actions_made_over_rest(both) -> None:
+    client, studio = both
+    tab = studio.models_tab
+    r = client.post("/api/models", json={"kind": "psm", "action": "pour",
+                                         "recordings": ["milk-00", "milk-01"]})
+    assert r.status_code == 201
+    assert _within(lambda: r.json()["id"] in tab.listing.content), tab.listing.content
+    client.put("/api/recordings/milk-02/labels",
+               json={"segments": [{"action": "stir tea", "start": 0, "end": 20}]})
+    assert _within(lambda: "stir tea" in tab.action.options), tab.action.options
+
+
+def test_a_too_short_segment_is_named_and_its_recording_can_be_left_out(both) -> None:
+    client, studio = both
+    client.put("/api/recordings/milk-02/labels",
+               json={"segments": [{"action": "pour", "start": 59, "end": 60}]})
+    tab = studio.models_tab
+    tab.kind.value, tab.action.value = "psm", "pour"
+    assert tab.train() is None
+    message = studio.status_line.content
+    assert "'pour' [59, 60) of 'milk-02'" in message and "leave" in message
+    tab.leave_out.value = "milk-02"
+    row = tab.train()
+    assert row is not None and "milk-02" not in row.recordings
+    tab.leave_out.value = "milk-02, nope"
+    assert tab.train() is None and "nope" in studio.status_line.content
+
+
+def test_a_demonstration_picked_in_the_learn_tab_reaches_the_run(both, embedded: Path) -> None:
+    client, studio = both
+    learn = studio.learn_tab
+    learn.experiment.value = "count"
+    learn._build_params()
+    assert learn.demonstration.folder.visible
+    picker = learn.demonstration
+    assert _within(lambda: "milk-01" in picker.recording.options)
+    picker.recording.value = "milk-01"
+    assert _within(lambda: "pour [20, 40)" in picker.segment.options), picker.segment.options
+    picker.segment.value = "pour [20, 40)"
+    row = learn.start()
+    assert row is not None, studio.status_line.content
+    demo = client.get(f"/api/runs/{row.id}").json()["config"]["demonstration"]
+    assert demo == {"recording": "milk-01", "start": 20, "end": 40,
+                    "path": str((embedded / "milk-01").resolve())}
+    picker.recording.value = "peg-00"  # no video: the count experiment refuses it
+    assert _within(lambda: picker.value() is not None and picker.value()["recording"] == "peg-00")
+    assert learn.start() is None and "has no video" in studio.status_line.content
+
+
+def test_the_learning_curves_scale_is_finite_with_gaps_in_its_series(both) -> None:
+    _, studio = both
+    learn = studio.learn_tab
+    events = [(k, {"iteration": float(k), "cost_mean": 10.0 / (k + 1), "series": 0.0,
+                   "phase": 1.0 if k < 3 else 2.0}) for k in range(8)]
+    row = studio.ctx.runner.submit("count", {"steps": 1})
+    learn._draw(row.id, events)
+    lo, hi = learn.chart.scales["y"]["range"]
+    assert np.isfinite([lo, hi]).all() and lo < 10.0 / 8 and hi > 10.0
+    assert any(np.isnan(np.asarray(d, float)).any() for d in learn.chart.data[1:])  # gaps
+    assert learn.chart.axes[1]["label"].startswith("cost_mean")
+
+
+def test_a_motion_demonstration_shows_its_skeleton_moving_beside_the_robot(
+        settings, tmp_path: Path) -> None:
+    from core.motion.examples import write_motion_examples
+
+    root = tmp_path / "motions"
+    write_motion_examples(root)
+    app = create_app(settings.replace(recordings_dir=root))
+    with TestClient(app):
+        learn = app.state.studio.learn_tab
+        learn.experiment.value = "humanoid"
+        learn._build_params()
+        picker = learn.demonstration
+        assert _within(lambda: "mocap-punch" in picker.recording.options)
+        picker.recording.value = "mocap-punch"
+        assert _within(lambda: learn.skeleton.stream is not None)
+        picker.segment.value = next(o for o in picker.segment.options if o.startswith("punch"))
+        assert _within(lambda: learn.skeleton.duration > 0.5)
+        scene = app.state.studio.server.scene
+        assert scene.get_handle_by_name("/demonstration/bones") is not None
+        seen = set()
+        assert _within(lambda: seen.add(round(learn.skeleton.time, 2)) or len(seen) > 3, 5.0)
