@@ -31,7 +31,7 @@ from server.databuild import BuildPlan, DataBuilder, dataset_complete
 from server.docs_pages import add_docs_pages
 from server.library import Library
 from server.response_cache import ResponseCache
-from server.routes import health, models, recordings, runs
+from server.routes import extractions, health, models, recordings, runs
 from server.runs import JobRunner, QueueFull
 from server.services import Context
 from server.store import Store
@@ -102,6 +102,7 @@ def create_app(
                 studio.stop()
             if getattr(app.state, "studio_client", None) is not None:
                 await app.state.studio_client.aclose()
+            context.jobs.close()
             runner.stop()
             store.close()
 
@@ -109,7 +110,7 @@ def create_app(
                   description="A teaching studio for robots: learning by demonstration.",
                   max_body_size=settings.max_upload_bytes, docs_url=None, redoc_url=None)
     add_docs_pages(app)
-    for module in (health, recordings, models, runs):
+    for module in (health, recordings, models, runs, extractions):
         app.include_router(module.router, prefix="/api")
     app.include_router(studio_proxy.router)
     app.add_middleware(TimeLimitMiddleware, limit_s=settings.request_timeout_s,
