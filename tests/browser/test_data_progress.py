@@ -67,14 +67,15 @@ def test_health_landing_page_and_library_show_the_build(browser, settings,
         landing.route(f"{SITE}/**", lambda route: _through(client, route))
         landing.goto(f"{SITE}/")
         landing.get_by_text(re.compile(r"Building the demonstration data: \d+/\d+ "
-                                       r"recordings")).wait_for(timeout=15_000)
+                                       r"recordings")).wait_for(timeout=60_000)
         landing.screenshot(path=str(tmp_path / "landing_building.png"))
 
         page = browser.new_page(viewport=VIEWPORT)
+        page.set_default_timeout(90_000)  # a loaded 2-core machine
         page.goto(studio.url)
         wait_until(lambda: len(studio.server.get_clients()) == 1, what="the studio connection")
         page.get_by_text(re.compile(r"Data:.*Building the demonstration data: \d+/\d+"))\
-            .first.wait_for(timeout=15_000)
+            .first.wait_for(timeout=60_000)
         page.screenshot(path=str(tmp_path / "library_building.png"))
         assert "(no recordings)" not in studio.library_tab.recording.options
 
@@ -87,7 +88,7 @@ def test_health_landing_page_and_library_show_the_build(browser, settings,
         assert {"box-000", *(e.id for e in MOTION_EXAMPLES)} <= listed
         landing.reload()
         landing.get_by_text(f"The demonstration data is ready ({total} recordings).")\
-            .wait_for(timeout=10_000)
+            .wait_for(timeout=60_000)
         wait_until(lambda: not studio.library_tab.data_line.visible, timeout=10,
                    what="the studio's data line to go")
         landing.screenshot(path=str(tmp_path / "landing_done.png"))

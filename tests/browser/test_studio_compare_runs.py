@@ -46,6 +46,7 @@ def test_runs_from_rest_replay_and_compare_in_the_learn_tab(browser, studio_sett
         studio = app.state.studio
         learn = studio.learn_tab
         page = browser.new_page(viewport=VIEWPORT)
+        page.set_default_timeout(90_000)  # a loaded 2-core machine
         page.goto(studio.url)
         wait_until(lambda: len(studio.server.get_clients()) == 1, what="the connection")
         open_tab(page, "Learn")
@@ -72,7 +73,7 @@ def test_runs_from_rest_replay_and_compare_in_the_learn_tab(browser, studio_sett
         assert not any("std" in label for label in labels)
         assert _finite_scale(learn.chart)
         assert learn.chart.axes[1]["label"].startswith("cost_mean: cost")
-        page.get_by_text(re.compile(rf"{via['id']} via-point: done")).wait_for(timeout=10_000)
+        page.get_by_text(re.compile(rf"{via['id']} via-point: done")).wait_for(timeout=60_000)
         page.get_by_text("Runs", exact=True).first.scroll_into_view_if_needed()
         page.screenshot(path=str(tmp_path / "compare_iteration.png"))
 

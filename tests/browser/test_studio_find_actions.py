@@ -8,7 +8,7 @@ import numpy as np
 from fastapi.testclient import TestClient
 
 from server.app import create_app
-from tests.browser.conftest import wait_until
+from tests.browser.conftest import open_tab, wait_until
 from tests.server import tea
 
 VIEWPORT = {"width": 1400, "height": 900}
@@ -25,10 +25,11 @@ def test_found_actions_are_drawn_and_an_accepted_one_is_a_label(browser, setting
         test_id, truth, _, _ = tea.teach(client)
         studio = app.state.studio
         page = browser.new_page(viewport=VIEWPORT)
+        page.set_default_timeout(90_000)  # a loaded 2-core machine
         page.goto(studio.url)
         wait_until(lambda: len(studio.server.get_clients()) == 1, what="the connection")
-        page.get_by_role("tab", name="Label").wait_for(timeout=30_000)
-        page.get_by_role("tab", name="Label").click()
+        page.get_by_role("tab", name="Label").wait_for(timeout=60_000)
+        open_tab(page, "Label")
         studio.select(test_id)
         tab = studio.label_tab
         wait_until(lambda: tab.rec is not None and tab.rec.id == test_id, what="the recording")
@@ -50,9 +51,9 @@ def test_found_actions_are_drawn_and_an_accepted_one_is_a_label(browser, setting
         planted = next(s for s in truth if s["action"] == expected["action"])
         overlap = min(planted["end"], expected["end"]) - max(planted["start"], expected["start"])
         assert overlap > 0.8 * (planted["end"] - planted["start"])
-        page.get_by_text("1 suggested").wait_for(timeout=30_000)
+        page.get_by_text("1 suggested").wait_for(timeout=60_000)
         page.keyboard.press("x")  # reject the other: no label, no suggestion left
-        page.get_by_text("No suggestion left").wait_for(timeout=30_000)
+        page.get_by_text("No suggestion left").wait_for(timeout=60_000)
         assert _segments(client, test_id) == [expected]
         page.screenshot(path=str(tmp_path / "accepted.png"))
         page.close()

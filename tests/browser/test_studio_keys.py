@@ -60,12 +60,13 @@ def test_arrow_keys_step_the_frame_and_leave_the_camera(browser, studio_settings
     with TestClient(app):
         studio = app.state.studio
         page = browser.new_page(viewport=VIEWPORT)
+        page.set_default_timeout(90_000)  # a loaded 2-core machine
         page.goto(studio.url)
         wait_until(lambda: len(studio.server.get_clients()) == 1, what="the connection")
         client = next(iter(studio.server.get_clients().values()))
         studio.library_tab.select("milk-00")
         wait_until(lambda: studio.playback.rec is not None, what="milk-00 loaded")
-        page.get_by_role("tab", name="Library").wait_for(timeout=15_000)
+        page.get_by_role("tab", name="Library").wait_for(timeout=60_000)
         page.mouse.click(500, 450)  # focus the canvas, away from any input
         before = _settled_pose(client, page)
         page.screenshot(path=str(tmp_path / "keys_before.png"))

@@ -15,7 +15,7 @@ from PIL import Image
 
 from server.app import create_app
 from server.studio import TAB_NAMES
-from tests.browser.conftest import wait_until
+from tests.browser.conftest import open_tab, wait_until
 
 
 def _orange_pixels(page, path: Path) -> int:
@@ -37,7 +37,7 @@ def test_studio_shows_the_robot_and_the_tabs(browser, settings, tmp_path: Path) 
         wait_until(lambda: len(studio.server.get_clients()) == 1, what="the studio connection")
         for name in TAB_NAMES:
             page.get_by_role("tab", name=name).wait_for(timeout=60_000)
-        page.get_by_role("tab", name="Learn").click()
+        open_tab(page, "Learn")
         page.get_by_text("Start a learning run").wait_for(timeout=60_000)
 
         link = "/robot/link1/link1_geom"

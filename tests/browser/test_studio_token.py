@@ -6,7 +6,7 @@ from pathlib import Path
 
 from server.app import create_app
 from server.studio import TAB_NAMES
-from tests.browser.conftest import wait_until
+from tests.browser.conftest import open_tab, wait_until
 from tests.server.live_server import live_server
 
 
@@ -34,7 +34,7 @@ def test_the_studio_loads_through_the_proxy_with_a_token(browser, settings,
         wait_until(lambda: len(studio.server.get_clients()) == 1, what="the studio connection")
         for name in TAB_NAMES:
             page.get_by_role("tab", name=name).wait_for(timeout=60_000)
-        page.get_by_role("tab", name="Learn").click()
+        open_tab(page, "Learn")
         page.get_by_text("Start a learning run").wait_for(timeout=60_000)
         page.screenshot(path=str(tmp_path / "studio_through_proxy.png"))
 

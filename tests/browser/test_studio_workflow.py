@@ -16,7 +16,7 @@ from fastapi.testclient import TestClient
 
 from core.io import save_recording
 from server.app import create_app
-from tests.browser.conftest import wait_until
+from tests.browser.conftest import open_tab, wait_until
 from tests.server.conftest import make_recording
 
 VIEWPORT = {"width": 1400, "height": 900}
@@ -48,12 +48,12 @@ def test_a_hotkey_segment_is_seen_over_rest(browser, studio_settings, tmp_path: 
     with TestClient(app) as client:
         studio = app.state.studio
         page = _open(browser, studio, 1)
-        page.get_by_role("tab", name="Library").click()
+        open_tab(page, "Library")
         studio.library_tab.select("milk-00")
         wait_until(lambda: studio.playback.rec is not None and studio.playback.rec.id == "milk-00",
                    what="milk-00 loaded")
         page.screenshot(path=str(tmp_path / "library.png"))
-        page.get_by_role("tab", name="Label").click()
+        open_tab(page, "Label")
         page.get_by_text("Hotkeys:").wait_for(timeout=60_000)
         before = _segments(client, "milk-00")
         page.mouse.click(1000, 450)  # focus the canvas, away from any input
@@ -76,7 +76,7 @@ def test_two_pages_see_the_same_label(browser, studio_settings, tmp_path: Path) 
         first = _open(browser, studio, 1)
         second = _open(browser, studio, 2)
         for page in (first, second):
-            page.get_by_role("tab", name="Label").click()
+            open_tab(page, "Label")
         studio.library_tab.select("peg-00")
         wait_until(lambda: studio.label_tab.rec is not None and studio.label_tab.rec.id == "peg-00",
                    what="peg-00 in the label tab")
@@ -107,7 +107,7 @@ def test_a_run_started_in_the_browser_grows_its_curve(browser, studio_settings,
     with TestClient(app) as client:
         studio = app.state.studio
         page = _open(browser, studio, 1)
-        page.get_by_role("tab", name="Learn").click()
+        open_tab(page, "Learn")
         learn = studio.learn_tab
         assert learn.experiment.value == "via-point"
         for key, value in {"series": 2, "learner.iterations": 12,
@@ -141,7 +141,7 @@ def test_a_psm_trained_in_the_browser_is_listed_over_rest(browser, studio_settin
     with TestClient(app) as client:
         studio = app.state.studio
         page = _open(browser, studio, 1)
-        page.get_by_role("tab", name="Models").click()
+        open_tab(page, "Models")
         models = studio.models_tab
         models.action.value, models.kind.value = "pour", "psm"
         page.get_by_role("button", name="Train from labelled recordings").click()
