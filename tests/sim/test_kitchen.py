@@ -184,3 +184,66 @@ def test_hand_path_is_continuous():
     pos = np.array([hand_pose(plan, x)[0] for x in t])
     step = np.linalg.norm(np.diff(pos, axis=0), axis=1)
     assert step.max() < 3.0 / 600  # below 3 m/s everywhere
+
+
+# ----------------------------------------------------------------------------- the milk
+
+
+def test_stream_capsules_join_successive_points():
+    from core.sim.kitchen.liquid import capsule_chain
+
+    rng = np.random.default_rng(1)
+    points = np.cumsum(rng.uniform(-0.02, 0.02, (8, 3)) + [0, 0, -0.01], axis=0)
+    chain = capsule_chain(points)
+    assert len(chain) == 7
+    for (centre, quat, half), a, b in zip(chain, points[:-1], points[1:], strict=True):
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, quat)
+        axis = rot.reshape(3, 3)[:, 2]  # a capsule lies along its local z
+        ends = sorted([centre + half * axis, centre - half * axis], key=lambda p: p[2])
+        np.testing.assert_allclose(ends, sorted([a, b], key=lambda p: p[2]), atol=1e-9)
+
+
+def test_stream_breaks_where_its_points_are_far_apart():
+    from core.sim.kitchen.liquid import STREAM_MAX_GAP, capsule_chain
+
+    points = np.array([[0, 0, 0.2], [0, 0, 0.18], [0, 0, 0.18 - 2 * STREAM_MAX_GAP],
+                       [0, 0, 0.0]])
+    assert len(capsule_chain(points)) == 2  # the long link is left out
+
+
+@pytest.mark.parametrize("n", [1, 10, 70])
+def test_pool_holds_the_drops_volume_inside_the_bowl(n):
+    from core.sim.kitchen.liquid import DROP_RADIUS, pool_disc
+
+    rng = np.random.default_rng(n)
+    landed = rng.uniform(-0.06, 0.06, (n, 2)) + [0.05, 0.1]
+    centre, radius, half = pool_disc(landed, np.array([0.05, 0.1]), 0.008, 0.067)
+    assert np.pi * radius**2 * 2 * half == pytest.approx(n * 4 / 3 * np.pi * DROP_RADIUS**3)
+    assert np.hypot(*(centre[:2] - [0.05, 0.1])) + radius <= 0.067 + 1e-12
+    assert centre[2] - half == pytest.approx(0.008)  # it lies on the floor
+    assert pool_disc(np.zeros((0, 2)), np.zeros(2), 0.0, 0.067) is None
+
+
+def test_milk_touches_the_carton_while_it_is_poured_and_the_camera_sees_the_stream():
+    s = KitchenScene(sample_layout("milk", np.random.default_rng(2)))
+    s.step(60)
+    box, _ = s.body_pose("milkbox")
+    bowl, _ = s.body_pose("bowl")
+    spout = np.array([bowl[0], bowl[1], 0.16])
+    rng = np.random.default_rng(0)
+    for _ in range(6):  # drops leave the spout towards the bowl
+        s.emit(spout, np.array([0.0, 0.0, -0.3]), rng)
+        s.step(8)
+    mujoco.mj_forward(s.model, s.data)
+    s.place_liquid(spout)
+    g = s.contact_matrix()
+    milk, carton = s.group_names.index("milk"), s.group_names.index("milkbox")
+    assert g[milk, carton]  # the stream leaves the carton's spout
+    seen = s.render_segmentation()
+    stream = seen == s._body("milk_stream")
+    assert stream.sum() > 30
+    assert not (seen == s._body("milk0")).any()  # the drops themselves are hidden
+    s.place_liquid(None)
+    assert not s.contact_matrix()[milk, carton]
+    s.close()

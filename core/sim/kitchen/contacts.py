@@ -7,7 +7,12 @@ when MuJoCo reports a contact between them, plus what MuJoCo cannot see:
 - the hand is kinematic and grasps without pressing: a hand geom closer than ``max_distance``
   to a geom of a group touches it, and a held object always touches the hand;
 - MuJoCo has no threads: a cap that rises by the pitch while it is turned is still counted as
-  touching the bottle (:func:`cap_on_thread`).
+  touching the bottle (:func:`cap_on_thread`);
+- MuJoCo has no fluids: the milk is drops (:mod:`core.sim.kitchen.liquid`), and while the
+  stream leaves the spout the milk touches the carton (the drops leave it one by one).
+
+The milk's visual-only geoms (stream and pool) belong to the ``milk`` group, so the camera's
+view of the milk and its contacts are counted as one thing.
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from core.sim.kitchen.mjcf import CAP_HALF_HEIGHT, NECK_RADIUS, NECK_TOP
+from core.sim.kitchen.mjcf import CAP_HALF_HEIGHT, LIQUID_BODIES, NECK_RADIUS, NECK_TOP
 
 __all__ = ["THREAD_ENGAGEMENT", "ContactSensor", "contact_groups", "cap_on_thread"]
 
@@ -36,6 +41,8 @@ def contact_groups(model: mujoco.MjModel) -> tuple[NDArray[np.int64], tuple[str,
             key = "table"
         elif bname.startswith(("milk", "cereal")) and bname[-1].isdigit():
             key = bname.rstrip("0123456789")
+        elif bname in LIQUID_BODIES:
+            key = "milk"
         elif bname.startswith("clutter") or bname == "world":
             continue
         else:
@@ -92,13 +99,14 @@ class ContactSensor:
         return self._hand_pairs
 
     def matrix(self, data: mujoco.MjData, grasped: str | None,
-               max_distance: float = 0.002) -> NDArray[np.bool_]:
+               max_distance: float = 0.002, pouring: bool = False) -> NDArray[np.bool_]:
         """Which contact groups touch in ``data`` now: (G, G) symmetric.
 
         Args:
             data: the scene's state, after ``mj_forward`` (contacts and positions).
             grasped: the object welded to the hand, if any.
             max_distance: the hand's near-contact distance [m] (``mj_geomDistance``).
+            pouring: milk is leaving the carton's spout now (the stream touches the carton).
         """
         n = len(self.names)
         out = np.zeros((n, n), dtype=bool)
@@ -119,4 +127,6 @@ class ContactSensor:
         if self.task == "bottle" and cap_on_thread(data.xpos[self._cap], data.xpos[self._bottle]):
             b, c = self.names.index("bottle"), self.names.index("cap")
             out[b, c] = True
+        if pouring and self.task == "milk":
+            out[self.names.index("milkbox"), self.names.index("milk")] = True
         return out | out.T

@@ -6,7 +6,8 @@ it, the demonstrator behind and to the right (positive x and y). Lengths in metr
 The demonstrator's hand is a mocap body (palm, four fingers, thumb, forearm); each graspable
 object has an inactive weld ``grip_<object>`` to the hand that grasping switches on. Liquid
 (milk) and cereal are small free bodies, parked out of sight (x = :data:`PARK_X`) until they are
-poured.
+poured; the milk drops are hidden from the camera, which sees the stream and the pool drawn by
+visual-only geoms (:mod:`core.sim.kitchen.liquid`).
 """
 
 from __future__ import annotations
@@ -17,8 +18,10 @@ import numpy as np
 
 from core.sim.kitchen.camera import CAMERA_FOVY_DEG, CAMERA_POS, CAMERA_TARGET
 from core.sim.kitchen.layout import Layout, check_task
+from core.sim.kitchen.liquid import DROP_RADIUS, STREAM_CAPSULES, STREAM_RADIUS
 
 __all__ = ["PARK_X", "NECK_TOP", "NECK_RADIUS", "CAP_HALF_HEIGHT", "SKIN", "HAND_GEOMS",
+           "MILK_RGBA", "CARTON_RGBA", "BOWL_FLOOR_Z", "BOWL_INNER_RADIUS", "LIQUID_BODIES",
            "CLUTTER_COLOURS", "GRASPABLE", "kitchen_xml"]
 
 PARK_X = 20.0  # [m] parked particles live far outside the view
@@ -26,7 +29,13 @@ NECK_TOP = 0.20  # [m] height of the bottle's neck top (the cap's seat)
 NECK_RADIUS = 0.016  # [m]
 CAP_HALF_HEIGHT = 0.0075  # [m]
 SKIN = "0.86 0.66 0.55 1"
+MILK_RGBA = "0.97 0.97 0.95 1"
+CARTON_RGBA = "0.25 0.6 0.35 1"  # a printed carton: the white milk stands out against it
+BOWL_FLOOR_Z = 0.008  # [m] the bowl floor's top
+BOWL_INNER_RADIUS = 0.067  # [m]
 HAND_GEOMS = ("palm", "finger0", "finger1", "finger2", "finger3", "thumb", "forearm")
+LIQUID_BODIES = ("milk_stream", "milk_pool")
+"""Visual-only bodies that show the milk to the camera (contact group ``milk``)."""
 GRASPABLE: dict[str, tuple[str, ...]] = {"milk": ("milkbox",), "cereal": ("cerealbox",),
                                          "box": ("lid",), "bottle": ("cap",), "peg": ("peg",)}
 """The objects of each task the hand can grasp (each has a weld ``grip_<object>``)."""
@@ -85,8 +94,9 @@ def _bowl_xml(x: float, y: float) -> str:
 def _particles_xml(kind: str, n: int) -> str:
     out = []
     for i in range(n):
-        if kind == "milk":
-            geom = 'type="sphere" size="0.0065" rgba="0.97 0.97 0.95 1" mass="0.002"'
+        if kind == "milk":  # physics only: the camera sees the stream and the pool (liquid.py)
+            geom = (f'type="sphere" size="{DROP_RADIUS}" rgba="{MILK_RGBA}" mass="0.002" '
+                    'group="3"')
         else:
             shade = 0.75 + 0.25 * ((i * 37) % 11) / 10.0
             rgba = _v(0.78 * shade, 0.52 * shade, 0.22 * shade, 1)
@@ -96,6 +106,17 @@ def _particles_xml(kind: str, n: int) -> str:
             f'<geom name="{kind}{i}" {geom}/></body>'
         )
     return "".join(out)
+
+
+def _milk_visual_xml() -> str:
+    """Visual-only geoms of the milk stream and pool, parked until placed (liquid.py)."""
+    vis = f'contype="0" conaffinity="0" rgba="{MILK_RGBA}" mass="0"'
+    caps = "".join(
+        f'<geom name="milk_stream{i}" type="capsule" size="{STREAM_RADIUS} 0.001" '
+        f'pos="{_v(PARK_X, -1.0 - 0.05 * i, 0.2)}" {vis}/>' for i in range(STREAM_CAPSULES))
+    return (f'<body name="milk_stream">{caps}</body><body name="milk_pool">'
+            f'<geom name="milk_pool" type="cylinder" size="0.01 0.001" '
+            f'pos="{_v(PARK_X, -2.0, 0.2)}" {vis}/></body>')
 
 
 def _board_xml(x: float, y: float) -> str:
@@ -149,11 +170,12 @@ def _task_bodies(layout: Layout) -> str:
     if layout.task in ("milk", "cereal"):
         box = "milkbox" if layout.task == "milk" else "cerealbox"
         x, y, yaw = o[box]
-        half, rgba = ((0.034, 0.034, 0.095), "0.92 0.92 0.98 1") if box == "milkbox" else (
+        half, rgba = ((0.034, 0.034, 0.095), CARTON_RGBA) if box == "milkbox" else (
             (0.035, 0.07, 0.10), "0.95 0.75 0.1 1")
         kind = "milk" if layout.task == "milk" else "cereal"
+        liquid = _milk_visual_xml() if kind == "milk" else ""
         return (_free_box(box, x, y, yaw, half, rgba, 0.3) + _bowl_xml(*o["bowl"][:2])
-                + _particles_xml(kind, layout.n_particles))
+                + _particles_xml(kind, layout.n_particles) + liquid)
     if layout.task == "box":
         x, y, yaw = o["chocobox"]
         return (

@@ -1,4 +1,8 @@
-"""Recording a scripted demonstration: physics 600 Hz, motion capture 100 Hz, RGB-D 30 Hz."""
+"""Recording a scripted demonstration: physics 600 Hz, motion capture 100 Hz, RGB-D 30 Hz.
+
+Beside the sensors' data the recorder keeps the ground truth the vision is scored against:
+the contacts of the contact groups and how many pixels of each group the camera sees.
+"""
 
 from __future__ import annotations
 
@@ -31,6 +35,9 @@ class DemoClip:
         hand: (N, 3) [m] hand (palm centre marker) positions.
         contacts: (T, Q) uint8 ground-truth contacts of the group pairs.
         contact_pairs: (Q, 2) group names.
+        visible: (T, G) int32 pixels of each contact group in the image (ground truth).
+        group_names: (G,) the contact groups.
+        segmentation: (T, H, W) int16 body id of every pixel (-1 none), when asked for.
         object_position: (3,) [m] initial position of the grasped object.
         segments: ((action, start, end), ...) in frames, half-open, covering [0, T).
     """
@@ -41,12 +48,19 @@ class DemoClip:
     hand: NDArray[np.float64]
     contacts: NDArray[np.uint8]
     contact_pairs: NDArray[np.str_]
+    visible: NDArray[np.int32]
+    group_names: NDArray[np.str_]
     object_position: NDArray[np.float64]
     segments: tuple[tuple[str, int, int], ...]
+    segmentation: NDArray[np.int16] | None = None
 
 
 def _grasp_state(plan: DemoPlan, t: float) -> bool:
     return any(a <= t < b for a, b in plan.grasps)
+
+
+def _pouring(plan: DemoPlan, t: float) -> bool:
+    return plan.task == "milk" and plan.emit is not None and plan.emit[0] <= t < plan.emit[1]
 
 
 def _emit_count(plan: DemoPlan, t: float, n: int) -> int:
@@ -64,7 +78,7 @@ def _spout(scene: KitchenScene, task: str) -> tuple[NDArray, NDArray]:
 
 
 def record_demo(scene: KitchenScene, plan: DemoPlan, rng: np.random.Generator,
-                mocap_noise: float = 0.0004) -> DemoClip:
+                mocap_noise: float = 0.0004, segmentation: bool = False) -> DemoClip:
     """Run the plan in the scene: physics at 600 Hz, motion capture at 100 Hz, RGB-D at 30 Hz.
 
     Args:
@@ -72,6 +86,7 @@ def record_demo(scene: KitchenScene, plan: DemoPlan, rng: np.random.Generator,
         plan: the demonstration.
         rng: noise of the depth camera, the motion capture and the particles.
         mocap_noise: standard deviation of the motion-capture position noise [m].
+        segmentation: also keep every frame's body segmentation (ground truth for tests).
 
     Returns:
         The recorded clip; frame k is at time k / 30 s, sample n at n / 100 s.
@@ -80,7 +95,7 @@ def record_demo(scene: KitchenScene, plan: DemoPlan, rng: np.random.Generator,
     n_steps = (n_frames - 1) * (PHYSICS_HZ // FPS)
     groups = scene.group_names
     iu = np.triu_indices(len(groups), 1)
-    rgb, depth, contacts, hand = [], [], [], []
+    rgb, depth, contacts, hand, visible, bodies = [], [], [], [], [], []
     held, emitted = False, 0
     scene.set_hand(*hand_pose(plan, 0.0))
     scene.step(PHYSICS_HZ // 5)  # let the objects settle on the table (0.2 s)
@@ -100,17 +115,24 @@ def record_demo(scene: KitchenScene, plan: DemoPlan, rng: np.random.Generator,
             hand.append(pos + rng.normal(0.0, mocap_noise, 3))
         if step % (PHYSICS_HZ // FPS) == 0:
             mujoco_forward(scene)
+            scene.place_liquid(_spout(scene, plan.task)[0] if _pouring(plan, t) else None)
             c, d = scene.render_rgbd()
             rgb.append(c)
             depth.append(kinect_noise(d, rng))
             contacts.append(scene.contact_matrix()[iu])
+            g = scene.render_groups()
+            visible.append(np.bincount(g[g >= 0], minlength=len(groups)))
+            if segmentation:
+                bodies.append(scene.render_segmentation().astype(np.int16))
         if step < n_steps:
             scene.step(1)
     t_traj = np.arange(len(hand)) / TRAJ_HZ
     pairs = np.array([[groups[i], groups[j]] for i, j in zip(*iu, strict=True)])
     segs = _frame_segments(plan, n_frames)
     return DemoClip(np.stack(rgb), np.stack(depth), t_traj, np.asarray(hand),
-                    np.asarray(contacts, dtype=np.uint8), pairs, obj_pos, segs)
+                    np.asarray(contacts, dtype=np.uint8), pairs,
+                    np.asarray(visible, dtype=np.int32), np.array(groups), obj_pos, segs,
+                    np.stack(bodies) if segmentation else None)
 
 
 def mujoco_forward(scene: KitchenScene) -> None:

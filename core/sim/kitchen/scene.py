@@ -3,9 +3,11 @@
 The hand is a mocap body placed by :meth:`KitchenScene.set_hand`; grasping switches on a weld
 equality between the hand and the object with the relative pose of the moment, releasing
 switches it off. Milk and cereal particles are parked out of sight and released one by one
-(:meth:`KitchenScene.emit`) from the box's spout while it is tilted. The camera renders RGB,
-depth and a body segmentation; :meth:`KitchenScene.contact_matrix` gives the ground-truth
-contacts (:mod:`core.sim.kitchen.contacts`).
+(:meth:`KitchenScene.emit`) from the box's spout while it is tilted; the camera sees the milk as
+a stream and a pool (:meth:`KitchenScene.place_liquid`, :mod:`core.sim.kitchen.liquid`). The
+camera renders RGB, depth and a segmentation (per body, or per contact group);
+:meth:`KitchenScene.contact_matrix` gives the ground-truth contacts
+(:mod:`core.sim.kitchen.contacts`).
 """
 
 from __future__ import annotations
@@ -19,7 +21,8 @@ from core.io import CameraIntrinsics
 from core.sim.kitchen.camera import CAMERA_FOVY_DEG
 from core.sim.kitchen.contacts import ContactSensor
 from core.sim.kitchen.layout import Layout
-from core.sim.kitchen.mjcf import PARK_X, kitchen_xml
+from core.sim.kitchen.liquid import STREAM_CAPSULES, capsule_chain, pool_disc
+from core.sim.kitchen.mjcf import BOWL_FLOOR_Z, BOWL_INNER_RADIUS, PARK_X, kitchen_xml
 
 __all__ = ["KitchenScene"]
 
@@ -44,6 +47,12 @@ class KitchenScene:
         self._released = np.zeros(len(self._particles), dtype=bool)
         self._park_qadr, self._park_vadr, self._park_q = self._parking()
         self.grasped: str | None = None
+        self.pouring = False
+        self._landed = np.zeros(len(self._particles), dtype=bool)
+        self._drop_ids = np.asarray(self._particles, dtype=np.int64)
+        self._drop_index = np.full(self.model.nbody, -1, dtype=np.int64)
+        self._drop_index[self._drop_ids] = np.arange(len(self._particles))
+        self._liquid = self._liquid_geoms()
         mujoco.mj_forward(self.model, self.data)
         self._contacts = ContactSensor(self.model, layout.task)
         self._groups, self.group_names = self._contacts.groups, self._contacts.names
@@ -70,6 +79,13 @@ class KitchenScene:
         park = np.stack([PARK_X + 0.05 * k, 0 * k, 0 * k + 0.2, 1 + 0 * k, 0 * k, 0 * k, 0 * k],
                         axis=1).astype(np.float64)
         return qadr, vadr, park
+
+    def _liquid_geoms(self) -> tuple[list[int], int] | None:
+        """The stream's capsule geoms and the pool's geom (milk only)."""
+        if self.layout.task != "milk":
+            return None
+        gid = lambda n: mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, n)  # noqa: E731
+        return [gid(f"milk_stream{i}") for i in range(STREAM_CAPSULES)], gid("milk_pool")
 
     def body_pose(self, name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """World position (3,) [m] and rotation matrix (3, 3) of body ``name``."""
@@ -134,6 +150,64 @@ class KitchenScene:
         self._released[k] = True
         return True
 
+    def place_liquid(self, spout: NDArray[np.float64] | None) -> None:
+        """Draw the milk as the camera should see it: the stream and the pool (liquid.py).
+
+        Call after ``mj_forward`` and before rendering. A released drop has landed (for good)
+        once it touches the bowl, the table or a landed drop, or rests (slower than 5 cm/s);
+        the stream runs from the spout (while pouring) through the drops still in flight,
+        newest first; the pool holds the drops landed in the bowl.
+
+        Args:
+            spout: the spout's position (3,) [m] while milk leaves it, else None.
+        """
+        self.pouring = spout is not None
+        if self._liquid is None:
+            return
+        m, d = self.model, self.data
+        resting = np.linalg.norm(self._drop_velocity(), axis=1) < 0.05
+        self._landed |= self._released & (self._drops_on_ground() | resting)
+        flying = np.flatnonzero(self._released & ~self._landed)[::-1]
+        pos = d.xpos[self._drop_ids]
+        points = ([] if spout is None else [spout]) + [pos[k] for k in flying]
+        caps, pool = self._liquid
+        chain = capsule_chain(np.array(points)) if len(points) >= 2 else []
+        for i, g in enumerate(caps):
+            if i < len(chain):
+                centre, quat, half = chain[i]
+                m.geom_pos[g], m.geom_quat[g], m.geom_size[g, 1] = centre, quat, half
+            else:
+                m.geom_pos[g] = [PARK_X, -1.0 - 0.05 * i, 0.2]
+        bowl = d.xpos[self._body("bowl")]
+        inside = self._landed & (np.hypot(*(pos[:, :2] - bowl[:2]).T) < BOWL_INNER_RADIUS)
+        disc = pool_disc(pos[inside, :2], bowl[:2], bowl[2] + BOWL_FLOOR_Z, BOWL_INNER_RADIUS)
+        if disc is None:
+            m.geom_pos[pool] = [PARK_X, -2.0, 0.2]
+        else:
+            m.geom_pos[pool], m.geom_size[pool, 0], m.geom_size[pool, 1] = disc
+        mujoco.mj_kinematics(m, d)
+
+    def _drops_on_ground(self) -> NDArray[np.bool_]:
+        """Which drops touch the bowl, the table or a landed drop now (P,)."""
+        out = np.zeros(len(self._particles), dtype=bool)
+        n = self.data.ncon
+        if n == 0:
+            return out
+        b1 = self.model.geom_bodyid[self.data.contact.geom1[:n]]
+        b2 = self.model.geom_bodyid[self.data.contact.geom2[:n]]
+        drop = self._drop_index  # body id -> drop index, -1 for other bodies
+        ground = np.zeros(self.model.nbody, dtype=bool)
+        ground[[0, self._body("bowl")]] = True  # the table is a geom of the world body
+        ground[self._drop_ids[self._landed]] = True
+        for a, b in ((b1, b2), (b2, b1)):
+            hit = (drop[a] >= 0) & ground[b]
+            out[drop[a][hit]] = True
+        return out
+
+    def _drop_velocity(self) -> NDArray[np.float64]:
+        """The drops' linear velocities (P, 3) [m/s]."""
+        return self.data.qvel[self._park_vadr[:, :3]]
+
     # -- stepping and sensing
     def step(self, n: int = 1) -> None:
         """Advance the physics by ``n`` steps of 1/600 s, holding parked particles."""
@@ -152,16 +226,25 @@ class KitchenScene:
         r.disable_depth_rendering()
         return rgb, depth.astype(np.float32)
 
-    def render_segmentation(self) -> NDArray[np.int32]:
-        """Body id of each pixel (H, W), -1 for none (ground truth for tests)."""
+    def _render_geoms(self) -> NDArray[np.int64]:
+        """Geom id of each pixel (H, W), -1 for none."""
         r = self._renderer
         r.enable_segmentation_rendering()
         r.update_scene(self.data, "kinect")
         seg = r.render().copy()
         r.disable_segmentation_rendering()
-        geom = seg[:, :, 0]
+        return np.where(seg[:, :, 1] == int(mujoco.mjtObj.mjOBJ_GEOM), seg[:, :, 0], -1)
+
+    def render_segmentation(self) -> NDArray[np.int32]:
+        """Body id of each pixel (H, W), -1 for none (ground truth for tests)."""
+        geom = self._render_geoms()
         body = np.where(geom >= 0, self.model.geom_bodyid[np.clip(geom, 0, None)], -1)
-        return np.where(seg[:, :, 1] == mujoco.mjtObj.mjOBJ_GEOM, body, -1).astype(np.int32)
+        return body.astype(np.int32)
+
+    def render_groups(self) -> NDArray[np.int32]:
+        """Contact group of each pixel (H, W) (:attr:`group_names`), -1 for none."""
+        geom = self._render_geoms()
+        return np.where(geom >= 0, self._groups[np.clip(geom, 0, None)], -1).astype(np.int32)
 
     def contact_matrix(self, max_distance: float = 0.002) -> NDArray[np.bool_]:
         """Which contact groups touch now: (G, G) symmetric, groups :attr:`group_names`.
@@ -169,9 +252,10 @@ class KitchenScene:
         Two groups touch when MuJoCo reports a contact between them, or (for the hand, which
         is kinematic and grasps without pressing) when a hand geom is closer than
         ``max_distance`` [m] to a geom of the group (``mj_geomDistance``); a held object
-        touches the hand, and a cap on its thread the bottle (:mod:`core.sim.kitchen.contacts`).
+        touches the hand, a cap on its thread the bottle, and the milk the carton while it is
+        poured (:mod:`core.sim.kitchen.contacts`).
         """
-        return self._contacts.matrix(self.data, self.grasped, max_distance)
+        return self._contacts.matrix(self.data, self.grasped, max_distance, self.pouring)
 
 
 def _relative_pose(data: mujoco.MjData, b1: int, b2: int) -> tuple[NDArray, NDArray]:
