@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 from core.errors import ShapeMismatch
 from core.io import CameraIntrinsics
-from core.semantic.vision.params import VisionParams
+from core.semantic.vision.params import TouchingParams, VisionParams
 
 __all__ = ["back_project", "touch_counts", "touching_pairs"]
 
@@ -47,19 +47,19 @@ def _views(a: np.ndarray, dy: int, dx: int) -> tuple[np.ndarray, np.ndarray]:
 def touching_pairs(labels: NDArray[np.int32], points: NDArray[np.float32] | None,
                    params: VisionParams = VisionParams()) -> set[tuple[int, int]]:
     """Pairs (a, b), a < b, of segments that touch (module docstring)."""
-    counts = touch_counts(labels, points, params)
-    return {p for p, c in counts.items() if c >= params.min_touch_pixels}
+    counts = touch_counts(labels, points, params.touching)
+    return {p for p, c in counts.items() if c >= params.touching.min_touch_pixels}
 
 
 def touch_counts(labels: NDArray[np.int32], points: NDArray[np.float32] | None,
-                 params: VisionParams = VisionParams()) -> dict[tuple[int, int], int]:
+                 params: TouchingParams = TouchingParams()) -> dict[tuple[int, int], int]:
     """Number of close border-pixel pairs of each pair of segments (a, b), a < b.
 
     Args:
         labels: (H, W) segment labels, 0 = unassigned.
         points: (H, W, 3) back-projected points [m] (z = 0: no measurement), or None for the
             2-D fallback.
-        params: pipeline parameters.
+        params: the touching parameters.
     """
     n = int(labels.max()) + 1
     codes = []
