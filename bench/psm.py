@@ -1,6 +1,6 @@
 """Benchmark of the semantic level: exact cross-validation, subsequence scoring, KDE vs binned PSM.
 
-Run: python bench/psm.py [--quick] [--plots DIR]
+Run: python bench/psm.py [--quick] [--plots DIR] [--recordings DIR]
 
 1. Cross-task averaging (4.1.2) at n = 20 other examples, k = 15 (C(20, 15) = 15504 training
    sets), for the 21 recordings of one action (each scored against the other 20): the closed
@@ -19,12 +19,22 @@ Run: python bench/psm.py [--quick] [--plots DIR]
    the thesis's counts (20, 23, 21, 20, 12), events from jittered "real" events plus uniform
    noise, random durations; accuracy of nearest-model classification on random 3/4 - 1/4 splits.
 4. PSM against the SEC classifier (the baseline of 2.1.1) on the embedded kitchen data set
-   (``recordings/``, 96 recordings x 3 labelled action segments, 15 task/action classes): one
-   seeded 3/4 - 1/4 split per class, the same for both. The PSM (N_s = 10, default eps) sees the
-   segment's events, the SEC classifier its relation-table slice, de-noised with fixed
-   settings (flicker under 3 frames merged, static rows dropped; a slice where no row changes
-   keeps its rows, one column). --quick uses the first 6 recordings of each task. Without the
-   data set this part is skipped and its JSON fields are null.
+   (``recordings/``, 96 recordings x 3 labelled action segments, 15 task/action classes): per
+   split seed a seeded 3/4 - 1/4 split per class, the same test segments for both (paired).
+   The PSM (N_s = 10, default eps) sees the segment's events, the SEC classifier its
+   relation-table slice, de-noised with fixed settings (flicker under 3 frames merged, static
+   rows dropped; a slice where no row changes keeps its rows, one column). Neither classifier
+   has a tuned setting, so no split seed is a tuning seed; the evaluation protocol of issue 15
+   (``bench/protocol.py``) reports each accuracy and the paired difference PSM - SEC as the mean
+   over the split seeds (1..10; ``--quick``: the first 3, and the first 6 recordings of each
+   task) with a 95 % interval, and every split's value. The splits share their data, so the
+   interval is over the choice of split, not over new data. Without the data set this part is
+   skipped and its JSON fields are null. Also Fig. 16 on the kitchen data: every segment
+   under every action's PSM, exactly averaged over the training sets (``fig16_diagonal_share``:
+   how often the segment's own action scores highest).
+
+``--plots DIR`` writes the kitchen data's PSMs (``psm_<task>.png``, Fig. 9-15) and its Fig. 16
+(``confusion.png``), and part 3's synthetic confusion (``synthetic_confusion.png``).
 """
 
 from __future__ import annotations
@@ -46,6 +56,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from bench.protocol import Protocol, headline  # noqa: E402
 from core.figures import save_png  # noqa: E402
 from core.io import list_recordings, load_recording  # noqa: E402
 from core.semantic import (  # noqa: E402
@@ -74,6 +85,8 @@ EPS = 0.01
 RECORDINGS = Path(__file__).resolve().parents[1] / "recordings"
 SEC_MIN_FRAMES = 3  # [frames] flicker merged by the SEC de-noising; fixed, not tuned
 QUICK_PER_TASK = 6
+SPLITS = Protocol("psm_vs_sec", tuning_seeds=(), eval_seeds=tuple(range(1, 11)), quick=3)
+"""The split seeds of the PSM-vs-SEC comparison (nothing in it is tuned)."""
 
 
 def _best_ms(fn, repeats: int) -> tuple[float, object]:
@@ -224,12 +237,9 @@ def bench_kde(rng: np.random.Generator, quick: bool, plots: Path | None) -> dict
     if plots is not None:
         plots.mkdir(parents=True, exist_ok=True)
         result = cross_task_likelihoods(data, N_STATES, EPS)
-        save_png(confusion_figure(result, "mean log-likelihood (Fig. 16 layout)"),
-                 plots / "confusion.png")
-        for task in TASKS:
-            ms = {a: train_psm(data[f"{task}/{a}"], N_STATES, EPS) for a in PHASES}
-            save_png(psm_bar_figure(ms, title=task), plots / f"psm_{task}.png")
-        print(f"  plots written to {plots}")
+        save_png(confusion_figure(result, "synthetic events: mean log-likelihood"),
+                 plots / "synthetic_confusion.png")
+        print(f"  synthetic confusion written to {plots}")
     return {"kde_accuracy": float(np.mean(acc["kde"])),
             "binned_accuracy": float(np.mean(acc["binned"]))}
 
@@ -281,18 +291,14 @@ def _sign_test(a: int, b: int) -> float:
     return min(1.0, 2 * tail)
 
 
-_NO_DATA = {"psm_accuracy": None, "sec_accuracy": None, "n_test": None, "classes": None}
+_NO_DATA = {"psm_accuracy_mean": None, "sec_accuracy_mean": None, "n_test": None,
+            "classes": None}
 
 
-def bench_psm_vs_sec(rng: np.random.Generator, quick: bool, root: Path) -> dict[str, dict]:
-    """PSM (events) against the SEC classifier (relation slices) on one split, same for both."""
-    segments, n_rec = _kitchen_segments(root, quick)
-    data = {a: v for a, v in segments.items() if len(v) >= 2}
-    if not data:
-        print(f"\nPSM vs SEC: no labelled recordings with relations under {root}: skipped "
-              "(build them with `apprentice generate kitchen`)")
-        return {"psm_vs_sec": dict(_NO_DATA)}
-    train, test = _split(data, rng)
+def _one_split(data: dict[str, list[Segment]], seed: int) -> tuple[np.ndarray, np.ndarray,
+                                                                     np.ndarray, float, float]:
+    """Both classifiers on one split: (labels, PSM right, SEC right, PSM s, SEC s)."""
+    train, test = _split(data, np.random.default_rng([SEED, 4, seed]))
     psms = {a: train_psm([e for e, _ in items], N_STATES) for a, items in train.items()}
     sec = SECClassifier({a: [c for _, c in items] for a, items in train.items()})
     t0 = time.perf_counter()
@@ -300,24 +306,77 @@ def bench_psm_vs_sec(rng: np.random.Generator, quick: bool, root: Path) -> dict[
     t1 = time.perf_counter()
     sec_ok = np.array([sec.classify(c) == a for a, (_, c) in test])
     t2 = time.perf_counter()
-    labels = np.array([a for a, _ in test])
+    return np.array([a for a, _ in test]), psm_ok, sec_ok, t1 - t0, t2 - t1
+
+
+def _fig16(data: dict[str, list[Segment]], plots: Path | None) -> dict[str, float]:
+    """Fig. 16 on the kitchen data: every segment under every action's PSM (exact averaging).
+
+    Returns the share of segments whose own action's model gives the highest mean L*; with
+    ``plots``, writes confusion.png and psm_<task>.png (each task's three actions, Fig. 9-15).
+    """
+    events = {a: [e for e, _ in items] for a, items in data.items()}
+    result = cross_task_likelihoods(events, N_STATES, EPS)
+    best = np.array(result.actions)[np.argmax(result.matrix, axis=1)]
+    share = float(np.mean(best == np.array(result.row_actions)))
+    if plots is not None:
+        plots.mkdir(parents=True, exist_ok=True)
+        save_png(confusion_figure(result, "kitchen data: mean log-likelihood (Fig. 16 layout)"),
+                 plots / "confusion.png")
+        for task in dict.fromkeys(a.split("/")[0] for a in events):
+            ms = {a.split("/")[1]: train_psm(events[a], N_STATES, EPS) for a in events
+                  if a.startswith(f"{task}/")}
+            save_png(psm_bar_figure(ms, title=task), plots / f"psm_{task}.png")
+        print(f"  kitchen PSM and confusion figures written to {plots}")
+    print(f"  Fig. 16 on the kitchen data: the own action's model scores highest for "
+          f"{share:.3f} of the segments (chance {1 / len(events):.3f})")
+    return {"fig16_diagonal_share": round(share, 6)}
+
+
+def bench_psm_vs_sec(quick: bool, root: Path,
+                     seeds: tuple[int, ...] | None = None,
+                     plots: Path | None = None) -> dict[str, dict]:
+    """PSM (events) against the SEC classifier (relation slices), paired, per split seed."""
+    seeds = seeds or (SPLITS.eval_seeds[: SPLITS.quick] if quick else SPLITS.eval_seeds)
+    segments, n_rec = _kitchen_segments(root, quick)
+    data = {a: v for a, v in segments.items() if len(v) >= 2}
+    if not data:
+        print(f"\nPSM vs SEC: no labelled recordings with relations under {root}: skipped "
+              "(build them with `apprentice generate kitchen`)")
+        return {"psm_vs_sec": dict(_NO_DATA)}
+    rows = {s: _one_split(data, s) for s in seeds}
     print(f"\nPSM vs SEC classifier: kitchen data set, {n_rec} recordings, {len(data)} classes, "
-          f"one seeded 3/4-1/4 split per class, {len(test)} test segments (chance "
-          f"{1 / len(data):.3f})")
-    print(f"  {'class':<18}{'train':>6}{'test':>6}{'PSM':>8}{'SEC':>8}")
+          f"a seeded 3/4-1/4 split per class for each of the split seeds {list(seeds)}, the same "
+          f"test segments for both (chance {1 / len(data):.3f})")
+    print(f"  {'split':>5}{'test':>6}{'PSM':>8}{'SEC':>8}{'PSM-SEC':>9}{'only PSM':>10}"
+          f"{'only SEC':>10}{'PSM s':>7}{'SEC s':>7}")
+    acc: dict[str, dict[int, float]] = {"psm_accuracy": {}, "sec_accuracy": {},
+                                        "psm_minus_sec": {}}
+    only = np.zeros(2, int)
+    for s, (_, p, c, tp, tc) in rows.items():
+        acc["psm_accuracy"][s] = round(float(p.mean()), 6)
+        acc["sec_accuracy"][s] = round(float(c.mean()), 6)
+        acc["psm_minus_sec"][s] = round(float(p.mean() - c.mean()), 6)
+        only += [int(np.sum(p & ~c)), int(np.sum(c & ~p))]
+        print(f"  {s:>5}{len(p):>6}{p.mean():>8.3f}{c.mean():>8.3f}{p.mean() - c.mean():>+9.3f}"
+              f"{int(np.sum(p & ~c)):>10}{int(np.sum(c & ~p)):>10}{tp:>7.2f}{tc:>7.2f}")
+    labels, p0, c0, _, _ = rows[seeds[0]]
+    print(f"  per class, split {seeds[0]}:")
     for a in data:
         m = labels == a
-        print(f"  {a:<18}{len(train[a]):>6}{int(m.sum()):>6}{psm_ok[m].mean():>8.2f}"
-              f"{sec_ok[m].mean():>8.2f}")
-    print(f"  {'all':<18}{sum(map(len, train.values())):>6}{len(test):>6}{psm_ok.mean():>8.3f}"
-          f"{sec_ok.mean():>8.3f}")
-    only_psm, only_sec = int(np.sum(psm_ok & ~sec_ok)), int(np.sum(sec_ok & ~psm_ok))
-    print(f"  only PSM right: {only_psm}, only SEC right: {only_sec} (two-sided sign test "
-          f"p = {_sign_test(only_psm, only_sec):.2f}); classification time PSM "
-          f"{(t1 - t0) * 1e3:.0f} ms, SEC {(t2 - t1) * 1e3:.0f} ms")
-    return {"psm_vs_sec": {"psm_accuracy": round(float(psm_ok.mean()), 6),
-                           "sec_accuracy": round(float(sec_ok.mean()), 6),
-                           "n_test": len(test), "classes": len(data)}}
+        print(f"    {a:<18}{int(m.sum()):>4}{p0[m].mean():>8.2f}{c0[m].mean():>8.2f}")
+    out: dict = {"n_test": len(p0), "classes": len(data), "split_seeds": list(seeds),
+                 "recordings": n_rec, "only_psm_right": int(only[0]),
+                 "only_sec_right": int(only[1]),
+                 "sign_test_p_pooled": round(_sign_test(int(only[0]), int(only[1])), 6)}
+    for name, values in acc.items():
+        out.update(headline(name, values))
+    out.update(_fig16(data, plots))
+    print(f"  mean over splits: PSM {out['psm_accuracy_mean']:.3f}, SEC "
+          f"{out['sec_accuracy_mean']:.3f}, PSM - SEC {out['psm_minus_sec_mean']:+.3f} "
+          f"(95 % interval {out['psm_minus_sec_ci95']}); pooled discordant pairs {only[0]} / "
+          f"{only[1]} (sign test p = {out['sign_test_p_pooled']:.3f}, the splits overlap)")
+    return {"psm_vs_sec": out}
 
 
 def main() -> None:
@@ -334,7 +393,7 @@ def main() -> None:
     out.update(bench_cross_validation(rng, args.quick))
     out.update(bench_subsequences(rng, args.quick))
     out.update(bench_kde(rng, args.quick, args.plots))
-    out.update(bench_psm_vs_sec(np.random.default_rng([SEED, 4]), args.quick, args.recordings))
+    out.update(bench_psm_vs_sec(args.quick, args.recordings, plots=args.plots))
     print(f"\ntargets: |diff| <= 1e-9: {out['cv_max_abs_diff'] <= 1e-9}; "
           f"speed-up >= 1000: {out['cv_speedup'] >= 1000}; "
           f"subsequences <= 50 ms: {out['subseq_T600_ms'] <= 50}")
