@@ -18,7 +18,7 @@ Requests alternate between ``GET /api/recordings`` and ``GET /api/runs/{id}`` of
 takes a core). Then the SSE stream of a fresh running run is read to its end: events per second
 as the run makes them, and whether every stored event arrived.
 
-Usage: python bench/server.py [--quick] [--clients 50] [--seconds 10] [--rate 5] [--repeats 3]
+Usage: python bench/api_load.py [--quick] [--clients 50] [--seconds 10] [--rate 5] [--repeats 3]
 Last line: {"bench": "server", "p50_ms", "p99_ms", "rps", "errors", "sse_events_per_s", ...};
 p50/p99/rps there are the paced model's medians; the closed-loop ones are ``closed_*``.
 """
