@@ -80,7 +80,7 @@ class Phase:
 
 def _serve(port: int, studio_port: int, data: Path) -> None:
     """Child process: the app under uvicorn as the bench measures it."""
-    # This file is bench/server.py: the repository goes first so that ``server`` is the package;
+    # The repository goes first so that ``server`` is the package;
     # bench/ stays on the path for the run workers, which re-import this file as __mp_main__.
     sys.path.insert(0, str(REPO))
     import uvicorn

@@ -40,7 +40,7 @@ from typing import Any
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 ROOT = Path(__file__).resolve().parents[1]
-# the repository's packages, never bench/ itself: bench/server.py would shadow ``server``
+# the repository's packages, never bench/ itself (a bench script could shadow a package)
 sys.path[:] = [str(ROOT)] + [p for p in sys.path
                              if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 

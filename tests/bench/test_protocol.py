@@ -13,7 +13,7 @@ import pytest
 
 
 def _load_protocol() -> ModuleType:
-    """bench/protocol.py by path: bench/ on sys.path would let bench/server.py shadow `server`."""
+    """bench/protocol.py by path: bench/ stays off sys.path (a script could shadow a package)."""
     path = Path(__file__).resolve().parents[2] / "bench" / "protocol.py"
     spec = importlib.util.spec_from_file_location("bench_protocol", path)
     assert spec is not None and spec.loader is not None
