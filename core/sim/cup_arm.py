@@ -257,7 +257,8 @@ class CupArm:
             qd_ref: (K, T, 7) its velocity [rad/s].
             tau_ff: (K, T, 7) feed-forward torques [N m].
             q0: (K, 7) or (7,) initial joint angles, at rest [rad].
-            threads: MuJoCo rollout threads.
+            threads: MuJoCo rollout threads, one MjData each (at most K are used; the
+                rollouts are independent, so any number gives the same result).
 
         Returns:
             The executed motions.
@@ -278,9 +279,10 @@ class CupArm:
         kp, kd = self.servo_gains
         ctrl = np.zeros(q_ref.shape[:2] + (self.model.nu,))
         ctrl[..., self._actuator_of_joint] = tau_ff + kp * q_ref + kd * qd_ref
+        threads = min(threads, k)
         state, sensors = mujoco.rollout.rollout(
             self.model, [mujoco.MjData(self.model) for _ in range(threads)],
-            self._initial_states(q0), ctrl)
+            self._initial_states(q0), ctrl, persistent_pool=threads > 1)
         return self._arm_run(state, sensors)
 
     @property

@@ -24,8 +24,9 @@ a tray to the table along a demonstrated path. The path is fixed; only the speed
 - :mod:`.ilc`: the ILC step of Algorithm 1 on sigma_dot (Eqs. (69)-(72)).
 - :mod:`.task`: :class:`LiquidTask`, the parts together as functions of theta.
 - :mod:`.run`: :func:`run_liquid`, ``trials`` learning trials of Algorithm 1 (knowledge base,
-  ILC, then PI2 with random exploration whose diagonal shape adapts); :mod:`.plots`: the
-  figures.
+  ILC, then PI2 with random exploration whose diagonal shape adapts); :func:`run_liquid_seeds`
+  the same for several root seeds at once, every trial's rollouts batched (:mod:`.batch`);
+  :mod:`.plots`: the figures.
 
 The cup: R = 4 cm, H = 10 cm, h = 9.4 cm (6 mm freeboard; the sensor starts to read at 4 mm and
 counts a spill from 5 mm). Defaults of Algorithm 1: ILC xi_nu = 0.1, xi_d = 0.05 1/(s V),
@@ -36,6 +37,7 @@ learning trial that the sensor called dry. How these were found, and what the be
 measures with them: docs/experiments/liquid.md.
 """
 
+from core.experiments.liquid.batch import RolloutBatcher, run_lockstep
 from core.experiments.liquid.config import (
     CUP_WORKSPACE,
     HANDOVERS,
@@ -67,7 +69,7 @@ from core.experiments.liquid.recorded import (
     recorded_path,
 )
 from core.experiments.liquid.result import LiquidResult
-from core.experiments.liquid.run import run_liquid
+from core.experiments.liquid.run import run_liquid, run_liquid_seeds
 from core.experiments.liquid.task import LiquidTask, uniform_speedup_limit
 
 __all__ = [
@@ -88,6 +90,7 @@ __all__ = [
     "CupTrials",
     "LiquidResult",
     "LiquidTask",
+    "RolloutBatcher",
     "PlacedPath",
     "SpeedPolicy",
     "check_demonstration",
@@ -98,6 +101,8 @@ __all__ = [
     "plot_liquid",
     "recorded_path",
     "run_liquid",
+    "run_liquid_seeds",
+    "run_lockstep",
     "step_costs",
     "step_phases",
     "uniform_speedup_limit",

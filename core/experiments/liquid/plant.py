@@ -17,7 +17,8 @@ spread it over the few milliseconds their torque allows, and the liquid feels th
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import os
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -25,6 +26,7 @@ from scipy.interpolate import CubicSpline
 from core.errors import ExperimentError
 from core.experiments.liquid.config import LiquidConfig
 from core.sim.cup_arm import (
+    IIWA14_TORQUE_LIMIT,
     IIWA14_VELOCITY_LIMIT,
     ArmRun,
     CupArm,
@@ -32,10 +34,10 @@ from core.sim.cup_arm import (
     PathDynamics,
     ServoGains,
 )
-from core.sim.slosh import simulate_slosh
+from core.sim.slosh import SloshParams, simulate_slosh
 
 __all__ = ["CupTrials", "CupPlant", "IK_POSITION_TOLERANCE", "IK_TILT_TOLERANCE", "IK_ITERATIONS",
-           "IK_DAMPING", "ik_misses"]
+           "IK_DAMPING", "ROLLOUT_THREADS", "ik_misses"]
 
 IK_POSITION_TOLERANCE = 1e-5
 """[m] largest IK position error at which a point of the cup's path counts as reached."""
@@ -45,6 +47,8 @@ IK_ITERATIONS = 200
 """Gauss-Newton steps per sample of the plant's IK (:meth:`core.sim.cup_arm.CupArm.ik`)."""
 IK_DAMPING = 1e-8
 """[m^2] damping of the plant's IK."""
+ROLLOUT_THREADS = max(1, min(4, os.cpu_count() or 1))
+"""MuJoCo threads (one MjData each) a batch of rollouts runs on; results do not depend on it."""
 
 
 def ik_misses(res: IkResult) -> np.ndarray:
@@ -63,8 +67,8 @@ class CupTrials:
         max_voltage: (K,) max U_s over the whole trial [V].
         max_wall: (K,) highest surface elevation at the wall [m].
         spilled: (K,) max U_s > U_0.
-        steps: MuJoCo arm steps simulated, summed over K (the slosh takes one step per
-            ``arm_substeps`` of them).
+        row_steps: (K,) MuJoCo arm steps each rollout took (its horizon; twice that after a
+            safety stop, which runs it again); the slosh takes one step per ``arm_substeps``.
         velocity_ratio: (K,) max |q'| / the iiwa 14's joint velocity limit of the executed motion.
         torque_ratio: (K,) max |tau| / the torque limit (1: a motor saturated).
         tracking_error: (K,) largest distance of the executed cup from the commanded one [m]
@@ -79,12 +83,21 @@ class CupTrials:
     max_voltage: np.ndarray
     max_wall: np.ndarray
     spilled: np.ndarray
-    steps: int
+    row_steps: np.ndarray
     velocity_ratio: np.ndarray
     torque_ratio: np.ndarray
     tracking_error: np.ndarray
     max_tilt: np.ndarray
     stopped: np.ndarray
+
+    @property
+    def steps(self) -> int:
+        """MuJoCo arm steps simulated, summed over K."""
+        return int(np.sum(self.row_steps))
+
+    def take(self, rows: np.ndarray) -> CupTrials:
+        """The trials of ``rows`` (an index array into K), in that order."""
+        return CupTrials(*(getattr(self, f.name)[rows] for f in fields(self)))
 
 
 @dataclass(frozen=True)
@@ -201,13 +214,30 @@ class CupPlant:
         j = np.minimum(x.astype(int), self.sigma.size - 2)
         return j, (x - j)[..., None]
 
-    def simulate(self, t_sigma: np.ndarray, rate: np.ndarray) -> CupTrials:
+    def horizon(self, duration: np.ndarray) -> np.ndarray:
+        """(K,) slosh steps of each rollout alone: to arrival plus ``plant.settle``.
+
+        A batch is simulated to its longest horizon; every figure of a rollout is read over
+        its own, so a rollout gives the same result alone or in any batch.
+        """
+        c = self.config.plant
+        return (np.ceil((np.asarray(duration) + c.settle) / c.dt) + 1).astype(int)
+
+    def simulate(self, t_sigma: np.ndarray, rate: np.ndarray,
+                 slosh: SloshParams | None = None) -> CupTrials:
         """Run K transfers: the arm executes the motion, the liquid feels the cup's accelerometer.
 
         The commanded joint motion (:meth:`arm_reference`) goes to the arm's torque-limited
-        servos (:meth:`execute`, MuJoCo); the cup's specific force, averaged over each
-        slosh step, drives the slosh model (:func:`simulate_slosh`, g_eff = -(a - g) in the
-        cup's frame); the spill sensor reads its wall height.
+        servos (:meth:`execute`, MuJoCo, ``ROLLOUT_THREADS`` threads); the cup's specific
+        force, averaged over each slosh step, drives the slosh model (:func:`simulate_slosh`,
+        g_eff = -(a - g) in the cup's frame); the spill sensor reads its wall height. Each
+        rollout is read over its own :meth:`horizon`.
+
+        Args:
+            t_sigma: (K, J + 1) time t(sigma) [s].
+            rate: (K, J + 1) sigma_dot [1/s].
+            slosh: the cup and liquid to simulate (default ``config.cup``'s; another fill
+                level or damping is a perturbed plant for the same arm motion).
 
         Returns:
             Durations, per-step sensor peaks, spill flags, what the arm did.
@@ -215,11 +245,12 @@ class CupPlant:
         c = self.config
         substeps, dt = c.plant.arm_substeps, c.plant.dt
         ref = self.arm_reference(t_sigma, rate)
-        run, stop = self.execute(ref)
+        horizon = self.horizon(ref["duration"])
+        run, stop = self.execute(ref, horizon * substeps)
         k, steps = run.specific_force.shape[:2]
         force = run.specific_force.reshape(k, steps // substeps, substeps, 3)
         accel = force.mean(axis=2)
-        params = c.cup.slosh()
+        params = c.cup.slosh() if slosh is None else slosh
         accel[..., 2] -= params.gravity  # simulate_slosh's g_eff = -accel - g e_z = -(a - g)
         trace = simulate_slosh(accel, dt, params)
         u = trace.voltage[:, 1:]  # the state after each held acceleration
@@ -227,19 +258,28 @@ class CupPlant:
         sigma = np.array([np.interp(t, tn, self.sigma) for tn in ref["t_sigma"]])
         step = self._step_index(t, sigma, ref["duration"])
         per_step = np.zeros((len(u), c.costs.cost_steps + c.costs.settle_steps))
+        beyond = np.arange(u.shape[1])[None] >= horizon[:, None]  # past a rollout's horizon
+        stopped = np.arange(u.shape[1])[None] * substeps >= stop[:, None]
+        u[stopped] = params.u_max  # an aborted transfer is a failed one (see execute)
+        u[beyond] = 0.0
         for i in range(len(u)):
-            stopped = np.arange(u.shape[1]) * substeps >= stop[i]
-            u[i, stopped] = params.u_max  # an aborted transfer is a failed one (see execute)
             np.maximum.at(per_step[i], step[i], u[i])
         peak = u.max(axis=1)
+        wall = np.where(beyond, -np.inf, trace.wall[:, 1:])
+        arm_steps = horizon * substeps
+        late = np.arange(steps)[None] >= arm_steps[:, None]
         track = np.linalg.norm(run.cup_position[:, 1:] - ref["cup"][:, :-1], axis=2)
-        track[np.arange(track.shape[1])[None] >= stop[:, None]] = 0.0
-        return CupTrials(ref["duration"], per_step, peak, trace.wall.max(axis=1),
-                         peak > params.threshold, int(k * steps + np.sum(stop < steps) * steps),
-                         run.velocity_ratio, run.torque_ratio, track.max(axis=1),
-                         run.tilt.max(axis=1), stop < steps)
+        track[np.arange(track.shape[1])[None] >= np.minimum(stop, arm_steps - 1)[:, None]] = 0.0
+        hit = stop < arm_steps
+        ratio = lambda a, lim: np.where(late, 0.0, np.max(np.abs(a) / lim, axis=2)).max(1)  # noqa: E731
+        return CupTrials(ref["duration"], per_step, peak, np.max(wall, axis=1),
+                         peak > params.threshold, arm_steps * (1 + hit),
+                         ratio(run.qd, IIWA14_VELOCITY_LIMIT),
+                         ratio(run.torque, IIWA14_TORQUE_LIMIT), track.max(axis=1),
+                         np.where(late, 0.0, run.tilt).max(axis=1), hit)
 
-    def execute(self, ref: dict[str, np.ndarray]) -> tuple[ArmRun, np.ndarray]:
+    def execute(self, ref: dict[str, np.ndarray],
+                horizon: np.ndarray | None = None) -> tuple[ArmRun, np.ndarray]:
         """The arm runs the reference; a joint over its velocity limit triggers a safety stop.
 
         The iiwa monitors its axis speeds and stops when one exceeds its limit; here the
@@ -249,21 +289,29 @@ class CupPlant:
         to the stop). The cup never arrives, so :meth:`simulate` counts the trial as failed
         (the sensor read as U_max from the stop on); the braking alone spills too.
 
+        Args:
+            ref: the reference (:meth:`arm_reference`), K rollouts.
+            horizon: (K,) arm steps each rollout is watched for (default: all); a joint
+                speed past a rollout's horizon does not stop it.
+
         Returns:
             The executed motions and, per rollout (K,), the arm step of the safety stop
-            (the number of steps if none).
+            (its horizon, or the number of steps, if none).
         """
-        run = self.arm.execute(ref["q"], ref["qd"], ref["tau_ff"], self.joints[0])
+        run = self.arm.execute(ref["q"], ref["qd"], ref["tau_ff"], self.joints[0],
+                               threads=ROLLOUT_THREADS)
         over = np.any(np.abs(run.qd) > IIWA14_VELOCITY_LIMIT, axis=2)
         steps = over.shape[1]
-        stop = np.where(over.any(axis=1), np.argmax(over, axis=1) + 1, steps)
-        hit = np.flatnonzero(stop < steps)
+        horizon = np.full(len(over), steps) if horizon is None else np.minimum(horizon, steps)
+        over &= np.arange(steps)[None] < horizon[:, None]
+        stop = np.where(over.any(axis=1), np.argmax(over, axis=1) + 1, horizon)
+        hit = np.flatnonzero(stop < horizon)
         if hit.size == 0:
             return run, stop
         q, qd, tau = (ref[key][hit].copy() for key in ("q", "qd", "tau_ff"))
         for j, i in enumerate(stop[hit]):
             q[j, i:], qd[j, i:], tau[j, i:] = q[j, i], 0.0, ref["gravity"][hit[j], i]
-        again = self.arm.execute(q, qd, tau, self.joints[0])
+        again = self.arm.execute(q, qd, tau, self.joints[0], threads=ROLLOUT_THREADS)
         fields = {}
         for name in ("q", "qd", "torque", "specific_force", "cup_position", "cup_axis"):
             a = getattr(run, name).copy()

@@ -41,6 +41,8 @@ class LiquidResult:
         profiles: (S, len(profile_iterations), P) cup speed [m/s] of those rollouts.
         final_profile: (S, P) cup speed of the learned policy [m/s].
         final_theta: (S, 1, M) the learned policies.
+        handover_theta: every handover's policy (S, 1, M), by name ("policy": Algorithm 1's
+            last PI2 policy; "best_dry", "shortest_dry": see ``LiquidConfig.handover``).
         knowledge_base_durations: (5,) durations of the knowledge-base profiles [s].
         ik_error_max: largest IK position error along the path [m].
         demonstration: where the demonstration came from: {"source": "built-in"} or
@@ -72,6 +74,7 @@ class LiquidResult:
     profiles: np.ndarray
     final_profile: np.ndarray
     final_theta: np.ndarray
+    handover_theta: dict[str, np.ndarray]
     knowledge_base_durations: np.ndarray
     ik_error_max: float
     demonstration: dict[str, Any]
@@ -133,6 +136,7 @@ class LiquidResult:
             "profiles": self.profiles.tolist(),
             "final_profile": self.final_profile.tolist(),
             "final_theta": self.final_theta.tolist(),
+            "handover_theta": {k: v.tolist() for k, v in self.handover_theta.items()},
             "knowledge_base_durations": self.knowledge_base_durations.tolist(),
             "ik_error_max": self.ik_error_max,
             "demonstration": self.demonstration,

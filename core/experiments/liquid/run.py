@@ -12,14 +12,15 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache, partial
 from typing import Any
 
 import numpy as np
 
 from core.errors import ExperimentError
-from core.experiments.liquid.config import LiquidConfig
+from core.experiments.liquid.batch import RolloutBatcher, run_lockstep
+from core.experiments.liquid.config import HANDOVERS, LiquidConfig
 from core.experiments.liquid.plant import CupTrials
 from core.experiments.liquid.result import LiquidResult
 from core.experiments.liquid.task import LiquidTask
@@ -28,7 +29,7 @@ from core.experiments.registry import SeriesMap
 from core.experiments.replay import cup_arm_replay, replay_due
 from core.learning import PolicySearchProblem, directed_exploration, total_cost
 
-__all__ = ["run_liquid"]
+__all__ = ["run_liquid", "run_liquid_seeds"]
 
 
 @dataclass
@@ -40,8 +41,14 @@ class _Recorder:
     trials: list[CupTrials] = field(default_factory=list)
     steps: int = 0
 
+    simulate: Callable[[np.ndarray], CupTrials] | None = None
+
+    def run(self, thetas: np.ndarray) -> CupTrials:
+        """K rollouts on the plant (through ``simulate`` if given: a lockstep batch)."""
+        return (self.simulate or self.task.simulate)(thetas)
+
     def costs(self, thetas: np.ndarray) -> np.ndarray:
-        trials = self.task.simulate(thetas)
+        trials = self.run(thetas)
         self.thetas.extend(np.asarray(thetas, float))
         self.trials.append(trials)
         self.steps += trials.steps
@@ -79,11 +86,17 @@ class _Recorder:
 
 
 def _run_trial(task: LiquidTask, s: int, emit: Callable[[dict[str, float]], None],
-               should_stop: Callable[[], bool] | None) -> dict[str, Any]:
-    """One learning trial of Algorithm 1; returns its per-iteration record."""
+               should_stop: Callable[[], bool] | None, *, seed: int | None = None,
+               simulate: Callable[[np.ndarray], CupTrials] | None = None) -> dict[str, Any]:
+    """One learning trial of Algorithm 1; returns its per-iteration record.
+
+    ``seed`` is the root seed (default the config's); ``simulate`` runs the rollouts (default
+    the task's plant).
+    """
     c = task.config
-    rng = np.random.default_rng(np.random.SeedSequence([c.seed, s]))
-    rec = _Recorder(task)
+    root = c.seed if seed is None else seed
+    rng = np.random.default_rng(np.random.SeedSequence([root, s]))
+    rec = _Recorder(task, simulate=simulate)
     problem = PolicySearchProblem(theta0=task.theta0, psi=task.psi, rollout=rec.costs)
     rows: list[dict[str, float]] = []
 
@@ -104,15 +117,15 @@ def _run_trial(task: LiquidTask, s: int, emit: Callable[[dict[str, float]], None
         knowledge_base=task.knowledge_base if c.learner.use_knowledge_base else (),
         ilc_step=rec.ilc_step if c.learner.use_ilc else None,
         on_iteration=on_iteration, should_stop=should_stop)
-    theta = res.theta
-    if c.handover != "policy":
-        theta = rec.best_dry_theta(res.theta, c.handover)
-    final = task.simulate(theta[None])
-    policy = final if c.handover == "policy" else task.simulate(res.theta[None])
+    handed = {h: res.theta if h == "policy" else rec.best_dry_theta(res.theta, h)
+              for h in HANDOVERS}
+    theta = handed[c.handover]
+    final_policy = rec.run(np.stack([theta, res.theta]))
+    final, policy = (final_policy.take(np.array([i])) for i in (0, 1))
     dry = [float(t.duration[j]) for t in rec.trials for j in range(len(t.duration))
            if not t.spilled[j]]
     return {"rows": rows, "theta": theta, "thetas": res.thetas, "final": final, "policy": policy,
-            "final_cost": float(total_cost(task.step_costs(final))[0]),
+            "handed": handed, "final_cost": float(total_cost(task.step_costs(final))[0]),
             "best_dry": min(dry) if dry else float("nan"),
             "steps": rec.steps + final.steps, "rollouts": len(rec.thetas) + 1}
 
@@ -180,9 +193,35 @@ def run_liquid(
     return _result(task, runs, cancelled, time.perf_counter() - start)
 
 
+def run_liquid_seeds(config: LiquidConfig, seeds: tuple[int, ...]
+                     ) -> tuple[list[LiquidResult], RolloutBatcher]:
+    """``config.trials`` trials for each root seed, all in lockstep on one batched plant.
+
+    Every trial is a learner thread of a :class:`~.batch.RolloutBatcher`: the plant runs the
+    next rollout of every trial of every seed as one batch. The result of each seed equals
+    ``run_liquid(replace(config, seed=seed))`` (the same rollouts, batched differently).
+
+    Returns:
+        One result per seed (in order; ``wall_s`` is the whole run's) and the batcher (its
+        rollout, step and wall-time counts).
+    """
+    start = time.perf_counter()
+    task = _task(config)
+    jobs = [(seed, s) for seed in seeds for s in range(config.trials)]
+    batcher = RolloutBatcher(task.simulate, len(jobs))
+    runs = run_lockstep(batcher, [partial(_run_trial, task, s, lambda row: None, None,
+                                          seed=seed, simulate=batcher) for seed, s in jobs])
+    wall = time.perf_counter() - start
+    out = []
+    for i, seed in enumerate(seeds):
+        own = runs[i * config.trials: (i + 1) * config.trials]
+        out.append(_result(task, own, False, wall, replace(config, seed=seed)))
+    return out, batcher
+
+
 def _result(task: LiquidTask, runs: list[dict[str, Any]], cancelled: bool,
-            wall: float) -> LiquidResult:
-    c = task.config
+            wall: float, config: LiquidConfig | None = None) -> LiquidResult:
+    c = task.config if config is None else config
 
     def col(key: str) -> np.ndarray:
         return np.array([[r[key] for r in run["rows"]] for run in runs], dtype=float)
@@ -209,6 +248,7 @@ def _result(task: LiquidTask, runs: list[dict[str, Any]], cancelled: bool,
         profile_iterations=its, profiles=profiles,
         final_profile=np.array([task.profile(r["theta"]) for r in runs]),
         final_theta=np.array([r["theta"] for r in runs]),
+        handover_theta={h: np.array([r["handed"][h] for r in runs]) for h in HANDOVERS},
         knowledge_base_durations=kb.duration, ik_error_max=float(ik_err.max()),
         demonstration=({"source": "built-in"} if task.placed is None
                        else {"source": "recording", **task.placed.to_dict()}),

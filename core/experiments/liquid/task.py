@@ -25,6 +25,7 @@ from core.experiments.liquid.policy import SpeedPolicy
 from core.experiments.liquid.recorded import PlacedPath, recorded_path
 from core.learning import PolicySearchProblem
 from core.sim.cup_arm import CupArm
+from core.sim.slosh import SloshParams
 from core.trajectory import ALDMP
 
 __all__ = ["LiquidTask", "uniform_speedup_limit"]
@@ -133,14 +134,16 @@ class LiquidTask:
         """The commanded joint motion of K policies (:meth:`CupPlant.arm_reference`)."""
         return self.plant.arm_reference(*self.timing(thetas, scale))
 
-    def simulate(self, thetas: np.ndarray, scale: float = 1.0) -> CupTrials:
+    def simulate(self, thetas: np.ndarray, scale: float = 1.0,
+                 slosh: SloshParams | None = None) -> CupTrials:
         """Run K transfers on the plant (:meth:`CupPlant.simulate`).
 
         Args:
             thetas: (K, 1, M) policies.
             scale: uniform speed-up factor on sigma_dot (1: as parameterised).
+            slosh: another cup or liquid (default the config's; a perturbed plant).
         """
-        return self.plant.simulate(*self.timing(thetas, scale))
+        return self.plant.simulate(*self.timing(thetas, scale), slosh)
 
     def costs(self, thetas: np.ndarray) -> np.ndarray:
         """Per-step costs (K, N + S + 1) of running thetas (:meth:`step_costs`)."""
