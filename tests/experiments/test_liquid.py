@@ -12,6 +12,7 @@ from core.experiments.liquid import (
     knowledge_base_demos,
     plot_liquid,
     run_liquid,
+    run_liquid_seeds,
     uniform_speedup_limit,
 )
 
@@ -126,7 +127,8 @@ def test_a_seeded_run_is_reproducible_and_reports_every_iteration(tmp_path):
     cfg = _config(trials=2, seed=3, profile_every=4, **{"learner.iterations": 8})
     seen = []
     a = run_liquid(cfg, lambda step, m: seen.append((step, m)))
-    b = run_liquid(cfg)
+    (b,), batcher = run_liquid_seeds(cfg, (3,))  # the trials in lockstep, batched
+    assert batcher.rollouts == 2 * 10 + 2  # every rollout (final: handed over and policy)
     da, db = a.to_dict(), b.to_dict()
     for d in (da, db):
         d.pop("wall_s")
@@ -221,3 +223,20 @@ def test_over_the_joint_velocity_limit_the_arm_stops_and_the_trial_fails(task):
     assert fast.velocity_ratio[0] < 1.05  # the stop comes at the first excess
     slow = task.simulate(task.theta0[None], 2.0)
     assert not slow.stopped[0] and slow.velocity_ratio[0] < 1.0
+
+
+def test_a_batch_of_rollouts_equals_the_rollouts_one_by_one(task):
+    # durations of 2.5-5 s, a spill, a safety stop, and a random profile in one batch: each
+    # is read over its own horizon, so the batch pads nothing into a rollout's figures
+    t_sigma, rate = (np.concatenate(a) for a in zip(*(
+        task.timing(th, scale) for th, scale in (
+            (task.theta0[None], 2.0), (task.theta0[None], 6.0), (task.theta0[None], 3.5),
+            (_random_thetas(task, 1, 7), 1.5)))))
+    batch = task.plant.simulate(t_sigma, rate)
+    assert batch.stopped[1] and not batch.stopped[0]
+    assert len(set(task.plant.horizon(batch.duration).tolist())) == 4
+    singles = [task.plant.simulate(t_sigma[i:i + 1], rate[i:i + 1]) for i in range(4)]
+    for name in ("duration", "step_voltage", "max_voltage", "max_wall", "spilled", "row_steps",
+                 "velocity_ratio", "torque_ratio", "tracking_error", "max_tilt", "stopped"):
+        np.testing.assert_array_equal(getattr(batch, name),
+                                      np.concatenate([getattr(s, name) for s in singles]), name)
