@@ -7,6 +7,12 @@ demonstration's, minus 1, on the benchmark path (``aldmp_duration_error_max`` th
 over it and 4 more paths, 10 without --quick); ``aldmp_plain`` the same for the plain least
 squares (46) without the duration constraint, measured in the same run.
 
+Protocol (bench/protocol.py): the benchmark path (seed 0) is the one the AL-DMP's duration fit
+was developed on, so it is the tuning seed: the timings and the peers' comparison run on it
+(a timing is not tuned). Evaluation seeds 1-10 (--quick: the first four) are other random paths;
+the headline figures are over them (``<name>_mean``, ``_ci95``, ``_per_seed``):
+``aldmp_duration_error`` and ``aldmp_plain_duration_error`` (signed), ``dmp_rmse_over_range``.
+
 fit_ms is a cold fit: nothing is cached between fits (basis, banded design and Cholesky are
 computed from scratch every call). --plots DIR writes the Fig. 4 / Fig. 5 equivalents
 (dmp.png, aldmp.png) for the benchmark trajectory.
@@ -18,6 +24,7 @@ os.environ["OMP_NUM_THREADS"] = "1"
 os.environ["OPENBLAS_NUM_THREADS"] = "1"
 
 import argparse  # noqa: E402
+import importlib.util  # noqa: E402
 import json  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
@@ -30,6 +37,20 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from core.trajectory import ALDMP, DMP, arc_length  # noqa: E402
 
 D, N, T, TAU, K = 7, 50, 1000, 3.0, 64
+
+
+def _load_protocol():
+    """bench/protocol.py by path (bench/ on sys.path would shadow the server package)."""
+    spec = importlib.util.spec_from_file_location(
+        "bench_protocol", Path(__file__).with_name("protocol.py"))
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+protocol = _load_protocol()
+PROTOCOL = protocol.Protocol("dmp", tuning_seeds=(0,), eval_seeds=tuple(range(1, 11)), quick=4)
 
 
 def quintic(p0, v0, p1, v1, u, h):
@@ -154,20 +175,23 @@ def aldmp_duration_errors(seeds):
     Returns (matched, plain): per seed, duration / demonstration's - 1, for the fit with the
     duration constraint and for the plain least squares (46).
     """
-    out = {"matched": [], "plain": []}
+    out: dict[str, list[float]] = {"matched": [], "plain": [], "dmp_rmse": []}
     for seed in seeds:
         t, y = trajectory(np.random.default_rng(seed))
         for key, match in (("matched", True), ("plain", False)):
             m = ALDMP.fit(t, y, N, match_duration=match)
             out[key].append(float(m.rollout(t[1] - t[0]).duration[0] / t[-1] - 1.0))
+        r = DMP.fit(t, y, N).rollout(t[1] - t[0], TAU)
+        out["dmp_rmse"].append(rmse(r.position[0], y) / float(np.ptp(y, axis=0).max()))
     return out
 
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--quick", action="store_true")
+    protocol.add_seed_arguments(ap, PROTOCOL)
     ap.add_argument("--plots", type=Path, default=None, metavar="DIR")
     args = ap.parse_args()
+    seeds = PROTOCOL.seeds(args)
     reps = 5 if args.quick else 21
     t, y = trajectory(np.random.default_rng(0))
     rng_y = float(np.ptp(y, axis=0).max())
@@ -175,7 +199,7 @@ def main():
     mp = bench_movement_primitives(t, y, reps)
     pd = bench_pydmps(t, y, reps)
     al = bench_aldmp(t, y, max(3, reps // 2))
-    more = aldmp_duration_errors(range(1, 5 if args.quick else 11))
+    more = aldmp_duration_errors(seeds)
     print(f"trajectory: {D} DOF, {T} samples over {TAU} s, {N} basis functions, range {rng_y:.3f}")
     print(f"{'library':22s} {'fit ms':>9s} {'integrate ms':>13s} {'rmse':>11s} {'rmse/range':>11s}")
     for name, r in (("apprentice", ours), ("movement_primitives", mp), ("pydmps", pd)):
@@ -195,7 +219,14 @@ def main():
           f"(rmse in time {al['plain']['rmse_time']:.3e}, fit {al['plain']['fit_ms']:.3f} ms); "
           f"on {len(more['matched'])} more paths worst |error| "
           f"{max(map(abs, more['matched'])):.2e} vs plain {max(map(abs, more['plain'])):.2e}")
-    out = {"bench": "dmp", "fit_ms": ours["fit_ms"], "integrate_ms": ours["integrate_ms"],
+    out = {"bench": "dmp", **PROTOCOL.fields(seeds, args.quick),
+           **protocol.headline("aldmp_duration_error", dict(zip(seeds, more["matched"],
+                                                                 strict=True))),
+           **protocol.headline("aldmp_plain_duration_error", dict(zip(seeds, more["plain"],
+                                                                       strict=True))),
+           **protocol.headline("dmp_rmse_over_range", dict(zip(seeds, more["dmp_rmse"],
+                                                                strict=True))),
+           "fit_ms": ours["fit_ms"], "integrate_ms": ours["integrate_ms"],
            "rmse": ours["rmse"], "rmse_over_range": ours["rmse"] / rng_y,
            "batch64_integrate_ms": ours["batch64_integrate_ms"],
            "batch64_linear_map_ms": ours["batch64_linear_map_ms"],

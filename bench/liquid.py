@@ -1,37 +1,36 @@
-"""Liquid transfer (Sec. 4.4): learned duration vs the demonstration and the brute-force limit.
+"""Liquid transfer (Sec. 4.4): Algorithm 1's own policy against the best-found limit.
 
-    python bench/liquid.py [--quick]
+    python bench/liquid.py [--quick] [--seeds S ...]
 
-Every rollout runs the plant of :mod:`core.sim.cup_arm`: the arm's dynamics in MuJoCo under
-torque-limited joint servos (the iiwa 14 R820's torques), a safety stop (a failed, spilled trial)
-when a joint exceeds the iiwa's velocity limit, and the slosh driven by the cup's accelerometer.
-The learner and both limits see the same plant, so no profile the arm cannot execute counts.
+Every rollout runs the plant of :mod:`core.sim.cup_arm` (the arm's dynamics in MuJoCo under the
+iiwa 14's torque-limited servos, a safety stop when a joint exceeds its velocity limit, the slosh
+driven by the cup's accelerometer), batched: every trial of every evaluation seed runs in
+lockstep (:func:`core.experiments.liquid.run_liquid_seeds`), and the limit search's restarts
+too, so the plant takes each step's rollouts as one batch on several MuJoCo threads.
 
-1. Algorithm 1 (knowledge base -> ILC -> PI2), ``trials`` learning trials of 58 iterations:
-   with the initial trial and the final evaluation, 60 rollouts per trial.
-2. The uniform speed-up limit: the demonstrated profile sigma_dot x c, bisection on c.
-3. The physical limit for the same path, speed parameterisation and spill criterion
-   (``LiquidTask.simulate``, max U_s > U_0): CMA-ES (``cma``) over the same theta, from the
-   demonstration's profile, minimising T + 20 [spilled] + 2 (U_max - U_0)+ with many more
-   rollouts (popsize 16, batched), two restarts of ``LIMIT_EVALUATIONS`` each; the shortest
-   dry duration.
-4. The robust limit: the same search, but a profile counts as dry only if it is also dry with
-   its timing 1 % slower and 1 % faster (sigma_dot x 0.99 and x 1.01). The nominal limit is
-   knife-edge (its own x 0.99 or x 1.01 spills); both are reported, and the learned policies'
-   own +-1 % robustness too. Two restarts of ``ROBUST_EVALUATIONS`` candidates (3 rollouts each).
-Targets (issue 07): ratio <= 0.29 with no spill in any trial within 60 rollouts, and learned
-duration <= 1.10 x the limit (the nominal, brute-force limit; the robust one is reported beside).
+Protocol (bench/protocol.py). The settings are the defaults of ``LiquidConfig`` (8 trials of 58
+iterations per seed), frozen before the evaluation seeds ran. Tuning seeds 0, 100, 200, 300 and
+1000 (1000 was run again after settings changed, so it counts as a tuning seed); evaluation
+seeds 2000-2004 (``--quick``: the first two, the same experiment). Trial s of seed r draws from
+SeedSequence([r, s]).
 
-Seeds. The learner's settings (ILC gains and floor, exploration std, decay and shape rate, N_b,
-the handover) were chosen on eight-trial runs with seeds 0, 100, 200 and 300 (earlier settings
-on seeds 0 and 100); the benchmark's trials use seed 1000 (trial s draws from
-SeedSequence([1000, s])), never used for choosing settings. The knowledge-base and ILC phases
-are deterministic (the same in every trial and every seed); only the random-exploration phase
-depends on the seed.
+Headline: Algorithm 1's final PI2 policy theta_{I+1} of every trial, a policy no learning
+rollout ran, evaluated once: ``policy_ratio_to_limit`` (per seed: the mean duration of its
+trials' policies over the best-found limit), ``policy_spilled_trials`` (nominal) and
+``policy_robust_spilled_trials`` (spilled with the timing 1 % faster or slower), over all
+trials of all evaluation seeds; and the spill rate on perturbed plants (fill depth -10 %, the
+freeboard -10 % and +10 % (a +10 % depth would overflow the 10 cm cup), slosh damping -20 %
+and +20 %). Beside it, not as headline, the handover variants: the shortest and the cheapest
+learning rollout the sensor called dry ("shortest_dry", "best_dry"; their evaluation replays a
+rollout they were selected on).
 
-Handover. Each trial hands over its shortest learning trial that the spill sensor called dry
-(``LiquidConfig.handover``, "shortest_dry"); the final evaluation rollout runs it again. Algorithm
-1's own last PI2 policy is simulated beside it for the record ("policy_*" in the JSON).
+The limit, "best found": CMA-ES (``cma``) over the same theta from the demonstration's
+profile, minimising T + 20 [spilled] + 2 (U_max - U_0)+, popsize 16, ``LIMIT_EVALUATIONS``
+rollouts per restart; restarts run two at a time until the two shortest agree within 1 %
+(at most ``MAX_RESTARTS``). Every restart is reported.
+
+Targets (issue 15): policy_ratio_to_limit_mean <= 1.10 with no spill at nominal and +-1 %
+timing, over >= 5 evaluation seeds; full run <= 10 min.
 """
 
 from __future__ import annotations
@@ -42,11 +41,15 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
+import importlib.util  # noqa: E402
 import json  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
+from functools import partial  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+import mujoco  # noqa: E402
+import mujoco.rollout  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -55,177 +58,264 @@ from core.experiments.liquid import (  # noqa: E402
     LiquidConfig,
     LiquidResult,
     LiquidTask,
-    run_liquid,
+    RolloutBatcher,
+    run_liquid_seeds,
+    run_lockstep,
     uniform_speedup_limit,
 )
+from core.experiments.liquid.plant import ROLLOUT_THREADS  # noqa: E402
+from core.sim.slosh import SloshParams  # noqa: E402
 
-EVAL_SEED = 1000
-"""Seed of the benchmark's learning trials; settings were chosen on seeds 0, 100, 200, 300."""
 
-TUNING_SEEDS = (0, 100, 200, 300)
-"""Seeds of the runs the learner's settings were chosen on."""
+def _load_protocol():
+    """bench/protocol.py by path (bench/ on sys.path would shadow the server package)."""
+    spec = importlib.util.spec_from_file_location(
+        "bench_protocol", Path(__file__).with_name("protocol.py"))
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
 
-LIMIT_EVALUATIONS = 3000
-"""CMA-ES rollouts per restart of the brute-force limit (two restarts: 100x the learner's 60)."""
 
-ROBUST_EVALUATIONS = 2000
-"""CMA-ES candidates per restart of the robust limit (two restarts; 3 rollouts each)."""
+protocol = _load_protocol()
+PROTOCOL = protocol.Protocol("liquid", tuning_seeds=(0, 100, 200, 300, 1000),
+                             eval_seeds=(2000, 2001, 2002, 2003, 2004), quick=2)
 
+LIMIT_EVALUATIONS = 2000
+"""CMA-ES rollouts per restart of the limit search (--quick: ``QUICK_LIMIT_EVALUATIONS``)."""
+QUICK_LIMIT_EVALUATIONS = 400
+MAX_RESTARTS = 6
+"""Restarts of the limit search at most (two at a time)."""
+AGREEMENT = 0.01
+"""The two shortest restarts must agree within this fraction."""
 TIMING_MARGIN = (0.99, 1.01)
-"""Uniform timing perturbations (factors on sigma_dot) a robust profile must survive dry."""
+"""Uniform timing perturbations (factors on sigma_dot) the robust figure runs."""
+CHUNK = 40
+"""Rollouts per plant call when evaluating policies (memory)."""
 
 
-def _evaluate(task: LiquidTask, x: np.ndarray, scales: tuple[float, ...]) -> tuple:
-    """Duration (K,), spilled at any scale (K,), worst (U_max - U_0)+ (K,), steps."""
-    runs = [task.simulate(x[:, None, :], s) for s in (1.0, *scales)]
-    wet = np.any([r.spilled for r in runs], axis=0)
-    over = np.max([np.maximum(r.max_voltage - task.config.cup.threshold, 0.0) for r in runs], 0)
-    return runs[0].duration, wet, over, sum(r.steps for r in runs)
+def perturbed_plants(config: LiquidConfig) -> dict[str, SloshParams]:
+    """The perturbed cups: fill depth and freeboard +-10 %, slosh damping +-20 %."""
+    cup = config.cup
+    freeboard = cup.cup_height - cup.fill_height
+
+    def cup_with(fill: float, damping: float) -> SloshParams:
+        return SloshParams(cup.radius, fill, cup.cup_height, damping,
+                           ring_width=cup.ring_width, threshold=cup.threshold)
+
+    return {
+        "fill_depth_x0.9": cup_with(0.9 * cup.fill_height, cup.damping_ratio),
+        "freeboard_x0.9": cup_with(cup.cup_height - 0.9 * freeboard, cup.damping_ratio),
+        "freeboard_x1.1": cup_with(cup.cup_height - 1.1 * freeboard, cup.damping_ratio),
+        "damping_x0.8": cup_with(cup.fill_height, 0.8 * cup.damping_ratio),
+        "damping_x1.2": cup_with(cup.fill_height, 1.2 * cup.damping_ratio),
+    }
 
 
-def brute_force_limit(task: LiquidTask, evaluations: int, seeds: tuple[int, ...],
-                      scales: tuple[float, ...] = ()) -> dict:
-    """Shortest dry duration found by CMA-ES over theta (batched populations).
+def simulate_chunked(task: LiquidTask, thetas: np.ndarray, scale: float = 1.0,
+                     slosh: SloshParams | None = None):
+    """Duration (K,) and spilled (K,) of K policies, CHUNK rollouts per plant call."""
+    out = [task.simulate(thetas[i: i + CHUNK], scale, slosh) for i in range(0, len(thetas), CHUNK)]
+    return (np.concatenate([o.duration for o in out]), np.concatenate([o.spilled for o in out]),
+            sum(o.steps for o in out))
 
-    Args:
-        task: the task (same theta, same simulation, same spill criterion as the learner).
-        evaluations: CMA-ES evaluations per restart.
-        seeds: CMA-ES seeds, one restart each.
-        scales: extra sigma_dot factors at which a candidate must also stay dry (robust limit).
 
-    Returns:
-        "limit_s", its "theta" (1, M), "evaluations", "steps_per_s".
-    """
+def _cma_restart(task: LiquidTask, batcher: RolloutBatcher, evaluations: int, seed: int) -> dict:
+    """One CMA-ES restart over theta; the shortest dry rollout it found."""
     import cma
 
-    best, best_theta, steps, wall = np.inf, None, 0, 0.0
-    for seed in seeds:
-        es = cma.CMAEvolutionStrategy(task.theta0[0], 0.1, {
-            "popsize": 16, "seed": seed, "verbose": -9, "maxfevals": evaluations})
-        while not es.stop():
-            x = np.asarray(es.ask())
-            t0 = time.perf_counter()
-            duration, wet, over, n = _evaluate(task, x, scales)
-            wall += time.perf_counter() - t0
+    es = cma.CMAEvolutionStrategy(task.theta0[0], 0.1, {
+        "popsize": 16, "seed": seed, "verbose": -9, "maxfevals": evaluations})
+    best, best_theta, n = np.inf, None, 0
+    threshold = task.config.cup.threshold
+    while not es.stop():
+        x = np.asarray(es.ask())
+        tr = batcher(x[:, None, :])
+        n += len(x)
+        over = np.maximum(tr.max_voltage - threshold, 0.0)
+        es.tell(list(x), list(tr.duration + 20.0 * tr.spilled + 2.0 * over))
+        dry = ~tr.spilled
+        if dry.any() and tr.duration[dry].min() < best:
+            j = np.flatnonzero(dry)[np.argmin(tr.duration[dry])]
+            best, best_theta = float(tr.duration[j]), x[j][None].copy()
+    return {"seed": seed, "best_s": best, "evaluations": n, "theta": best_theta}
+
+
+def best_found_limit(task: LiquidTask, evaluations: int) -> tuple[dict, RolloutBatcher]:
+    """CMA-ES restarts, two at a time in lockstep, until the two shortest agree within 1 %."""
+    restarts: list[dict] = []
+    total = RolloutBatcher(task.simulate, 0)
+    while len(restarts) < MAX_RESTARTS:
+        seeds = [len(restarts) + 1, len(restarts) + 2]
+        batcher = RolloutBatcher(task.simulate, len(seeds))
+        restarts += run_lockstep(batcher, [
+            partial(_cma_restart, task, batcher, evaluations, s) for s in seeds])
+        for name in ("rollouts", "simulated", "steps", "batches", "wall_s"):
+            setattr(total, name, getattr(total, name) + getattr(batcher, name))
+        found = sorted(r["best_s"] for r in restarts)
+        if found[1] <= found[0] * (1.0 + AGREEMENT):
+            break
+    found = sorted(r["best_s"] for r in restarts)
+    best = min(restarts, key=lambda r: r["best_s"])
+    return {"limit_s": best["best_s"], "theta": best["theta"], "restarts": restarts,
+            "agreed": bool(found[1] <= found[0] * (1.0 + AGREEMENT))}, total
+
+
+def mujoco_rollout_rate(task: LiquidTask, thetas: np.ndarray) -> float:
+    """mujoco.rollout's own arm steps per second on the same model, controls and threads."""
+    arm = task.arm
+    ref = task.arm_reference(thetas)
+    kp, kd = arm.servo_gains
+    ctrl = np.zeros(ref["q"].shape[:2] + (arm.model.nu,))
+    ctrl[..., arm._actuator_of_joint] = ref["tau_ff"] + kp * ref["q"] + kd * ref["qd"]
+    init = arm._initial_states(np.broadcast_to(task.joints[0], (len(thetas), 7)))
+    datas = [mujoco.MjData(arm.model) for _ in range(min(ROLLOUT_THREADS, len(thetas)))]
+    mujoco.rollout.rollout(arm.model, datas, init, ctrl, persistent_pool=len(datas) > 1)
+    start = time.perf_counter()
+    mujoco.rollout.rollout(arm.model, datas, init, ctrl, persistent_pool=len(datas) > 1)
+    return ctrl.shape[0] * ctrl.shape[1] / (time.perf_counter() - start)
+
+
+def _per_seed(seeds, values: np.ndarray) -> dict[int, float]:
+    """Per-seed mean of a (seeds, trials) array."""
+    return {s: float(np.mean(v)) for s, v in zip(seeds, values, strict=True)}
+
+
+def evaluate(task: LiquidTask, results: list[LiquidResult], limit_s: float) -> dict:
+    """Every handover's policies at nominal and +-1 % timing; the PI2 policy on perturbed cups."""
+    seeds = [r.config.seed for r in results]
+    trials = results[0].config.trials
+    out: dict = {}
+    steps = 0
+    for name in ("policy", "shortest_dry", "best_dry"):
+        thetas = np.concatenate([r.handover_theta[name] for r in results])
+        duration, spilled, n = simulate_chunked(task, thetas)
+        steps += n
+        wet = spilled.copy()
+        for scale in TIMING_MARGIN:
+            _, s, n = simulate_chunked(task, thetas, scale)
             steps += n
-            es.tell(list(x), list(duration + 20.0 * wet + 2.0 * over))
-            if (~wet).any() and duration[~wet].min() < best:
-                j = np.flatnonzero(~wet)[np.argmin(duration[~wet])]
-                best, best_theta = float(duration[j]), x[j][None].copy()
-    return {"limit_s": best, "theta": best_theta, "evaluations": evaluations * len(seeds),
-            "steps_per_s": steps / wall}
-
-
-def dry_under_timing_margin(task: LiquidTask, thetas: np.ndarray) -> np.ndarray:
-    """(K,) whether each policy (K, 1, M) stays dry at sigma_dot x 0.99 and x 1.01."""
-    return ~np.any([task.simulate(thetas, s).spilled for s in TIMING_MARGIN], axis=0)
-
-
-def end_speeds(task: LiquidTask, theta: np.ndarray) -> tuple[float, float]:
-    """Cup speed [m/s] at the start and at the end of the path (a jump from / to rest)."""
-    p = task.profile(theta)
-    return float(p[0]), float(p[-1])
+            wet |= s
+        ratio = (duration / limit_s).reshape(len(seeds), trials)
+        out[name] = {"duration": duration, "spilled": spilled, "robust_spilled": wet,
+                     "ratio_per_seed": _per_seed(seeds, ratio),
+                     "duration_per_seed": _per_seed(seeds, duration.reshape(len(seeds), trials))}
+    thetas = np.concatenate([r.handover_theta["policy"] for r in results])
+    out["perturbed"] = {}
+    for name, slosh in perturbed_plants(task.config).items():
+        _, s, n = simulate_chunked(task, thetas, 1.0, slosh)
+        steps += n
+        out["perturbed"][name] = s
+    out["steps"] = steps
+    return out
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--quick", action="store_true", help="2 trials, a short CMA-ES")
-    ap.add_argument("--seed", type=int, default=EVAL_SEED,
-                    help=f"seed of the learning trials (default {EVAL_SEED}: never used for "
-                         f"choosing settings; {TUNING_SEEDS} were)")
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    protocol.add_seed_arguments(ap, PROTOCOL)
     args = ap.parse_args()
-    trials = 2 if args.quick else 8
-    evals = 400 if args.quick else LIMIT_EVALUATIONS
-    robust_evals = 300 if args.quick else ROBUST_EVALUATIONS
-    config = LiquidConfig(seed=args.seed, trials=trials)
-    t0 = time.perf_counter()
-    res = run_liquid(config)
-    learn_wall = time.perf_counter() - t0
-    s = res.summary()
+    seeds = PROTOCOL.seeds(args)
+    start = time.perf_counter()
+    config = LiquidConfig()  # the frozen settings
+    results, learn = run_liquid_seeds(config, seeds)
+    learn_wall = time.perf_counter() - start
     task = LiquidTask(config)
-    uniform = uniform_speedup_limit(task)
     t0 = time.perf_counter()
-    limit = brute_force_limit(task, evals, (1, 2))
-    robust = brute_force_limit(task, robust_evals, (1, 2), TIMING_MARGIN)
-    cma_wall = time.perf_counter() - t0
-    learned = s["learned_duration_s"]
-    ratio_limit = learned / limit["limit_s"]
-    ratio_robust = learned / robust["limit_s"]
-    limit_margin = bool(dry_under_timing_margin(task, limit["theta"][None])[0])
-    learned_margin = dry_under_timing_margin(task, res.final_theta)
-    _print_table(res, config, args.seed, learned_margin)
-    print(f"demonstration                  {res.initial_duration:8.3f} s")
-    print(f"knowledge base                 {np.round(res.knowledge_base_durations, 2)} s")
-    print(f"learned (mean +- std)          {learned:8.3f} +- {s['learned_duration_std_s']:.3f} s"
-          f"   ratio {s['ratio']:.3f} (target <= 0.29)")
-    print(f"uniform speed-up limit         {uniform:8.3f} s")
-    print(f"brute-force limit (CMA-ES)     {limit['limit_s']:8.3f} s   "
-          f"({limit['evaluations']} rollouts)   learned / limit {ratio_limit:.3f} "
-          f"(target <= 1.10); dry at +-1 % timing: {limit_margin}")
-    print(f"robust limit (dry at +-1 %)    {robust['limit_s']:8.3f} s   "
-          f"({robust['evaluations']} candidates x 3 rollouts)   learned / robust "
-          f"{ratio_robust:.3f}")
-    plant = {}
-    for name, theta in (("learned (trial 0)", res.final_theta[0]),
-                        ("brute-force limit", limit["theta"]), ("robust limit", robust["theta"])):
-        a, b = end_speeds(task, theta)
-        tr = task.simulate(theta[None])
-        plant[name] = tr
-        print(f"{name:<18} cup speed at start / end {a:.3f} / {b:.3f} m/s; max |q'| / limit "
-              f"{tr.velocity_ratio[0]:.2f}, max |tau| / limit {tr.torque_ratio[0]:.2f}, "
-              f"tracking error {tr.tracking_error[0] * 1e3:.1f} mm")
-    print(f"wall: learning {learn_wall:.1f} s, CMA-ES {cma_wall:.1f} s; "
-          f"arm + slosh {limit['steps_per_s']:.0f} arm steps/s (batches of 16)")
+    limit, search = best_found_limit(
+        task, QUICK_LIMIT_EVALUATIONS if args.quick else LIMIT_EVALUATIONS)
+    limit_wall = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    ev = evaluate(task, results, limit["limit_s"])
+    limit_margin = ~np.any([task.simulate(limit["theta"][None], s).spilled
+                            for s in TIMING_MARGIN])
+    uniform = uniform_speedup_limit(task)
+    eval_wall = time.perf_counter() - t0
+    policies = np.concatenate([r.handover_theta["policy"] for r in results])
+    rollout_rate = mujoco_rollout_rate(task, policies[: min(len(policies), 32)])
+    wall = time.perf_counter() - start
+    plant_rate = (learn.steps + search.steps) / (learn.wall_s + search.wall_s)
+
+    pol = ev["policy"]
+    _print_table(results, ev, limit, config)
+    perturbed = {k: float(np.mean(v)) for k, v in ev["perturbed"].items()}
+    n_trials = int(pol["spilled"].size)
+    print(f"demonstration {results[0].initial_duration:.3f} s; uniform speed-up limit "
+          f"{uniform:.3f} s; best-found limit {limit['limit_s']:.3f} s "
+          f"(restarts {[round(r['best_s'], 3) for r in limit['restarts']]}, "
+          f"agreed within 1 %: {limit['agreed']}; dry at +-1 %: {bool(limit_margin)})")
+    print(f"PI2 policy / limit {np.mean(list(pol['ratio_per_seed'].values())):.3f}; spilled "
+          f"{int(pol['spilled'].sum())}/{n_trials} nominal, "
+          f"{int(pol['robust_spilled'].sum())}/{n_trials} at +-1 %; perturbed spill rates "
+          f"{ {k: round(v, 3) for k, v in perturbed.items()} }")
+    print(f"wall {wall:.1f} s (learning {learn_wall:.1f}, limit {limit_wall:.1f}, evaluation "
+          f"{eval_wall:.1f}); plant {plant_rate:.0f} arm steps/s, mujoco.rollout alone "
+          f"{rollout_rate:.0f} steps/s ({ROLLOUT_THREADS} threads); learner rollouts "
+          f"{learn.rollouts} asked, {learn.simulated} simulated in {learn.batches} batches")
+    ratio = protocol.headline("policy_ratio_to_limit", pol["ratio_per_seed"])
     out = {
         "bench": "liquid",
-        "trials": trials,
-        "seed": args.seed,
-        "tuning_seeds": list(TUNING_SEEDS),
-        "demo_duration_s": round(res.initial_duration, 4),
-        "learned_duration_s": round(learned, 4),
-        "ratio": round(s["ratio"], 4),
-        "spilled_trials": s["spilled_trials"],
-        "rollouts": s["rollouts"],
-        "handover": s["handover"],
-        "shortest_dry_duration_s": round(s["best_dry_duration_s"], 4),
-        "policy_duration_s": round(s["policy_duration_s"], 4),
-        "policy_spilled_trials": s["policy_spilled_trials"],
+        **PROTOCOL.fields(seeds, args.quick),
+        "trials_per_seed": config.trials,
+        **ratio,
+        **protocol.headline("policy_duration_s", pol["duration_per_seed"]),
+        "policy_spilled_trials": int(pol["spilled"].sum()),
+        "policy_robust_spilled_trials": int(pol["robust_spilled"].sum()),
+        "policy_trials": n_trials,
+        "policy_perturbed_spill_rate": perturbed,
+        "policy_perturbed_spill_rate_all": float(np.mean(list(perturbed.values()))),
+        **protocol.headline("shortest_dry_ratio_to_limit", ev["shortest_dry"]["ratio_per_seed"]),
+        "shortest_dry_spilled_trials": int(ev["shortest_dry"]["spilled"].sum()),
+        "shortest_dry_robust_spilled_trials": int(ev["shortest_dry"]["robust_spilled"].sum()),
+        **protocol.headline("best_dry_ratio_to_limit", ev["best_dry"]["ratio_per_seed"]),
+        "best_dry_spilled_trials": int(ev["best_dry"]["spilled"].sum()),
+        "best_dry_robust_spilled_trials": int(ev["best_dry"]["robust_spilled"].sum()),
+        "limit": "best found",
         "limit_duration_s": round(limit["limit_s"], 4),
-        "ratio_to_limit": round(ratio_limit, 4),
-        "limit_dry_at_1pct": limit_margin,
-        "robust_limit_duration_s": round(robust["limit_s"], 4),
-        "ratio_to_robust_limit": round(ratio_robust, 4),
-        "learned_dry_at_1pct_trials": int(np.sum(learned_margin)),
+        "limit_restarts": [{"seed": r["seed"], "best_s": round(r["best_s"], 4),
+                            "evaluations": r["evaluations"]} for r in limit["restarts"]],
+        "limit_agreed_within_1pct": limit["agreed"],
+        "limit_dry_at_1pct": bool(limit_margin),
         "uniform_speedup_limit_s": round(uniform, 4),
-        "limit_evaluations": limit["evaluations"],
-        "robust_limit_rollouts": robust["evaluations"] * (1 + len(TIMING_MARGIN)),
-        "limit_joint_speed_ratio": round(float(plant["brute-force limit"].velocity_ratio[0]), 3),
-        "limit_torque_ratio": round(float(plant["brute-force limit"].torque_ratio[0]), 3),
-        "sim_steps_per_s": round(limit["steps_per_s"]),
+        "demo_duration_s": round(results[0].initial_duration, 4),
+        "rollouts_per_trial": int(results[0].rollouts.max()),
+        "learner_rollouts": learn.rollouts,
+        "learner_rollouts_simulated": learn.simulated,
+        "plant_steps_per_s": round(plant_rate),
+        "rollout_steps_per_s": round(rollout_rate),
+        "rollout_threads": ROLLOUT_THREADS,
+        "learn_wall_s": round(learn_wall, 1),
+        "limit_wall_s": round(limit_wall, 1),
+        "wall_s": round(wall, 1),
+        "targets_met": {
+            "ratio_le_1.10": bool(ratio["policy_ratio_to_limit_mean"] <= 1.10),
+            "no_spill_nominal": int(pol["spilled"].sum()) == 0,
+            "no_spill_1pct": int(pol["robust_spilled"].sum()) == 0,
+            "eval_seeds_ge_5": len(seeds) >= 5,
+            "wall_le_600s": wall <= 600.0,
+        },
     }
     print(json.dumps(out))
 
 
-def _print_table(res: LiquidResult, config: LiquidConfig, seed: int, margin: np.ndarray) -> None:
-    """One row per learning trial."""
+def _print_table(results: list[LiquidResult], ev: dict, limit: dict,
+                 config: LiquidConfig) -> None:
+    """One row per trial: the PI2 policy, the handover variants."""
     cup = config.cup
-    print(f"liquid transfer, {config.trials} learning trials of {config.learner.iterations} "
-          f"iterations (evaluation seed {seed}; settings chosen on seeds {TUNING_SEEDS}); fill "
-          f"{cup.fill_height * 100:.1f} cm of {cup.cup_height * 100:.0f} cm, "
-          f"R = {cup.radius * 100:.0f} cm; handover {config.handover!r}")
-    print(f"{'trial':>5} {'learned T [s]':>13} {'spilled':>8} {'dry +-1%':>8} "
-          f"{'best dry [s]':>12} {'PI2 policy [s]':>14} {'switch it.':>10} {'rollouts':>8}")
-    for k in range(config.trials):
-        wet = "x" if res.policy_spilled[k] else " "
-        print(f"{k:>5} {res.final_duration[k]:>13.3f} {int(res.final_spilled[k]):>8d} "
-              f"{int(margin[k]):>8d} {res.best_dry_duration[k]:>12.3f} "
-              f"{res.policy_duration[k]:>13.3f}{wet} "
-              f"{_never(res.switch_iteration[k]):>10} {res.rollouts[k]:>8d}")
-
-
-def _never(switch: int | None) -> str:
-    """A switch iteration as printed: "never" for a trial that stayed in the ILC phase."""
-    return "never" if switch is None else str(switch)
+    print(f"liquid transfer, {config.trials} trials x {config.learner.iterations} iterations per "
+          f"seed; fill {cup.fill_height * 100:.1f} cm of {cup.cup_height * 100:.0f} cm, "
+          f"R = {cup.radius * 100:.0f} cm; limit (best found) {limit['limit_s']:.3f} s")
+    print(f"{'seed':>5} {'trial':>5} {'PI2 policy [s]':>14} {'spill':>5} {'+-1%':>5} "
+          f"{'shortest dry [s]':>16} {'+-1%':>5} {'best dry [s]':>12} {'switch':>6}")
+    k = 0
+    for r in results:
+        for s in range(config.trials):
+            pol, sd, bd = ev["policy"], ev["shortest_dry"], ev["best_dry"]
+            switch = r.switch_iteration[s]
+            print(f"{r.config.seed:>5} {s:>5} {pol['duration'][k]:>14.3f} "
+                  f"{int(pol['spilled'][k]):>5} {int(pol['robust_spilled'][k]):>5} "
+                  f"{sd['duration'][k]:>16.3f} {int(sd['robust_spilled'][k]):>5} "
+                  f"{bd['duration'][k]:>12.3f} {'never' if switch is None else switch:>6}")
+            k += 1
 
 
 if __name__ == "__main__":
