@@ -286,6 +286,7 @@ def main() -> None:
         "learn_wall_s": round(learn_wall, 1),
         "limit_wall_s": round(limit_wall, 1),
         "wall_s": round(wall, 1),
+        "cpu_s": round(time.process_time(), 1),
         "targets_met": {
             "ratio_le_1.10": bool(ratio["policy_ratio_to_limit_mean"] <= 1.10),
             "no_spill_nominal": int(pol["spilled"].sum()) == 0,

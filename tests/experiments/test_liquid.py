@@ -128,7 +128,7 @@ def test_a_seeded_run_is_reproducible_and_reports_every_iteration(tmp_path):
     seen = []
     a = run_liquid(cfg, lambda step, m: seen.append((step, m)))
     (b,), batcher = run_liquid_seeds(cfg, (3,))  # the trials in lockstep, batched
-    assert batcher.rollouts == 2 * 10 + 2  # every rollout (final: handed over and policy)
+    assert batcher.rollouts == 2 * (9 + 2)  # initial + 8 learning, handed over + PI2 policy
     da, db = a.to_dict(), b.to_dict()
     for d in (da, db):
         d.pop("wall_s")
