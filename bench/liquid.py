@@ -153,6 +153,8 @@ def best_found_limit(task: LiquidTask, evaluations: int) -> tuple[dict, RolloutB
         for name in ("rollouts", "simulated", "steps", "batches", "wall_s"):
             setattr(total, name, getattr(total, name) + getattr(batcher, name))
         found = sorted(r["best_s"] for r in restarts)
+        print(f"limit search: restarts so far {[round(r['best_s'], 3) for r in restarts]} s",
+              file=sys.stderr, flush=True)
         if found[1] <= found[0] * (1.0 + AGREEMENT):
             break
     found = sorted(r["best_s"] for r in restarts)
@@ -219,6 +221,8 @@ def main() -> None:
     config = LiquidConfig()  # the frozen settings
     results, learn = run_liquid_seeds(config, seeds)
     learn_wall = time.perf_counter() - start
+    print(f"learning: {len(seeds)} seeds x {config.trials} trials in {learn_wall:.1f} s",
+          file=sys.stderr, flush=True)
     task = LiquidTask(config)
     t0 = time.perf_counter()
     limit, search = best_found_limit(
