@@ -226,12 +226,12 @@ def test_over_the_joint_velocity_limit_the_arm_stops_and_the_trial_fails(task):
 
 
 def test_a_batch_of_rollouts_equals_the_rollouts_one_by_one(task):
-    # durations of 2.5-5 s, a spill, a safety stop, and a random profile in one batch: each
-    # is read over its own horizon, so the batch pads nothing into a rollout's figures
+    # four horizons (3-7 s), a safety stop and a random profile in one batch: each is read
+    # over its own horizon, so the batch pads nothing into a rollout's figures
     t_sigma, rate = (np.concatenate(a) for a in zip(*(
         task.timing(th, scale) for th, scale in (
             (task.theta0[None], 2.0), (task.theta0[None], 6.0), (task.theta0[None], 3.5),
-            (_random_thetas(task, 1, 7), 1.5)))))
+            (_random_thetas(task, 1, 7), 1.5))), strict=True))
     batch = task.plant.simulate(t_sigma, rate)
     assert batch.stopped[1] and not batch.stopped[0]
     assert len(set(task.plant.horizon(batch.duration).tolist())) == 4
