@@ -29,8 +29,9 @@ profile, minimising T + 20 [spilled] + 2 (U_max - U_0)+, popsize 16, ``LIMIT_EVA
 rollouts per restart; restarts run two at a time until the two shortest agree within 1 %
 (at most ``MAX_RESTARTS``). Every restart is reported.
 
-Targets (issue 15): policy_ratio_to_limit_mean <= 1.10 with no spill at nominal and +-1 %
-timing, over >= 5 evaluation seeds; full run <= 10 min.
+Targets (issue 15): policy_ratio_to_limit_mean <= 1.10 (counted as met only if the limit's
+restarts agreed) with no spill at nominal and +-1 % timing, over >= 5 evaluation seeds; full
+run <= 10 min.
 """
 
 from __future__ import annotations
@@ -292,7 +293,9 @@ def main() -> None:
         "wall_s": round(wall, 1),
         "cpu_s": round(time.process_time(), 1),
         "targets_met": {
-            "ratio_le_1.10": bool(ratio["policy_ratio_to_limit_mean"] <= 1.10),
+            # a ratio to a limit whose restarts disagree measures the search, not the policy
+            "ratio_le_1.10": bool(ratio["policy_ratio_to_limit_mean"] <= 1.10
+                                  and limit["agreed"]),
             "no_spill_nominal": int(pol["spilled"].sum()) == 0,
             "no_spill_1pct": int(pol["robust_spilled"].sum()) == 0,
             "eval_seeds_ge_5": len(seeds) >= 5,
