@@ -7,6 +7,7 @@ from typing import Annotated
 from fastapi import APIRouter, File, Form, Query, Response, UploadFile
 
 from core.io import Segment
+from core.io.label_files import MAX_LABEL_FILE_BYTES
 from server.deps import ContextDep
 from server.response_cache import CacheDep
 from server.schemas import (
@@ -119,4 +120,29 @@ def put_labels(recording_id: str, body: LabelsIn, ctx: ContextDep) -> LabelsOut:
 def get_labels(recording_id: str, ctx: ContextDep) -> LabelsOut:
     """The action segments of a recording."""
     stored = labels.get_labels(ctx, recording_id)
+    return LabelsOut(recording=recording_id, segments=[SegmentOut(**vars(s)) for s in stored])
+
+
+_FORMAT = Query(pattern="^(json|csv)$", description="json or csv")
+_MEDIA = {"json": "application/json", "csv": "text/csv"}
+
+
+@router.get("/recordings/{recording_id}/labels/file", responses={
+    200: {"content": {"application/json": {}, "text/csv": {}}}, **_ERRORS})
+def export_labels(recording_id: str, ctx: ContextDep,
+                  format: Annotated[str, _FORMAT] = "json") -> Response:
+    """The action segments as a JSON or CSV file (header ``action,start,end``)."""
+    text = labels.export_labels(ctx, recording_id, format)
+    return Response(content=text, media_type=_MEDIA[format], headers={
+        "Content-Disposition": f'attachment; filename="{recording_id}-labels.{format}"'})
+
+
+@router.put("/recordings/{recording_id}/labels/file", response_model=LabelsOut,
+            responses=_ERRORS)
+def import_labels(recording_id: str, ctx: ContextDep,
+                  file: Annotated[UploadFile, File(description="a JSON or CSV label file")],
+                  format: Annotated[str, _FORMAT] = "json") -> LabelsOut:
+    """Replace the action segments by those of a JSON or CSV file (as ``PUT .../labels``)."""
+    data = file.file.read(MAX_LABEL_FILE_BYTES + 1)  # read no more than one byte too many
+    stored = labels.import_labels(ctx, recording_id, data, format)
     return LabelsOut(recording=recording_id, segments=[SegmentOut(**vars(s)) for s in stored])

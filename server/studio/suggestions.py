@@ -1,8 +1,8 @@
 """Suggested segments of the Label tab: what "Find actions" found, waiting to be accepted.
 
 Pure state over the service's result (:mod:`server.services.extractions`): the pending
-suggestions in time order, which one is current, and the timeline rows that draw them apart
-from the labels (each action's suggestions on a row just below its labels' row).
+suggestions in time order and which one is current. The timeline draws each of them dashed,
+:data:`ROW_OFFSET` below its action's labels (:mod:`server.studio.label_timeline`).
 """
 
 from __future__ import annotations
@@ -10,8 +10,6 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
-
-import numpy as np
 
 from core.io import Segment
 
@@ -86,14 +84,3 @@ class Suggestions:
             del self.pending[self.current]
             self.current = min(self.current, max(0, len(self.pending) - 1))
         return chosen
-
-    def rows(self, actions: Sequence[str], frame_count: int) -> list[np.ndarray]:
-        """One row per action: its suggestions at row index + ROW_OFFSET, NaN elsewhere."""
-        out = []
-        for i, action in enumerate(actions):
-            row = np.full(frame_count, np.nan)
-            for s in self.pending:
-                if s.segment.action == action:
-                    row[s.segment.start:s.segment.end] = i + ROW_OFFSET
-            out.append(row)
-        return out

@@ -15,7 +15,8 @@ from server.runs import JobRunner
 from server.services import Context, recordings
 from server.store import Store
 from server.studio.charts import with_cursor
-from server.studio.label_tab import action_list, segment_at, timeline_rows
+from server.studio.label_tab import action_list, segment_at
+from server.studio.label_timeline import segment_rows
 
 
 def upload_bytes(ctx: Context, name: str, content: bytes):
@@ -43,8 +44,9 @@ def test_a_new_segment_stops_at_the_next_one_of_its_action() -> None:
 def test_actions_list_the_tasks_own_first() -> None:
     assert action_list("peg", ["zzz", "reach", "pour"]) == [
         "reach", "insert", "withdraw", "pour", "zzz"]
-    rows = timeline_rows([Segment("insert", 2, 4)], ["reach", "insert"], 6)
-    assert np.isnan(rows[0]).all() and np.flatnonzero(rows[1] == 1).tolist() == [2, 3]
+    rows = segment_rows([Segment("insert", 2, 4), Segment("zzz", 0, 1)], ["reach", "insert"], 6)
+    assert len(rows) == 1 and np.flatnonzero(rows[0] == 1).tolist() == [2, 3]
+    assert np.isnan(rows[0][[0, 1, 4, 5]]).all()
 
 
 def test_a_rejected_upload_leaves_nothing(settings, tmp_path: Path) -> None:

@@ -36,11 +36,13 @@ def test_found_actions_are_drawn_and_an_accepted_one_is_a_label(browser, setting
         assert _segments(client, test_id) == []
         page.get_by_role("button", name="Find actions").click()
         page.get_by_text("2 suggested").wait_for(timeout=60_000)
-        # drawn apart from the labels: the suggestion rows (after the label rows) hold them
-        n = len(tab.actions)
-        rows = [np.asarray(r) for r in tab.timeline.data[1 + n:1 + 2 * n]]
-        assert sum(int(np.isfinite(r).sum()) for r in rows) > 0
-        assert all(np.isnan(np.asarray(r)).all() for r in tab.timeline.data[1:1 + n])
+        # drawn apart from the labels: a dashed series each, between the label rows
+        suggested = [np.asarray(d) for d, s in zip(tab.timeline.data[1:-1],
+                                                   tab.timeline.series[1:-1], strict=True)
+                     if s["label"].startswith("suggested ")]
+        assert len(suggested) == 2 == len(tab.timeline.series) - 2
+        for d in suggested:
+            assert np.isfinite(d).sum() > 0 and (np.nanmin(d) % 1) > 0.2  # off a label row
         page.screenshot(path=str(tmp_path / "suggested.png"))
         first = tab.suggestions.chosen()
         assert first is not None
