@@ -49,10 +49,7 @@ if (!window.__apprenticeTimeline) {
     const over = root.querySelector(".u-over");
     return over && over.contains(el) ? over : null;
   };
-  const frac = (over, e) => {
-    const r = over.getBoundingClientRect();
-    return [(e.clientX - r.left) / r.width, (e.clientY - r.top) / r.height];
-  };
+  const frac = (r, e) => [(e.clientX - r.left) / r.width, (e.clientY - r.top) / r.height];
   document.addEventListener("mousedown", (e) => {
     const over = e.button === 0 ? plotArea(e.target) : null;
     if (!over) return;
@@ -62,19 +59,20 @@ if (!window.__apprenticeTimeline) {
     box.style.cssText = "position:absolute;top:0;bottom:0;pointer-events:none;" +
       "background:rgba(31,119,180,0.25);border:1px solid #1f77b4";
     over.appendChild(box);
-    const [x, y] = frac(over, e);
-    drag = {over, box, x0: x, y0: y, px: e.clientX, py: e.clientY};
+    const rect = over.getBoundingClientRect();  // kept: a redraw may replace the chart
+    const [x, y] = frac(rect, e);
+    drag = {rect, box, x0: x, y0: y, px: e.clientX, py: e.clientY};
   }, true);
   window.addEventListener("mousemove", (e) => {
     if (!drag) return;
-    const [x] = frac(drag.over, e);
+    const [x] = frac(drag.rect, e);
     const lo = Math.max(0, Math.min(x, drag.x0)), hi = Math.min(1, Math.max(x, drag.x0));
     drag.box.style.left = (100 * lo) + "%"; drag.box.style.width = (100 * (hi - lo)) + "%";
   }, true);
   window.addEventListener("mouseup", (e) => {
     if (!drag) return;
     const d = drag; drag = null; d.box.remove();
-    const [x, y] = frac(d.over, e);
+    const [x, y] = frac(d.rect, e);
     const moved = Math.hypot(e.clientX - d.px, e.clientY - d.py) > 4;
     const value = JSON.stringify({id: Date.now() + "-" + Math.random(),
       kind: moved ? "drag" : "click", x0: d.x0, y0: d.y0, x1: x, y1: y});
