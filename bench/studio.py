@@ -13,8 +13,11 @@ health check answers, beside the browser's start. Each step that raises is count
 
 A chart has a finite scale when its y range as uPlot takes it is finite: a fixed range with
 finite ends, or, for an automatic one, the min and max of the data of its y series (uPlot's
-autoscale reads NaN as a value, which is the bug this counts). ``label_drag_ms`` is null:
-labelling by drag is not built here.
+autoscale reads NaN as a value, which is the bug this counts). ``label_drag_ms`` is the time
+from releasing the mouse after a drag on the Label tab's timeline (a new segment of an action,
+over frames that action leaves free, in the recording the playback shows) to
+``GET /api/recordings/{id}/labels`` returning it; the labels are put back afterwards, so the
+training steps see the data's own.
 
 Last line: ``{"bench": "studio", "first_recording_s", "first_kitchen_recording_s",
 "label_drag_ms", "train_psm_ms", "train_phmm_ms", "run_202_ms", "run_202_ms_each",
@@ -51,6 +54,7 @@ from playwright.sync_api import sync_playwright  # noqa: E402
 
 from server.app import create_app  # noqa: E402
 from server.config import Settings  # noqa: E402
+from server.studio.label_timeline import TITLE, y_range  # noqa: E402
 
 CHROMIUM = "/usr/bin/chromium"
 FLAGS = ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -143,6 +147,50 @@ def _charts(studio) -> list[tuple[str, Any]]:
     return out
 
 
+def _free_span(segments: list[dict], action: str, frames: int, length: int
+               ) -> tuple[int, int] | None:
+    """The first ``length`` frames ``action`` leaves free (None: no such span)."""
+    taken = np.zeros(frames, bool)
+    for s in segments:
+        if s["action"] == action:
+            taken[s["start"]:s["end"]] = True
+    for k in range(0, frames - length):
+        if not taken[k:k + length].any():
+            return k, k + length - 1
+    return None
+
+
+def label_by_drag(page, studio, api: httpx.Client, shot: Path) -> float:
+    """Drag a new segment on the Label tab's timeline; ms from the release to REST seeing it."""
+    tab, rec = studio.label_tab, studio.playback.rec
+    if rec is None or tab.rec is not rec:
+        raise RuntimeError("no recording in the Label tab")
+    _tab(page, "Label")
+    url = f"/api/recordings/{rec.id}/labels"
+    before = api.get(url).json()["segments"]
+    action = tab.actions[0]
+    span = _free_span(before, action, rec.frame_count, max(12, rec.frame_count // 10))
+    if span is None:
+        raise RuntimeError(f"{action!r} leaves no free span in {rec.id}")
+    chart = page.locator(".uplot").filter(has=page.locator(".u-title", has_text=TITLE))
+    box = chart.locator(".u-over").bounding_box(timeout=90_000)
+    lo, hi = y_range(len(tab.actions))
+    y = box["y"] + box["height"] * hi / (hi - lo)  # row 0
+    xs = [box["x"] + box["width"] * f / (rec.frame_count - 1) for f in span]
+    page.mouse.move(xs[0], y)
+    page.mouse.down()
+    page.mouse.move(xs[1], y, steps=6)
+    page.mouse.up()
+    t = time.perf_counter()
+    want = {"action": action, "start": span[0], "end": span[1] + 1}
+    _wait(lambda: want in api.get(url).json()["segments"], 60, f"{want} over REST")
+    ms = (time.perf_counter() - t) * 1e3
+    page.wait_for_timeout(500)
+    page.screenshot(path=str(shot))
+    api.put(url, json={"segments": before})
+    return ms
+
+
 def visit(args: argparse.Namespace) -> dict[str, Any]:
     data = Path(args.data or tempfile.mkdtemp(prefix="bench-studio-"))
     out = Path(args.out)
@@ -154,7 +202,8 @@ def visit(args: argparse.Namespace) -> dict[str, Any]:
     server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=settings.port,
                                            log_level="warning"))
     steps, fig = Steps(), {"first_recording_s": None, "first_kitchen_recording_s": None,
-                           "train_psm_ms": None, "train_phmm_ms": None, "run_202_ms": None}
+                           "train_psm_ms": None, "train_phmm_ms": None, "run_202_ms": None,
+                           "label_drag_ms": None}
     each: dict[str, float] = {}
     api = httpx.Client(base_url=f"http://127.0.0.1:{settings.port}", timeout=60)
     t_start = time.perf_counter()
@@ -198,6 +247,14 @@ def visit(args: argparse.Namespace) -> dict[str, Any]:
             _click(page, page.get_by_role("button", name="Play"))
             _wait(lambda: studio.playback.frame > 5, 60, "the frame to advance")
             page.screenshot(path=str(out / "03_playing.png"))
+        with steps.step("label by drag on the timeline") as note:
+            if studio.playback.rec is None:  # no kitchen recording yet: the first listed
+                studio.library_tab.select(api.get("/api/recordings?limit=1").json()[
+                    "items"][0]["id"])
+                _wait(lambda: studio.playback.rec is not None, 60, "a recording loaded")
+            fig["label_drag_ms"] = round(label_by_drag(page, studio, api,
+                                                       out / "03b_label_drag.png"), 1)
+            note["note"] = studio.status_line.content[5:85]
         for kind in ("psm", "phmm"):
             with steps.step(f"train a {kind.upper()} in the Models tab") as note:
                 _tab(page, "Models")
@@ -286,7 +343,7 @@ def main() -> None:
         "bench": "studio", "quick": args.quick,
         "first_recording_s": res["first_recording_s"],
         "first_kitchen_recording_s": res["first_kitchen_recording_s"],
-        "label_drag_ms": None, "train_psm_ms": res["train_psm_ms"],
+        "label_drag_ms": res["label_drag_ms"], "train_psm_ms": res["train_psm_ms"],
         "train_phmm_ms": res["train_phmm_ms"], "run_202_ms": res["run_202_ms"],
         "run_202_ms_each": res["each"], "charts_with_finite_scales": len(res["finite"]),
         "charts": len(res["charts"]), "steps_failed": res["steps"].failed,

@@ -153,7 +153,7 @@ class LabelTab:
         self.slider = gui.add_slider("Frame", min=0, max=1, step=1, initial_value=0,
                                      disabled=True)
         self.slider.on_update(lambda _: self.playback.seek(int(self.slider.value)))
-        self.play_button = gui.add_button("Play / pause", icon=viser.Icon.PLAYER_PLAY,
+        self.play_button = gui.add_button("Start / stop video", icon=viser.Icon.PLAYER_PLAY,
                                           hint="space")
         self.play_button.on_click(lambda _: self.playback.toggle())
 

@@ -129,4 +129,19 @@ def test_a_drag_labels_undo_removes_redo_restores_and_two_segments_are_two_bars(
         line.drag(pour, 20, 40)  # pressed inside the first: moved by 20 frames
         moved = {"action": "pour", "start": 30, "end": 51}
         wait_until(lambda: _segments(client, "milk-00") == [moved, second], what="the move")
+
+        # B begins a segment of the picked action (pour, the dragged row's) and N ends it,
+        # both frames included; at 6 frames it is too short for a PSM and a PHMM: a warning
+        page.mouse.click(1000, 450)
+        studio.playback.seek(80)
+        page.keyboard.press("b")
+        wait_until(lambda: tab.begun == 80, what="a segment begun at frame 80")
+        studio.playback.seek(85)
+        page.keyboard.press("n")
+        short = {"action": "pour", "start": 80, "end": 86}
+        wait_until(lambda: _segments(client, "milk-00") == [moved, second, short],
+                   what="the B...N segment")
+        page.get_by_text("Too short to train on").wait_for()
+        assert "pour [80, 86) (6)" in page.inner_text("body")
+        page.screenshot(path=str(tmp_path / "short.png"))
         page.close()
