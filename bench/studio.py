@@ -149,11 +149,13 @@ def _charts(studio) -> list[tuple[str, Any]]:
 
 def _free_span(segments: list[dict], action: str, frames: int, length: int
                ) -> tuple[int, int] | None:
-    """The first ``length`` frames ``action`` leaves free (None: no such span)."""
+    """The first ``length`` frames ``action`` leaves free, with a margin to its segments'
+    ends (a press near an end takes that end), as (first, last) frame; None: no such span."""
+    margin = frames // 50 + 2
     taken = np.zeros(frames, bool)
     for s in segments:
         if s["action"] == action:
-            taken[s["start"]:s["end"]] = True
+            taken[max(0, s["start"] - margin):s["end"] + margin] = True
     for k in range(0, frames - length):
         if not taken[k:k + length].any():
             return k, k + length - 1
@@ -173,7 +175,11 @@ def label_by_drag(page, studio, api: httpx.Client, shot: Path) -> float:
     if span is None:
         raise RuntimeError(f"{action!r} leaves no free span in {rec.id}")
     chart = page.locator(".uplot").filter(has=page.locator(".u-title", has_text=TITLE))
+    chart.locator(".u-over").wait_for(timeout=90_000)
+    page.wait_for_timeout(500)  # the tab's panel settles
     box = chart.locator(".u-over").bounding_box(timeout=90_000)
+    if box is None:
+        raise RuntimeError("the label timeline is not on the page")
     lo, hi = y_range(len(tab.actions))
     y = box["y"] + box["height"] * hi / (hi - lo)  # row 0
     xs = [box["x"] + box["width"] * f / (rec.frame_count - 1) for f in span]
@@ -182,12 +188,20 @@ def label_by_drag(page, studio, api: httpx.Client, shot: Path) -> float:
     page.mouse.move(xs[1], y, steps=6)
     page.mouse.up()
     t = time.perf_counter()
-    want = {"action": action, "start": span[0], "end": span[1] + 1}
-    _wait(lambda: want in api.get(url).json()["segments"], 60, f"{want} over REST")
+    def stored() -> bool:  # the mouse lands on whole pixels: a frame either side counts
+        return any(s["action"] == action and abs(s["start"] - span[0]) <= 1 and
+                   abs(s["end"] - span[1] - 1) <= 1 for s in api.get(url).json()["segments"])
+
+    while not stored():  # polled every 10 ms (``_wait``'s 200 ms would be the figure)
+        if time.perf_counter() - t > 60:
+            raise TimeoutError(f"{action} [{span[0]}, {span[1] + 1}) not over REST in 60 s")
+        time.sleep(0.01)
     ms = (time.perf_counter() - t) * 1e3
     page.wait_for_timeout(500)
     page.screenshot(path=str(shot))
     api.put(url, json={"segments": before})
+    _wait(lambda: [s.to_json() for s in tab.segments] == api.get(url).json()["segments"], 30,
+          "the Label tab to show the labels put back")
     return ms
 
 
