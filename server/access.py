@@ -9,11 +9,17 @@ studio's websocket (which cannot carry headers) then carry the cookie. Websocket
 like HTTP requests; one that offers the token only as a cookie must also come from a page of
 the same origin (no cross-site websocket). Bound to a loopback address (the default), no token
 is asked for. The comparison is constant in time.
+
+A token in a query string would land in the access log (uvicorn logs each request's path with
+its query): :func:`redact_token_in_logs` puts a filter on the server's loggers that replaces
+every ``token=<value>`` by ``token=<redacted>`` before a record is written.
 """
 
 from __future__ import annotations
 
 import hmac
+import logging
+import re
 from http.cookies import CookieError, SimpleCookie
 from urllib.parse import unquote_to_bytes, urlsplit
 
@@ -21,7 +27,8 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from server.config import is_loopback
 
-__all__ = ["TokenMiddleware", "token_required", "TOKEN_COOKIE"]
+__all__ = ["TokenMiddleware", "token_required", "TOKEN_COOKIE", "RedactToken",
+           "redact_token_in_logs", "redact"]
 
 TOKEN_COOKIE = "apprentice_token"
 _DETAIL = b'{"detail":"an access token is required (Authorization: Bearer <token>)"}'
@@ -135,3 +142,33 @@ async def _refuse_websocket(scope: Scope, receive: Receive, send: Send) -> None:
 def token_required(host: str, token: str | None) -> str | None:
     """The token to enforce: the configured one when ``host`` is not loopback."""
     return None if is_loopback(host) else token
+
+
+_TOKEN_IN_QUERY = re.compile(r"([?&;](?:token|apprentice_token)=)[^&#\s\"']*", re.IGNORECASE)
+LOGGERS = ("uvicorn.access", "uvicorn.error", "uvicorn")
+"""The loggers that write request lines (the access log) and server errors."""
+
+
+def redact(text: str) -> str:
+    """``text`` with the value of every ``token=`` query parameter replaced by ``<redacted>``."""
+    return _TOKEN_IN_QUERY.sub(r"\1<redacted>", text)
+
+
+class RedactToken(logging.Filter):
+    """A logging filter that redacts tokens in a record's message and its string arguments."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        """Redact the record in place; always keep it."""
+        if isinstance(record.msg, str):
+            record.msg = redact(record.msg)
+        if isinstance(record.args, tuple):
+            record.args = tuple(redact(a) if isinstance(a, str) else a for a in record.args)
+        return True
+
+
+def redact_token_in_logs(names: tuple[str, ...] = LOGGERS) -> None:
+    """Put a :class:`RedactToken` filter on each named logger (once)."""
+    for name in names:
+        logger = logging.getLogger(name)
+        if not any(isinstance(f, RedactToken) for f in logger.filters):
+            logger.addFilter(RedactToken())

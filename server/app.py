@@ -23,14 +23,18 @@ from core.config import config_schema
 from core.errors import ApprenticeError, NotFound, StoreError
 from core.experiments.registry import EXPERIMENTS, ExperimentSpec, load_experiment
 from server import studio_proxy
-from server.access import TokenMiddleware, token_required
-from server.config import Settings
+from server.access import TokenMiddleware, redact_token_in_logs, token_required
+from server.body_limits import BodyLimitMiddleware
+from server.config import Settings, is_loopback
 from server.databuild import DataBuilder, dataset_complete
+from server.host_check import HostCheckMiddleware
 from server.library import Library
 from server.response_cache import ResponseCache
 from server.routes import health, models, recordings, runs
 from server.runs import JobRunner, QueueFull
+from server.runs.budget import RunBudget
 from server.services import Context
+from server.services.run_streams import RunStreams, TooManyStreams
 from server.store import Store
 from server.studio import Studio
 from server.time_limits import TimeLimitMiddleware
@@ -67,8 +71,10 @@ def create_app(
         library.sync()
         runner = JobRunner(store, settings.max_concurrent_runs, settings.max_queued_runs,
                            experiments=experiments, executor=settings.executor,
-                           ray_address=settings.ray_address)
+                           ray_address=settings.ray_address, budget=run_budget(settings))
         context = Context(settings, store, library, runner)
+        app.state.run_streams = RunStreams(context, settings.max_open_streams)
+        redact_token_in_logs()  # uvicorn has set its loggers up by now
         studio = (Studio(settings.studio_bind, settings.studio_port, context=context)
                   if settings.studio else None)
         app.state.settings, app.state.store, app.state.studio = settings, store, studio
@@ -101,11 +107,7 @@ def create_app(
     for module in (health, recordings, models, runs):
         app.include_router(module.router, prefix="/api")
     app.include_router(studio_proxy.router)
-    app.add_middleware(TimeLimitMiddleware, limit_s=settings.request_timeout_s,
-                       upload_limit_s=settings.upload_timeout_s)
-    required = token_required(settings.host, settings.token)
-    if required is not None:
-        app.add_middleware(TokenMiddleware, token=required)
+    _add_middleware(app, settings)
     _add_error_handlers(app)
     _add_config_schemas(app, experiments)
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
@@ -115,6 +117,28 @@ def create_app(
         return FileResponse(STATIC_DIR / "index.html")
 
     return app
+
+
+def run_budget(settings: Settings) -> RunBudget:
+    """What each run may use, from the settings."""
+    return RunBudget(wall_s=settings.run_wall_s, memory_bytes=settings.run_memory_bytes,
+                     max_events=settings.run_max_events, max_rollouts=settings.run_max_rollouts)
+
+
+def _add_middleware(app: FastAPI, settings: Settings) -> None:
+    """From the outside in: Host and Origin, the token, the time limit, the body budget.
+
+    (Starlette runs the middleware added last first.) The body is read inside the time limit,
+    so a body that trickles in is cut off too.
+    """
+    app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes,
+                       max_depth=settings.max_json_depth)
+    app.add_middleware(TimeLimitMiddleware, limit_s=settings.request_timeout_s,
+                       upload_limit_s=settings.upload_timeout_s)
+    required = token_required(settings.host, settings.token)
+    if required is not None:
+        app.add_middleware(TokenMiddleware, token=required)
+    app.add_middleware(HostCheckMiddleware, check_host=is_loopback(settings.host))
 
 
 def _add_config_schemas(app: FastAPI, experiments: Mapping[str, ExperimentSpec] | None) -> None:
@@ -145,6 +169,7 @@ ERROR_STATUS: dict[type[ApprenticeError], int] = {
     NotFound: 404,
     UploadTooLarge: 413,
     QueueFull: 429,
+    TooManyStreams: 429,
     StoreError: 503,
     ApprenticeError: 422,  # any other bad input; the most specific class above wins
 }
@@ -159,3 +184,24 @@ def _add_error_handlers(app: FastAPI) -> None:
 
     for kind in ERROR_STATUS:
         app.add_exception_handler(kind, handler)
+    app.add_exception_handler(MemoryError, _out_of_memory)
+    app.add_exception_handler(RecursionError, _too_deep)
+
+
+_READS = frozenset({"GET", "HEAD", "OPTIONS"})
+
+
+async def _out_of_memory(request: Request, _: Exception) -> JSONResponse:
+    """413 when a request's input needed more memory than there is; 503 for a read."""
+    if request.method in _READS:
+        return JSONResponse({"detail": "the server ran out of memory answering this request; "
+                                       "try again later"}, status_code=503,
+                            headers={"retry-after": "5"})
+    return JSONResponse({"detail": "the input needs more memory than the server can give it; "
+                                   "send a smaller one (see the limits in the README)"},
+                        status_code=413)
+
+
+async def _too_deep(_: Request, __: Exception) -> JSONResponse:
+    return JSONResponse({"detail": "the input is nested too deeply to be read"},
+                        status_code=422)

@@ -1,7 +1,10 @@
-"""Typed settings of the Apprentice server.
+"""Typed settings of the Apprentice server, the one place that holds its limits and budgets.
 
 Defaults bind everything to the loopback interface. Values come from the CLI or from
-environment variables named ``APPRENTICE_<FIELD>`` (for example ``APPRENTICE_PORT=9000``).
+environment variables named ``APPRENTICE_<FIELD>`` (for example ``APPRENTICE_PORT=9000`` or
+``APPRENTICE_RUN_WALL_S=600``). The budgets (README "Limits") are checked before the work they
+bound: sizes from headers before a body or an array is read, a run's rollouts before it is
+queued; what cannot be known in advance (a run's time and memory) is enforced while it runs.
 """
 
 from __future__ import annotations
@@ -14,10 +17,14 @@ from pathlib import Path
 from typing import Any
 
 from core.errors import InvalidParameter
+from core.io.format import RecordingLimits
 
 __all__ = ["Settings", "EXECUTORS", "is_loopback"]
 
 EXECUTORS = ("local", "ray")
+_COUNTS = ("max_upload_bytes", "max_frames", "max_body_bytes", "max_json_depth",
+           "max_input_bytes", "max_windows", "max_open_streams", "max_concurrent_runs",
+           "max_queued_runs", "run_memory_bytes", "run_max_rollouts", "run_max_events")
 
 
 def is_loopback(host: str) -> bool:
@@ -45,10 +52,25 @@ class Settings:
         recordings_dir: the embedded default data set; ``None`` means ``<repo>/recordings``.
         max_upload_bytes: largest accepted upload [bytes]; larger ones get HTTP 413.
         max_frames: most frames one recording may have (an hour at 30 Hz by default).
+        max_body_bytes: largest request body other than a multipart upload [bytes]; larger
+            ones get HTTP 413.
+        max_json_depth: deepest nesting of a JSON request body; deeper ones get HTTP 422.
+        max_input_bytes: memory budget of the arrays one upload decodes [bytes]: npy headers
+            (shape x itemsize), CSV rows and JSON events are sized against it before they are
+            read; an upload over it gets HTTP 422 naming the array.
+        max_windows: most windows one recognition request scores (lengths x starts).
+        max_open_streams: event streams open at once; more get HTTP 429.
         max_concurrent_runs: learning runs executing at once; more wait in the queue.
         max_queued_runs: runs allowed to wait; more get HTTP 429.
+        run_wall_s: wall-clock budget of one run [s]; past it the run ends failed.
+        run_memory_bytes: address-space limit (RLIMIT_AS) of a run's worker process [bytes];
+            an allocation past it ends the run failed.
+        run_max_rollouts: most rollouts a run's config may ask for (checked before queueing).
+        run_max_events: most progress events one run may send; past it the run ends failed.
         request_timeout_s: time a request may take until its answer starts [s]; past it the
-            answer is HTTP 503 (SSE streams and the studio's websocket have no limit).
+            answer is HTTP 503 (SSE streams and the studio's websocket have no limit). A write
+            (POST, PUT, DELETE) is timed until its body has arrived: once it runs, its own
+            answer is sent, so a write that committed never answers 503.
         upload_timeout_s: the same for multipart uploads, which take longer to send [s].
         executor: ``"local"`` (process pool) or ``"ray"``.
         ray_address: with the Ray executor, the cluster to join (``auto`` or ``HOST:PORT``);
@@ -66,8 +88,17 @@ class Settings:
     recordings_dir: Path | None = None
     max_upload_bytes: int = 512 * 1024 * 1024
     max_frames: int = 108_000
+    max_body_bytes: int = 1024 * 1024
+    max_json_depth: int = 32
+    max_input_bytes: int = 256 * 1024 * 1024
+    max_windows: int = 20_000_000
+    max_open_streams: int = 256
     max_concurrent_runs: int = 2
     max_queued_runs: int = 32
+    run_wall_s: float = 3600.0
+    run_memory_bytes: int = 4 * 1024**3
+    run_max_rollouts: int = 1_000_000
+    run_max_events: int = 100_000
     request_timeout_s: float = 30.0
     upload_timeout_s: float = 900.0
     executor: str = "local"
@@ -87,10 +118,10 @@ class Settings:
         if self.ray_address is not None and self.executor != "ray":
             raise InvalidParameter(
                 f"ray_address={self.ray_address!r} needs executor='ray' (got {self.executor!r})")
-        for name in ("max_upload_bytes", "max_frames", "max_concurrent_runs", "max_queued_runs"):
+        for name in _COUNTS:
             if getattr(self, name) < 1:
                 raise InvalidParameter(f"{name}={getattr(self, name)} must be >= 1")
-        for name in ("request_timeout_s", "upload_timeout_s"):
+        for name in ("request_timeout_s", "upload_timeout_s", "run_wall_s"):
             if not 0 < getattr(self, name) < float("inf"):
                 raise InvalidParameter(f"{name}={getattr(self, name)} must be a positive, "
                                        "finite number of seconds")
@@ -125,6 +156,12 @@ class Settings:
         if self.recordings_dir is not None:
             return self.recordings_dir
         return Path(__file__).resolve().parent.parent / "recordings"
+
+    @property
+    def recording_limits(self) -> RecordingLimits:
+        """What an upload is validated against: frames, file size and the memory budget."""
+        return RecordingLimits(max_frames=self.max_frames, max_file_bytes=self.max_upload_bytes,
+                               max_uncompressed_bytes=self.max_input_bytes)
 
     @property
     def db_path(self) -> Path:

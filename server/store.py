@@ -38,6 +38,7 @@ __all__ = [
 ]
 
 RUN_STATUSES = ("queued", "running", "done", "failed", "cancelled", "interrupted")
+_MAX_SEQ = 2**62  # sequence numbers past this cannot exist (SQLite integers are 64-bit)
 
 MIGRATIONS: tuple[str, ...] = (
     # 1: the four resources.
@@ -473,11 +474,12 @@ class Store:
         r = rows[0]
         return int(r[0]), RunEvent(run_id, int(r[0]), int(r[1]), json.loads(r[2]))
 
-    def run_events(self, run_id: str, after: int = 0) -> list[RunEvent]:
-        """Return a run's progress events with ``seq > after``, in order."""
+    def run_events(self, run_id: str, after: int = 0, limit: int | None = None
+                   ) -> list[RunEvent]:
+        """Return a run's progress events with ``seq > after``, in order (at most ``limit``)."""
         rows = self._query(
-            "SELECT seq, step, metrics FROM run_events WHERE run_id = ? AND seq > ? ORDER BY seq",
-            (run_id, after),
+            "SELECT seq, step, metrics FROM run_events WHERE run_id = ? AND seq > ? ORDER BY seq "
+            "LIMIT ?", (run_id, min(after, _MAX_SEQ), -1 if limit is None else limit),
         )
         return [RunEvent(run_id, int(r[0]), int(r[1]), json.loads(r[2])) for r in rows]
 

@@ -72,6 +72,8 @@ async def studio_page(path: str, request: Request) -> Response:
     studio = request.app.state.studio
     if studio is None or studio.server is None:
         return JSONResponse({"detail": "the studio is switched off"}, status_code=404)
+    if not _plain_path(path):
+        return JSONResponse({"detail": f"no studio file {path[:80]!r}"}, status_code=404)
     if "token" in request.query_params and _proxied(request):  # valid: the middleware checked
         return RedirectResponse(f"{STUDIO_PATH}/{path}", status_code=303)  # and set the cookie
     headers = {"accept-encoding": request.headers.get("accept-encoding", "identity")}
@@ -83,10 +85,17 @@ async def studio_page(path: str, request: Request) -> Response:
             body = b"".join([chunk async for chunk in upstream.aiter_raw()])
         finally:
             await upstream.aclose()
+    except httpx.InvalidURL:
+        return JSONResponse({"detail": f"no studio file {path[:80]!r}"}, status_code=404)
     except httpx.HTTPError as exc:
         return JSONResponse({"detail": f"the studio does not answer: {exc}"}, status_code=502)
     kept = {k: v for k, v in upstream.headers.items() if k.lower() in _FORWARDED}
     return Response(body, status_code=upstream.status_code, headers=kept)
+
+
+def _plain_path(path: str) -> bool:
+    """A file path viser could serve: printable, not too long, no control characters."""
+    return len(path) <= 512 and all(" " < c < "\x7f" for c in path)
 
 
 def _client(request: Request) -> httpx.AsyncClient:

@@ -6,7 +6,11 @@ a large recording takes a while to send. Server-Sent Event streams (``.../events
 websockets (the studio) are long-lived by design and have no limit. The clock covers receiving
 the body too, so a client that trickles its body is cut off as well.
 
-A route that runs in a worker thread cannot be interrupted: past the limit the client gets its
+A write (POST, PUT, PATCH, DELETE) is timed until its body has arrived, not until its answer:
+once it runs it may commit, and a client told 503 after a commit would retry a write that
+happened. Its work is bounded by the server's budgets instead (sizes checked before the work).
+
+A read that runs in a worker thread cannot be interrupted: past the limit the client gets its
 503 and the connection is free, while the thread finishes its work and its answer is dropped.
 """
 
@@ -19,10 +23,19 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 __all__ = ["TimeLimitMiddleware", "is_stream"]
 
+_WRITES = frozenset({"POST", "PUT", "PATCH", "DELETE"})
+
 
 def is_stream(scope: Scope) -> bool:
     """Tell whether a request opens a long-lived stream (SSE) that has no time limit."""
     return scope["method"] == "GET" and scope["path"].rstrip("/").endswith("/events")
+
+
+def _has_body(scope: Scope) -> bool:
+    for name, value in scope.get("headers", []):
+        if name == b"transfer-encoding" or (name == b"content-length" and value.strip() != b"0"):
+            return True
+    return False
 
 
 def _is_upload(scope: Scope) -> bool:
@@ -55,6 +68,15 @@ class TimeLimitMiddleware:
         limit, name = ((self.upload_limit_s, "upload_timeout_s") if upload
                        else (self.limit_s, "request_timeout_s"))
         started = answered = False
+        write = scope["method"] in _WRITES
+        body_done = not _has_body(scope)  # nothing to receive: the body is already here
+
+        async def timed_receive() -> Message:
+            nonlocal body_done
+            message = await receive()
+            if message["type"] == "http.request" and not message.get("more_body", False):
+                body_done = True
+            return message
 
         async def guarded_send(message: Message) -> None:
             nonlocal started
@@ -63,14 +85,14 @@ class TimeLimitMiddleware:
             started = started or message["type"] == "http.response.start"
             await send(message)
 
-        task = asyncio.ensure_future(self.app(scope, receive, guarded_send))
+        task = asyncio.ensure_future(self.app(scope, timed_receive, guarded_send))
         try:
             await asyncio.wait({task}, timeout=limit)
         except BaseException:  # the server cancels this request (shutdown): the route too
             task.cancel()
             raise
-        if task.done() or started:  # in time, or an answer already under way
-            await task
+        if task.done() or started or (write and body_done):  # in time, under way, or a write
+            await task  # that has its body: it runs to its own answer
             return
         answered = True
         task.add_done_callback(_forget)

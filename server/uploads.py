@@ -34,7 +34,8 @@ import shutil
 import stat
 import uuid
 import zipfile
-from collections.abc import Iterable
+from array import array
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
@@ -159,8 +160,14 @@ class Staging:
 def _safe_name(name: str) -> str:
     base = PurePosixPath(name.replace("\\", "/")).name
     if not base or base in (".", "..") or base.startswith(".") or "\x00" in base:
-        raise InvalidData(f"file name {name!r} is not allowed")
+        raise InvalidData(f"file name {name[:_MAX_NAME]!r} is not allowed")
+    if len(base.encode("utf-8", "surrogatepass")) > _MAX_NAME:
+        raise InvalidData(f"file name {base[:40]!r}... is {len(base)} characters long; at most "
+                          f"{_MAX_NAME} bytes are allowed")
     return base
+
+
+_MAX_NAME = 200  # bytes of a file name (file systems allow 255)
 
 
 def _check_member(member: zipfile.ZipInfo) -> str:
@@ -312,68 +319,131 @@ def _read_loose(name: str, path: Path, limits: RecordingLimits) -> dict[str, np.
     if suffix == ".csv":
         return _read_trajectory_csv(name, path, limits)
     if suffix == ".json":
-        return _read_events_json(name, path)
+        return _read_events_json(name, path, limits)
     return _read_npz(name, path, limits)
+
+
+_MAX_CSV_LINE = 64 * 1024  # characters; a row of max_dims numbers is a few kB
 
 
 def _read_trajectory_csv(name: str, path: Path,
                          limits: RecordingLimits) -> dict[str, np.ndarray]:
-    """A CSV with a header: ``t`` in seconds, then one column per position coordinate [m]."""
+    """A CSV with a header: ``t`` in seconds, then one column per position coordinate [m].
+
+    Parsed as a stream, line by line: every line's length, the row count
+    (``limits.max_samples``) and the bytes of the values parsed so far
+    (``limits.max_uncompressed_bytes``) are checked as the rows come, so a bomb stops at the
+    first row over a limit, never after all rows are held.
+    """
+    values = array("d")
     try:
-        text = path.read_text(encoding="utf-8")
+        with path.open(encoding="utf-8", newline="") as fh:
+            reader = csv.reader(_bounded_lines(name, fh))
+            width = _csv_header(name, next(reader, None), limits)
+            for row in reader:
+                if not row:
+                    continue
+                _csv_row(name, row, width, reader.line_num, values)
+                if len(values) > width * limits.max_samples:
+                    raise RecordingFormatError(
+                        f"{name}: more than {limits.max_samples} samples (max_samples)")
+                if 8 * len(values) > limits.max_uncompressed_bytes:
+                    raise RecordingFormatError(
+                        f"{name}: the rows so far take {8 * len(values)} bytes; the budget is "
+                        f"{limits.max_uncompressed_bytes}")
     except UnicodeDecodeError as exc:
         raise RecordingFormatError(f"{name}: not UTF-8 text ({exc})") from exc
-    rows = list(csv.reader(io.StringIO(text)))
-    if len(rows) < 3 or not rows[0] or rows[0][0].strip() != "t":
+    except csv.Error as exc:
+        raise RecordingFormatError(f"{name}: not a CSV table ({exc})") from exc
+    data = np.frombuffer(values, dtype=np.float64).reshape(-1, width)
+    if data.shape[0] < 2:
         raise RecordingFormatError(f"{name}: needs a header starting with 't' and >= 2 rows")
-    if len(rows) - 1 > limits.max_samples:
-        raise RecordingFormatError(f"{name}: more than {limits.max_samples} samples")
+    return {"t": data[:, 0].copy(), "position": data[:, 1:].copy()}
+
+
+def _bounded_lines(name: str, fh: io.TextIOBase) -> Iterator[str]:
+    while line := fh.readline(_MAX_CSV_LINE + 1):
+        if len(line) > _MAX_CSV_LINE:
+            raise RecordingFormatError(f"{name}: a line longer than {_MAX_CSV_LINE} characters")
+        yield line
+
+
+def _csv_header(name: str, header: list[str] | None, limits: RecordingLimits) -> int:
+    if not header or header[0].strip() != "t":
+        raise RecordingFormatError(f"{name}: needs a header starting with 't' and >= 2 rows")
+    if not 2 <= len(header) <= limits.max_dims + 1:
+        raise RecordingFormatError(f"{name}: {len(header)} columns; t and 1 to "
+                                   f"{limits.max_dims} coordinates are allowed")
+    return len(header)
+
+
+def _csv_row(name: str, row: list[str], width: int, line: int, values: array) -> None:
+    if len(row) != width:
+        raise RecordingFormatError(f"{name}: line {line} has {len(row)} values; the header "
+                                   f"has {width} columns")
     try:
-        data = np.array([[float(v) for v in r] for r in rows[1:] if r], dtype=np.float64)
+        values.extend(float(v) for v in row)
     except ValueError as exc:
-        raise RecordingFormatError(f"{name}: {exc}") from exc
-    if data.ndim != 2 or data.shape[1] < 2:
-        raise RecordingFormatError(f"{name}: rows must all have t and >= 1 coordinate")
-    return {"t": data[:, 0], "position": data[:, 1:]}
+        raise RecordingFormatError(f"{name}: line {line}: {exc}") from exc
 
 
-def _read_events_json(name: str, path: Path) -> dict[str, np.ndarray]:
-    """JSON events: a list of 0/1, or ``{"events": [...]}``."""
+def _read_events_json(name: str, path: Path, limits: RecordingLimits) -> dict[str, np.ndarray]:
+    """JSON events: a list of 0/1, or ``{"events": [...]}``; sized before it is parsed."""
+    most = 16 * limits.max_frames + 4096  # bytes: max_frames entries, generously spaced
+    size = path.stat().st_size
+    if size > most:
+        raise RecordingFormatError(f"{name}: {size} bytes; events of at most "
+                                   f"{limits.max_frames} frames take at most {most}")
     try:
         obj = json.loads(path.read_text(encoding="utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise RecordingFormatError(f"{name}: not valid UTF-8 JSON ({exc})") from exc
+    except (RecursionError, ValueError) as exc:
+        raise RecordingFormatError(f"{name}: JSON nested too deeply or a number too long "
+                                   f"({type(exc).__name__})") from exc
     events = obj.get("events") if isinstance(obj, dict) else obj
     if not isinstance(events, list) or not events or not all(
             isinstance(e, int) and not isinstance(e, bool) and e in (0, 1) for e in events):
         raise RecordingFormatError(f"{name}: events must be a non-empty list of 0/1 integers")
+    if len(events) > limits.max_frames:
+        raise RecordingFormatError(f"{name}: {len(events)} events; at most {limits.max_frames} "
+                                   "frames (max_frames)")
     return {"events": np.asarray(events, dtype=np.uint8)}
 
 
-_NPZ_FIELDS = frozenset({"t", "position", "object_position", "events", "relations", "pairs",
-                         "rgb", "depth"})
+_NPZ_FIELDS = {"t": 1, "position": 2, "object_position": 1, "events": 1, "relations": 2,
+               "pairs": 2, "rgb": 4, "depth": 3}
+"""The format's arrays a loose npz may hold, with their number of dimensions."""
 
 
 def _read_npz(name: str, path: Path, limits: RecordingLimits) -> dict[str, np.ndarray]:
-    """Any of the format's arrays (:data:`_NPZ_FIELDS`), from an npz of any name."""
+    """Any of the format's arrays (:data:`_NPZ_FIELDS`), from an npz of any name.
+
+    Sizes come from the npy headers and are checked against the memory budget before any
+    array is read (:func:`core.io.npz.read_npz`).
+    """
 
     def check_keys(keys: frozenset[str]) -> None:
-        unknown = sorted(keys - _NPZ_FIELDS)
+        unknown = sorted(keys - set(_NPZ_FIELDS))
         if unknown:
             raise RecordingFormatError(
                 f"{name}: unknown arrays {unknown}; known {sorted(_NPZ_FIELDS)}")
 
     arrays = read_npz(name, path, limits, check_keys)
+    for key, a in arrays.items():
+        if a.ndim != _NPZ_FIELDS[key]:
+            raise RecordingFormatError(f"{name}[{key!r}]: must have {_NPZ_FIELDS[key]} "
+                                       f"dimensions, got shape {a.shape}")
     if "depth" in arrays:
         d = arrays["depth"]
         if d.dtype.kind != "f":
             raise RecordingFormatError(f"{name}['depth']: must be float metres, got {d.dtype}")
-        arrays["depth"] = d.astype(np.float32)
+        arrays["depth"] = d.astype(np.float32, copy=False)
     for key in ("t", "position", "object_position"):
         if key in arrays and arrays[key].dtype.kind not in "fiu":
             raise RecordingFormatError(f"{name}[{key!r}]: dtype {arrays[key].dtype} not numeric")
         if key in arrays:
-            arrays[key] = arrays[key].astype(np.float64)
+            arrays[key] = arrays[key].astype(np.float64, copy=False)
     return dict(arrays)
 
 
@@ -392,4 +462,12 @@ def _frame_count(parts: dict[str, np.ndarray], video: tuple[str, Path, VideoInfo
     if len(t) < 2 or np.ndim(t) != 1:
         raise RecordingFormatError(f"trajectory 't' has shape {np.shape(t)}: at least 2 samples "
                                    "are needed")
-    return int(np.floor(float(t[-1]) * fps + 1e-9)) + 1
+    span = float(t[-1]) * fps
+    if not np.isfinite(span) or not 0 <= span < _MAX_FRAMES_FROM_T:
+        raise RecordingFormatError(f"trajectory 't' ends at {float(t[-1])!r} s: the frame count "
+                                   "comes from it, so it must be finite and >= 0 (frames, "
+                                   "events or a video give the count otherwise)")
+    return int(np.floor(span + 1e-9)) + 1
+
+
+_MAX_FRAMES_FROM_T = 2**31  # frames; the format's own max_frames check follows

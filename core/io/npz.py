@@ -2,15 +2,24 @@
 
 Every array of a recording is read here, with ``allow_pickle=False`` always. An archive is
 opened once: its zip directory gives the declared uncompressed size, checked against
-:attr:`RecordingLimits.max_uncompressed_bytes` before any member is inflated, and the same open
-file is then handed to ``np.load``. :func:`iter_npz_rows` streams one member row by row (the
-frames of ``rgbd.npz``) without holding the whole array.
+:attr:`RecordingLimits.max_uncompressed_bytes` before any member is inflated; then each
+member's npy header (a few hundred bytes) gives its shape and dtype, and shape x itemsize is
+checked against the member's declared size and the same budget before a byte of the array is
+read (a header may claim more than the member holds: numpy would allocate the claim). The same
+open file is then handed to ``np.load``.
+
+:func:`iter_npz_rows` streams one member row by row (the frames of ``rgbd.npz``) without
+holding the whole array; :func:`read_npz_row` reads row k of a member stored without
+compression (as ``rgbd.npz`` is written) straight from its offset in the file, so one frame
+costs one frame whatever k is.
 """
 
 from __future__ import annotations
 
+import math
 import zipfile
 from collections.abc import Callable, Collection, Generator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
 
@@ -20,10 +29,32 @@ from numpy.typing import NDArray
 from core.errors import RecordingFormatError
 from core.io.format import NPZ_KEYS, RecordingLimits
 
-__all__ = ["read_npz", "read_format_npz", "format_keys", "iter_npz_rows"]
+__all__ = ["read_npz", "read_format_npz", "format_keys", "iter_npz_rows", "read_npz_row",
+           "npz_headers", "NpyHeader"]
 
 KeyCheck = Callable[[frozenset[str]], None]
 """Called with the member names of an archive before any is read; raises to refuse it."""
+
+_MAX_NDIM = 8  # no array of the format has more dimensions
+
+
+@dataclass(frozen=True)
+class NpyHeader:
+    """What the header of one npy member declares.
+
+    Attributes:
+        shape: the array's shape.
+        dtype: its dtype.
+        fortran: Fortran (column-major) order.
+        nbytes: shape x itemsize [bytes].
+        offset: where the array's data starts in the member [bytes].
+    """
+
+    shape: tuple[int, ...]
+    dtype: np.dtype
+    fortran: bool
+    nbytes: int
+    offset: int
 
 
 def read_npz(name: str, path: Path, limits: RecordingLimits, check_keys: KeyCheck,
@@ -46,27 +77,82 @@ def read_npz(name: str, path: Path, limits: RecordingLimits, check_keys: KeyChec
     except OSError as exc:
         raise RecordingFormatError(f"{name}: not a readable npz archive ({exc})") from exc
     try:
-        with fh:  # one open: the zip directory, then np.load on the same file
-            _check_declared_size(name, fh, limits)
+        with fh:  # one open: the zip directory and the headers, then np.load on the same file
+            headers = _headers(name, fh, limits)
+            check_keys(frozenset(headers))
+            wanted = list(headers) if load is None else list(load)
+            _check_budget(name, {k: headers[k] for k in wanted if k in headers}, limits)
             fh.seek(0)
             with np.load(fh, allow_pickle=False) as npz:
-                check_keys(frozenset(npz.files))
-                return {k: npz[k] for k in (npz.files if load is None else load)}
+                return {k: npz[k] for k in wanted}
     except RecordingFormatError:
         raise
     except (ValueError, OSError, zipfile.BadZipFile, EOFError, KeyError) as exc:
         raise RecordingFormatError(f"{name}: cannot be read without pickles ({exc})") from exc
 
 
-def _check_declared_size(name: str, fh: IO[bytes], limits: RecordingLimits) -> None:
+def npz_headers(name: str, path: Path,
+                limits: RecordingLimits = RecordingLimits()) -> dict[str, NpyHeader]:
+    """The npy header of every member of an npz file, read without reading any array.
+
+    Raises:
+        RecordingFormatError: not an npz archive, over ``limits``' declared size, a member
+            that is not an npy array, an object array, or a header that claims more bytes
+            than its member holds.
+    """
+    try:
+        with open(path, "rb") as fh:
+            return _headers(name, fh, limits)
+    except OSError as exc:
+        raise RecordingFormatError(f"{name}: not a readable npz archive ({exc})") from exc
+
+
+def _headers(name: str, fh: IO[bytes], limits: RecordingLimits) -> dict[str, NpyHeader]:
+    """Declared sizes (the zip directory), then each member's npy header, checked."""
     try:
         with zipfile.ZipFile(fh) as zf:
-            total = sum(info.file_size for info in zf.infolist())
-    except (zipfile.BadZipFile, OSError) as exc:
+            infos = zf.infolist()
+            total = sum(info.file_size for info in infos)
+            if total > limits.max_uncompressed_bytes:
+                raise RecordingFormatError(
+                    f"{name}: uncompressed size {total} exceeds {limits.max_uncompressed_bytes}")
+            return {_member_key(name, i): _member_header(name, zf, i) for i in infos}
+    except RecordingFormatError:
+        raise
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError, NotImplementedError) as exc:
         raise RecordingFormatError(f"{name}: not a readable npz archive ({exc})") from exc
-    if total > limits.max_uncompressed_bytes:
+
+
+def _member_key(name: str, info: zipfile.ZipInfo) -> str:
+    if not info.filename.endswith(".npy"):
+        raise RecordingFormatError(f"{name}: member {info.filename!r} is not an .npy array")
+    return info.filename[:-4]
+
+
+def _member_header(name: str, zf: zipfile.ZipFile, info: zipfile.ZipInfo) -> NpyHeader:
+    where = f"{name}[{info.filename[:-4]!r}]"
+    with zf.open(info) as member:
+        shape, fortran, dtype = _npy_header(member)
+        offset = member.tell()
+    if dtype.hasobject:
+        raise RecordingFormatError(f"{where}: object arrays are not allowed (no pickles)")
+    if len(shape) > _MAX_NDIM:
+        raise RecordingFormatError(f"{where}: {len(shape)} dimensions; at most {_MAX_NDIM}")
+    nbytes = math.prod(shape) * dtype.itemsize  # Python ints: no overflow
+    if offset + nbytes > info.file_size:
         raise RecordingFormatError(
-            f"{name}: uncompressed size {total} exceeds {limits.max_uncompressed_bytes}")
+            f"{where}: the header declares shape {shape} {dtype} ({nbytes} bytes) but the "
+            f"member holds {max(info.file_size - offset, 0)} bytes of data")
+    return NpyHeader(tuple(int(n) for n in shape), dtype, bool(fortran), nbytes, offset)
+
+
+def _check_budget(name: str, headers: dict[str, NpyHeader], limits: RecordingLimits) -> None:
+    total = sum(h.nbytes for h in headers.values())
+    if total > limits.max_uncompressed_bytes:
+        sizes = {k: f"{h.shape} {h.dtype}" for k, h in headers.items()}
+        raise RecordingFormatError(
+            f"{name}: arrays {sizes} take {total} bytes; the budget is "
+            f"{limits.max_uncompressed_bytes}")
 
 
 def format_keys(name: str) -> KeyCheck:
@@ -118,11 +204,62 @@ def iter_npz_rows(name: str, path: Path,
         raise RecordingFormatError(f"{name}[{key!r}]: cannot be read ({exc})") from exc
 
 
+def read_npz_row(name: str, path: Path, key: str, k: int) -> NDArray[np.generic]:
+    """Row ``a[k]`` of array ``key`` of an npz, read alone when the member is stored.
+
+    A member stored without compression (``np.savez``) is read at its offset in the file: the
+    cost is one row whatever k is. A compressed member is streamed up to row k
+    (:func:`iter_npz_rows`: one row of memory, k rows inflated).
+
+    Raises:
+        RecordingFormatError: no such array, a damaged member, or k outside the array.
+    """
+    try:
+        with open(path, "rb") as fh, zipfile.ZipFile(fh) as zf:
+            info = zf.getinfo(f"{key}.npy")
+            header = _member_header(name, zf, info)
+            start = _data_start(fh, info) if info.compress_type == zipfile.ZIP_STORED else None
+            return _row_at(name, key, fh, header, start, k, path)
+    except RecordingFormatError:
+        raise
+    except (zipfile.BadZipFile, KeyError, OSError, ValueError, EOFError) as exc:
+        raise RecordingFormatError(f"{name}[{key!r}]: cannot be read ({exc})") from exc
+
+
+def _row_at(name: str, key: str, fh: IO[bytes], header: NpyHeader, start: int | None, k: int,
+            path: Path) -> NDArray[np.generic]:
+    shape = header.shape
+    if not shape or not 0 <= k < shape[0]:
+        raise RecordingFormatError(f"{name}[{key!r}]: no row {k} in shape {shape}")
+    if start is None or header.fortran:
+        for i, row in enumerate(iter_npz_rows(name, path, key)):
+            if i == k:
+                return row
+        raise RecordingFormatError(f"{name}[{key!r}]: truncated before row {k}")
+    row_bytes = math.prod(shape[1:]) * header.dtype.itemsize
+    fh.seek(start + header.offset + k * row_bytes)
+    return _read_row(name, key, fh, shape[1:], header.dtype)
+
+
+def _data_start(fh: IO[bytes], info: zipfile.ZipInfo) -> int:
+    """Where a stored member's bytes start in the archive (after its local file header)."""
+    fh.seek(info.header_offset)
+    local = fh.read(30)
+    if len(local) != 30 or local[:4] != b"PK\x03\x04":
+        raise zipfile.BadZipFile(f"bad local header of {info.filename!r}")
+    name_len = int.from_bytes(local[26:28], "little")
+    extra_len = int.from_bytes(local[28:30], "little")
+    return info.header_offset + 30 + name_len + extra_len
+
+
 def _npy_header(fh: IO[bytes]) -> tuple[tuple[int, ...], bool, np.dtype]:
     version = np.lib.format.read_magic(fh)
     if version == (1, 0):
-        return np.lib.format.read_array_header_1_0(fh)
-    return np.lib.format.read_array_header_2_0(fh)
+        return np.lib.format.read_array_header_1_0(fh, max_header_size=_MAX_HEADER)
+    return np.lib.format.read_array_header_2_0(fh, max_header_size=_MAX_HEADER)
+
+
+_MAX_HEADER = 10_000  # numpy's own default: a longer header is refused unread
 
 
 def _read_row(name: str, key: str, fh: IO[bytes], shape: tuple[int, ...],

@@ -45,7 +45,9 @@ __all__ = ["save_recording", "store_recording", "adopt_recording", "recording_me
 
 _FILE_ORDER = ("trajectory.npz", "events.npz", "rgbd.npz", "rgb.mp4", "rgb.avi", "depth.npz",
                "gt_contacts.npz")
-_UNCOMPRESSED = ("trajectory.npz",)
+_UNCOMPRESSED = ("trajectory.npz", "rgbd.npz")
+"""Stored without compression: ``rgbd.npz`` so that frame k is read alone at its offset
+(:func:`core.io.npz.read_npz_row`); compressed, frame k would inflate the k frames before it."""
 
 FilePlan = dict[str, dict[str, np.ndarray]]
 """The files to write from memory, in order: file name -> arrays (``rgb.mp4``: its ``rgb``)."""

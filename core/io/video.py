@@ -16,6 +16,7 @@ Frames are (H, W, 3) uint8 RGB; depth frames (H, W) float32 metres, 0 = no measu
 from __future__ import annotations
 
 import threading
+import zipfile
 from collections.abc import Generator, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,7 +27,7 @@ from numpy.typing import NDArray
 
 from core.errors import InvalidParameter, NotFound, RecordingFormatError, StoreError
 from core.io.format import Recording, RecordingLimits
-from core.io.npz import iter_npz_rows, read_format_npz
+from core.io.npz import iter_npz_rows, read_format_npz, read_npz_row
 
 __all__ = [
     "VideoInfo",
@@ -323,8 +324,9 @@ def read_frame(rec: Recording, k: int) -> NDArray[np.uint8]:
 class FrameReader:
     """The colour frames of one recording by index, cheap when the indices run on.
 
-    From memory, from ``rgbd.npz`` (rows streamed; an earlier index starts the stream again)
-    or from the video file (a :class:`VideoReader`). Safe to call from several threads.
+    From memory, from ``rgbd.npz`` (a stored archive: frame k read at its offset, one frame of
+    work; a compressed one: rows streamed, an earlier index starts the stream again) or from
+    the video file (a :class:`VideoReader`). Safe to call from several threads.
 
     Args:
         rec: the recording.
@@ -336,6 +338,7 @@ class FrameReader:
         self._video: VideoReader | None = None
         self._rows: Generator[np.ndarray, None, None] | None = None
         self._next_row = 0
+        self._stored: bool | None = None  # rgbd.npz's rgb member readable at its offset
 
     def __enter__(self) -> FrameReader:
         return self
@@ -366,6 +369,11 @@ class FrameReader:
             return self._video.frame(k)
 
     def _rgbd_frame(self, k: int) -> NDArray[np.uint8]:
+        path = self.rec.folder() / "rgbd.npz"
+        if self._stored is None:
+            self._stored = _stored_member(path, "rgb")
+        if self._stored:
+            return np.asarray(read_npz_row("rgbd.npz", path, "rgb", k), dtype=np.uint8)
         if self._rows is None or k < self._next_row:
             self._close_rows()
             self._rows = iter_npz_rows("rgbd.npz", self.rec.folder() / "rgbd.npz", "rgb")
@@ -387,3 +395,12 @@ class FrameReader:
             if self._video is not None:
                 self._video.close()
                 self._video = None
+
+
+def _stored_member(path: Path, key: str) -> bool:
+    """Whether ``key`` of an npz is stored without compression (readable at an offset)."""
+    try:
+        with zipfile.ZipFile(path) as zf:
+            return zf.getinfo(f"{key}.npy").compress_type == zipfile.ZIP_STORED
+    except (OSError, KeyError, zipfile.BadZipFile) as exc:
+        raise NotFound(f"{path.name}: no readable {key!r} ({exc})") from exc

@@ -94,8 +94,11 @@ def _source(ex: Example) -> dict[str, Any]:
 
 
 def _train_psm(examples: list[Example], p: dict[str, Any]) -> TrainedModel:
-    psm = train_psm([_events(ex) for ex in examples], p["n_states"], p["eps"])
-    summary = {"n_examples": psm.n_examples, "p_event": psm.p_event.tolist()}
+    events = [_events(ex) for ex in examples]
+    psm = train_psm(events, p["n_states"], p["eps"])
+    lengths = [len(e) for e in events]
+    summary = {"n_examples": psm.n_examples, "p_event": psm.p_event.tolist(),
+               "segment_lengths": [min(lengths), max(lengths)]}
     return TrainedModel("psm", {"psm": psm.to_dict()}, summary, p)
 
 

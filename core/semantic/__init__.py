@@ -69,7 +69,9 @@ from core.semantic.subsequence import (
     SubsequenceScores,
     score_subsequences,
     score_subsequences_naive,
+    top_subsequences,
     window_bin_bounds,
+    window_count,
 )
 
 __all__ = [
@@ -111,7 +113,9 @@ __all__ = [
     "SubsequenceScores",
     "score_subsequences",
     "score_subsequences_naive",
+    "top_subsequences",
     "window_bin_bounds",
+    "window_count",
     # sec
     "ABSENT",
     "NOT_TOUCHING",

@@ -24,6 +24,14 @@ are the references it is tested against.
 
 Windows shorter than max(2, N_s) samples are rejected (``min_length`` below that raises): with
 fewer samples than bins some bin would hold no sample, and its O_i would mean nothing.
+
+Memory. :func:`score_subsequences` holds every window at once: O(T x lengths), which for a
+long recording and long windows is gigabytes. :func:`top_subsequences` returns the same k best
+windows (equal to ``score_subsequences(...).top(k)``) in memory bounded independently of T and
+of the number of lengths: the lengths go in chunks whose gather holds at most
+:data:`CHUNK_ELEMENTS` cells (lengths x N_s x T), each chunk keeps its k best and those are
+merged with the k best so far. Its time is still one pass over every window;
+:func:`window_count` says how many there are before any is scored.
 """
 
 from __future__ import annotations
@@ -39,10 +47,13 @@ from core.semantic.events import check_events, min_sequence_length
 from core.semantic.psm import PSM, log_likelihood
 
 __all__ = [
+    "CHUNK_ELEMENTS",
     "MAX_CODE_STATES",
     "TIE",
     "SubsequenceScores",
     "score_subsequences",
+    "top_subsequences",
+    "window_count",
     "score_subsequences_by_length",
     "score_subsequences_naive",
     "window_bin_bounds",
@@ -52,6 +63,7 @@ __all__ = [
 MAX_CODE_STATES = 62  # O fits an int64 bit code; larger N_s take score_subsequences_by_length
 TIE = 1e-10  # [nats] scores of different codes closer than this are one score (round-off)
 _SMALL = np.iinfo(np.int16).max  # keys below this sort by radix (int16)
+CHUNK_ELEMENTS = 1 << 22  # cells (lengths x N_s x T) one chunk of top_subsequences gathers
 
 
 @dataclass(frozen=True)
@@ -277,3 +289,100 @@ def score_subsequences_naive(
     return SubsequenceScores(
         np.array(starts, dtype=np.int64), np.array(ends, dtype=np.int64), np.array(scores)
     )
+
+
+def window_count(n_samples: int, min_length: int, max_length: int) -> int:
+    """W, the number of windows [s, e) with min_length <= e - s <= max_length in T samples."""
+    hi = min(max_length, n_samples)
+    if hi < min_length:
+        return 0
+    # sum over L = min..hi of (T - L + 1)
+    n = hi - min_length + 1
+    return n * (n_samples + 1) - (min_length + hi) * n // 2
+
+
+def top_subsequences(
+    psm: PSM, events: ArrayLike, min_length: int, max_length: int, k: int,
+    chunk_elements: int = CHUNK_ELEMENTS,
+) -> SubsequenceScores:
+    """The k best windows, equal to ``score_subsequences(...).top(k)``, in bounded memory.
+
+    Args:
+        psm: the action's model.
+        events: (T,) event sequence in {0, 1}.
+        min_length: shortest window [samples], >= max(2, N_s).
+        max_length: longest window [samples].
+        k: how many windows, >= 1.
+        chunk_elements: most cells one chunk gathers (lengths x N_s x T); memory is
+            O(chunk_elements + k + T), whatever T and the number of lengths.
+
+    Returns:
+        The k best windows, best first (ties: the earlier start, then the earlier end).
+
+    Raises:
+        InvalidParameter: on bad lengths or k; InvalidData: on bad events or T < min_length.
+    """
+    e = check_events(events)
+    n, t = psm.n_states, e.shape[0]
+    _check_lengths(t, n, min_length, max_length)
+    if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 1:
+        raise InvalidParameter(f"k must be an integer >= 1, got {k!r}")
+    if n > MAX_CODE_STATES:
+        return _top_by_length(psm, e, min_length, max_length, k)
+    per_chunk = max(1, int(chunk_elements) // (n * t))
+    kept = _Candidates.empty()
+    for lo in range(min_length, min(max_length, t) + 1, per_chunk):
+        hi = min(lo + per_chunk - 1, max_length, t)
+        kept = kept.merge(_chunk_candidates(psm, e, lo, hi, k), psm, k)
+    return kept.scores(psm).top(min(k, len(kept.starts)))
+
+
+def _top_by_length(psm: PSM, e: NDArray[np.uint8], min_length: int, max_length: int,
+                   k: int) -> SubsequenceScores:
+    """:func:`top_subsequences` past :data:`MAX_CODE_STATES` bins: one length at a time."""
+    kept: SubsequenceScores | None = None
+    for length in range(min_length, min(max_length, e.shape[0]) + 1):
+        found = score_subsequences_by_length(psm, e, length, length)
+        if kept is not None:
+            found = SubsequenceScores(*(np.concatenate([a, b]) for a, b in zip(
+                (kept.starts, kept.ends, kept.scores), (found.starts, found.ends, found.scores),
+                strict=True)))
+        kept = found.take(found.order()[:k])
+    assert kept is not None  # _check_lengths: at least one length
+    return kept
+
+
+@dataclass(frozen=True)
+class _Candidates:
+    """Windows kept so far, by their observation codes (scores come from one table)."""
+
+    starts: NDArray[np.int64]
+    ends: NDArray[np.int64]
+    codes: NDArray[np.int64]
+
+    @classmethod
+    def empty(cls) -> _Candidates:
+        none = np.zeros(0, dtype=np.int64)
+        return cls(none, none, none)
+
+    def scores(self, psm: PSM) -> SubsequenceScores:
+        table, index, rank = _code_table(psm, self.codes)
+        return SubsequenceScores(self.starts, self.ends, table[index], rank[index])
+
+    def take(self, index: NDArray[np.int64]) -> _Candidates:
+        return _Candidates(self.starts[index], self.ends[index], self.codes[index])
+
+    def merge(self, other: _Candidates, psm: PSM, k: int) -> _Candidates:
+        both = _Candidates(np.concatenate([self.starts, other.starts]),
+                           np.concatenate([self.ends, other.ends]),
+                           np.concatenate([self.codes, other.codes]))
+        return both.take(both.scores(psm).order()[:k])
+
+
+def _chunk_candidates(psm: PSM, e: NDArray[np.uint8], lo: int, hi: int, k: int) -> _Candidates:
+    """The k best windows with lengths lo..hi, from one gather of their codes."""
+    lengths = np.arange(lo, hi + 1, dtype=np.int64)
+    valid, starts, ends = _windows(e.shape[0], lengths)
+    codes = window_codes(e, lengths, psm.n_states)[valid]
+    chunk = _Candidates(starts, ends, codes)
+    return chunk.take(chunk.scores(psm).order()[:k])

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from core.errors import InvalidData, InvalidParameter, ShapeMismatch
-from core.trajectory.basis import GaussianBasis
+from core.trajectory.basis import GaussianBasis, check_basis_count
 from core.trajectory.checks import (
     check_batch,
     check_demo,
@@ -173,12 +173,14 @@ class ALDMP:
             InvalidParameter: bad counts or coefficients.
         """
         gains = gains or Gains()
-        basis = GaussianBasis.along_phase(n_basis, gains.alpha_x, "time")
-        m = n_basis if n_speed_basis is None else n_speed_basis
-        speed_basis = basis if m == n_basis else GaussianBasis.along_phase(m, gains.alpha_x,
-                                                                           "time")
         check_positive("floor_fraction", floor_fraction)
         t, y = check_demo(t, y, 3)
+        m = n_basis if n_speed_basis is None else n_speed_basis
+        check_basis_count(n_basis, t.size if ridge == 0 else None)  # before any allocation
+        check_basis_count(m)
+        basis = GaussianBasis.along_phase(n_basis, gains.alpha_x, "time")
+        speed_basis = basis if m == n_basis else GaussianBasis.along_phase(m, gains.alpha_x,
+                                                                           "time")
         speed, sigma, length = arc_length(t, y)
         a, b = _moving_span(t, sigma, stop_tol)
         if b - a < max(3, basis.n if ridge == 0 else 3):

@@ -24,16 +24,38 @@ import numpy as np
 
 from core.errors import InvalidData, InvalidParameter, ShapeMismatch
 
-__all__ = ["GaussianBasis"]
+__all__ = ["GaussianBasis", "MAX_BASIS", "check_basis_count"]
 
 _SPACINGS = ("time", "phase")
 _CHUNK = 64  # samples per block of the banded normal equations
 _MAX_SHIFT = 50.0  # banding only where every phase is within e^-50 of its nearest activation
 
 
+MAX_BASIS = 4096
+"""Most basis functions: a fit's normal equations are N x N (128 MiB at this N)."""
+_CACHED_MAX = 1024  # bases up to this N are cached (at most 128 x 16 kB)
+
+
+def check_basis_count(n: int, n_samples: int | None = None) -> int:
+    """Return ``n`` if it is a usable number of basis functions, before anything is allocated.
+
+    Args:
+        n: N, the number of basis functions.
+        n_samples: T, the samples a fit would have (None: not checked against data).
+
+    Raises:
+        InvalidParameter: N not an integer in [1, MAX_BASIS].
+        InvalidData: N above T (the least squares would be underdetermined).
+    """
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or not 1 <= n <= MAX_BASIS:
+        raise InvalidParameter(f"basis count must be an integer in [1, {MAX_BASIS}], got {n!r}")
+    if n_samples is not None and n > n_samples:
+        raise InvalidData(f"{n} basis functions need at least {n} samples, got {n_samples}")
+    return int(n)
+
+
 def _check_count(n: int) -> None:
-    if not isinstance(n, int | np.integer) or n < 1:
-        raise InvalidParameter(f"basis count must be an integer >= 1, got {n!r}")
+    check_basis_count(n)
 
 
 def _widths_from_centers(centers: np.ndarray) -> np.ndarray:
@@ -93,7 +115,7 @@ class GaussianBasis:
             raise InvalidParameter(f"alpha_x must be finite and > 0, got {alpha_x!r}")
         if spacing not in _SPACINGS:
             raise InvalidParameter(f"spacing must be one of {_SPACINGS}, got {spacing!r}")
-        if cls is not GaussianBasis:
+        if cls is not GaussianBasis or n > _CACHED_MAX:
             return cls(*_phase_basis_arrays(int(n), float(alpha_x), spacing))
         return _phase_basis(int(n), float(alpha_x), spacing)
 
@@ -254,8 +276,8 @@ class GaussianBasis:
 def _phase_basis(n: int, alpha_x: float, spacing: str) -> GaussianBasis:
     """The basis of :meth:`GaussianBasis.along_phase`, built once per (N, alpha_x, spacing).
 
-    A pure function of three scalars, so it is cached; its arrays are made read-only, so
-    sharing one instance between models is safe.
+    A pure function of three scalars, so it is cached (for N <= 1024 only: 128 entries of at
+    most 16 kB); its arrays are made read-only, so sharing one instance between models is safe.
     """
     basis = GaussianBasis(*_phase_basis_arrays(n, alpha_x, spacing))
     basis.centers.flags.writeable = False

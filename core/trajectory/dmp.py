@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from core.errors import ShapeMismatch
-from core.trajectory.basis import GaussianBasis
+from core.trajectory.basis import GaussianBasis, check_basis_count
 from core.trajectory.checks import (
     check_batch,
     check_demo,
@@ -114,10 +114,12 @@ class DMP:
             InvalidData, ShapeMismatch, InvalidParameter: bad input (see messages).
         """
         gains = gains or Gains()
-        basis = GaussianBasis.along_phase(n_basis, gains.alpha_x, spacing)
+        t, y = check_demo(t, y, 3)
         m = n_basis if n_speed_basis is None else n_speed_basis
+        check_basis_count(n_basis, t.size if ridge == 0 else None)  # before any allocation
+        check_basis_count(m)
+        basis = GaussianBasis.along_phase(n_basis, gains.alpha_x, spacing)
         speed = basis if m == n_basis else GaussianBasis.along_phase(m, gains.alpha_x, spacing)
-        t, y = check_demo(t, y, max(3, n_basis if ridge == 0 else 3))
         s = t - t[0]
         tau = float(s[-1])
         yd = central_differences(s, y)

@@ -2,20 +2,17 @@
 
 from __future__ import annotations
 
-import asyncio
-import contextlib
-from collections.abc import AsyncIterator
 from typing import Annotated
 
-from fastapi import APIRouter, Depends, Header, Query, Request, Response
-from fastapi.sse import EventSourceResponse, ServerSentEvent
+from fastapi import APIRouter, Header, Query, Response
+from fastapi.responses import StreamingResponse
 
-from server.deps import ContextDep
+from server.deps import ContextDep, StreamsDep
 from server.response_cache import CacheDep
 from server.schemas import RunIn, RunOut, problems
-from server.services import TERMINAL, Context, RunRow, RunUpdate, runs
+from server.services import Context, RunRow, runs
 
-__all__ = ["router", "run_out"]
+__all__ = ["router", "run_out", "MAX_EVENT_ID"]
 
 router = APIRouter(tags=["runs"])
 _ERRORS = problems(404, 422, 429)
@@ -68,49 +65,24 @@ def cancel_run(run_id: str, ctx: ContextDep) -> RunOut:
     return run_out(ctx, runs.cancel(ctx, run_id))
 
 
-def _existing_run(run_id: str, ctx: ContextDep) -> RunRow:
-    return runs.get_run(ctx, run_id)
+MAX_EVENT_ID = 2**53
+"""Largest Last-Event-ID taken (a JSON-safe integer; no run gets near it)."""
 
 
-@router.get("/runs/{run_id}/events", response_class=EventSourceResponse, responses=_ERRORS)
+@router.get("/runs/{run_id}/events", response_class=StreamingResponse, responses={
+    200: {"content": {"text/event-stream": {}}, "description": "Server-Sent Events"},
+    **problems(404, 422, 429)})
 async def run_events(
-    run: Annotated[RunRow, Depends(_existing_run)], request: Request, ctx: ContextDep,
-    last_event_id: Annotated[int | None, Header(alias="Last-Event-ID", ge=0)] = None,
-) -> AsyncIterator[ServerSentEvent]:
+    run_id: str, streams: StreamsDep,
+    last_event_id: Annotated[int | None, Header(alias="Last-Event-ID", ge=0,
+                                                le=MAX_EVENT_ID)] = None,
+) -> Response:
     """Stream a run's progress as Server-Sent Events.
 
     One ``progress`` event per ``on_progress`` call, in order (ids are sequence numbers, so a
-    client can resume with Last-Event-ID), then one ``end`` event with the final status.
+    client can resume with Last-Event-ID), then one ``end`` event with the final status. 429
+    when too many streams are open (``max_open_streams``).
     """
-    run_id = run.id  # the dependency answered 404 before the stream started
-    loop = asyncio.get_running_loop()
-    queue: asyncio.Queue[RunUpdate] = asyncio.Queue()
-
-    def listener(update: RunUpdate) -> None:
-        if update.run_id == run_id:
-            loop.call_soon_threadsafe(queue.put_nowait, update)
-
-    unsubscribe = runs.subscribe(ctx, listener)  # before the first read: no update is missed
-    try:
-        seen = last_event_id or 0
-        while True:
-            # Status first: a run's progress is stored before its final status, so once the
-            # status read here is final, the events read next are all there will be.
-            row = runs.get_run(ctx, run_id)
-            for event in runs.events(ctx, run_id, after=seen):
-                seen = event.seq
-                yield _progress(event.seq, event.step, event.metrics)
-            if row.status in TERMINAL:
-                yield ServerSentEvent(event="end", data={"status": row.status,
-                                                          "error": row.error, "events": seen})
-                return
-            if await request.is_disconnected():
-                return
-            with contextlib.suppress(TimeoutError):  # updates only wake the loop
-                await asyncio.wait_for(queue.get(), timeout=1.0)
-    finally:
-        unsubscribe()
-
-
-def _progress(seq: int, step: int, metrics: dict) -> ServerSentEvent:
-    return ServerSentEvent(event="progress", id=str(seq), data={"step": step, **metrics})
+    body = await streams.open(run_id, last_event_id or 0)  # 404 / 429 before the stream starts
+    return StreamingResponse(body, media_type="text/event-stream",
+                             headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})

@@ -24,8 +24,12 @@ class Executor(Protocol):
     def start(self) -> None:
         """Get ready to launch (connect to a cluster, ...)."""
 
-    def launch(self, run_id: str, spec: ExperimentSpec, config: dict[str, Any]) -> Any:
-        """Start :func:`server.runs.worker.run_worker` for one run; return its handle."""
+    def launch(self, run_id: str, spec: ExperimentSpec, config: dict[str, Any],
+               memory_bytes: int | None = None) -> Any:
+        """Start :func:`server.runs.worker.run_worker` for one run; return its handle.
+
+        ``memory_bytes`` is the address space the run's worker may add (``RLIMIT_AS``).
+        """
 
     def receive(self, handles: list[Any], timeout: float) -> list[Message]:
         """Messages that arrived (waiting at most ``timeout`` seconds), in order per run."""

@@ -34,10 +34,12 @@ class LocalExecutor:
     def start(self) -> None:
         """Nothing to prepare."""
 
-    def launch(self, run_id: str, spec: ExperimentSpec, config: dict[str, Any]) -> _LocalWorker:
-        """Start a worker process."""
+    def launch(self, run_id: str, spec: ExperimentSpec, config: dict[str, Any],
+               memory_bytes: int | None = None) -> _LocalWorker:
+        """Start a worker process (its address space limited to ``memory_bytes`` more)."""
         receiver, sender = self._ctx.Pipe(duplex=False)
-        process = self._ctx.Process(target=run_worker, args=(spec, run_id, config, sender),
+        process = self._ctx.Process(target=run_worker,
+                                    args=(spec, run_id, config, sender, None, memory_bytes),
                                     name=f"apprentice-run-{run_id}", daemon=True)
         process.start()
         sender.close()  # the child holds the only sending end: EOF when it dies

@@ -13,8 +13,11 @@ The final message is sent and awaited before the task returns. With fanned-out s
 experiment reports a series' iterations when it has finished, in series order.
 
 Faults and cancelling. A run task is never retried (``max_retries=0``): a worker that dies
-marks its run failed with Ray's reason. Cancelling force-kills the run task and, recursively,
-its series tasks. A series task whose worker dies is retried by Ray (it is deterministic).
+marks its run failed with Ray's reason. Each run task gets a worker process of its own
+(``max_calls=1``), so the address-space limit it sets (:func:`~server.runs.worker.run_worker`)
+ends with it; its series tasks run in other workers, under Ray's own memory monitor.
+Cancelling force-kills the run task and, recursively, its series tasks. A series task whose
+worker dies is retried by Ray (it is deterministic).
 
 Cluster. ``address=None`` starts a local Ray instance owned by the server (stopped with it);
 ``"auto"`` or ``"HOST:PORT"`` connects to a running cluster. A process already connected to
@@ -172,9 +175,11 @@ class _Sender:
             self._flush()
 
 
-@ray.remote(max_retries=0)
-def _run_task(spec: ExperimentSpec, run_id: str, config: dict[str, Any], channel: Any) -> None:
-    run_worker(spec, run_id, config, _Sender(channel), map_series=ray_map)
+@ray.remote(max_retries=0, max_calls=1)  # a fresh worker a run: its RLIMIT_AS ends with it
+def _run_task(spec: ExperimentSpec, run_id: str, config: dict[str, Any], channel: Any,
+              memory_bytes: int | None = None) -> None:
+    run_worker(spec, run_id, config, _Sender(channel), map_series=ray_map,
+               memory_bytes=memory_bytes)
 
 
 @dataclass(frozen=True)
@@ -207,9 +212,11 @@ class RayExecutor:
         self._owns_cluster = connect(self.address)
         self._channel = _Channel.remote()  # type: ignore[attr-defined]  # added by @ray.remote
 
-    def launch(self, run_id: str, spec: ExperimentSpec, config: dict[str, Any]) -> _RayRun:
-        """Submit the run task."""
-        return _RayRun(run_id, _run_task.remote(spec, run_id, config, self._channel))
+    def launch(self, run_id: str, spec: ExperimentSpec, config: dict[str, Any],
+               memory_bytes: int | None = None) -> _RayRun:
+        """Submit the run task (in a worker of its own, limited to ``memory_bytes`` more)."""
+        return _RayRun(run_id, _run_task.remote(spec, run_id, config, self._channel,
+                                                memory_bytes))
 
     def receive(self, handles: list[_RayRun], timeout: float) -> list[Message]:
         """Everything in the channel; waits ``timeout`` when it is empty."""

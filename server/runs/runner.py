@@ -8,8 +8,12 @@ is raised (HTTP 429).
 A dispatcher thread launches queued runs, stores every message the workers send in SQLite and
 hands it to the listeners (the SSE streams, the studio). A worker that dies without a final
 message (killed, segfault, out of memory) marks its run failed with the executor's reason.
-Cancelling terminates the worker. Runs still queued or running when the server stops are
-marked interrupted (and, should the process be killed, at the next start).
+Cancelling terminates the worker. Every run has a budget (:mod:`server.runs.budget`): a config
+asking for more rollouts than it allows is refused at submission; a run past its wall clock or
+its number of progress events is terminated and marked failed, naming the budget, and its slot
+goes to the next queued run; its worker limits its own address space. Runs still queued or
+running when the server stops are marked interrupted (and, should the process be killed, at
+the next start).
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from core.config import config_to_dict
 from core.errors import ApprenticeError, InvalidParameter
 from core.experiments.registry import EXPERIMENTS, ExperimentSpec, load_experiment, make_config
 from core.jsonsafe import jsonable
+from server.runs.budget import RunBudget, check_rollouts
 from server.runs.executor import Executor
 from server.runs.messages import TERMINAL, Done, Failed, Message, Progress, RunUpdate
 from server.store import RUN_STATUSES, RunRow, Store
@@ -73,6 +78,8 @@ def check_run_status(status: str | None) -> str | None:
 class _Active:
     run_id: str
     handle: Any
+    started: float = 0.0  # time.monotonic() at launch
+    events: int = 0
     final_seen: bool = False
 
 
@@ -86,6 +93,7 @@ class JobRunner:
         experiments: the experiment table (tests may add their own).
         executor: ``"local"`` or ``"ray"`` (see :func:`make_executor`).
         ray_address: the Ray cluster (``auto`` or ``HOST:PORT``); None starts a local one.
+        budget: what each run may use (:class:`RunBudget`; its defaults when omitted).
 
     Raises:
         InvalidParameter: an unknown executor or a bad Ray address.
@@ -99,8 +107,10 @@ class JobRunner:
         experiments: Mapping[str, ExperimentSpec] | None = None,
         executor: str = "local",
         ray_address: str | None = None,
+        budget: RunBudget | None = None,
     ) -> None:
         self.store = store
+        self.budget = budget or RunBudget()
         self.max_concurrent = max_concurrent
         self.max_queued = max_queued
         self.experiments = dict(EXPERIMENTS if experiments is None else experiments)
@@ -145,11 +155,13 @@ class JobRunner:
 
         Raises:
             NotFound: unknown experiment.
-            InvalidParameter: a bad config field (the message names its path and bound).
+            InvalidParameter: a bad config field (the message names its path and bound), or
+                more rollouts than the budget allows.
             QueueFull: more than ``max_queued`` runs are waiting.
         """
         exp = load_experiment(experiment, self.experiments)
         values = jsonable(config_to_dict(make_config(exp.config_type, dict(config))))
+        check_rollouts(experiment, values, self.budget)
         with self._lock:
             if len(self._pending) >= self.max_queued:
                 raise QueueFull(
@@ -180,6 +192,17 @@ class JobRunner:
                                         error="cancelled by the user")
         self._notify(RunUpdate(run_id, "status", run=row))
         return row
+
+    def _end_over_budget(self, active: _Active, reason: str) -> None:
+        """Terminate a run past its budget, mark it failed with ``reason``, free its slot."""
+        with self._lock:
+            if self._active.pop(active.run_id, None) is None:
+                return
+            self.executor.terminate(active.handle)
+            self._closing.append(active.handle)
+            row = self.store.update_run(active.run_id, status="failed", finished_at=time.time(),
+                                        error=reason)
+        self._notify(RunUpdate(active.run_id, "status", run=row))
 
     def subscribe(self, listener: Listener) -> Callable[[], None]:
         """Call ``listener`` (from the dispatcher thread) on every update; return unsubscribe."""
@@ -214,6 +237,7 @@ class JobRunner:
                 self._launch_pending()
                 self._drain(timeout=0.1)
                 self._reap()
+                self._enforce_wall_clock()
             except Exception:  # the dispatcher must survive anything a run does
                 traceback.print_exc()
                 time.sleep(0.5)
@@ -230,8 +254,9 @@ class JobRunner:
                 run_id = self._pending.pop(0)
                 run = self.store.get_run(run_id)
                 spec = self.experiments[run.experiment]
-                handle = self.executor.launch(run_id, spec, run.config)
-                self._active[run_id] = _Active(run_id, handle)
+                handle = self.executor.launch(run_id, spec, run.config,
+                                              self.budget.memory_bytes)
+                self._active[run_id] = _Active(run_id, handle, started=time.monotonic())
                 row = self.store.update_run(run_id, status="running", started_at=time.time())
                 self._notify(RunUpdate(run_id, "status", run=row))
 
@@ -243,13 +268,18 @@ class JobRunner:
 
     def _handle(self, message: Message) -> None:
         run_id = message.run_id
+        over: _Active | None = None
         with self._lock:
             active = self._active.get(run_id)
             if active is None:  # cancelled meanwhile: drop late messages
                 return
             if isinstance(message, Progress):
-                event = self.store.add_run_event(run_id, message.step, message.metrics)
-                update = RunUpdate(run_id, "progress", event=event)
+                active.events += 1
+                if active.events > self.budget.max_events:
+                    over = active
+                else:
+                    event = self.store.add_run_event(run_id, message.step, message.metrics)
+                    update = RunUpdate(run_id, "progress", event=event)
             elif isinstance(message, Done):
                 active.final_seen = True
                 row = self.store.update_run(run_id, status="done", finished_at=time.time(),
@@ -263,7 +293,19 @@ class JobRunner:
                 update = RunUpdate(run_id, "status", run=row)
             else:
                 raise TypeError(f"unknown message {message!r}")
+        if over is not None:
+            self._end_over_budget(over, f"the run sent more than {self.budget.max_events} "
+                                        "progress events (run_max_events)")
+            return
         self._notify(update)
+
+    def _enforce_wall_clock(self) -> None:
+        now = time.monotonic()
+        with self._lock:
+            late = [a for a in self._active.values() if now - a.started > self.budget.wall_s]
+        for active in late:
+            self._end_over_budget(active, f"the run went over its wall-clock budget of "
+                                          f"{self.budget.wall_s:g} s (run_wall_s)")
 
     def _reap(self) -> None:
         with self._lock:

@@ -17,7 +17,7 @@ from typing import BinaryIO
 import cv2
 
 from core.errors import InvalidData
-from core.io import Recording, RecordingLimits, read_frame
+from core.io import Recording, read_frame
 from server.services.context import Context
 from server.store import RecordingRow
 from server.uploads import StagedFile, Staging, assemble_recording
@@ -70,7 +70,7 @@ def ingest(ctx: Context, files: Sequence[Incoming], task: str | None = None,
         UploadTooLarge: over ``settings.max_upload_bytes`` (nothing is kept).
     """
     settings = ctx.settings
-    limits = RecordingLimits(max_frames=settings.max_frames)
+    limits = settings.recording_limits
     with Staging(settings.data_dir / "staging", settings.max_upload_bytes) as staging:
         staged: list[StagedFile] = []
         for incoming in files:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Mapping
+from pathlib import Path
 from typing import Any
 
 from core.config import ConfigField, config_schema, config_to_dict, flat_fields, make_config
@@ -14,8 +15,8 @@ from server.runs import Listener, check_run_status
 from server.services.context import Context
 from server.store import RunEvent, RunRow
 
-__all__ = ["start", "cancel", "list_runs", "get_run", "events", "event_summary", "subscribe",
-           "experiments", "config_fields", "config_schemas"]
+__all__ = ["start", "check_server_paths", "cancel", "list_runs", "get_run", "events",
+           "event_summary", "subscribe", "experiments", "config_fields", "config_schemas"]
 
 
 def start(ctx: Context, experiment: str, config: Mapping[str, Any] | None = None) -> RunRow:
@@ -30,9 +31,14 @@ def start(ctx: Context, experiment: str, config: Mapping[str, Any] | None = None
         experiment: the experiment's name.
         config: config fields, nested (``{"ilc": {"eta": 0.1}}``) or dotted (``"ilc.eta"``).
 
+    A config field naming a folder on the server (``recordings_dir``, any ``*_dir``) must lie
+    inside the library's roots (the embedded recordings and the uploads), so a run cannot be
+    pointed at any other path of the machine.
+
     Raises:
         InvalidParameter: an unknown experiment, or a bad config field (the message names
-            its path and its bound), or a demonstration path given by the client.
+            its path and its bound), a demonstration path given by the client, a folder
+            outside the library, or more rollouts than the run budget allows.
         NotFound: the demonstration's recording does not exist.
         InvalidData: the demonstration lacks the data the experiment needs.
         QueueFull: too many runs are waiting.
@@ -42,10 +48,30 @@ def start(ctx: Context, experiment: str, config: Mapping[str, Any] | None = None
     except NotFound as exc:  # an unknown experiment is a bad request body, not a missing URL
         raise InvalidParameter(str(exc)) from exc
     cfg = make_config(exp.config_type, dict(config or {}))
+    check_server_paths(ctx, config_to_dict(cfg))
     demo = getattr(cfg, "demonstration", None)
     if isinstance(demo, Demonstration) and demo.given:
         cfg = _with_demonstration(ctx, exp, cfg, demo)
     return ctx.runner.submit(experiment, config_to_dict(cfg))
+
+
+def check_server_paths(ctx: Context, config: Mapping[str, Any], where: str = "") -> None:
+    """Refuse a ``*_dir`` field of a (nested) config that names a folder outside the library.
+
+    Raises:
+        InvalidParameter: naming the field, the folder and the roots allowed.
+    """
+    roots = [ctx.library.embedded.resolve(), ctx.library.uploads.resolve()]
+    for key, value in config.items():
+        name = f"{where}{key}"
+        if isinstance(value, Mapping):
+            check_server_paths(ctx, value, f"{name}.")
+        elif key.endswith("_dir") and isinstance(value, str) and value:
+            folder = Path(value).expanduser().resolve()
+            if not any(folder == r or folder.is_relative_to(r) for r in roots):
+                raise InvalidParameter(
+                    f"{name}={value!r} is outside the library; a run reads recordings from "
+                    f"{' or '.join(str(r) for r in roots)} (or '' for the embedded set)")
 
 
 def _with_demonstration(ctx: Context, exp: LoadedExperiment, cfg: Any,
@@ -93,9 +119,10 @@ def get_run(ctx: Context, run_id: str) -> RunRow:
     return ctx.store.get_run(run_id)
 
 
-def events(ctx: Context, run_id: str, after: int = 0) -> list[RunEvent]:
-    """A run's progress events after sequence number ``after``, in order."""
-    return ctx.store.run_events(run_id, after)
+def events(ctx: Context, run_id: str, after: int = 0, limit: int | None = None
+           ) -> list[RunEvent]:
+    """A run's progress events after sequence number ``after``, in order (at most ``limit``)."""
+    return ctx.store.run_events(run_id, after, limit)
 
 
 def event_summary(ctx: Context, run_id: str) -> tuple[int, RunEvent | None]:

@@ -33,6 +33,7 @@ from server.studio.library_tab import LibraryTab
 from server.studio.models_tab import ModelsTab
 from server.studio.mujoco_scene import MujocoScene
 from server.studio.playback import Playback
+from server.studio_guard import guard_studio
 
 __all__ = ["Studio", "TAB_NAMES"]
 
@@ -90,6 +91,7 @@ class Studio:
         """Start viser, draw the default robot, build the tabs and the sync ticker."""
         self.server = viser.ViserServer(host=self.host, port=self.requested_port, verbose=False,
                                         label="Apprentice studio")
+        guard_studio(self.server)  # loopback Host names, no cross-site websocket
         self.server.gui.configure_theme(control_width="medium", dark_mode=False,
                                         show_logo=False)
         self.server.scene.set_up_direction("+z")

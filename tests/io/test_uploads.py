@@ -70,9 +70,10 @@ def _zip(folder: Path) -> bytes:
 
 @pytest.fixture
 def reads(monkeypatch) -> Counter:
-    """Counts, by file name, every np.load, every video opened and every read_text."""
+    """Counts, by file name, every np.load, every video opened, every read_text and open."""
     counts: Counter = Counter()
     real_load, real_capture, real_read_text = np.load, cv2.VideoCapture, Path.read_text
+    real_open = Path.open
 
     def load(file, *args, **kwargs):
         counts["np.load " + Path(getattr(file, "name", file)).name] += 1
@@ -82,13 +83,25 @@ def reads(monkeypatch) -> Counter:
         counts["video " + Path(path).name] += 1
         return real_capture(path, *args)
 
+    inside_read_text = []
+
     def read_text(self, *args, **kwargs):
         counts["text " + self.name] += 1
-        return real_read_text(self, *args, **kwargs)
+        inside_read_text.append(True)
+        try:
+            return real_read_text(self, *args, **kwargs)
+        finally:
+            inside_read_text.pop()
+
+    def path_open(self, mode="r", *args, **kwargs):
+        if not inside_read_text and not set(mode) & set("wax+"):
+            counts["open " + self.name] += 1  # a text stream opened for reading
+        return real_open(self, mode, *args, **kwargs)
 
     monkeypatch.setattr(np, "load", load)
     monkeypatch.setattr(cv2, "VideoCapture", capture)
     monkeypatch.setattr(Path, "read_text", read_text)
+    monkeypatch.setattr(Path, "open", path_open)
     return counts
 
 
@@ -152,7 +165,7 @@ def test_loose_arrays_are_read_once_and_written_once(tmp_path: Path, reads: Coun
     reads.clear()
     rec, folder = _upload(tmp_path, [("hand.csv", csv_text.encode()),
                                      ("ev.npz", buf.getvalue())], task="box")
-    assert reads == Counter({"text hand.csv": 1, "np.load ev.npz": 1})
+    assert reads == Counter({"open hand.csv": 1, "np.load ev.npz": 1})  # the CSV streamed
     assert rec.files == ("trajectory.npz", "events.npz") and rec.frame_count == 60
     _same_recording(rec, load_recording(folder))
 

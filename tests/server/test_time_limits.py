@@ -63,7 +63,7 @@ def _trickle(base: str, head: str, parts: list[bytes], pause_s: float) -> tuple[
 
 
 def _head(method: str, path: str, content_type: str, length: int) -> str:
-    return (f"{method} {path} HTTP/1.1\r\nHost: test\r\nContent-Type: {content_type}\r\n"
+    return (f"{method} {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: {content_type}\r\n"
             f"Content-Length: {length}\r\nConnection: close\r\n\r\n")
 
 
