@@ -89,6 +89,8 @@ async def studio_page(path: str, request: Request) -> Response:
         return JSONResponse({"detail": f"no studio file {path[:80]!r}"}, status_code=404)
     except httpx.HTTPError as exc:
         return JSONResponse({"detail": f"the studio does not answer: {exc}"}, status_code=502)
+    if upstream.status_code == 404:
+        return JSONResponse({"detail": f"no studio file {path[:80]!r}"}, status_code=404)
     kept = {k: v for k, v in upstream.headers.items() if k.lower() in _FORWARDED}
     return Response(body, status_code=upstream.status_code, headers=kept)
 

@@ -33,8 +33,8 @@ import json
 import shutil
 import stat
 import uuid
+import warnings
 import zipfile
-from array import array
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
@@ -54,7 +54,7 @@ from core.io import (
     scan_video,
     store_recording,
 )
-from core.io.npz import read_npz
+from core.io.npz import NpyHeader, read_npz
 
 __all__ = ["UploadTooLarge", "StagedFile", "Staging", "assemble_recording", "LOOSE_SUFFIXES"]
 
@@ -330,34 +330,35 @@ def _read_trajectory_csv(name: str, path: Path,
                          limits: RecordingLimits) -> dict[str, np.ndarray]:
     """A CSV with a header: ``t`` in seconds, then one column per position coordinate [m].
 
-    Parsed as a stream, line by line: every line's length, the row count
-    (``limits.max_samples``) and the bytes of the values parsed so far
-    (``limits.max_uncompressed_bytes``) are checked as the rows come, so a bomb stops at the
-    first row over a limit, never after all rows are held.
+    Parsed as a stream of lines, each at most :data:`_MAX_CSV_LINE` characters, by numpy's
+    C parser with a row cap: at most ``limits.max_samples`` rows, and no more than the memory
+    budget (``limits.max_uncompressed_bytes``) holds at the header's width. A bomb stops at the
+    first row past the cap, never after all rows are held.
     """
-    values = array("d")
     try:
         with path.open(encoding="utf-8", newline="") as fh:
-            reader = csv.reader(_bounded_lines(name, fh))
-            width = _csv_header(name, next(reader, None), limits)
-            for row in reader:
-                if not row:
-                    continue
-                _csv_row(name, row, width, reader.line_num, values)
-                if len(values) > width * limits.max_samples:
-                    raise RecordingFormatError(
-                        f"{name}: more than {limits.max_samples} samples (max_samples)")
-                if 8 * len(values) > limits.max_uncompressed_bytes:
-                    raise RecordingFormatError(
-                        f"{name}: the rows so far take {8 * len(values)} bytes; the budget is "
-                        f"{limits.max_uncompressed_bytes}")
+            lines = _bounded_lines(name, fh)
+            width = _csv_header(name, next(csv.reader([next(lines, "")]), None), limits)
+            most = min(limits.max_samples, limits.max_uncompressed_bytes // (8 * width))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # "input contained no data": checked below
+                data = np.loadtxt(lines, delimiter=",", max_rows=most + 1, ndmin=2,
+                                  dtype=np.float64)
+    except RecordingFormatError:
+        raise
     except UnicodeDecodeError as exc:
         raise RecordingFormatError(f"{name}: not UTF-8 text ({exc})") from exc
-    except csv.Error as exc:
-        raise RecordingFormatError(f"{name}: not a CSV table ({exc})") from exc
-    data = np.frombuffer(values, dtype=np.float64).reshape(-1, width)
+    except (ValueError, csv.Error) as exc:
+        raise RecordingFormatError(f"{name}: not a table of numbers ({exc})") from exc
+    if data.shape[0] > most:
+        raise RecordingFormatError(
+            f"{name}: more than {most} rows (max_samples {limits.max_samples}, or the memory "
+            f"budget of {limits.max_uncompressed_bytes} bytes at {width} columns)")
     if data.shape[0] < 2:
         raise RecordingFormatError(f"{name}: needs a header starting with 't' and >= 2 rows")
+    if data.shape[1] != width:
+        raise RecordingFormatError(f"{name}: rows of {data.shape[1]} values; the header has "
+                                   f"{width} columns")
     return {"t": data[:, 0].copy(), "position": data[:, 1:].copy()}
 
 
@@ -375,16 +376,6 @@ def _csv_header(name: str, header: list[str] | None, limits: RecordingLimits) ->
         raise RecordingFormatError(f"{name}: {len(header)} columns; t and 1 to "
                                    f"{limits.max_dims} coordinates are allowed")
     return len(header)
-
-
-def _csv_row(name: str, row: list[str], width: int, line: int, values: array) -> None:
-    if len(row) != width:
-        raise RecordingFormatError(f"{name}: line {line} has {len(row)} values; the header "
-                                   f"has {width} columns")
-    try:
-        values.extend(float(v) for v in row)
-    except ValueError as exc:
-        raise RecordingFormatError(f"{name}: line {line}: {exc}") from exc
 
 
 def _read_events_json(name: str, path: Path, limits: RecordingLimits) -> dict[str, np.ndarray]:
@@ -429,11 +420,11 @@ def _read_npz(name: str, path: Path, limits: RecordingLimits) -> dict[str, np.nd
             raise RecordingFormatError(
                 f"{name}: unknown arrays {unknown}; known {sorted(_NPZ_FIELDS)}")
 
-    arrays = read_npz(name, path, limits, check_keys)
-    for key, a in arrays.items():
-        if a.ndim != _NPZ_FIELDS[key]:
-            raise RecordingFormatError(f"{name}[{key!r}]: must have {_NPZ_FIELDS[key]} "
-                                       f"dimensions, got shape {a.shape}")
+    def check_headers(headers: dict[str, NpyHeader]) -> None:
+        for key, header in headers.items():
+            _check_loose_shape(name, key, header.shape, limits)
+
+    arrays = read_npz(name, path, limits, check_keys, check_headers=check_headers)
     if "depth" in arrays:
         d = arrays["depth"]
         if d.dtype.kind != "f":
@@ -445,6 +436,20 @@ def _read_npz(name: str, path: Path, limits: RecordingLimits) -> dict[str, np.nd
         if key in arrays:
             arrays[key] = arrays[key].astype(np.float64, copy=False)
     return dict(arrays)
+
+
+def _check_loose_shape(name: str, key: str, shape: tuple[int, ...],
+                       limits: RecordingLimits) -> None:
+    """A loose array's shape from its header: dimensions, and lengths within the limits."""
+    if len(shape) != _NPZ_FIELDS[key]:
+        raise RecordingFormatError(f"{name}[{key!r}]: must have {_NPZ_FIELDS[key]} dimensions, "
+                                   f"got shape {shape}")
+    most = limits.max_samples if key in ("t", "position") else limits.max_frames
+    if key in ("t", "position", "events", "relations", "rgb", "depth") and shape[0] > most:
+        raise RecordingFormatError(f"{name}[{key!r}]: {shape[0]} rows; at most {most}")
+    if key in ("rgb", "depth") and (shape[1] > limits.max_height or shape[2] > limits.max_width):
+        raise RecordingFormatError(f"{name}[{key!r}]: frame size {shape[2]}x{shape[1]} exceeds "
+                                   f"{limits.max_width}x{limits.max_height}")
 
 
 def _frame_count(parts: dict[str, np.ndarray], video: tuple[str, Path, VideoInfo] | None,

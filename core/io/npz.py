@@ -57,16 +57,24 @@ class NpyHeader:
     offset: int
 
 
+HeaderCheck = Callable[[dict[str, NpyHeader]], None]
+"""Called with every member's npy header before any array is read; raises to refuse."""
+
+
 def read_npz(name: str, path: Path, limits: RecordingLimits, check_keys: KeyCheck,
-             load: Collection[str] | None = None) -> dict[str, np.ndarray]:
+             load: Collection[str] | None = None,
+             check_headers: HeaderCheck | None = None) -> dict[str, np.ndarray]:
     """The arrays of an npz file, read once without pickles.
 
     Args:
         name: what the file is called in messages (``"trajectory.npz"``, an upload's name).
         path: where it is.
-        limits: ``max_uncompressed_bytes`` bounds the declared total size.
+        limits: ``max_uncompressed_bytes`` bounds the declared total size and the bytes of the
+            arrays read (shape x itemsize from their headers).
         check_keys: called with the archive's array names before any is read.
         load: the arrays to read (default all).
+        check_headers: called with every member's header before any array is read (to refuse
+            shapes before they are allocated).
 
     Raises:
         RecordingFormatError: not a zip, over the size limit, refused keys, an object array
@@ -80,6 +88,8 @@ def read_npz(name: str, path: Path, limits: RecordingLimits, check_keys: KeyChec
         with fh:  # one open: the zip directory and the headers, then np.load on the same file
             headers = _headers(name, fh, limits)
             check_keys(frozenset(headers))
+            if check_headers is not None:
+                check_headers(headers)
             wanted = list(headers) if load is None else list(load)
             _check_budget(name, {k: headers[k] for k in wanted if k in headers}, limits)
             fh.seek(0)

@@ -44,6 +44,7 @@ from core.io.video import VideoInfo, scan_video
 
 __all__ = [
     "EAGER_FILES",
+    "MAX_META_BYTES",
     "RecordingContents",
     "check_recording",
     "check_contents",
@@ -52,6 +53,8 @@ __all__ = [
 ]
 
 EAGER_FILES: tuple[str, ...] = ("trajectory.npz", "events.npz", "gt_contacts.npz")
+MAX_META_BYTES = 16 * 1024 * 1024
+"""Largest ``recording.json`` read (10 000 labels take under 1 MB)."""
 """The data files whose arrays a :class:`core.io.Recording` holds in memory."""
 
 Arrays = Mapping[str, np.ndarray]
@@ -216,10 +219,16 @@ def _read_meta(files: dict[str, Path], limits: RecordingLimits) -> dict[str, Any
     if META_FILE not in files:
         raise _fail(META_FILE, "missing")
     _check_size(META_FILE, files[META_FILE], limits)
+    size = files[META_FILE].stat().st_size
+    if size > MAX_META_BYTES:
+        raise _fail(META_FILE, f"{size} bytes; at most {MAX_META_BYTES} (labels and fields)")
     try:
         meta = json.loads(files[META_FILE].read_text(encoding="utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise _fail(META_FILE, f"not valid UTF-8 JSON ({exc})") from exc
+    except (ValueError, RecursionError) as exc:  # a number of thousands of digits, deep nesting
+        raise _fail(META_FILE, f"JSON nested too deeply or a number too long "
+                               f"({type(exc).__name__}: {str(exc)[:80]})") from exc
     if not isinstance(meta, dict):
         raise _fail(META_FILE, f"top level must be an object, got {type(meta).__name__}")
     return meta

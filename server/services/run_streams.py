@@ -1,15 +1,16 @@
 """Following runs as Server-Sent Events: one broadcaster per run, streams served from memory.
 
 Every client that follows a run (``GET /api/runs/{id}/events``) reads the same broadcaster:
-the first client of a run makes it (one store read, in a worker thread), the last one to leave
-drops it. The broadcaster hears the runner's updates on the dispatcher thread and hands them
-to the event loop in batches (at most one hand-over per :data:`COALESCE_S`), encodes each
-progress event once, keeps the last :data:`WINDOW` of them and wakes its streams once per
-batch. A stream behind the window (a client resuming from an early ``Last-Event-ID``, or the
-history of a finished run) reads it from the store in pages of :data:`PAGE` events, in a worker
-thread, then joins the live window. So the event loop never waits on SQLite, memory per run is
-bounded by the window whatever the run's length, and N clients of a run cost N writes per
-batch, not N store reads per event.
+the first client of a run makes it (one store read of the run and its last :data:`WINDOW`
+events, in a worker thread), the last one to leave drops it. The broadcaster hears the runner's
+updates on the dispatcher thread and hands them to the event loop in batches (at most one
+hand-over per :data:`COALESCE_S`), encodes each progress event once, keeps the last
+:data:`WINDOW` of them and wakes its streams once per batch. A stream behind the window (a
+client resuming from an early ``Last-Event-ID``, or the history of a long run) reads it in
+pages of :data:`PAGE` events, read and encoded in a worker thread and shared by the streams at
+the same place (a few recent pages are kept), then joins the live window. So the event loop
+never waits on SQLite, memory per run is bounded by the window and the pages kept whatever the
+run's length, and N clients of a run cost N writes per batch, not N store reads per event.
 
 At most ``Settings.max_open_streams`` streams are open at once; one more gets
 :class:`TooManyStreams` (HTTP 429) before it starts. An idle stream sends a comment every
@@ -19,8 +20,10 @@ At most ``Settings.max_open_streams`` streams are open at once; one more gets
 from __future__ import annotations
 
 import asyncio
+import itertools
 import json
 import threading
+import time
 from collections import deque
 from collections.abc import AsyncGenerator, AsyncIterator, Callable
 
@@ -38,8 +41,9 @@ __all__ = ["RunStreams", "TooManyStreams", "WINDOW", "PAGE", "COALESCE_S", "KEEP
 
 WINDOW = 1024  # progress events a broadcaster keeps in memory
 PAGE = 1000  # events a stream behind the window reads from the store at once
-COALESCE_S = 0.05  # [s] updates arriving within this are handed to the loop together
+COALESCE_S = 0.1  # [s] updates arriving within this are handed to the loop together
 KEEPALIVE_S = 15.0  # [s] an idle stream sends a comment this often
+PAGES_KEPT = 4  # history pages a broadcaster keeps for the streams that read them
 _KEEPALIVE = format_sse_event(comment="keepalive")
 
 
@@ -72,6 +76,9 @@ class _Broadcaster:
         self.users = 0
         self.ready: asyncio.Future[None] = loop.create_future()
         self.unsubscribe: Callable[[], None] = lambda: None
+        self.pages: dict[int, asyncio.Future[tuple[bytes, int]]] = {}
+        self._chunks: dict[int, tuple[bytes, int]] = {}  # after(seen) of this batch, shared
+        self._ticker: asyncio.TimerHandle | None = None
         self._heard: list[RunUpdate] = []
         self._lock = threading.Lock()
         self._scheduled = False
@@ -90,9 +97,13 @@ class _Broadcaster:
         except RuntimeError:  # the loop is closed: the server is stopping
             pass
 
-    def load(self, last_seq: int, final: tuple[str, str | None] | None) -> None:
+    def load(self, recent: list[tuple[int, bytes]], last_seq: int,
+             final: tuple[str, str | None] | None) -> None:
         """What the store held when the broadcaster was made (after it subscribed)."""
-        self.last_seq = max(self.last_seq, last_seq)
+        if last_seq > self.last_seq:
+            self.tail.clear()
+            self.tail.extend(recent)
+            self.last_seq = last_seq
         self.final = self.final or final
 
     def _flush(self) -> None:
@@ -100,8 +111,24 @@ class _Broadcaster:
             heard, self._heard, self._scheduled = self._heard, [], False
         for update in heard:
             self._apply(update)
+        self._wake()
+
+    def _wake(self) -> None:
+        """Wake every stream of this run (new events, or the keepalive tick)."""
+        self._chunks.clear()
         self.changed.set()
         self.changed = asyncio.Event()
+
+    def start_ticking(self) -> None:
+        """Wake the streams every :data:`KEEPALIVE_S` too, so an idle one can send a comment."""
+        self._wake()
+        self._ticker = self.loop.call_later(KEEPALIVE_S, self.start_ticking)
+
+    def stop_ticking(self) -> None:
+        """Stop the keepalive tick (the last stream has left)."""
+        if self._ticker is not None:
+            self._ticker.cancel()
+            self._ticker = None
 
     def _apply(self, update: RunUpdate) -> None:
         if update.event is not None and update.event.seq > self.last_seq:
@@ -113,12 +140,19 @@ class _Broadcaster:
             self.final = (update.run.status, update.run.error)
 
     def after(self, seen: int) -> tuple[bytes, int] | None:
-        """The window's events after ``seen`` as one chunk and the last id, if it has them."""
+        """The window's events after ``seen`` as one chunk and the last id, if it has them.
+
+        Streams at the same place share the chunk until the next batch.
+        """
         if not self.tail or seen >= self.last_seq or seen < self.tail[0][0] - 1:
             return None
-        first = seen - self.tail[0][0] + 1
-        chunk = b"".join(data for _, data in list(self.tail)[first:])
-        return chunk, self.last_seq
+        found = self._chunks.get(seen)
+        if found is None:
+            first = seen - self.tail[0][0] + 1
+            found = self._chunks[seen] = (
+                b"".join(data for _, data in itertools.islice(self.tail, first, None)),
+                self.last_seq)
+        return found
 
 
 class RunStreams:
@@ -182,15 +216,41 @@ class RunStreams:
 
     async def _load(self, b: _Broadcaster) -> None:
         b.unsubscribe = runs.subscribe(self.ctx, b.hear)  # before the read: nothing is missed
+        b.start_ticking()
 
-        def read() -> tuple[int, tuple[str, str | None] | None]:
+        def read() -> tuple[list[tuple[int, bytes]], int, tuple[str, str | None] | None]:
             # Status first: progress is stored before a final status, so once the status read
             # here is final, the events counted next are all there will be.
             row = runs.get_run(self.ctx, b.run_id)
             count, _ = runs.event_summary(self.ctx, b.run_id)
-            return count, (row.status, row.error) if row.status in TERMINAL else None
+            recent = runs.events(self.ctx, b.run_id, max(count - WINDOW, 0), WINDOW)
+            recent = [e for e in recent if e.seq <= count]
+            final = (row.status, row.error) if row.status in TERMINAL else None
+            return [(e.seq, encode_progress(e)) for e in recent], count, final
 
         b.load(*await run_in_threadpool(read))
+
+    async def _page(self, b: _Broadcaster, seen: int) -> tuple[bytes, int]:
+        """The encoded events after ``seen`` (one page) and the last id; shared, kept a while."""
+        page = b.pages.get(seen)
+        if page is None:
+            page = b.pages[seen] = asyncio.get_running_loop().create_future()
+            while len(b.pages) > PAGES_KEPT:
+                b.pages.pop(next(iter(b.pages)))
+
+            def read() -> tuple[bytes, int]:
+                events = runs.events(self.ctx, b.run_id, seen, PAGE)
+                return b"".join(encode_progress(e) for e in events), (
+                    events[-1].seq if events else seen)
+
+            try:
+                page.set_result(await run_in_threadpool(read))
+            except BaseException as exc:
+                b.pages.pop(seen, None)
+                page.set_exception(exc)
+                page.exception()
+                raise
+        return await asyncio.shield(page)
 
     def _leave(self, b: _Broadcaster) -> None:
         with self._lock:
@@ -200,6 +260,7 @@ class RunStreams:
                 del self._runs[b.run_id]
         if last:
             b.unsubscribe()
+            b.stop_ticking()
 
     def _close(self, b: _Broadcaster | None) -> None:
         with self._lock:
@@ -211,10 +272,10 @@ class RunStreams:
         """The bytes of one stream: the history from the store, the window, then ``end``."""
         while True:
             if seen < b.last_seq and b.after(seen) is None:
-                page = await run_in_threadpool(runs.events, self.ctx, b.run_id, seen, PAGE)
-                if page:
-                    seen = page[-1].seq
-                    yield b"".join(encode_progress(e) for e in page)
+                chunk, last = await self._page(b, seen)
+                if last > seen:
+                    seen = last
+                    yield chunk
                     continue
             live = b.after(seen)
             if live is not None:
@@ -224,10 +285,9 @@ class RunStreams:
             if b.final is not None and seen >= b.last_seq:
                 yield encode_end(*b.final, max(seen, b.last_seq))
                 return
-            changed = b.changed
-            try:
-                await asyncio.wait_for(changed.wait(), timeout=KEEPALIVE_S)
-            except TimeoutError:
+            quiet_since = time.monotonic()
+            await b.changed.wait()  # a batch, or the keepalive tick
+            if time.monotonic() - quiet_since >= KEEPALIVE_S * 0.99:
                 yield _KEEPALIVE
 
 
