@@ -713,13 +713,14 @@ def _host_port(base: str) -> tuple[str, int]:
 # -- 200 event streams ---------------------------------------------------------------------------
 
 
-async def _streams(base: str, run_id: str, n: int, extra: int, seconds: float
-                   ) -> tuple[list[float], int, int, int]:
+async def _streams(base: str, run_id: str, n: int, extra: int, seconds: float, pid: int
+                   ) -> tuple[list[float], int, int, int, float]:
     """Open ``n`` streams of a run; time /api/health while they are open and ``extra`` more
     streams are tried (past the server's limit they must get 429).
 
     Returns:
-        health latencies [s], streams that opened, extra streams refused with 429, errors.
+        health latencies [s], streams that opened, extra streams refused with 429, errors,
+        the server's CPU while health was timed [cores].
     """
     limits = httpx.Limits(max_connections=n + extra + 10, max_keepalive_connections=0)
     opened, refused, errors, answered = 0, 0, 0, 0
@@ -760,10 +761,11 @@ async def _streams(base: str, run_id: str, n: int, extra: int, seconds: float
         except TimeoutError:
             pass
         received[0] = 0
-        t0 = time.perf_counter()
+        t0, cpu0 = time.perf_counter(), _cpu_seconds(pid)
         timing = asyncio.create_task(asyncio.to_thread(_time_health_apart, base, seconds))
         tasks += [asyncio.create_task(follow(False)) for _ in range(extra)]
         latencies = await timing
+        cpu = (_cpu_seconds(pid) - cpu0) / (time.perf_counter() - t0)
         print(f"  streams received {received[0] / (time.perf_counter() - t0) / 1e3:.0f} kB/s "
               "while /api/health was timed", file=sys.stderr)
         try:
@@ -774,7 +776,7 @@ async def _streams(base: str, run_id: str, n: int, extra: int, seconds: float
         for task in tasks:
             task.cancel()
         await asyncio.gather(*tasks, return_exceptions=True)
-    return latencies, opened, refused, errors
+    return latencies, opened, refused, errors, cpu
 
 
 def _percentiles(latencies: list[float]) -> tuple[float, float]:
@@ -870,11 +872,9 @@ def main() -> None:
             cpu0 = _cpu_seconds(proc.pid)
             quiet = _time_health_apart(base, window)  # the peer: the same run, no stream
             cpu_quiet = (_cpu_seconds(proc.pid) - cpu0) / window
-            cpu0, t0 = _cpu_seconds(proc.pid), time.perf_counter()
-            health, opened, refused_429, stream_errors = asyncio.run(_streams(
+            health, opened, refused_429, stream_errors, cpu_streams = asyncio.run(_streams(
                 base, run.created or "", args.streams, STREAM_LIMIT - args.streams + 3,
-                window))
-            cpu_streams = (_cpu_seconds(proc.pid) - cpu0) / (time.perf_counter() - t0)
+                window, proc.pid))
             still = bench.http.get(f"/api/runs/{run.created}").json()["status"]
             bench.http.delete(f"/api/runs/{run.created}")
             server_alive = proc.poll() is None

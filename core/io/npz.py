@@ -217,9 +217,10 @@ def iter_npz_rows(name: str, path: Path,
 def read_npz_row(name: str, path: Path, key: str, k: int) -> NDArray[np.generic]:
     """Row ``a[k]`` of array ``key`` of an npz, read alone when the member is stored.
 
-    A member stored without compression (``np.savez``) is read at its offset in the file: the
-    cost is one row whatever k is. A compressed member is streamed up to row k
-    (:func:`iter_npz_rows`: one row of memory, k rows inflated).
+    A member stored without compression (``np.savez``) is read at its offset in the file: its
+    npy header, then row k, nothing else (so its CRC, which covers the whole member, is not
+    checked). A compressed member is streamed up to row k (:func:`iter_npz_rows`: one row of
+    memory, k rows inflated).
 
     Raises:
         RecordingFormatError: no such array, a damaged member, or k outside the array.
@@ -227,28 +228,28 @@ def read_npz_row(name: str, path: Path, key: str, k: int) -> NDArray[np.generic]
     try:
         with open(path, "rb") as fh, zipfile.ZipFile(fh) as zf:
             info = zf.getinfo(f"{key}.npy")
-            header = _member_header(name, zf, info)
-            start = _data_start(fh, info) if info.compress_type == zipfile.ZIP_STORED else None
-            return _row_at(name, key, fh, header, start, k, path)
+            if info.compress_type != zipfile.ZIP_STORED:
+                return _streamed_row(name, path, key, k)
+            fh.seek(_data_start(fh, info))
+            shape, fortran, dtype = _npy_header(fh)
+            if dtype.hasobject or fortran:
+                raise RecordingFormatError(f"{name}[{key!r}]: not a plain C-order array")
+            if not shape or not 0 <= k < shape[0]:
+                raise RecordingFormatError(f"{name}[{key!r}]: no row {k} in shape {shape}")
+            fh.seek(k * math.prod(shape[1:]) * dtype.itemsize, 1)
+            return _read_row(name, key, fh, shape[1:], dtype)
     except RecordingFormatError:
         raise
     except (zipfile.BadZipFile, KeyError, OSError, ValueError, EOFError) as exc:
         raise RecordingFormatError(f"{name}[{key!r}]: cannot be read ({exc})") from exc
 
 
-def _row_at(name: str, key: str, fh: IO[bytes], header: NpyHeader, start: int | None, k: int,
-            path: Path) -> NDArray[np.generic]:
-    shape = header.shape
-    if not shape or not 0 <= k < shape[0]:
-        raise RecordingFormatError(f"{name}[{key!r}]: no row {k} in shape {shape}")
-    if start is None or header.fortran:
+def _streamed_row(name: str, path: Path, key: str, k: int) -> NDArray[np.generic]:
+    if k >= 0:
         for i, row in enumerate(iter_npz_rows(name, path, key)):
             if i == k:
                 return row
-        raise RecordingFormatError(f"{name}[{key!r}]: truncated before row {k}")
-    row_bytes = math.prod(shape[1:]) * header.dtype.itemsize
-    fh.seek(start + header.offset + k * row_bytes)
-    return _read_row(name, key, fh, shape[1:], header.dtype)
+    raise RecordingFormatError(f"{name}[{key!r}]: no row {k}")
 
 
 def _data_start(fh: IO[bytes], info: zipfile.ZipInfo) -> int:

@@ -44,6 +44,7 @@ class CountConfig:
         fail_at: raise at this step (-1: never).
         crash_at: kill the worker at this step (-1: never).
         seed: offset of the values.
+        allocate_mb: memory to take (and touch) before counting [MiB].
         scale: a nested group.
         demonstration: a recording segment (this experiment needs its video).
     """
@@ -53,6 +54,7 @@ class CountConfig:
     fail_at: int = param(-1, ge=-1, le=100_000)
     crash_at: int = param(-1, ge=-1, le=100_000)
     seed: int = param(0, ge=0, le=1_000_000)
+    allocate_mb: int = param(0, ge=0, le=100_000)
     scale: Scale = nested(Scale)
     demonstration: Demonstration = nested(Demonstration)
 
@@ -77,6 +79,7 @@ class CountResult:
 def run_count(config: CountConfig,
               on_progress: Callable[[int, dict[str, float]], None] | None = None) -> CountResult:
     values = []
+    held = bytearray(config.allocate_mb * 2**20)  # address space taken at once
     for step in range(config.steps):
         if step == config.fail_at:
             raise ValueError(f"planted failure at step {step}")
@@ -87,6 +90,7 @@ def run_count(config: CountConfig,
         if on_progress is not None:
             on_progress(step, {"iteration": step, "cost_mean": value})
         time.sleep(config.delay_s)
+    del held
     return CountResult(tuple(values))
 
 
