@@ -5,8 +5,9 @@ process on loopback ports, with its own data folder and a few embedded recording
 sequence, an RGB-D recording stored and one compressed). Its settings are the defaults except
 ``run_wall_s`` (45 s, so that a run past its wall clock ends within the bench). Its memory is
 measured from outside: the peak RSS of the server process during each case (``VmHWM`` after a
-reset through ``/proc/<pid>/clear_refs``) and the RSS of the server and its worker processes,
-sampled every 5 ms.
+reset through ``/proc/<pid>/clear_refs``) and the memory of the server and its worker processes
+together, sampled every 10 ms as the sum of their PSS (proportional set size: a library that
+the server and a worker share is counted once, not once per process).
 
 Each case sends one hostile input (a bomb, a lie in a header, a deep or huge JSON, a foreign
 Host or Origin, a run asking for too much, ...) and says what it expects: ``refused`` (a 4xx
@@ -159,14 +160,26 @@ def _name(pid: int) -> str:
         return "?"
 
 
+def _pss(pid: int) -> int:
+    """Proportional set size: private pages plus a share of the shared ones [bytes]."""
+    try:
+        for line in Path(f"/proc/{pid}/smaps_rollup").read_text().splitlines():
+            if line.startswith("Pss:"):
+                return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return 0
+
+
 def _tree_rss(pid: int) -> int:
-    return sum(_status(p, "VmRSS") for p in _tree(pid))
+    """The memory of a process tree: the sum of PSS, so shared libraries count once."""
+    return sum(_pss(p) for p in _tree(pid))
 
 
 class Sampler:
     """The RSS of a process tree, sampled every ``period`` seconds in a thread; the peak."""
 
-    def __init__(self, pid: int, period: float = 0.005) -> None:
+    def __init__(self, pid: int, period: float = 0.01) -> None:
         self.pid, self.period = pid, period
         self.peak = 0
         self._stop = threading.Event()
@@ -184,7 +197,8 @@ class Sampler:
         self._stop.set()
         self._thread.join()
         main_peak = _status(self.pid, "VmHWM")
-        self.growth = max(self.peak - self.base, main_peak - self._main_base, 0)
+        self.server_growth = max(main_peak - self._main_base, 0)
+        self.growth = max(self.peak - self.base, self.server_growth)
 
     def _reset_hwm(self) -> None:
         try:
@@ -227,7 +241,8 @@ class Result:
     case: Case
     answer: Answer
     seconds: float
-    rss_mb: float
+    rss_mb: float  # the server and its workers
+    server_mb: float  # the server process alone
     left: list[str]
 
     @property
@@ -370,7 +385,8 @@ def run_case(bench: Bench, case: Case) -> Result:
             answer = bench.end_of(answer)
     bench.remove(answer)
     left = bench.settle(before)
-    return Result(case, answer, seconds, sampler.growth / 2**20, left)
+    return Result(case, answer, seconds, sampler.growth / 2**20, sampler.server_growth / 2**20,
+                  left)
 
 
 def _ws_handshake(base_host: str, port: int, path: str, headers: dict[str, str]) -> Answer:
@@ -592,8 +608,8 @@ def cases() -> list[Case]:
         {"experiment": "liquid", "config": {"demonstration": {"recording": "milk-00",
                                                               "path": "/etc"}}}))
     refused(g, "a run past its wall clock (ends failed)", lambda b: b.run_budgeted(
-        {"experiment": "via-point", "config": {"series": 1, "learner": {
-            "iterations": 10000, "rollouts_per_iteration": 20}}}))
+        {"experiment": "via-point", "config": {"series": 1, "methods": ["pi2"], "dmp": {
+            "dt": 1e-3}, "learner": {"iterations": 10000, "rollouts_per_iteration": 4}}}))
 
     # models and recognition
     g = "models"
@@ -822,12 +838,15 @@ def _time_health(base: str, seconds: float) -> list[float]:
 
 
 def _table(results: list[Result]) -> None:
+    print("rss MB: the peak memory growth of the server and its worker processes during the case "
+          "(sum of PSS, sampled every 10 ms); server: the server process alone (its RSS peak, "
+          "VmHWM after a reset)")
     print(f"{'group':<9} {'case':<52} {'expect':<8} {'status':>6} {'named':>5} {'rss MB':>7} "
-          f"{'s':>6}  left behind")
+          f"{'server':>7} {'s':>6}  left behind")
     for r in results:
         print(f"{r.case.group:<9} {r.case.name[:52]:<52} {r.case.expect:<8} "
               f"{r.answer.status:>6} {'yes' if r.named else 'NO':>5} {r.rss_mb:>7.1f} "
-              f"{r.seconds:>6.2f}  {', '.join(r.left) or '-'}")
+              f"{r.server_mb:>7.1f} {r.seconds:>6.2f}  {', '.join(r.left) or '-'}")
     bad = [r for r in results if r.answer.status >= 500 or r.bad_accepted or not r.named]
     for r in bad:
         print(f"!! {r.case.name}: {r.answer.status} {r.answer.detail[:200]}")
@@ -898,6 +917,7 @@ def main() -> None:
         "status_5xx": sum(r.answer.status >= 500 for r in results),
         "accepted_bad": sum(r.bad_accepted for r in results),
         "max_rss_growth_mb": round(max((r.rss_mb for r in results), default=0.0), 1),
+        "max_server_rss_growth_mb": round(max((r.server_mb for r in results), default=0.0), 1),
         "max_case_s": round(max((r.seconds for r in results), default=0.0), 2),
         "left_behind": sum(bool(r.left) for r in results),
         "health_p99_ms_under_200_streams": round(p99, 1),

@@ -30,7 +30,7 @@ from core.errors import RecordingFormatError
 from core.io.format import NPZ_KEYS, RecordingLimits
 
 __all__ = ["read_npz", "read_format_npz", "format_keys", "iter_npz_rows", "read_npz_row",
-           "npz_headers", "NpyHeader"]
+           "stored_member", "npz_headers", "NpyHeader"]
 
 KeyCheck = Callable[[frozenset[str]], None]
 """Called with the member names of an archive before any is read; raises to refuse it."""
@@ -241,6 +241,19 @@ def read_npz_row(name: str, path: Path, key: str, k: int) -> NDArray[np.generic]
     except RecordingFormatError:
         raise
     except (zipfile.BadZipFile, KeyError, OSError, ValueError, EOFError) as exc:
+        raise RecordingFormatError(f"{name}[{key!r}]: cannot be read ({exc})") from exc
+
+
+def stored_member(name: str, path: Path, key: str) -> bool:
+    """Whether array ``key`` of an npz is stored without compression (readable at an offset).
+
+    Raises:
+        RecordingFormatError: no such array or not a zip archive.
+    """
+    try:
+        with zipfile.ZipFile(path) as zf:
+            return zf.getinfo(f"{key}.npy").compress_type == zipfile.ZIP_STORED
+    except (OSError, KeyError, zipfile.BadZipFile) as exc:
         raise RecordingFormatError(f"{name}[{key!r}]: cannot be read ({exc})") from exc
 
 

@@ -16,7 +16,6 @@ Frames are (H, W, 3) uint8 RGB; depth frames (H, W) float32 metres, 0 = no measu
 from __future__ import annotations
 
 import threading
-import zipfile
 from collections.abc import Generator, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,7 +26,7 @@ from numpy.typing import NDArray
 
 from core.errors import InvalidParameter, NotFound, RecordingFormatError, StoreError
 from core.io.format import Recording, RecordingLimits
-from core.io.npz import iter_npz_rows, read_format_npz, read_npz_row
+from core.io.npz import iter_npz_rows, read_format_npz, read_npz_row, stored_member
 
 __all__ = [
     "VideoInfo",
@@ -371,7 +370,7 @@ class FrameReader:
     def _rgbd_frame(self, k: int) -> NDArray[np.uint8]:
         path = self.rec.folder() / "rgbd.npz"
         if self._stored is None:
-            self._stored = _stored_member(path, "rgb")
+            self._stored = stored_member("rgbd.npz", path, "rgb")
         if self._stored:
             return np.asarray(read_npz_row("rgbd.npz", path, "rgb", k), dtype=np.uint8)
         if self._rows is None or k < self._next_row:
@@ -395,12 +394,3 @@ class FrameReader:
             if self._video is not None:
                 self._video.close()
                 self._video = None
-
-
-def _stored_member(path: Path, key: str) -> bool:
-    """Whether ``key`` of an npz is stored without compression (readable at an offset)."""
-    try:
-        with zipfile.ZipFile(path) as zf:
-            return zf.getinfo(f"{key}.npy").compress_type == zipfile.ZIP_STORED
-    except (OSError, KeyError, zipfile.BadZipFile) as exc:
-        raise NotFound(f"{path.name}: no readable {key!r} ({exc})") from exc

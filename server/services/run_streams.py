@@ -41,7 +41,7 @@ __all__ = ["RunStreams", "TooManyStreams", "WINDOW", "PAGE", "COALESCE_S", "KEEP
 
 WINDOW = 1024  # progress events a broadcaster keeps in memory
 PAGE = 1000  # events a stream behind the window reads from the store at once
-COALESCE_S = 0.1  # [s] updates arriving within this are handed to the loop together
+COALESCE_S = 0.25  # [s] updates arriving within this are handed to the loop together
 KEEPALIVE_S = 15.0  # [s] an idle stream sends a comment this often
 PAGES_KEPT = 4  # history pages a broadcaster keeps for the streams that read them
 _KEEPALIVE = format_sse_event(comment="keepalive")
