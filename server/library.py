@@ -84,9 +84,8 @@ class Library:
 
     def add(self, rec: Recording, folder: Path) -> RecordingRow:
         """Index a recording that is in place on disk, seeding its labels."""
-        row = self.store.add_recording(row_of(rec, folder))
-        self.store.set_labels(rec.id, check_segments(rec.labels, rec.frame_count))
-        return row
+        labels = check_segments(rec.labels, rec.frame_count)
+        return self.store.add_recording(row_of(rec, folder), labels)
 
     def get(self, recording_id: str) -> Recording:
         """Load a recording by id (cached).

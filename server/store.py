@@ -166,6 +166,7 @@ class Store:
         self._readers: dict[threading.Thread, sqlite3.Connection] = {}
         self._generations: dict[str, int] = {}
         self._closed = False
+        self._version = 0
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._db = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None)
@@ -197,9 +198,11 @@ class Store:
 
     @property
     def version(self) -> int:
-        """The schema version of the open file."""
-        with self._lock:
-            return _read_version(self._db)
+        """The schema version of the open file, as :meth:`migrate` left it.
+
+        No lock is taken, so the health check never waits behind a write.
+        """
+        return self._version
 
     def migrate(self, target: int = SCHEMA_VERSION) -> int:
         """Apply the migrations from the file's version up to ``target``; return the version."""
@@ -213,7 +216,8 @@ class Store:
                 )
             for version in range(current + 1, target + 1):
                 self._apply(version)
-            return _read_version(self._db)
+            self._version = _read_version(self._db)
+            return self._version
 
     def _apply(self, version: int) -> None:
         statements = [s for s in MIGRATIONS[version - 1].split(";") if s.strip()]
@@ -282,10 +286,26 @@ class Store:
             raise NotFound(f"{kind} {key!r} does not exist")
         return rows[0]
 
+    @staticmethod
+    def _written(db: sqlite3.Connection, table: str, key: str) -> sqlite3.Row:
+        """The row a write is about to commit, read inside its transaction.
+
+        A write returns this row instead of reading it after its commit: a read that failed
+        after the commit would raise :class:`StoreError` (HTTP 503) for a write that happened.
+        """
+        return db.execute(f"SELECT * FROM {table} WHERE id = ?", (key,)).fetchone()
+
     # -- recordings ----------------------------------------------------------------------------
 
-    def add_recording(self, row: RecordingRow) -> RecordingRow:
-        """Insert (or replace) a recording's index row and return it with its creation time."""
+    def add_recording(self, row: RecordingRow,
+                      labels: Sequence[Segment] | None = None) -> RecordingRow:
+        """Insert (or replace) a recording's index row and return it with its creation time.
+
+        Args:
+            row: the index row.
+            labels: if given, the recording's labels (validated by the caller), replaced in
+                the same transaction: a recording is never indexed without them.
+        """
         created = row.created_at or time.time()
         with self._transaction() as db:
             db.execute(
@@ -293,8 +313,11 @@ class Store:
                 (row.id, row.task, row.source, row.fps, row.frames, row.path, created,
                  json.dumps(row.meta)),
             )
+            if labels is not None:
+                _replace_labels(db, row.id, labels)
+            out = _recording(self._written(db, "recordings", row.id))
         self._bump("recordings")
-        return self.get_recording(row.id)
+        return out
 
     def get_recording(self, recording_id: str) -> RecordingRow:
         """Return one recording.
@@ -345,13 +368,12 @@ class Store:
         """Replace the labels of a recording (validated by the caller) and return them."""
         self.get_recording(recording_id)
         with self._transaction() as db:
-            db.execute("DELETE FROM labels WHERE recording_id = ?", (recording_id,))
-            db.executemany(
-                "INSERT INTO labels VALUES (?,?,?,?)",
-                [(recording_id, s.action, s.start, s.end) for s in segments],
-            )
+            _replace_labels(db, recording_id, segments)
+            rows = db.execute(
+                'SELECT action, start, "end" FROM labels WHERE recording_id = ? '
+                "ORDER BY start, action", (recording_id,)).fetchall()
         self._bump("recordings")
-        return self.get_labels(recording_id)
+        return [Segment(r[0], int(r[1]), int(r[2])) for r in rows]
 
     def get_labels(self, recording_id: str) -> list[Segment]:
         """Return the labels of a recording, ordered by start frame."""
@@ -372,7 +394,8 @@ class Store:
                 (row.id, row.kind, row.action, json.dumps(row.recordings), json.dumps(row.params),
                  json.dumps(row.body), row.created_at or time.time()),
             )
-        return self.get_model(row.id)
+            out = _model(self._written(db, "models", row.id))
+        return out
 
     def get_model(self, model_id: str) -> ModelRow:
         """Return one model.
@@ -397,8 +420,9 @@ class Store:
                 "INSERT INTO runs (id, experiment, status, config, created_at) VALUES (?,?,?,?,?)",
                 (run_id, experiment, "queued", json.dumps(config), time.time()),
             )
+            out = _run(self._written(db, "runs", run_id))
         self._bump(f"run:{run_id}")
-        return self.get_run(run_id)
+        return out
 
     def update_run(self, run_id: str, **fields: Any) -> RunRow:
         """Set some of: status, started_at, finished_at, error, result.
@@ -417,10 +441,11 @@ class Store:
         sets = ", ".join(f"{k} = ?" for k in fields)
         with self._transaction() as db:
             cur = db.execute(f"UPDATE runs SET {sets} WHERE id = ?", [*fields.values(), run_id])
+            row = self._written(db, "runs", run_id) if cur.rowcount else None
         self._bump(f"run:{run_id}")
-        if cur.rowcount == 0:
+        if row is None:
             raise NotFound(f"run {run_id!r} does not exist")
-        return self.get_run(run_id)
+        return _run(row)
 
     def get_run(self, run_id: str) -> RunRow:
         """Return one run.
@@ -499,6 +524,13 @@ def _where(filters: dict[str, Any]) -> tuple[str, list[Any]]:
     if not used:
         return "", []
     return " WHERE " + " AND ".join(f"{k} = ?" for k in used), list(used.values())
+
+
+def _replace_labels(db: sqlite3.Connection, recording_id: str,
+                    segments: Sequence[Segment]) -> None:
+    db.execute("DELETE FROM labels WHERE recording_id = ?", (recording_id,))
+    db.executemany("INSERT INTO labels VALUES (?,?,?,?)",
+                   [(recording_id, s.action, s.start, s.end) for s in segments])
 
 
 def _recording(r: sqlite3.Row) -> RecordingRow:

@@ -46,8 +46,8 @@ def upload_recording(
 ) -> RecordingOut:
     """Upload a recording; it is validated whole before anything is kept."""
     incoming = [recordings.Incoming(f.filename or "", f.file) for f in files]
-    row = recordings.ingest(ctx, incoming, task=task, fps=fps)
-    return recording_out(row, labelled=recordings.get(ctx, row.id)[1])
+    row, labelled = recordings.ingest_labelled(ctx, incoming, task=task, fps=fps)
+    return recording_out(row, labelled=labelled)  # no store read after the commit
 
 
 @router.get("/recordings", response_model=RecordingPage)

@@ -10,7 +10,7 @@ from fastapi.responses import StreamingResponse
 from server.deps import ContextDep, StreamsDep
 from server.response_cache import CacheDep
 from server.schemas import RunIn, RunOut, problems
-from server.services import Context, RunRow, runs
+from server.services import Context, RunEvent, RunRow, runs
 
 __all__ = ["router", "run_out", "MAX_EVENT_ID"]
 
@@ -18,9 +18,10 @@ router = APIRouter(tags=["runs"])
 _ERRORS = problems(404, 422, 429)
 
 
-def run_out(ctx: Context, row: RunRow, with_result: bool = True) -> RunOut:
-    """A run with its last metrics and event count."""
-    count, last = runs.event_summary(ctx, row.id)
+def run_out(ctx: Context, row: RunRow, with_result: bool = True,
+            summary: tuple[int, RunEvent | None] | None = None) -> RunOut:
+    """A run with its last metrics and event count (``summary``: read already)."""
+    count, last = runs.event_summary(ctx, row.id) if summary is None else summary
     return RunOut(id=row.id, experiment=row.experiment, status=row.status, config=row.config,
                   created_at=row.created_at, started_at=row.started_at,
                   finished_at=row.finished_at, error=row.error, events=count,
@@ -36,7 +37,9 @@ def start_run(body: RunIn, ctx: ContextDep) -> RunOut:
     (``{"ilc": {"eta": 0.1}}``; dotted keys like ``"ilc.eta"`` work too). Every field has
     bounds; a value outside them is refused with a 422 naming the field and the bound.
     """
-    return run_out(ctx, runs.start(ctx, body.experiment, body.config))
+    # a new run has no event yet: nothing is read after its commit, so a run that was
+    # created is never answered with a store error
+    return run_out(ctx, runs.start(ctx, body.experiment, body.config), summary=(0, None))
 
 
 @router.get("/runs", response_model=list[RunOut])
@@ -62,7 +65,8 @@ async def get_run(run_id: str, ctx: ContextDep, cache: CacheDep) -> Response:
 @router.delete("/runs/{run_id}", response_model=RunOut, responses=_ERRORS)
 def cancel_run(run_id: str, ctx: ContextDep) -> RunOut:
     """Cancel a queued or running run (a finished one is returned unchanged)."""
-    return run_out(ctx, runs.cancel(ctx, run_id))
+    summary = runs.event_summary(ctx, run_id)  # read before the write: none after its commit
+    return run_out(ctx, runs.cancel(ctx, run_id), summary=summary)
 
 
 MAX_EVENT_ID = 2**53

@@ -22,8 +22,8 @@ from server.services.context import Context
 from server.store import RecordingRow
 from server.uploads import StagedFile, Staging, assemble_recording
 
-__all__ = ["Incoming", "RecordingPage", "ingest", "page", "get", "load", "delete",
-           "frame_image", "tasks", "IMAGE_FORMATS"]
+__all__ = ["Incoming", "RecordingPage", "ingest", "ingest_labelled", "page", "get", "load",
+           "delete", "frame_image", "tasks", "IMAGE_FORMATS"]
 
 IMAGE_FORMATS = ("png", "jpeg")
 _CHUNK = 1 << 20
@@ -54,7 +54,16 @@ class RecordingPage:
 
 def ingest(ctx: Context, files: Sequence[Incoming], task: str | None = None,
            fps: float | None = None) -> RecordingRow:
-    """Validate an upload whole and keep it as a new recording.
+    """Validate an upload whole and keep it as a new recording (:func:`ingest_labelled`)."""
+    return ingest_labelled(ctx, files, task, fps)[0]
+
+
+def ingest_labelled(ctx: Context, files: Sequence[Incoming], task: str | None = None,
+                    fps: float | None = None) -> tuple[RecordingRow, bool]:
+    """Validate an upload whole and keep it as a new recording; say whether it has labels.
+
+    The row and its labels are committed in one transaction and nothing is read after it, so
+    an upload that was kept is never answered with a store error.
 
     Args:
         ctx: the server.
@@ -63,7 +72,7 @@ def ingest(ctx: Context, files: Sequence[Incoming], task: str | None = None,
         fps: the frame rate of loose files (30 by default).
 
     Returns:
-        The new recording's index row.
+        The new recording's index row, and whether it came with labels.
 
     Raises:
         InvalidData: the files do not make a valid recording (the message names the problem).
@@ -85,7 +94,7 @@ def ingest(ctx: Context, files: Sequence[Incoming], task: str | None = None,
         rec, folder = assemble_recording(staged, task=task, fps=fps,
                                          target_root=ctx.library.uploads, limits=limits)
     try:
-        return ctx.library.add(rec, folder)
+        return ctx.library.add(rec, folder), bool(rec.labels)
     except BaseException:
         shutil.rmtree(folder, ignore_errors=True)
         raise

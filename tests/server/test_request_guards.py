@@ -11,10 +11,12 @@ import httpx
 import numpy as np
 import pytest
 
+from core.errors import StoreError
 from server.access import RedactToken, redact
 from server.body_limits import json_extent
 from server.host_check import host_name, loopback_name, same_origin
 from server.services import labels, recordings
+from server.store import Store
 from tests.server.live_server import live_server
 
 
@@ -141,7 +143,7 @@ def test_memory_error_answers_413_for_a_write_and_503_for_a_read(settings, embed
     def out_of_memory(*args, **kwargs):
         raise MemoryError
 
-    monkeypatch.setattr(recordings, "ingest", out_of_memory)
+    monkeypatch.setattr(recordings, "ingest_labelled", out_of_memory)
     monkeypatch.setattr(recordings, "frame_image", out_of_memory)
     from server.app import create_app
 
@@ -153,3 +155,34 @@ def test_memory_error_answers_413_for_a_write_and_503_for_a_read(settings, embed
         read = httpx.get(f"{base}/api/recordings/milk-00/frames/0")
         assert read.status_code == 503 and "ran out of memory" in read.json()["detail"]
         assert read.headers["retry-after"] == "5"
+
+
+def test_no_store_read_after_a_commit_so_no_503_for_a_write_that_happened(
+        settings, embedded, monkeypatch) -> None:
+    """Every read of the store fails once the server is up: writes still answer their own
+    status (each write reads its row inside its transaction, and the routes read nothing after
+    the commit), and what they wrote is there."""
+    from core.experiments.registry import EXPERIMENTS
+    from server.app import create_app
+    from tests.server.fake_experiments import COUNT
+
+    app = create_app(settings.replace(studio=False, recordings_dir=embedded),
+                     experiments={**EXPERIMENTS, "count": COUNT})
+    with live_server(app) as base:
+        assert httpx.get(f"{base}/api/runs").status_code == 200
+        real_query = Store._query
+
+        def failing_query(self, sql, args=()):
+            raise StoreError("store read failed: disk I/O error (injected)")
+
+        monkeypatch.setattr(Store, "_query", failing_query)
+        assert httpx.get(f"{base}/api/runs").status_code == 503  # a read may say 503
+        run = httpx.post(f"{base}/api/runs", json={"experiment": "count",
+                                                   "config": {"steps": 1}})
+        up = httpx.post(f"{base}/api/recordings", data={"task": "milk"},
+                        files=[("files", ("e.json", json.dumps([0, 1, 0, 1]).encode()))])
+        monkeypatch.setattr(Store, "_query", real_query)
+        assert run.status_code == 202, run.text
+        assert up.status_code == 201, up.text
+        assert httpx.get(f"{base}/api/runs/{run.json()['id']}").status_code == 200
+        assert httpx.get(f"{base}/api/recordings/{up.json()['id']}").status_code == 200
