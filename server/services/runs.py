@@ -48,30 +48,39 @@ def start(ctx: Context, experiment: str, config: Mapping[str, Any] | None = None
     except NotFound as exc:  # an unknown experiment is a bad request body, not a missing URL
         raise InvalidParameter(str(exc)) from exc
     cfg = make_config(exp.config_type, dict(config or {}))
-    check_server_paths(ctx, config_to_dict(cfg))
+    cfg = make_config(exp.config_type, check_server_paths(ctx, config_to_dict(cfg)))
     demo = getattr(cfg, "demonstration", None)
     if isinstance(demo, Demonstration) and demo.given:
         cfg = _with_demonstration(ctx, exp, cfg, demo)
     return ctx.runner.submit(experiment, config_to_dict(cfg))
 
 
-def check_server_paths(ctx: Context, config: Mapping[str, Any], where: str = "") -> None:
+def check_server_paths(ctx: Context, config: Mapping[str, Any], where: str = ""
+                       ) -> dict[str, Any]:
     """Refuse a ``*_dir`` field of a (nested) config that names a folder outside the library.
+
+    Returns:
+        The config with each such folder resolved (absolute, no symlink, no ``..``), so that
+        the worker reads the folder that was checked whatever its working directory.
 
     Raises:
         InvalidParameter: naming the field, the folder and the roots allowed.
     """
     roots = [ctx.library.embedded.resolve(), ctx.library.uploads.resolve()]
+    out: dict[str, Any] = {}
     for key, value in config.items():
         name = f"{where}{key}"
         if isinstance(value, Mapping):
-            check_server_paths(ctx, value, f"{name}.")
+            value = check_server_paths(ctx, value, f"{name}.")
         elif key.endswith("_dir") and isinstance(value, str) and value:
             folder = Path(value).expanduser().resolve()
             if not any(folder == r or folder.is_relative_to(r) for r in roots):
                 raise InvalidParameter(
                     f"{name}={value!r} is outside the library; a run reads recordings from "
                     f"{' or '.join(str(r) for r in roots)} (or '' for the embedded set)")
+            value = str(folder)
+        out[key] = value
+    return out
 
 
 def _with_demonstration(ctx: Context, exp: LoadedExperiment, cfg: Any,

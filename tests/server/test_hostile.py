@@ -331,3 +331,23 @@ def test_server_paths_in_run_configs_stay_in_the_library(server: Server) -> None
         _refused(server, lambda folder=folder: httpx.post(f"{server.base}/api/runs", json={
             "experiment": "kitchen", "config": {"recordings_dir": folder}}), 422,
             "recordings_dir", "outside the library")
+
+
+def test_a_server_path_inside_the_library_is_kept_resolved(tmp_path: Path) -> None:
+    """A folder inside the library passes, written absolute (the worker reads what was
+    checked, whatever its working directory); a symlink out of the library is refused."""
+    from types import SimpleNamespace
+
+    from core.errors import InvalidParameter
+    from server.services.runs import check_server_paths
+
+    embedded, uploads = tmp_path / "recordings", tmp_path / "data" / "uploads"
+    (embedded / "set").mkdir(parents=True)
+    uploads.mkdir(parents=True)
+    (uploads / "out").symlink_to("/etc")
+    ctx = SimpleNamespace(library=SimpleNamespace(embedded=embedded, uploads=uploads))
+    twisted = str(uploads / ".." / ".." / "recordings" / "set")
+    kept = check_server_paths(ctx, {"seed": 1, "a": {"recordings_dir": twisted}})
+    assert kept == {"seed": 1, "a": {"recordings_dir": str((embedded / "set").resolve())}}
+    with pytest.raises(InvalidParameter, match="a.recordings_dir.*outside the library"):
+        check_server_paths(ctx, {"a": {"recordings_dir": str(uploads / "out")}})
