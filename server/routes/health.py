@@ -35,8 +35,11 @@ class Health(BaseModel):
 
 
 @router.get("/health", response_model=Health)
-def health(request: Request) -> Health:
-    """Report that the server runs, with versions and the studio's URL."""
+async def health(request: Request) -> Health:
+    """Report that the server runs, with versions and the studio's URL.
+
+    On the event loop (no worker thread, no store lock): it answers in the loop's time alone.
+    """
     state = request.app.state
     return Health(
         status="ok",

@@ -5,12 +5,14 @@ the first client of a run makes it (one store read of the run and its last :data
 events, in a worker thread), the last one to leave drops it. The broadcaster hears the runner's
 updates on the dispatcher thread and hands them to the event loop in batches (at most one
 hand-over per :data:`COALESCE_S`), encodes each progress event once, keeps the last
-:data:`WINDOW` of them and wakes its streams once per batch. A stream behind the window (a
-client resuming from an early ``Last-Event-ID``, or the history of a long run) reads it in
-pages of :data:`PAGE` events, read and encoded in a worker thread and shared by the streams at
-the same place (a few recent pages are kept), then joins the live window. So the event loop
-never waits on SQLite, memory per run is bounded by the window and the pages kept whatever the
-run's length, and N clients of a run cost N writes per batch, not N store reads per event.
+:data:`WINDOW` of them and wakes its streams once per batch, :data:`WAKE_GROUP` of them
+per turn of the event loop (so that other requests are read between groups). A stream behind
+the window (a client resuming from an early ``Last-Event-ID``, or the history of a long run)
+reads it in pages of :data:`PAGE` events, read and encoded in a worker thread and shared by
+the streams at the same place (a few recent pages are kept), then joins the live window. So
+the event loop never waits on SQLite, memory per run is bounded by the window and the pages
+kept whatever the run's length, and N clients of a run cost N writes per batch, not N store
+reads per event.
 
 At most ``Settings.max_open_streams`` streams are open at once; one more gets
 :class:`TooManyStreams` (HTTP 429) before it starts. An idle stream sends a comment every
@@ -37,13 +39,15 @@ from server.services import runs
 from server.services.context import Context
 from server.store import RunEvent
 
-__all__ = ["RunStreams", "TooManyStreams", "WINDOW", "PAGE", "COALESCE_S", "KEEPALIVE_S"]
+__all__ = ["RunStreams", "TooManyStreams", "WINDOW", "PAGE", "COALESCE_S", "KEEPALIVE_S",
+           "WAKE_GROUP"]
 
 WINDOW = 1024  # progress events a broadcaster keeps in memory
 PAGE = 1000  # events a stream behind the window reads from the store at once
 COALESCE_S = 0.25  # [s] updates arriving within this are handed to the loop together
 KEEPALIVE_S = 15.0  # [s] an idle stream sends a comment this often
 PAGES_KEPT = 4  # history pages a broadcaster keeps for the streams that read them
+WAKE_GROUP = 16  # streams woken in one turn of the event loop
 _KEEPALIVE = format_sse_event(comment="keepalive")
 
 
@@ -72,7 +76,7 @@ class _Broadcaster:
         self.tail: deque[tuple[int, bytes]] = deque(maxlen=WINDOW)
         self.last_seq = 0
         self.final: tuple[str, str | None] | None = None
-        self.changed = asyncio.Event()
+        self._waiters: list[asyncio.Future[None]] = []
         self.users = 0
         self.ready: asyncio.Future[None] = loop.create_future()
         self.unsubscribe: Callable[[], None] = lambda: None
@@ -113,11 +117,30 @@ class _Broadcaster:
             self._apply(update)
         self._wake()
 
+    def changed(self) -> asyncio.Future[None]:
+        """A future that the next batch (or keepalive tick) completes."""
+        waiter = self.loop.create_future()
+        self._waiters.append(waiter)
+        return waiter
+
     def _wake(self) -> None:
         """Wake every stream of this run (new events, or the keepalive tick)."""
         self._chunks.clear()
-        self.changed.set()
-        self.changed = asyncio.Event()
+        waiters, self._waiters = self._waiters, []
+        self._wake_group(waiters, 0)
+
+    def _wake_group(self, waiters: list[asyncio.Future[None]], first: int) -> None:
+        """Wake :data:`WAKE_GROUP` streams, the next group on the loop's next turn.
+
+        Woken all at once, a run's streams would write their chunks in one turn of the loop
+        and every other request would wait behind all of them; in groups, the loop reads its
+        sockets between groups, so a request waits for one group's writes at most.
+        """
+        for waiter in waiters[first:first + WAKE_GROUP]:
+            if not waiter.done():
+                waiter.set_result(None)
+        if first + WAKE_GROUP < len(waiters):
+            self.loop.call_soon(self._wake_group, waiters, first + WAKE_GROUP)
 
     def start_ticking(self) -> None:
         """Wake the streams every :data:`KEEPALIVE_S` too, so an idle one can send a comment."""
@@ -286,7 +309,7 @@ class RunStreams:
                 yield encode_end(*b.final, max(seen, b.last_seq))
                 return
             quiet_since = time.monotonic()
-            await b.changed.wait()  # a batch, or the keepalive tick
+            await b.changed()  # a batch, or the keepalive tick
             if time.monotonic() - quiet_since >= KEEPALIVE_S * 0.99:
                 yield _KEEPALIVE
 

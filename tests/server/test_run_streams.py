@@ -135,3 +135,21 @@ def test_streams_never_read_the_store_on_the_event_loop(settings, embedded, monk
             assert _events(base, run_id, last)[-1]["event"] == "end"
     assert reads, "the streams read nothing from the store"
     assert "live-uvicorn" not in reads
+
+
+def test_a_batch_wakes_streams_a_group_per_turn_of_the_loop() -> None:
+    """Between two groups of woken streams the loop turns (and reads other requests)."""
+    import asyncio
+
+    async def main() -> list[int]:
+        b = run_streams._Broadcaster("r", asyncio.get_running_loop())
+        waiters = [b.changed() for _ in range(2 * run_streams.WAKE_GROUP + 5)]
+        b._wake()
+        done = [sum(w.done() for w in waiters)]
+        for _ in range(3):
+            await asyncio.sleep(0)
+            done.append(sum(w.done() for w in waiters))
+        return done
+
+    g = run_streams.WAKE_GROUP
+    assert asyncio.run(main()) == [g, 2 * g, 2 * g + 5, 2 * g + 5]
