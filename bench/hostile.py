@@ -734,64 +734,79 @@ async def _streams(base: str, run_id: str, n: int, extra: int, seconds: float, p
     """Open ``n`` streams of a run; time /api/health while they are open and ``extra`` more
     streams are tried (past the server's limit they must get 429).
 
+    Each stream is a plain asyncio connection that sends its GET and counts the bytes it
+    receives: an HTTP client library would parse every chunk in Python and take, on this
+    shared machine, the CPU the server's answer is timed with (200 real clients would be
+    other browsers and other machines).
+
     Returns:
         health latencies [s], streams that opened, extra streams refused with 429, errors,
         the server's CPU while health was timed [cores].
     """
-    limits = httpx.Limits(max_connections=n + extra + 10, max_keepalive_connections=0)
+    host, port = _host_port(base)
+    request = (f"GET /api/runs/{run_id}/events HTTP/1.1\r\nHost: {host}:{port}\r\n"
+               "Accept: text/event-stream\r\n\r\n").encode()
     opened, refused, errors, answered = 0, 0, 0, 0
     received = [0]
     ready = asyncio.Event()
     extras_answered = asyncio.Event()
     stop = asyncio.Event()
 
-    async with httpx.AsyncClient(base_url=base, timeout=60, limits=limits) as client:
-        async def follow(count: bool) -> None:
-            nonlocal opened, errors, refused, answered
-            try:
-                async with client.stream("GET", f"/api/runs/{run_id}/events") as r:
-                    if not count:
-                        answered += 1
-                        if answered == extra:
-                            extras_answered.set()
-                    if r.status_code == 429 and not count:
-                        refused += 1
-                        return
-                    if r.status_code != 200:
-                        errors += 1
-                        return
-                    if count:
-                        opened += 1
-                        if opened == n:
-                            ready.set()
-                    async for chunk in r.aiter_raw():  # bytes only: the client's CPU is shared
-                        received[0] += len(chunk)
-                        if stop.is_set():
-                            return
-            except httpx.HTTPError:
+    async def follow(count: bool) -> None:
+        nonlocal opened, errors, refused, answered
+        writer = None
+        try:
+            reader, writer = await asyncio.open_connection(host, port)
+            writer.write(request)
+            head = await asyncio.wait_for(reader.readuntil(b"\r\n\r\n"), timeout=60)
+            status = int(head.split(b" ", 2)[1])
+            if not count:
+                answered += 1
+                if answered == extra:
+                    extras_answered.set()
+                if status == 429:
+                    refused += 1
+                    return
+            if status != 200:
                 errors += 1
+                return
+            if count:
+                opened += 1
+                if opened == n:
+                    ready.set()
+            while not stop.is_set():
+                chunk = await reader.read(65536)
+                if not chunk:
+                    return
+                received[0] += len(chunk)
+        except (OSError, asyncio.IncompleteReadError, asyncio.LimitOverrunError,
+                TimeoutError, ValueError):
+            errors += 1
+        finally:
+            if writer is not None:
+                writer.close()
 
-        tasks = [asyncio.create_task(follow(True)) for _ in range(n)]
-        try:
-            await asyncio.wait_for(ready.wait(), timeout=60)
-        except TimeoutError:
-            pass
-        received[0] = 0
-        t0, cpu0 = time.perf_counter(), _cpu_seconds(pid)
-        timing = asyncio.create_task(asyncio.to_thread(_time_health_apart, base, seconds))
-        tasks += [asyncio.create_task(follow(False)) for _ in range(extra)]
-        latencies = await timing
-        cpu = (_cpu_seconds(pid) - cpu0) / (time.perf_counter() - t0)
-        print(f"  streams received {received[0] / (time.perf_counter() - t0) / 1e3:.0f} kB/s "
-              "while /api/health was timed", file=sys.stderr)
-        try:
-            await asyncio.wait_for(extras_answered.wait(), timeout=30)
-        except TimeoutError:
-            pass
-        stop.set()
-        for task in tasks:
-            task.cancel()
-        await asyncio.gather(*tasks, return_exceptions=True)
+    tasks = [asyncio.create_task(follow(True)) for _ in range(n)]
+    try:
+        await asyncio.wait_for(ready.wait(), timeout=60)
+    except TimeoutError:
+        pass
+    received[0] = 0
+    t0, cpu0 = time.perf_counter(), _cpu_seconds(pid)
+    timing = asyncio.create_task(asyncio.to_thread(_time_health_apart, base, seconds))
+    tasks += [asyncio.create_task(follow(False)) for _ in range(extra)]
+    latencies = await timing
+    cpu = (_cpu_seconds(pid) - cpu0) / (time.perf_counter() - t0)
+    print(f"  streams received {received[0] / (time.perf_counter() - t0) / 1e3:.0f} kB/s "
+          "while /api/health was timed", file=sys.stderr)
+    try:
+        await asyncio.wait_for(extras_answered.wait(), timeout=30)
+    except TimeoutError:
+        pass
+    stop.set()
+    for task in tasks:
+        task.cancel()
+    await asyncio.gather(*tasks, return_exceptions=True)
     return latencies, opened, refused, errors, cpu
 
 
@@ -884,7 +899,7 @@ def main() -> None:
                 r = results[-1]
                 print(f"  {r.answer.status} {r.seconds:6.2f} s {r.rss_mb:7.1f} MB  "
                       f"{case.name}: {r.answer.detail[:90]}", file=sys.stderr, flush=True)
-            window = 2.0 if args.quick else 3.0
+            window = 3.0 if args.quick else 10.0
             run = bench.post("/api/runs", {"experiment": "via-point", "config": {  # ended by
                 "series": 1, "learner": {"iterations": 10000, "rollouts_per_iteration": 20}}})
             _wait_running(bench, run.created or "")
