@@ -7,7 +7,9 @@ worker would start its own studio with its own state.
 
 from __future__ import annotations
 
+import contextlib
 import shutil
+import threading
 from collections.abc import AsyncIterator, Mapping
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -27,6 +29,7 @@ from server.access import TokenMiddleware, redact_token_in_logs, token_required
 from server.body_limits import BodyLimitMiddleware
 from server.config import Settings, is_loopback
 from server.databuild import DataBuilder, dataset_complete
+from server.docs_pages import add_docs_pages
 from server.host_check import HostCheckMiddleware
 from server.library import Library
 from server.response_cache import ResponseCache
@@ -87,6 +90,8 @@ def create_app(
             builder.start()
         app.state.builder = builder
         runner.start()
+        threading.Thread(target=_preload, args=(runner.experiments,), daemon=True,
+                         name="apprentice-preload").start()
         if studio is not None:
             studio.start()
         try:
@@ -103,7 +108,8 @@ def create_app(
 
     app = FastAPI(title="Apprentice", version=core.__version__, lifespan=lifespan,
                   description="A teaching studio for robots: learning by demonstration.",
-                  max_body_size=settings.max_upload_bytes)
+                  max_body_size=settings.max_upload_bytes, docs_url=None, redoc_url=None)
+    add_docs_pages(app)
     for module in (health, recordings, models, runs):
         app.include_router(module.router, prefix="/api")
     app.include_router(studio_proxy.router)
@@ -139,6 +145,16 @@ def _add_middleware(app: FastAPI, settings: Settings) -> None:
     if required is not None:
         app.add_middleware(TokenMiddleware, token=required)
     app.add_middleware(HostCheckMiddleware, check_host=is_loopback(settings.host))
+
+
+def _preload(experiments: Mapping[str, ExperimentSpec]) -> None:
+    """Import every experiment's module now, so that starting a run does not wait for it.
+
+    An experiment that cannot be imported is reported when a run asks for it, not here.
+    """
+    for name in experiments:
+        with contextlib.suppress(ApprenticeError):
+            load_experiment(name, experiments)
 
 
 def _add_config_schemas(app: FastAPI, experiments: Mapping[str, ExperimentSpec] | None) -> None:

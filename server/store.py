@@ -267,7 +267,7 @@ class Store:
     # -- generations ---------------------------------------------------------------------------
 
     def generation(self, topic: str) -> int:
-        """How many writes changed ``topic`` so far (``"recordings"`` or ``"run:<id>"``).
+        """How many writes changed ``topic`` so far (``"recordings"``, ``"models"``, ``"run:ID"``).
 
         Read it *before* reading the data a cached answer is built from: a write bumps it after
         its commit, so an answer stored under the generation read is never newer than it claims.
@@ -395,6 +395,7 @@ class Store:
                  json.dumps(row.body), row.created_at or time.time()),
             )
             out = _model(self._written(db, "models", row.id))
+        self._bump("models")
         return out
 
     def get_model(self, model_id: str) -> ModelRow:

@@ -52,10 +52,11 @@ __all__ = [
     "parse_camera",
 ]
 
-EAGER_FILES: tuple[str, ...] = ("trajectory.npz", "events.npz", "gt_contacts.npz")
+EAGER_FILES: tuple[str, ...] = ("trajectory.npz", "events.npz", "gt_contacts.npz",
+                                "skeleton.npz")
+"""The data files whose arrays a :class:`core.io.Recording` holds in memory."""
 MAX_META_BYTES = 16 * 1024 * 1024
 """Largest ``recording.json`` read (10 000 labels take under 1 MB)."""
-"""The data files whose arrays a :class:`core.io.Recording` holds in memory."""
 
 Arrays = Mapping[str, np.ndarray]
 

@@ -195,6 +195,10 @@ class Studio:
             self.library_tab.refresh()
         if self.label_tab is not None:
             self.label_tab.sync()
+        if self.models_tab is not None:
+            self.models_tab.sync()
+        if self.learn_tab is not None:
+            self.learn_tab.sync()
 
 
 def _exists(studio: Studio, recording_id: str) -> bool:
