@@ -652,6 +652,29 @@ def cases() -> list[Case]:
     refused(g, "runs limit 10^10", lambda b: b.get("/api/runs?limit=10000000000"))
     refused(g, "recordings offset 2^70", lambda b: b.get(f"/api/recordings?offset={2**70}"))
 
+    # motion files (issue 12's importers): sized against the memory budget, no 500
+    g = "motion"
+    bvh_budget = 256 * 2**20 // 64  # max_input_bytes / server.uploads.MOTION_TEXT_COST
+    refused(g, "motion: BVH declaring 10^9 frames", loose("m.bvh", lambda b: _bvh(
+        2, frames_declared=10**9), task="other", unit="cm"))
+    refused(g, "motion: BVH over the text budget", loose("m.bvh", lambda b: _bvh(
+        bvh_budget + 4096), task="other", unit="cm"))
+    accepted(g, "motion: BVH at the text budget (a long capture)", loose(
+        "m.bvh", lambda b: _bvh(bvh_budget - 4096), task="other", unit="cm"))
+    refused(g, "motion: BVH nested 5000 joints deep", loose("m.bvh", lambda b: _deep_bvh(5000),
+                                                            task="other", unit="cm"))
+    refused(g, "motion: DeepMimic with a 5000-digit number", loose(
+        "m.txt", b'{"Loop": "none", "Frames": [[' + b"9" * 5000 + b"]]}", task="other"))
+    refused(g, "motion: DeepMimic nested 100000 deep", loose(
+        "m.txt", b'{"Frames": ' + b"[" * 100_000 + b"]" * 100_000 + b"}", task="other"))
+    refused(g, "motion: DeepMimic over the text budget", loose(
+        "m.txt", lambda b: b'{"Frames": [' + b" " * (bvh_budget + 4096) + b"]}", task="other"))
+    refused(g, "motion: NPY of positions declaring 10^9 frames", loose(
+        "m.npy", _npy_declaring((10**9, 17, 3)), task="other", joint_map="coco17", fps="30"))
+    refused(g, "motion: CSV of positions over the text budget", loose(
+        "m.csv", lambda b: b"t,nose_x,nose_y,nose_z\n" + b"0,0,0,0\n" * (bvh_budget // 8 + 1),
+        task="other", joint_map="coco17"))
+
     # loopback is not an open door
     g = "origin"
     refused(g, "a foreign Host (DNS rebinding) reading", lambda b: b.get(
@@ -676,6 +699,41 @@ def cases() -> list[Case]:
     refused(g, "a foreign Host on viser's websocket", lambda b: _ws_handshake(
         "127.0.0.1", b.studio_port, "/", {"Host": f"evil.example:{b.studio_port}"}))
     return out
+
+
+def _bvh(size: int, frames_declared: int | None = None) -> bytes:
+    """A BVH of a person standing (tests/server/motion_files.py) of about ``size`` bytes."""
+    sys.path.insert(0, str(REPO))
+    from tests.server.motion_files import standing_bvh
+
+    one = standing_bvh(seconds=1.0)
+    head, _, frames = one.partition("Frame Time:")
+    line = frames.splitlines()[1] + "\n"
+    n = max(2, (size - len(head) - 40) // len(line))
+    text = (f"{head.replace('Frames: 30', f'Frames: {frames_declared or n}')}Frame Time: "
+            f"0.008333\n{line * n}")
+    return text.encode()
+
+
+def _deep_bvh(depth: int) -> bytes:
+    """A BVH whose joints nest ``depth`` deep."""
+    opens = "".join(f"JOINT j{k}\n{{\nOFFSET 0 0 1\nCHANNELS 3 Zrotation Xrotation Yrotation\n"
+                    for k in range(depth))
+    text = ("HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition "
+            "Zrotation Xrotation Yrotation\n" + opens + "}\n" * (depth + 1) +
+            "MOTION\nFrames: 2\nFrame Time: 0.0333\n" +
+            (" ".join(["0"] * (6 + 3 * depth)) + "\n") * 2)
+    return text.encode()
+
+
+def _npy_declaring(shape: tuple[int, ...]) -> bytes:
+    """An NPY whose header declares ``shape`` float64 and holds 80 bytes."""
+    import io as _io
+
+    out = _io.BytesIO()
+    np.lib.format.write_array_header_1_0(out, {"descr": "<f8", "fortran_order": False,
+                                               "shape": shape})
+    return out.getvalue() + b"\0" * 80
 
 
 def big_inputs(tmp: Path) -> dict[str, Callable[[], bytes]]:

@@ -294,6 +294,21 @@ def _is_deepmimic(path: Path) -> bool:
     return b'"Frames"' in head or b'"Loop"' in head
 
 
+MOTION_TEXT_COST = 64
+"""Bytes of the memory budget one byte of a text motion file (BVH, DeepMimic, CSV) is charged:
+parsed, a BVH takes about 25 times its size (its lines, per-joint rotations, the recording
+built from it), a DeepMimic file's JSON about 6 (measured), and a BVH of 8 MiB took 11 s on a
+loaded machine; so a text motion file may be the budget over this (4 MiB by default). An NPY
+of positions may be the budget itself (its header is checked before its data are read)."""
+
+
+def _motion_bytes(kind: str | None, limits: RecordingLimits) -> int:
+    """The largest motion file of this kind the memory budget allows [bytes]."""
+    if kind == "positions_npy":
+        return limits.max_uncompressed_bytes
+    return limits.max_uncompressed_bytes // MOTION_TEXT_COST
+
+
 def _from_motion(name: str, path: Path, task: str | None, fps: float | None,
                  motion: MotionOptions, path_joint: str, new_id: str, root: Path,
                  limits: RecordingLimits) -> Recording:
@@ -303,7 +318,8 @@ def _from_motion(name: str, path: Path, task: str | None, fps: float | None,
     kind = motion_kind(name)
     options = motion if kind != "positions_npy" else MotionOptions(
         motion.joint_map, motion.unit, motion.up_axis, fps)
-    stream = read_motion(name, path, options, max_frames=limits.max_samples)
+    stream = read_motion(name, path, options, max_frames=limits.max_samples,
+                         max_bytes=_motion_bytes(kind, limits))
     extra = {"uploaded_files": [name], "motion_format": kind,
              **{k: v for k, v in vars(options).items() if v is not None}}
     rec = motion_recording(stream, rec_id=new_id, task=task, fps=fps, path_joint=path_joint,

@@ -21,14 +21,18 @@ The stream has no orientations: a BVH's rest pose (all channels zero) is the fil
 T-pose, with bone axes that vary between exporters, so its rotations are not measured from the
 calibration pose; body-part frames come from the joints' positions.
 
-Sizes are checked before reading: the file's bytes (the tokeniser's memory is about 30 times
-the file's size: :data:`MAX_BVH_BYTES`), then the declared frame count and the joints before any
-value is converted.
+Sizes are checked before reading: the file's bytes (:data:`MAX_BVH_BYTES`), then the declared
+frame count and the joints before any value is converted. The ``bvh`` package tokenises the
+header only (HIERARCHY to the ``Frame Time:`` line); the frames, the bulk of a file, are
+counted line by line and converted by numpy's C parser, so a file costs about its own size
+twice and not the tokeniser's 30 times.
 """
 
 from __future__ import annotations
 
+import io
 import os
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,7 +40,6 @@ from pathlib import Path
 import numpy as np
 from bvh import Bvh, BvhNode
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
 from core.errors import RecordingFormatError
 from core.motion.joint_maps import JointMap, apply_map, joint_map
@@ -125,8 +128,8 @@ def parse_bvh(text: str, *, unit: str, up_axis: str = "y", joints: str | JointMa
     """
     scale = unit_scale(unit)
     jmap = joint_map(joints) if isinstance(joints, str) else joints
-    doc = _tokenise(text, where)
-    hierarchy, frame_time, values = _contents(doc, max_frames, where)
+    doc, frames = _tokenise(text, where)
+    hierarchy, frame_time, values = _contents(doc, frames, max_frames, where)
     names, pos = bvh_positions(hierarchy, values)
     canon, mapped = apply_map(jmap, names, pos, where=where, strict=False)
     t = np.arange(len(values)) * frame_time
@@ -134,16 +137,25 @@ def parse_bvh(text: str, *, unit: str, up_axis: str = "y", joints: str | JointMa
                         required=required, where=where)
 
 
-def _tokenise(text: str, where: str) -> Bvh:
+_FRAME_TIME = re.compile(r"^[ \t]*MOTION\b.*?^[ \t]*Frame Time:[^\n]*\n?", re.M | re.S)
+
+
+def _tokenise(text: str, where: str) -> tuple[Bvh, str]:
+    """The header tokenised (HIERARCHY to the ``Frame Time:`` line) and the frames' text."""
     if "HIERARCHY" not in text[:4096] or "MOTION" not in text:
         raise RecordingFormatError(f"{where}: not a BVH file (HIERARCHY ... MOTION ...)")
+    found = _FRAME_TIME.search(text)
+    if found is None:
+        raise RecordingFormatError(f"{where}: the BVH header is incomplete (no 'Frame Time:' "
+                                   "line after MOTION)")
     try:
-        return Bvh(text + "\n")  # its tokeniser drops a last line without a newline
+        doc = Bvh(text[:found.end()] + "\n")  # its tokeniser drops a last line without one
     except (LookupError, ValueError, AttributeError, TypeError, RecursionError) as exc:
         raise RecordingFormatError(f"{where}: the BVH hierarchy cannot be read ({exc!r})") from exc
+    return doc, text[found.end():]
 
 
-def _contents(doc: Bvh, max_frames: int, where: str
+def _contents(doc: Bvh, frames: str, max_frames: int, where: str
               ) -> tuple[list[BvhJoint], float, NDArray[np.float64]]:
     """The hierarchy, the frame time [s] and the frames' values (T, channels)."""
     try:
@@ -159,20 +171,28 @@ def _contents(doc: Bvh, max_frames: int, where: str
         raise RecordingFormatError(f"{where}: Frame Time {frame_time} must be > 0 seconds")
     hierarchy = _hierarchy(nodes, where)
     width = sum(len(j.channels) for j in hierarchy)
-    rows = [r for r in doc.frames if r and r != [""]]
-    if len(rows) != declared:
-        raise RecordingFormatError(f"{where}: the header declares {declared} frames, the file "
-                                   f"has {len(rows)}")
-    bad = next((k for k, r in enumerate(rows) if len(r) != width), None)
-    if bad is not None:
-        raise RecordingFormatError(f"{where}: frame {bad} has {len(rows[bad])} values; the "
-                                   f"hierarchy has {width} channels")
-    try:
-        values = np.array(rows, dtype=np.float64)
-    except ValueError as exc:
-        raise RecordingFormatError(f"{where}: a frame value is not a number ({exc})") from exc
+    values = _frame_values(frames, declared, width, where)
     _check_finite(values, hierarchy, where)
     return hierarchy, frame_time, values
+
+
+def _frame_values(frames: str, declared: int, width: int, where: str) -> NDArray[np.float64]:
+    """The frames' values (declared, width): rows counted and measured before conversion."""
+    rows = 0
+    for k, line in enumerate(ln for ln in frames.splitlines() if ln.strip()):
+        n = len(line.split())
+        if n != width:
+            raise RecordingFormatError(f"{where}: frame {k} has {n} values; the hierarchy has "
+                                       f"{width} channels")
+        rows += 1
+    if rows != declared:
+        raise RecordingFormatError(f"{where}: the header declares {declared} frames, the file "
+                                   f"has {rows}")
+    try:
+        values = np.loadtxt(io.StringIO(frames), dtype=np.float64, comments=None, ndmin=2)
+    except ValueError as exc:
+        raise RecordingFormatError(f"{where}: a frame value is not a number ({exc})") from exc
+    return values.reshape(declared, width)
 
 
 def _hierarchy(nodes: list[BvhNode], where: str) -> list[BvhJoint]:
@@ -238,7 +258,7 @@ def bvh_positions(hierarchy: list[BvhJoint], values: NDArray[np.float64]
         Names (joints, then ``<joint>_end`` for end sites) and positions (T, N, 3).
     """
     T = len(values)
-    rot: list[Rotation] = []
+    rot: list[NDArray[np.float64]] = []  # (T, 3, 3) each joint's rotation in the file's frame
     pos: list[NDArray[np.float64]] = []
     names, points = [], []
     for j in hierarchy:
@@ -246,8 +266,8 @@ def bvh_positions(hierarchy: list[BvhJoint], values: NDArray[np.float64]
         if j.parent < 0:
             r, p = local_r, np.broadcast_to(local_t, (T, 3)).copy()
         else:
-            r = rot[j.parent] * local_r
-            p = pos[j.parent] + rot[j.parent].apply(local_t)
+            r = rot[j.parent] @ local_r
+            p = pos[j.parent] + _apply(rot[j.parent], local_t)
         rot.append(r)
         pos.append(p)
         names.append(j.name)
@@ -255,19 +275,38 @@ def bvh_positions(hierarchy: list[BvhJoint], values: NDArray[np.float64]
     for j, r, p in zip(hierarchy, rot, pos, strict=True):
         for e, offset in enumerate(j.end_sites):
             names.append(f"{j.name}_end" if e == 0 else f"{j.name}_end{e}")
-            points.append(p + r.apply(offset))
+            points.append(p + _apply(r, offset))
     return names, np.stack(points, axis=1)
 
 
-def _local(j: BvhJoint, values: NDArray[np.float64]) -> tuple[Rotation, NDArray[np.float64]]:
-    """A joint's rotations (T,) and translations (T, 3) or (3,) from its channels."""
+def _apply(r: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rotations (T, 3, 3) applied to a vector (3,) or to vectors (T, 3): (T, 3)."""
+    return (r @ v[..., None])[..., 0]
+
+
+def _axis_rotation(axis: str, degrees: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rotations (T, 3, 3) about the x, y or z axis by angles (T,) [deg]."""
+    a = np.radians(degrees)
+    c, s = np.cos(a), np.sin(a)
+    m = np.zeros((len(a), 3, 3))
+    i, k = {"X": (1, 2), "Y": (2, 0), "Z": (0, 1)}[axis]
+    m[:, 3 - i - k, 3 - i - k] = 1.0
+    m[:, i, i] = m[:, k, k] = c
+    m[:, i, k], m[:, k, i] = -s, s
+    return m
+
+
+def _local(j: BvhJoint, values: NDArray[np.float64]
+           ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """A joint's rotations (T, 3, 3) and translations (T, 3) or (3,) from its channels.
+
+    The rotation channels are intrinsic Euler angles in the listed order: R = R_a1 R_a2 R_a3.
+    """
     cols = {c: values[:, j.first + i] for i, c in enumerate(j.channels)}
-    order = "".join(c[0] for c in j.channels if c.endswith("rotation"))
-    if order:
-        angles = np.stack([cols[f"{a}rotation"] for a in order], axis=1)
-        r = Rotation.from_euler(order, angles, degrees=True)
-    else:
-        r = Rotation.from_quat(np.tile([0.0, 0.0, 0.0, 1.0], (len(values), 1)))
+    r = np.broadcast_to(np.eye(3), (len(values), 3, 3))
+    for c in j.channels:
+        if c.endswith("rotation"):
+            r = r @ _axis_rotation(c[0], cols[c])
     if any(c.endswith("position") for c in j.channels):
         t = np.stack([cols.get(f"{a}position", np.zeros(len(values))) for a in "XYZ"], axis=1)
         return r, t

@@ -144,6 +144,9 @@ def _frames(text: str, max_frames: int, where: str) -> NDArray[np.float64]:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
         raise RecordingFormatError(f"{where}: not a DeepMimic motion (not JSON: {exc})") from exc
+    except (ValueError, RecursionError) as exc:  # an integer of thousands of digits, nesting
+        raise RecordingFormatError(f"{where}: not a DeepMimic motion (a number too long or "
+                                   f"nesting too deep: {str(exc)[:80]})") from exc
     if not isinstance(doc, dict) or not isinstance(doc.get("Frames"), list):
         raise RecordingFormatError(f"{where}: a DeepMimic motion is an object with a list "
                                    "'Frames'")

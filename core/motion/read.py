@@ -58,8 +58,8 @@ def motion_kind(name: str) -> str | None:
 
 
 def read_motion(name: str, path: str | os.PathLike[str], options: MotionOptions, *,
-                max_frames: int = 1_000_000, required: Sequence[str] = REQUIRED_JOINTS
-                ) -> SkeletonStream:
+                max_frames: int = 1_000_000, required: Sequence[str] = REQUIRED_JOINTS,
+                max_bytes: int | None = None) -> SkeletonStream:
     """Read the motion file ``name`` lying at ``path`` (module docstring).
 
     Args:
@@ -68,6 +68,8 @@ def read_motion(name: str, path: str | os.PathLike[str], options: MotionOptions,
         options: the person's statements about it.
         max_frames: the most samples accepted.
         required: canonical joints that must be present.
+        max_bytes: if given, the largest file accepted [bytes] below the kind's own cap
+            (:data:`MAX_BVH_BYTES`, ...): a server's memory budget.
 
     Raises:
         RecordingFormatError: not a motion file, an option missing or not used by this kind,
@@ -85,16 +87,22 @@ def read_motion(name: str, path: str | os.PathLike[str], options: MotionOptions,
         raise RecordingFormatError(f"{name}: a {kind} file needs {sorted(missing)} "
                                    "(form fields joint_map, unit, up_axis, fps)")
     p, o = Path(path), options
+
+    def cap(own: int) -> int:
+        return own if max_bytes is None else min(own, max_bytes)
+
     if kind == "deepmimic":
-        return read_deepmimic(p, max_bytes=MAX_DEEPMIMIC_BYTES, max_frames=max_frames, name=name)
+        return read_deepmimic(p, max_bytes=cap(MAX_DEEPMIMIC_BYTES), max_frames=max_frames,
+                              name=name)
     if kind == "bvh":
-        return read_bvh(p, unit=str(o.unit), up_axis=o.up_axis or "y", max_bytes=MAX_BVH_BYTES,
-                        max_frames=max_frames, required=required, name=name)
+        return read_bvh(p, unit=str(o.unit), up_axis=o.up_axis or "y",
+                        max_bytes=cap(MAX_BVH_BYTES), max_frames=max_frames, required=required,
+                        name=name)
     jmap, unit, up = str(o.joint_map), o.unit or "m", o.up_axis or "z"
     if kind == "positions_csv":
         return read_positions_csv(p, joints=jmap, unit=unit, up_axis=up,
-                                  max_bytes=MAX_POSITIONS_BYTES, max_frames=max_frames,
+                                  max_bytes=cap(MAX_POSITIONS_BYTES), max_frames=max_frames,
                                   required=required, name=name)
     return read_positions_npy(p, joints=jmap, rate=float(o.rate or 0.0), unit=unit, up_axis=up,
-                              max_bytes=MAX_POSITIONS_BYTES, max_frames=max_frames,
+                              max_bytes=cap(MAX_POSITIONS_BYTES), max_frames=max_frames,
                               required=required, name=name)

@@ -111,3 +111,34 @@ def test_bad_files_are_refused_naming_the_problem(text, words) -> None:
 def test_an_unknown_unit_is_refused() -> None:
     with pytest.raises(RecordingFormatError, match="length unit 'feet'"):
         parse_bvh(TWO_JOINTS, unit="feet", joints=MAP, required=())
+
+
+def test_forward_kinematics_equals_scipy_euler_rotations_on_random_angles() -> None:
+    """The rotation matrices built per axis equal scipy's intrinsic Euler rotations, joint by
+    joint down a chain (an independent reference: scipy.spatial.transform)."""
+    from scipy.spatial.transform import Rotation
+
+    from core.motion.bvh import BvhJoint, bvh_positions
+
+    rng = np.random.default_rng(11)
+    orders = ["ZXY", "XYZ", "YZX"]
+    hierarchy, first = [], 3
+    hierarchy.append(BvhJoint("root", -1, np.zeros(3), ("Xposition", "Yposition", "Zposition",
+                                                        *(f"{a}rotation" for a in orders[0])),
+                              0, np.zeros((0, 3))))
+    first = 6
+    for k, order in enumerate(orders[1:] * 2, start=1):
+        hierarchy.append(BvhJoint(f"j{k}", k - 1, rng.normal(size=3),
+                                  tuple(f"{a}rotation" for a in order), first,
+                                  np.zeros((0, 3))))
+        first += 3
+    values = rng.uniform(-180, 180, (50, first))
+    _, got = bvh_positions(hierarchy, values)
+    world = Rotation.from_euler(orders[0], values[:, 3:6], degrees=True)
+    want = [values[:, :3]]
+    for j in hierarchy[1:]:
+        want.append(want[-1] + world.apply(j.offset))
+        cols = [j.first + i for i in range(3)]
+        world = world * Rotation.from_euler("".join(c[0] for c in j.channels),
+                                            values[:, cols], degrees=True)
+    np.testing.assert_allclose(got, np.stack(want, axis=1), atol=1e-9)

@@ -351,3 +351,17 @@ def test_a_server_path_inside_the_library_is_kept_resolved(tmp_path: Path) -> No
     assert kept == {"seed": 1, "a": {"recordings_dir": str((embedded / "set").resolve())}}
     with pytest.raises(InvalidParameter, match="a.recordings_dir.*outside the library"):
         check_server_paths(ctx, {"a": {"recordings_dir": str(uploads / "out")}})
+
+
+def test_motion_files_are_sized_against_the_budget_and_never_a_500(server: Server) -> None:
+    """A text motion file may be the budget over MOTION_TEXT_COST; a DeepMimic number of
+    thousands of digits is a 422 naming it (json raised ValueError: a 500)."""
+    from server.uploads import MOTION_TEXT_COST
+
+    most = BUDGET // MOTION_TEXT_COST
+    bvh = b"HIERARCHY\nROOT Hips\n{\n" + b" " * most + b"}\nMOTION\nFrames: 2\n"
+    _refused(server, lambda: _upload(server, "m.bvh", bvh, task="other", unit="cm"), 422,
+             "m.bvh", "exceeds the limit of", str(most))
+    long_number = b'{"Loop": "none", "Frames": [[' + b"9" * 5000 + b"]]}"
+    _refused(server, lambda: _upload(server, "m.txt", long_number, task="other"), 422,
+             "m.txt", "a number too long")
