@@ -422,14 +422,16 @@ def _read_trajectory_csv(name: str, path: Path,
 
     Parsed as a stream of lines, each at most :data:`_MAX_CSV_LINE` characters, by numpy's
     C parser with a row cap: at most ``limits.max_samples`` rows, and no more than the memory
-    budget (``limits.max_uncompressed_bytes``) holds at the header's width. A bomb stops at the
-    first row past the cap, never after all rows are held.
+    budget (``limits.max_uncompressed_bytes``) holds at the header's width. The lines are
+    counted first (bytes, in C), so a bomb is refused before a row is parsed, and a file that
+    passes holds no more rows than the cap.
     """
     try:
         with path.open(encoding="utf-8", newline="") as fh:
             lines = _bounded_lines(name, fh)
             width = _csv_header(name, next(csv.reader([next(lines, "")]), None), limits)
             most = min(limits.max_samples, limits.max_uncompressed_bytes // (8 * width))
+            _check_line_count(name, path, most + 1, limits)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # "input contained no data": checked below
                 data = np.loadtxt(lines, delimiter=",", max_rows=most + 1, ndmin=2,
@@ -450,6 +452,19 @@ def _read_trajectory_csv(name: str, path: Path,
         raise RecordingFormatError(f"{name}: rows of {data.shape[1]} values; the header has "
                                    f"{width} columns")
     return {"t": data[:, 0].copy(), "position": data[:, 1:].copy()}
+
+
+def _check_line_count(name: str, path: Path, most: int, limits: RecordingLimits) -> None:
+    """Refuse a file of more than ``most`` lines (the header and the row cap), counting in C."""
+    count = 0
+    with path.open("rb") as fh:
+        while chunk := fh.read(_CHUNK):
+            count += chunk.count(b"\n")
+            if count > most:
+                raise RecordingFormatError(
+                    f"{name}: more than {most - 1} rows (max_samples {limits.max_samples}, or "
+                    f"the memory budget of {limits.max_uncompressed_bytes} bytes at the "
+                    "header's width)")
 
 
 def _bounded_lines(name: str, fh: io.TextIOBase) -> Iterator[str]:
