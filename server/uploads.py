@@ -43,6 +43,7 @@ import zipfile
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
+from typing import BinaryIO
 
 import numpy as np
 
@@ -427,11 +428,16 @@ def _read_trajectory_csv(name: str, path: Path,
     passes holds no more rows than the cap.
     """
     try:
-        with path.open(encoding="utf-8", newline="") as fh:
-            lines = _bounded_lines(name, fh)
-            width = _csv_header(name, next(csv.reader([next(lines, "")]), None), limits)
+        with path.open("rb") as raw:
+            head = next(_bounded_lines(name, io.TextIOWrapper(
+                io.BytesIO(raw.readline(_MAX_CSV_LINE + 1)), encoding="utf-8", newline="")), "")
+            width = _csv_header(name, next(csv.reader([head]), None), limits)
             most = min(limits.max_samples, limits.max_uncompressed_bytes // (8 * width))
-            _check_line_count(name, path, most + 1, limits)
+            _check_line_count(name, raw, most, limits)
+            raw.seek(0)
+            fh = io.TextIOWrapper(raw, encoding="utf-8", newline="")
+            lines = _bounded_lines(name, fh)
+            next(lines, "")  # the header, read above
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # "input contained no data": checked below
                 data = np.loadtxt(lines, delimiter=",", max_rows=most + 1, ndmin=2,
@@ -454,17 +460,16 @@ def _read_trajectory_csv(name: str, path: Path,
     return {"t": data[:, 0].copy(), "position": data[:, 1:].copy()}
 
 
-def _check_line_count(name: str, path: Path, most: int, limits: RecordingLimits) -> None:
-    """Refuse a file of more than ``most`` lines (the header and the row cap), counting in C."""
+def _check_line_count(name: str, fh: BinaryIO, most: int, limits: RecordingLimits) -> None:
+    """Refuse a file whose lines after the header are more than ``most``, counted in C."""
     count = 0
-    with path.open("rb") as fh:
-        while chunk := fh.read(_CHUNK):
-            count += chunk.count(b"\n")
-            if count > most:
-                raise RecordingFormatError(
-                    f"{name}: more than {most - 1} rows (max_samples {limits.max_samples}, or "
-                    f"the memory budget of {limits.max_uncompressed_bytes} bytes at the "
-                    "header's width)")
+    while chunk := fh.read(_CHUNK):
+        count += chunk.count(b"\n")
+        if count > most:
+            raise RecordingFormatError(
+                f"{name}: more than {most} rows (max_samples {limits.max_samples}, or the "
+                f"memory budget of {limits.max_uncompressed_bytes} bytes at the header's "
+                "width)")
 
 
 def _bounded_lines(name: str, fh: io.TextIOBase) -> Iterator[str]:

@@ -44,9 +44,9 @@ class CountConfig:
         fail_at: raise at this step (-1: never).
         crash_at: kill the worker at this step (-1: never).
         seed: offset of the values.
-        allocate_mb: memory to take (and touch) before counting [MiB].
         scale: a nested group.
         demonstration: a recording segment (this experiment needs its video).
+        allocate_mb: memory to take (and touch) before counting [MiB].
     """
 
     steps: int = param(5, ge=0, le=100_000)
@@ -54,9 +54,9 @@ class CountConfig:
     fail_at: int = param(-1, ge=-1, le=100_000)
     crash_at: int = param(-1, ge=-1, le=100_000)
     seed: int = param(0, ge=0, le=1_000_000)
-    allocate_mb: int = param(0, ge=0, le=100_000)
     scale: Scale = nested(Scale)
     demonstration: Demonstration = nested(Demonstration)
+    allocate_mb: int = param(0, ge=0, le=100_000)  # last: the studio shows the first six
 
     def __post_init__(self) -> None:
         check_config(self)
