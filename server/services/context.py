@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from server.config import Settings
+from server.databuild import DataBuilder
+from server.jobs import JobTable
 from server.library import Library
 from server.runs import JobRunner
 from server.store import Store
@@ -21,9 +23,13 @@ class Context:
         store: the SQLite index.
         library: the recordings on disk (and their cache).
         runner: the job runner of learning runs.
+        builder: the first-start build of the embedded data (None: none was needed or asked).
+        jobs: short background jobs in this process (finding actions in a recording).
     """
 
     settings: Settings
     store: Store
     library: Library
     runner: JobRunner
+    builder: DataBuilder | None = None
+    jobs: JobTable = field(default_factory=JobTable)

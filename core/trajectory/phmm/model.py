@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -14,7 +15,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from core.errors import InvalidData, InvalidParameter, ShapeMismatch
 from core.numerics import safe_log
-from core.trajectory.phmm.forward import backward_log, forward_log, gaussian_log_emissions
+from core.trajectory.phmm.forward import (
+    backward_log,
+    forward_log,
+    gaussian_factors,
+    gaussian_log_emissions,
+)
+from core.trajectory.phmm.scaled import scaled_forward, scaled_posteriors
 
 __all__ = [
     "PHMM",
@@ -24,6 +31,7 @@ __all__ = [
     "check_theta",
     "check_topology",
     "posteriors",
+    "posteriors_log",
     "sample_phmm",
     "uniform_alignment",
 ]
@@ -88,11 +96,32 @@ class PHMM:
     def log_emissions(self, X: ArrayLike, theta: ArrayLike) -> NDArray[np.float64]:  # noqa: N803
         """Per-frame log N(x_t; mu_i(theta), Sigma_i), (T, S) (:func:`gaussian_log_emissions`)."""
         x = check_sequence(X, self.n_dims)
-        return gaussian_log_emissions(x, self.means(theta), self.covars)
+        return gaussian_log_emissions(x, self.means(theta), self.covars, self.factors)
 
-    def log_likelihood(self, X: ArrayLike, theta: ArrayLike) -> float:  # noqa: N803
-        """The log-likelihood log p(X | theta, lambda) by the forward algorithm [nats]."""
-        return forward_log(self.startprob, self.transmat, self.log_emissions(X, theta))[1]
+    @cached_property
+    def factors(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The covariances' inverse Cholesky factors and log-determinants (computed once).
+
+        Raises:
+            InvalidData: if a covariance is not positive definite.
+        """
+        return gaussian_factors(self.covars)
+
+    def log_likelihood(self, X: ArrayLike, theta: ArrayLike,  # noqa: N803
+                       final_state: bool = False) -> float:
+        """The log-likelihood log p(X | theta, lambda) by the forward algorithm [nats].
+
+        With ``final_state``, of the paths that end in the last state only. The scaled banded
+        solves of :mod:`core.trajectory.phmm.scaled`; the log-space recursion where their
+        error bound refuses the read-out.
+        """
+        log_emis = self.log_emissions(X, theta)
+        out = scaled_forward(self.startprob, self.transmat, log_emis)
+        fast = None if out is None else out.log_likelihood(final_state)
+        if fast is not None:
+            return fast
+        log_alpha, ll = forward_log(self.startprob, self.transmat, log_emis)
+        return float(log_alpha[-1, -1]) if final_state else ll
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-safe dict (nested lists of floats)."""
@@ -179,14 +208,48 @@ def check_sequences(
 
 
 def posteriors(
-    model: PHMM, X: NDArray[np.float64], theta: NDArray[np.float64]  # noqa: N803
+    model: PHMM, X: NDArray[np.float64], theta: NDArray[np.float64],  # noqa: N803
+    final_state: bool = False,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
-    """State posteriors gamma (T, S), expected transitions sum_t xi_t (S, S), log p(X | theta)."""
+    """State posteriors gamma (T, S), expected transitions sum_t xi_t (S, S), log p(X | theta).
+
+    With ``final_state``, of the paths that end in the last state only (the posteriors given
+    that the sequence ends there, and the log-likelihood of those paths).
+
+    Raises:
+        InvalidData: no path has a nonzero probability (e.g. a left-right model asked to end
+            in its last state after fewer samples than states).
+
+    The scaled banded solves of :mod:`core.trajectory.phmm.scaled`; where their error bound
+    refuses them, :func:`posteriors_log` (the log-space reference).
+    """
     log_emis = model.log_emissions(X, theta)
+    fast = scaled_posteriors(model.startprob, model.transmat, log_emis, final_state)
+    if fast is not None:
+        return fast.gamma, fast.xi, fast.log_likelihood
+    return _posteriors_from(model, log_emis, final_state)
+
+
+def posteriors_log(
+    model: PHMM, X: NDArray[np.float64], theta: NDArray[np.float64],  # noqa: N803
+    final_state: bool = False,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """:func:`posteriors` by the log-space forward-backward recursions (the reference)."""
+    return _posteriors_from(model, model.log_emissions(X, theta), final_state)
+
+
+def _posteriors_from(
+    model: PHMM, log_emis: NDArray[np.float64], final_state: bool
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
     log_alpha, ll = forward_log(model.startprob, model.transmat, log_emis)
-    log_beta = backward_log(model.transmat, log_emis)
+    if final_state:
+        ll = float(log_alpha[-1, -1])
+    if not np.isfinite(ll):
+        raise InvalidData(f"no path of the model explains the sequence of {len(log_emis)} "
+                          "samples" + (" and ends in the last state" if final_state else ""))
+    log_beta = backward_log(model.transmat, log_emis, final_state)
     gamma = np.exp(log_alpha + log_beta - ll)
-    if X.shape[0] < 2:
+    if log_emis.shape[0] < 2:
         return gamma, np.zeros_like(model.transmat), ll
     # xi_t(i, j) = alpha_t(i) A_ij b_j(x_t+1) beta_t+1(j) / p(X), summed over t
     v = log_emis[1:] + log_beta[1:]
