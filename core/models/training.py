@@ -105,8 +105,10 @@ def _source(ex: Example) -> dict[str, Any]:
 def _train_psm(examples: list[Example], p: dict[str, Any]) -> TrainedModel:
     events = [_events(ex, p["n_states"]) for ex in examples]
     psm = train_psm(events, p["n_states"], p["eps"])
-    summary = {"n_examples": psm.n_examples, "p_event": psm.p_event.tolist()}
-    body = {"psm": psm.to_dict(), "lengths": [len(e) for e in events]}
+    lengths = [len(e) for e in events]
+    summary = {"n_examples": psm.n_examples, "p_event": psm.p_event.tolist(),
+               "segment_lengths": [min(lengths), max(lengths)]}
+    body = {"psm": psm.to_dict(), "lengths": lengths}
     return TrainedModel("psm", body, summary, p)
 
 
