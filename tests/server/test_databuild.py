@@ -6,7 +6,7 @@ import time
 from pathlib import Path
 
 from core.motion.examples import MOTION_EXAMPLES
-from server.databuild import DataBuilder, dataset_complete
+from server.databuild import BuildPlan, DataBuilder, dataset_complete
 from server.library import Library
 from server.store import Store
 
@@ -15,8 +15,8 @@ def test_builder_renders_and_indexes_recordings(tmp_path: Path) -> None:
     out = tmp_path / "recordings"
     with Store(tmp_path / "s.sqlite3") as store:
         library = Library(store, out, tmp_path / "uploads")
-        builder = DataBuilder(out, library, tmp_path / "log.txt",
-                              stages=(("--tasks", "box", "--count", "1"),))
+        plan = BuildPlan(stages=(("--tasks", "box", "--count", "1"),), kitchen=("box-000",))
+        builder = DataBuilder(out, library, tmp_path / "log.txt", plan)
         builder.start()
         deadline = time.monotonic() + 240
         while builder.status != "done" and time.monotonic() < deadline:
