@@ -54,7 +54,11 @@ class Health(BaseModel):
 
 @router.get("/health", response_model=Health)
 def health(request: Request) -> Health:
-    """Report that the server runs, with versions, the studio's URL and the data build."""
+    """Report that the server runs, with versions, the studio's URL and the data build.
+
+    In a worker thread (the data build's progress counts recordings on disk); the schema
+    version is read without the store's lock, so it never waits behind a write.
+    """
     state = request.app.state
     built = data.build_progress(state.context)
     return Health(
