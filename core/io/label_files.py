@@ -74,8 +74,10 @@ def read_labels(data: bytes, fmt: str) -> list[Segment]:
 def _json_items(text: str) -> list[object]:
     try:
         doc = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InvalidData(f"the label file is not JSON: {exc}") from None
+    except RecursionError:
+        raise InvalidData("the label file's JSON is nested too deeply") from None
+    except ValueError as exc:  # not JSON, or an integer of thousands of digits
+        raise InvalidData(f"the label file is not JSON: {str(exc)[:200]}") from None
     if isinstance(doc, dict):
         doc = doc.get("segments")
     if not isinstance(doc, list):

@@ -38,6 +38,9 @@ def test_the_files_hold_what_their_formats_say() -> None:
     (b'{"segments": [{"action": "reach", "start": 0}]}', "json", "segment 0"),
     (b"{not json", "json", "not JSON"),
     (b"\xff\xfe", "csv", "UTF-8"),
+    (b"[" * 200_000 + b"]" * 200_000, "json", "nested too deeply"),
+    (b'[{"action": "reach", "start": ' + b"9" * 5000 + b', "end": 3}]', "json", "not JSON"),
+    (b"action,start,end\nreach," + b"9" * 5000 + b",3\n", "csv", "line 2"),
     (b" " * (MAX_LABEL_FILE_BYTES + 1), "json", "larger than"),
 ])
 def test_a_bad_file_is_refused_naming_the_problem(data: bytes, fmt: str, message: str) -> None:

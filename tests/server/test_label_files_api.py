@@ -45,9 +45,9 @@ def test_a_bad_import_is_a_422_naming_the_row_and_changes_nothing(client) -> Non
 
 
 def test_segments_shorter_than_a_model_needs_are_named() -> None:
+    from core.io import Segment
     from core.models.params import PsmParams
     from core.semantic.events import min_sequence_length
-    from core.io import Segment
 
     need = max(2, PsmParams().n_states)  # a PSM needs max(2, N_s) event samples (Eq. (1))
     assert labels.MIN_MODEL_FRAMES == need == min_sequence_length(PsmParams().n_states)
