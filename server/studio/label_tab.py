@@ -175,10 +175,11 @@ class LabelTab:
         with gui.add_folder("Export / import", expand_by_default=False):
             export = gui.add_button_group("Export", ("JSON", "CSV"))
             export.on_click(lambda e: self._export(e.client, e.target.value.lower()))
-            upload = gui.add_upload_button("Import a JSON or CSV file", icon=viser.Icon.UPLOAD,
-                                           hint="replaces this recording's labels")
-            upload.on_upload(lambda e: self._import(e.target.value.name,
-                                                    e.target.value.content))
+            self.upload = gui.add_upload_button(
+                "Import a JSON or CSV file", icon=viser.Icon.UPLOAD, mime_type=".json,.csv",
+                hint="replaces this recording's labels")
+            self.upload.on_upload(lambda e: self._import(e.target.value.name,
+                                                         e.target.value.content))
 
     def _hotkey(self, i: int) -> Callable[[object], None]:
         return lambda _: self.add_nth(i)
@@ -429,7 +430,8 @@ class LabelTab:
             self.status("Select a recording first.")
             return
         text = labels.export_labels(self.ctx, self.rec.id, fmt)
-        client.send_file_download(f"{self.rec.id}-labels.{fmt}", text.encode())
+        client.send_file_download(f"{self.rec.id}-labels.{fmt}", text.encode(),
+                                  save_immediately=True)
         self.status(f"Exported {len(self.segments)} segments of {self.rec.id} as {fmt}.")
 
     def _import(self, name: str, content: bytes) -> None:

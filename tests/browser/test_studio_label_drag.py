@@ -145,3 +145,36 @@ def test_a_drag_labels_undo_removes_redo_restores_and_two_segments_are_two_bars(
         assert "pour [80, 86) (6)" in page.inner_text("body")
         page.screenshot(path=str(tmp_path / "short.png"))
         page.close()
+
+
+def test_labels_exported_from_the_tab_import_back_through_its_upload_button(
+        browser, label_settings, tmp_path: Path) -> None:
+    labels = [{"action": "pour", "start": 5, "end": 25}, {"action": "pour", "start": 40, "end": 60},
+              {"action": "reach", "start": 0, "end": 12}]
+    app = create_app(label_settings)
+    with TestClient(app) as client:
+        client.put("/api/recordings/milk-00/labels", json={"segments": labels})
+        stored = _segments(client, "milk-00")
+        studio = app.state.studio
+        page = browser.new_page(viewport=VIEWPORT, accept_downloads=True)
+        page.set_default_timeout(90_000)
+        page.goto(studio.url)
+        wait_until(lambda: len(studio.server.get_clients()) == 1, what="the connection")
+        open_tab(page, "Label")
+        studio.select("milk-00")
+        tab = studio.label_tab
+        wait_until(lambda: [s.to_json() for s in tab.segments] == stored, what="the labels")
+        page.get_by_text("Export / import").click()
+        with page.expect_download() as download:
+            page.get_by_role("button", name="CSV", exact=True).click()
+        saved = tmp_path / download.value.suggested_filename
+        download.value.save_as(saved)
+        assert saved.name == "milk-00-labels.csv"
+        assert saved.read_text().splitlines()[0] == "action,start,end"
+        client.put("/api/recordings/milk-00/labels", json={"segments": []})
+        wait_until(lambda: tab.segments == [], what="the labels cleared over REST")
+        page.locator(f"#file_upload_{tab.upload._impl.uuid}").set_input_files(str(saved))
+        wait_until(lambda: _segments(client, "milk-00") == stored, what="the imported labels")
+        page.get_by_text("Imported 3 segments").wait_for()
+        page.screenshot(path=str(tmp_path / "imported.png"))
+        page.close()
