@@ -17,8 +17,13 @@ CHROMIUM_FLAGS = [
 ]
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def browser() -> Iterator[Browser]:
+    """One Chromium per test module.
+
+    Playwright's sync API keeps an event loop running in the main thread while it is open; a
+    session-wide browser would make every later ``asyncio.run`` in the suite fail.
+    """
     assert CHROMIUM.exists(), "Debian's chromium is missing: `make test` installs it"
     with sync_playwright() as p:
         b = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_FLAGS)
