@@ -4,9 +4,12 @@ One concept a module: :mod:`~core.io.format` (names, units, limits, :class:`Reco
 :mod:`~core.io.labels` (segments and the name rule), :mod:`~core.io.npz` (safe array reads),
 :mod:`~core.io.video` (every video decode and encode, colour and depth frames),
 :mod:`~core.io.validate` (with :mod:`~core.io.data_files`), :mod:`~core.io.load` and
-:mod:`~core.io.save` (atomic writes), :mod:`~core.io.motion` (a motion capture as a recording).
+:mod:`~core.io.save` (atomic writes), :mod:`~core.io.motion` (a motion capture as a recording),
+:mod:`~core.io.scene_track` (a 3-D scene's shapes and body poses per frame),
+:mod:`~core.io.depth_frames` (depth frames by index).
 """
 
+from core.io.depth_frames import DepthReader
 from core.io.format import (
     DATA_FILES,
     EXAMPLE_TASKS,
@@ -27,6 +30,7 @@ from core.io.labels import NAME_PATTERN, Segment, check_name, check_segments
 from core.io.load import list_recordings, load_recording, recording_from
 from core.io.motion import motion_recording, path_of
 from core.io.save import adopt_recording, save_recording, store_recording
+from core.io.scene_track import GEOM_TYPES, SceneTrack
 from core.io.validate import RecordingContents, check_recording, validate_recording
 from core.io.video import (
     FrameReader,
@@ -61,6 +65,9 @@ __all__ = [
     "RecordingLimits",
     "Segment",
     "FrameReader",
+    "DepthReader",
+    "GEOM_TYPES",
+    "SceneTrack",
     "VideoInfo",
     "VideoReader",
     "adopt_recording",

@@ -14,6 +14,7 @@ import numpy as np
 
 from core.errors import RecordingFormatError
 from core.io.format import RELATION_CODES, CameraIntrinsics, RecordingLimits
+from core.io.scene_track import check_scene_arrays
 from core.io.video import VideoInfo
 from core.motion.skeleton import check_stream
 
@@ -52,6 +53,8 @@ def check_data_file(name: str, arrays: Arrays, n: int, fps: float,
         _check_rgbd(arrays, n, cam, limits)
     elif name == "skeleton.npz":
         _check_skeleton(arrays, n, fps, limits)
+    elif name == "scene.npz":
+        check_scene_arrays(arrays, n)
     else:
         _check_gt(arrays, n, limits)
 

@@ -17,6 +17,8 @@ A recording is a folder ``<root>/<id>/`` (DESIGN.md "Data"; the schema is writte
   ``positions`` (S, J, 3) m, world frame z up, ``joints`` (J,) canonical names
   (:data:`core.motion.JOINTS`), optional ``orientations`` (S, J, 4) unit quaternions w, x, y, z
   from the calibration pose.
+- ``scene.npz``: the 3-D scene (:class:`core.io.scene_track.SceneTrack`): the objects' shapes
+  and every body's world pose at every frame (the kitchen generator writes it).
 
 Two clocks. The *frame clock* runs at ``fps``: video frame k, event sample k and label
 frame k are all at time k / fps seconds. The trajectory and the skeleton have their own sample
@@ -40,6 +42,7 @@ from numpy.typing import NDArray
 
 from core.errors import InvalidData, InvalidParameter, NotFound
 from core.io.labels import Segment
+from core.io.scene_track import SCENE_KEYS, SceneTrack
 from core.motion.skeleton import SkeletonStream
 
 __all__ = [
@@ -97,6 +100,7 @@ DATA_FILES: tuple[str, ...] = (
     "gt_contacts.npz",
     "rgb.avi",
     "skeleton.npz",
+    "scene.npz",
 )
 NPZ_KEYS: Mapping[str, tuple[frozenset[str], frozenset[str]]] = {  # file -> (required, optional)
     "trajectory.npz": (frozenset({"t", "position"}), frozenset({"object_position"})),
@@ -105,6 +109,7 @@ NPZ_KEYS: Mapping[str, tuple[frozenset[str], frozenset[str]]] = {  # file -> (re
     "rgbd.npz": (frozenset({"rgb", "depth"}), frozenset()),
     "gt_contacts.npz": (frozenset({"contacts", "pairs"}), frozenset()),
     "skeleton.npz": (frozenset({"t", "positions", "joints"}), frozenset({"orientations"})),
+    "scene.npz": (frozenset(SCENE_KEYS), frozenset()),
 }
 RELATION_CODES = (1, 2, 9)
 UNITS = {"t": "s", "position": "m", "object_position": "m", "depth": "m", "fps": "1/s",
@@ -233,6 +238,7 @@ class Recording:
     gt_contacts: NDArray[np.uint8] | None = None
     gt_pairs: NDArray[np.str_] | None = None
     skeleton: SkeletonStream | None = field(default=None, repr=False)
+    scene: SceneTrack | None = field(default=None, repr=False)
     camera: CameraIntrinsics | None = None
     rgb: NDArray[np.uint8] | None = field(default=None, repr=False)
     depth: NDArray[np.float32] | None = field(default=None, repr=False)

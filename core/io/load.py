@@ -21,6 +21,7 @@ from core.errors import NotFound
 from core.io.format import META_FILE, Recording, RecordingLimits
 from core.io.labels import Segment
 from core.io.npz import read_format_npz
+from core.io.scene_track import SceneTrack
 from core.io.validate import EAGER_FILES, RecordingContents, check_recording, parse_camera
 from core.motion.skeleton import SkeletonStream
 
@@ -78,6 +79,8 @@ def recording_from(contents: RecordingContents, folder: Path) -> Recording:
         gt_contacts=_as(arrays.get("gt_contacts.npz:contacts"), np.uint8),
         gt_pairs=arrays.get("gt_contacts.npz:pairs"),
         skeleton=_skeleton(contents.arrays.get("skeleton.npz")),
+        scene=(SceneTrack.from_arrays(contents.arrays["scene.npz"])
+               if "scene.npz" in contents.arrays else None),
         camera=contents.camera,
         path=Path(folder),
         files=tuple(meta["files"]),

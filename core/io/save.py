@@ -43,7 +43,7 @@ from core.io.video import VideoInfo, depth_to_mm, write_mp4
 __all__ = ["save_recording", "store_recording", "adopt_recording", "recording_meta"]
 
 _FILE_ORDER = ("trajectory.npz", "skeleton.npz", "events.npz", "rgbd.npz", "rgb.mp4", "rgb.avi",
-               "depth.npz", "gt_contacts.npz")
+               "depth.npz", "gt_contacts.npz", "scene.npz")
 _UNCOMPRESSED = ("trajectory.npz",)
 
 FilePlan = dict[str, dict[str, np.ndarray]]
@@ -96,6 +96,8 @@ def _plan(rec: Recording, video_format: str) -> FilePlan:
         if rec.depth is not None:
             put("depth.npz", depth_mm=depth_to_mm(rec.depth))
     put("gt_contacts.npz", contacts=rec.gt_contacts, pairs=rec.gt_pairs)
+    if rec.scene is not None:
+        put("scene.npz", **rec.scene.to_arrays())
     return plan
 
 

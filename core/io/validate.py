@@ -51,7 +51,7 @@ __all__ = [
 ]
 
 EAGER_FILES: tuple[str, ...] = ("trajectory.npz", "events.npz", "gt_contacts.npz",
-                                "skeleton.npz")
+                                "skeleton.npz", "scene.npz")
 """The data files whose arrays a :class:`core.io.Recording` holds in memory."""
 
 Arrays = Mapping[str, np.ndarray]

@@ -5,9 +5,11 @@ Counts follow the thesis (4.1): milk 20, cereal 23, box 21, bottle 20, peg 12. R
 recording does not depend on which others are generated (``quick`` makes the first two of each
 task, the same ones a full run makes). Each recording holds rgb.mp4, depth.npz (uint16 mm),
 trajectory.npz (hand at 100 Hz, object position), events.npz (from the vision pipeline, run on
-the decoded video and the stored depth, as on an upload) and gt_contacts.npz (MuJoCo contacts,
-for evaluating the vision only). Generation is cached: a recording already present, valid and
-made by the same :data:`GENERATOR_VERSION` and seed is skipped.
+the decoded video and the stored depth, as on an upload), gt_contacts.npz (MuJoCo contacts,
+for evaluating the vision only) and scene.npz (the objects' and the hand's shapes and MuJoCo
+poses at every frame, for the studio's 3-D view; recordings made before it have none).
+Generation is cached: a recording already present, valid and made by the same
+:data:`GENERATOR_VERSION` and seed is skipped.
 """
 
 from __future__ import annotations
@@ -98,6 +100,7 @@ def make_recording(task: str, index: int, seed: int = 0, width: int = 320, heigh
         object_position=clip.object_position, events=result.events,
         relations=result.relations, pairs=result.pairs, gt_contacts=clip.contacts,
         gt_pairs=clip.contact_pairs, camera=scene.camera, rgb=clip.rgb, depth=depth_m,
+        scene=clip.scene,
         extra={"generator": GENERATOR_VERSION, "seed": seed, "index": index,
                "speed": plan.speed, "layout": {k: list(v) for k, v in layout.objects.items()},
                "trajectory_rate": 100.0, "depth_noise": "kinect (Nguyen 2012)"},

@@ -125,10 +125,15 @@ class LearnTab:
         with gui.add_folder("Replay in 3-D"):
             self.replay_info = gui.add_markdown("No replay yet.")
             self.replay_play = gui.add_checkbox("Play", initial_value=True)
+            self.replay_shown = gui.add_checkbox(
+                "Show in 3-D", initial_value=True,
+                hint="the replay's robot and the demonstration stand in their own scene "
+                     "nodes (/replay, /demonstration) beside the recording")
             self.replay_frame = gui.add_slider("Frame", min=0, max=1, step=1, initial_value=0)
             look = gui.add_button("Look at the robot")
         self.replay_play.on_update(lambda e: setattr(self.replay, "playing", e.target.value))
         self.replay_frame.on_update(self._scrub)
+        self.replay_shown.on_update(lambda e: self._show_bays(e.target.value))
         look.on_click(lambda _: self.replay.look())
         self.replay.start()
         self.experiment.on_update(lambda _: self._build_params())
@@ -277,6 +282,11 @@ class LearnTab:
         if "replay" in event.metrics:
             self._show_replay(update.run_id, event.step, event.metrics)
         self._dirty.set()
+
+    def _show_bays(self, visible: bool) -> None:
+        """Show or hide the replay's robot and the demonstrated skeleton."""
+        self.replay.set_visible(visible)
+        self.skeleton.set_visible(visible)
 
     def _show_replay(self, run_id: str, step: int, metrics: Mapping[str, Any]) -> None:
         """Hand a progress report's replay to the 3-D scene and say what it shows."""

@@ -1,13 +1,16 @@
 """Playback of one recording on a time cursor: scene, RGB frame and plots move together.
 
-The frame slider is the cursor: everything else (the hand sphere in the scene, the RGB frame,
-the event and trajectory plots, the labelling timeline) follows its value. A ticker thread
+The frame slider is the cursor: everything else (the scene, the RGB and depth frames, the event
+and trajectory plots, the labelling timeline) follows its value. A ticker thread
 advances it while playing, at ``speed`` times real time (0.25x-4x), in steps of whole frames.
 
 Scene: the recording's own coordinates (the kitchen table's frame, +Z up, metres) under
-``/recording``: the hand path as a line, the hand as a sphere at the cursor, the object's
-position as a marker. The playback state is shared by every browser tab (GUI elements on
-``server.gui`` are).
+``/recording``: the hand path as a line; with a scene track (``scene.npz``, the kitchen
+generator writes one) the recorded objects and hand under ``/recording/scene`` posed as MuJoCo
+had them at the cursor's frame (:class:`SceneTrackView`); without one a table, the hand as a
+sphere at the cursor and the object's position as a marker. The depth frame (colour-mapped,
+near = warm, black = no measurement) is drawn beside the RGB frame. The playback state is
+shared by every browser tab (GUI elements on ``server.gui`` are).
 """
 
 from __future__ import annotations
@@ -15,18 +18,34 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 
+import cv2
 import numpy as np
 import viser
 from viser import uplot
 
-from core.io import FrameReader, Recording
+from core.io import DepthReader, FrameReader, Recording
 from server.studio.charts import COLORS, Y_AXES, cursor_series, frame_trajectory, with_cursor
+from server.studio.scene_track_view import SceneTrackView
 
 __all__ = ["Playback", "SPEEDS", "FrameSource"]
 
 SPEEDS = ("0.25x", "0.5x", "1x", "2x", "4x")
 _TICK_S = 0.05
 _BLANK = np.full((120, 160, 3), 235, np.uint8)
+_DEPTH_RANGE_M = (0.3, 2.5)  # [m] the colour map's near and far ends
+SCENE_ROOT = "/recording/scene"
+
+
+def depth_colours(depth: np.ndarray, height: int) -> np.ndarray:
+    """Depth (H, W) [m] as (height, W', 3) uint8 RGB: turbo map, near warm, 0 = black."""
+    near, far = _DEPTH_RANGE_M
+    unit = np.clip((far - depth) / (far - near), 0.0, 1.0)
+    bgr = cv2.applyColorMap((255 * unit).astype(np.uint8), cv2.COLORMAP_TURBO)
+    bgr[depth <= 0] = 0
+    if bgr.shape[0] != height:
+        width = max(1, round(bgr.shape[1] * height / bgr.shape[0]))
+        bgr = cv2.resize(bgr, (width, height), interpolation=cv2.INTER_NEAREST)
+    return np.ascontiguousarray(bgr[:, :, ::-1])
 
 
 def _xyz(a: np.ndarray) -> tuple[float, float, float]:
@@ -45,15 +64,26 @@ class FrameSource:
         self.rec = rec
         self._reader = FrameReader(rec)
 
+        self._depth = DepthReader(rec)
+
     def frame(self, k: int) -> np.ndarray:
         """Frame ``k`` as (H, W, 3) uint8 RGB, or a grey placeholder without video."""
         if not self.rec.has_video:
             return _BLANK
         return self._reader.frame(int(k))
 
+    def frame_with_depth(self, k: int) -> np.ndarray:
+        """Frame ``k`` with its colour-mapped depth frame beside it (when there is depth)."""
+        rgb = self.frame(k)
+        if not self.rec.has_depth:
+            return rgb
+        return np.concatenate([rgb, depth_colours(self._depth.frame(int(k)), rgb.shape[0])],
+                              axis=1)
+
     def close(self) -> None:
-        """Release the video."""
+        """Release the video and the depth archive."""
         self._reader.close()
+        self._depth.close()
 
 
 class Playback:
@@ -69,6 +99,7 @@ class Playback:
         self.playing = False
         self._frames: FrameSource | None = None
         self._traj: np.ndarray | None = None
+        self.scene_view: SceneTrackView | None = None
         self._listeners: list[Callable[[int], None]] = []
         self._stop = threading.Event()
         self._acc = 0.0
@@ -86,7 +117,7 @@ class Playback:
         self.play_button = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY,
                                           hint="space: play / pause")
         self.speed = gui.add_dropdown("Speed", SPEEDS, initial_value="1x")
-        self.image = gui.add_image(_BLANK, label="RGB frame", format="jpeg", jpeg_quality=80)
+        self.image = gui.add_image(_BLANK, label="RGB | depth", format="jpeg", jpeg_quality=80)
         self.events_chart = gui.add_uplot(*self._empty_chart("events"), height=110,
                                           title="Events")
         self.traj_chart = gui.add_uplot(*self._empty_chart("x"), height=150,
@@ -173,15 +204,22 @@ class Playback:
 
     def _draw_scene(self, rec: Recording) -> None:
         scene = self.server.scene
-        scene.add_box("/recording/table", color=(158, 122, 84), dimensions=(1.2, 0.8, 0.04),
-                      position=(0.0, 0.0, -0.02))
+        if rec.scene is not None:
+            scene.remove_by_name("/recording/table")
+            self.scene_view = SceneTrackView(scene, rec.scene, SCENE_ROOT)
+        else:
+            scene.remove_by_name(SCENE_ROOT)
+            self.scene_view = None
+            scene.add_box("/recording/table", color=(158, 122, 84), dimensions=(1.2, 0.8, 0.04),
+                          position=(0.0, 0.0, -0.02))
         if rec.position is not None and len(rec.position) > 1:
             path = rec.position[:: max(1, len(rec.position) // 400), :3]
             scene.add_spline_catmull_rom("/recording/path", points=path, color=(30, 110, 200),
                                          thickness=2.5, thickness_units="screen")
         self.hand = scene.add_icosphere("/recording/hand", radius=0.025, color=(230, 80, 40),
-                                        visible=self._traj is not None)
-        if rec.object_position is not None and len(rec.object_position) >= 3:
+                                        visible=self._traj is not None and rec.scene is None)
+        if (rec.scene is None and rec.object_position is not None
+                and len(rec.object_position) >= 3):
             scene.add_icosphere("/recording/object", radius=0.02, color=(40, 170, 90),
                                 position=_xyz(rec.object_position))
         else:
@@ -212,8 +250,10 @@ class Playback:
             return
         if self._traj is not None:
             self.hand.position = _xyz(self._traj[k])
+        if self.scene_view is not None:
+            self.scene_view.show(k)
         assert self._frames is not None
-        self.image.image = self._frames.frame(k)
+        self.image.image = self._frames.frame_with_depth(k)
         self.events_chart.data = with_cursor(self._event_series[0], self._event_series[1], k)
         self.traj_chart.data = with_cursor(self._traj_series[0], self._traj_series[1], k)
         for listener in list(self._listeners):

@@ -145,6 +145,7 @@ class PolicyReplay:
         self._thread: threading.Thread | None = None
         self._followers: list[Callable[[float], object]] = []
         self.solo_duration = 0.0  # [s] with no replay, followers loop over this long
+        self.visible = True  # the bay is shown (set_visible)
 
     def add_follower(self, follower: Callable[[float], object]) -> None:
         """Call ``follower(t)`` whenever the robot is posed, t the demonstration's time [s].
@@ -188,6 +189,13 @@ class PolicyReplay:
         replay_robot(replay)  # check now, in the caller's thread (the models are cached)
         with self._lock:
             self._pending = replay
+
+    def set_visible(self, visible: bool) -> None:
+        """Show or hide the whole bay (its scene node ``root``), now and when redrawn."""
+        self.visible = bool(visible)
+        handle = self.server.scene.get_handle_by_name(self.root)
+        if handle is not None:
+            handle.visible = self.visible
 
     def clear(self) -> None:
         """Remove the robot and forget the replay."""
@@ -274,7 +282,8 @@ class PolicyReplay:
     def _build(self, robot: ReplayRobot) -> None:
         scene = self.server.scene
         scene.remove_by_name(self.root)
-        scene.add_frame(self.root, show_axes=False, position=tuple(self.bay))
+        scene.add_frame(self.root, show_axes=False, position=tuple(self.bay),
+                        visible=self.visible)
         scene.add_grid(f"{self.root}/floor", width=2.0, height=2.0, cell_size=0.1,
                        section_size=0.5, position=(0.0, 0.0, -0.001))
         scene.add_frame(self.robot_root, show_axes=False, wxyz=robot.wxyz,

@@ -75,6 +75,14 @@ class SkeletonView:
         self._bones: viser.LineSegmentsHandle | None = None
         self._joints: viser.PointCloudHandle | None = None
         self._lock = threading.Lock()
+        self.visible = True  # the bay is shown (set_visible)
+
+    def set_visible(self, visible: bool) -> None:
+        """Show or hide the whole bay (its scene node ``root``), now and when redrawn."""
+        self.visible = bool(visible)
+        handle = self.server.scene.get_handle_by_name(self.root)
+        if handle is not None:
+            handle.visible = self.visible
 
     @property
     def duration(self) -> float:
@@ -91,7 +99,8 @@ class SkeletonView:
             self.clear_locked()
             self.stream, self._offset = stream, offset
             scene = self.server.scene
-            scene.add_frame(self.root, show_axes=False, position=tuple(self.bay))
+            scene.add_frame(self.root, show_axes=False, position=tuple(self.bay),
+                            visible=self.visible)
             scene.add_grid(f"{self.root}/floor", width=2.0, height=2.0, cell_size=0.1,
                            section_size=0.5, position=(0.0, 0.0, -0.001))
             points, left = bone_segments(stream, first + offset)

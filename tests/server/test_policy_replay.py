@@ -180,3 +180,21 @@ def test_a_replay_with_the_wrong_joint_count_is_refused(bare_replay) -> None:
         player.show(Replay("cup_arm", np.zeros(2), np.zeros((2, 5))))
     with pytest.raises(InvalidParameter, match="no replay"):
         player.show_frame(0)
+
+
+def test_a_hidden_replay_bay_stays_hidden_when_the_next_replay_arrives(bare_replay) -> None:
+    server, player = bare_replay
+    sigma = np.linspace(0.0, 1.0, 21)
+    path = np.stack([0.7 + 0.0 * sigma, -0.3 + 0.6 * sigma, 0.2 + 0.0 * sigma], 1)
+    replay = cup_arm_replay(sigma, sigma, CupArm().ik(path).q)
+    player.show(replay)
+    player.show_frame(0)
+    assert server.scene.get_handle_by_name(player.root).visible
+    player.set_visible(False)
+    assert not server.scene.get_handle_by_name(player.root).visible
+    player.clear()
+    player.show(replay)
+    player.show_frame(0)  # the bay is drawn again: still hidden
+    assert not server.scene.get_handle_by_name(player.root).visible
+    player.set_visible(True)
+    assert server.scene.get_handle_by_name(player.root).visible

@@ -1,7 +1,9 @@
 """Recording a scripted demonstration: physics 600 Hz, motion capture 100 Hz, RGB-D 30 Hz.
 
 Beside the sensors' data the recorder keeps the ground truth the vision is scored against:
-the contacts of the contact groups and how many pixels of each group the camera sees.
+the contacts of the contact groups and how many pixels of each group the camera sees; and
+the scene itself (:class:`core.io.scene_track.SceneTrack`): every drawn body's world pose at
+every frame, so a viewer can show the objects and the hand where MuJoCo had them.
 """
 
 from __future__ import annotations
@@ -13,9 +15,12 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from core.io.scene_track import SceneTrack
 from core.sim.kitchen.camera import kinect_noise
+from core.sim.kitchen.mjcf import LIQUID_BODIES
 from core.sim.kitchen.plan import DemoPlan, hand_pose
 from core.sim.kitchen.scene import KitchenScene
+from core.sim.scene_track import SceneTrackRecorder
 
 __all__ = ["PHYSICS_HZ", "TRAJ_HZ", "FPS", "DemoClip", "record_demo", "mujoco_forward"]
 
@@ -40,6 +45,8 @@ class DemoClip:
         segmentation: (T, H, W) int16 body id of every pixel (-1 none), when asked for.
         object_position: (3,) [m] initial position of the grasped object.
         segments: ((action, start, end), ...) in frames, half-open, covering [0, T).
+        scene: shapes and world poses of the drawn bodies at every frame (T frames; the milk
+            stream and pool, drawn by re-placed geoms, are left out).
     """
 
     rgb: NDArray[np.uint8]
@@ -53,6 +60,7 @@ class DemoClip:
     object_position: NDArray[np.float64]
     segments: tuple[tuple[str, int, int], ...]
     segmentation: NDArray[np.int16] | None = None
+    scene: SceneTrack | None = None
 
 
 def _grasp_state(plan: DemoPlan, t: float) -> bool:
@@ -97,6 +105,7 @@ def record_demo(scene: KitchenScene, plan: DemoPlan, rng: np.random.Generator,
     iu = np.triu_indices(len(groups), 1)
     rgb, depth, contacts, hand, visible, bodies = [], [], [], [], [], []
     held, emitted = False, 0
+    track = SceneTrackRecorder(scene.model, skip_bodies=LIQUID_BODIES)
     scene.set_hand(*hand_pose(plan, 0.0))
     scene.step(PHYSICS_HZ // 5)  # let the objects settle on the table (0.2 s)
     obj_pos = scene.body_pose(plan.obj)[0]
@@ -116,6 +125,7 @@ def record_demo(scene: KitchenScene, plan: DemoPlan, rng: np.random.Generator,
         if step % (PHYSICS_HZ // FPS) == 0:
             mujoco_forward(scene)
             scene.place_liquid(_spout(scene, plan.task)[0] if _pouring(plan, t) else None)
+            track.capture(scene.data)
             c, d = scene.render_rgbd()
             rgb.append(c)
             depth.append(kinect_noise(d, rng))
@@ -132,7 +142,7 @@ def record_demo(scene: KitchenScene, plan: DemoPlan, rng: np.random.Generator,
     return DemoClip(np.stack(rgb), np.stack(depth), t_traj, np.asarray(hand),
                     np.asarray(contacts, dtype=np.uint8), pairs,
                     np.asarray(visible, dtype=np.int32), np.array(groups), obj_pos, segs,
-                    np.stack(bodies) if segmentation else None)
+                    np.stack(bodies) if segmentation else None, track.track())
 
 
 def mujoco_forward(scene: KitchenScene) -> None:

@@ -1,0 +1,77 @@
+"""The depth frames of one recording by index, one frame in memory at a time.
+
+From memory (``Recording.depth``), or streamed row by row from ``depth.npz`` (uint16 mm) or
+``rgbd.npz`` (float32 m); indices that run on are cheap, an earlier index starts the stream
+again (a compressed member has no index, :func:`core.io.npz.iter_npz_rows`).
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Generator
+
+import numpy as np
+from numpy.typing import NDArray
+
+from core.errors import NotFound
+from core.io.format import Recording
+from core.io.npz import iter_npz_rows
+
+__all__ = ["DepthReader"]
+
+
+class DepthReader:
+    """Depth frame k of a recording as (H, W) float32 metres (0 = no measurement).
+
+    Safe to call from several threads.
+
+    Args:
+        rec: the recording.
+    """
+
+    def __init__(self, rec: Recording) -> None:
+        self.rec = rec
+        self._lock = threading.Lock()
+        self._rows: Generator[np.ndarray, None, None] | None = None
+        self._next_row = 0
+
+    def frame(self, k: int) -> NDArray[np.float32]:
+        """Depth frame ``k`` (H, W) float32 [m].
+
+        Raises:
+            NotFound: k outside [0, frame_count) or the recording has no depth.
+        """
+        rec = self.rec
+        if isinstance(k, bool) or not isinstance(k, int | np.integer) or not (
+                0 <= k < rec.frame_count):
+            raise NotFound(f"frame {k!r} does not exist; frames are 0..{rec.frame_count - 1}")
+        if not rec.has_depth:
+            raise NotFound(f"recording {rec.id!r} has no depth (files: {rec.files})")
+        with self._lock:
+            if rec.depth is not None:
+                return rec.depth[int(k)]
+            return self._row(int(k))
+
+    def _row(self, k: int) -> NDArray[np.float32]:
+        name, key = (("depth.npz", "depth_mm") if "depth.npz" in self.rec.files
+                     else ("rgbd.npz", "depth"))
+        if self._rows is None or k < self._next_row:
+            self._close_rows()
+            self._rows = iter_npz_rows(name, self.rec.folder() / name, key)
+        for row in self._rows:
+            self._next_row += 1
+            if self._next_row == k + 1:
+                if name == "depth.npz":
+                    return np.asarray(row, dtype=np.float32) * np.float32(1e-3)
+                return np.asarray(row, dtype=np.float32)
+        raise NotFound(f"depth frame {k} of {self.rec.id!r} is not in its {name}")
+
+    def _close_rows(self) -> None:
+        if self._rows is not None:
+            self._rows.close()
+        self._rows, self._next_row = None, 0
+
+    def close(self) -> None:
+        """Release the open archive."""
+        with self._lock:
+            self._close_rows()
