@@ -1,8 +1,10 @@
 """The depth frames of one recording by index, one frame in memory at a time.
 
-From memory (``Recording.depth``), or streamed row by row from ``depth.npz`` (uint16 mm) or
-``rgbd.npz`` (float32 m); indices that run on are cheap, an earlier index starts the stream
-again (a compressed member has no index, :func:`core.io.npz.iter_npz_rows`).
+From memory (``Recording.depth``), or from ``depth.npz`` (uint16 mm) or ``rgbd.npz`` (float32
+m): a member stored without compression is read at frame k's offset
+(:func:`core.io.npz.read_npz_row`); a compressed one is streamed row by row, so indices that
+run on are cheap and an earlier index starts the stream again (it has no index,
+:func:`core.io.npz.iter_npz_rows`).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from numpy.typing import NDArray
 
 from core.errors import NotFound
 from core.io.format import Recording
-from core.io.npz import iter_npz_rows
+from core.io.npz import iter_npz_rows, read_npz_row, stored_member
 
 __all__ = ["DepthReader"]
 
@@ -34,6 +36,7 @@ class DepthReader:
         self._lock = threading.Lock()
         self._rows: Generator[np.ndarray, None, None] | None = None
         self._next_row = 0
+        self._stored: bool | None = None
 
     def frame(self, k: int) -> NDArray[np.float32]:
         """Depth frame ``k`` (H, W) float32 [m].
@@ -55,15 +58,18 @@ class DepthReader:
     def _row(self, k: int) -> NDArray[np.float32]:
         name, key = (("depth.npz", "depth_mm") if "depth.npz" in self.rec.files
                      else ("rgbd.npz", "depth"))
+        path = self.rec.folder() / name
+        if self._stored is None:
+            self._stored = stored_member(name, path, key)
+        if self._stored:
+            return _metres(name, read_npz_row(name, path, key, k))
         if self._rows is None or k < self._next_row:
             self._close_rows()
-            self._rows = iter_npz_rows(name, self.rec.folder() / name, key)
+            self._rows = iter_npz_rows(name, path, key)
         for row in self._rows:
             self._next_row += 1
             if self._next_row == k + 1:
-                if name == "depth.npz":
-                    return np.asarray(row, dtype=np.float32) * np.float32(1e-3)
-                return np.asarray(row, dtype=np.float32)
+                return _metres(name, row)
         raise NotFound(f"depth frame {k} of {self.rec.id!r} is not in its {name}")
 
     def _close_rows(self) -> None:
@@ -75,3 +81,10 @@ class DepthReader:
         """Release the open archive."""
         with self._lock:
             self._close_rows()
+
+
+def _metres(name: str, row: np.ndarray) -> NDArray[np.float32]:
+    """A depth row in metres: depth.npz holds millimetres, rgbd.npz metres."""
+    if name == "depth.npz":
+        return np.asarray(row, dtype=np.float32) * np.float32(1e-3)
+    return np.asarray(row, dtype=np.float32)

@@ -54,9 +54,10 @@ def upload_recording(
 ) -> RecordingOut:
     """Upload a recording; it is validated whole before anything is kept."""
     incoming = [recordings.Incoming(f.filename or "", f.file) for f in files]
-    row = recordings.ingest(ctx, incoming, task=task, fps=fps, joint_map=joint_map, unit=unit,
-                            up_axis=up_axis, path_joint=path_joint)
-    return recording_out(row, labelled=recordings.get(ctx, row.id)[1])
+    row, labelled = recordings.ingest_labelled(ctx, incoming, task=task, fps=fps,
+                                               joint_map=joint_map, unit=unit, up_axis=up_axis,
+                                               path_joint=path_joint)
+    return recording_out(row, labelled=labelled)  # no store read after the commit
 
 
 @router.get("/recordings", response_model=RecordingPage)

@@ -17,13 +17,13 @@ from typing import BinaryIO
 import cv2
 
 from core.errors import InvalidData
-from core.io import Recording, RecordingLimits, read_frame
+from core.io import Recording, read_frame
 from server.services.context import Context
 from server.store import RecordingRow
 from server.uploads import MotionOptions, StagedFile, Staging, assemble_recording
 
-__all__ = ["Incoming", "RecordingPage", "ingest", "page", "get", "load", "delete",
-           "frame_image", "tasks", "IMAGE_FORMATS"]
+__all__ = ["Incoming", "RecordingPage", "ingest", "ingest_labelled", "page", "get", "load",
+           "delete", "frame_image", "tasks", "IMAGE_FORMATS"]
 
 IMAGE_FORMATS = ("png", "jpeg")
 _CHUNK = 1 << 20
@@ -55,7 +55,18 @@ class RecordingPage:
 def ingest(ctx: Context, files: Sequence[Incoming], task: str | None = None,
            fps: float | None = None, joint_map: str | None = None, unit: str | None = None,
            up_axis: str | None = None, path_joint: str = "pelvis") -> RecordingRow:
-    """Validate an upload whole and keep it as a new recording.
+    """Validate an upload whole and keep it as a new recording (:func:`ingest_labelled`)."""
+    return ingest_labelled(ctx, files, task, fps, joint_map, unit, up_axis, path_joint)[0]
+
+
+def ingest_labelled(ctx: Context, files: Sequence[Incoming], task: str | None = None,
+                    fps: float | None = None, joint_map: str | None = None,
+                    unit: str | None = None, up_axis: str | None = None,
+                    path_joint: str = "pelvis") -> tuple[RecordingRow, bool]:
+    """Validate an upload whole and keep it as a new recording; say whether it has labels.
+
+    The row and its labels are committed in one transaction and nothing is read after it, so
+    an upload that was kept is never answered with a store error.
 
     Args:
         ctx: the server.
@@ -69,14 +80,14 @@ def ingest(ctx: Context, files: Sequence[Incoming], task: str | None = None,
         path_joint: the joint of a motion whose path becomes the trajectory.
 
     Returns:
-        The new recording's index row.
+        The new recording's index row, and whether it came with labels.
 
     Raises:
         InvalidData: the files do not make a valid recording (the message names the problem).
         UploadTooLarge: over ``settings.max_upload_bytes`` (nothing is kept).
     """
     settings = ctx.settings
-    limits = RecordingLimits(max_frames=settings.max_frames)
+    limits = settings.recording_limits
     with Staging(settings.data_dir / "staging", settings.max_upload_bytes) as staging:
         staged: list[StagedFile] = []
         for incoming in files:
@@ -93,7 +104,7 @@ def ingest(ctx: Context, files: Sequence[Incoming], task: str | None = None,
                                          motion=MotionOptions(joint_map, unit, up_axis),
                                          path_joint=path_joint)
     try:
-        return ctx.library.add(rec, folder)
+        return ctx.library.add(rec, folder), bool(rec.labels)
     except BaseException:
         shutil.rmtree(folder, ignore_errors=True)
         raise
