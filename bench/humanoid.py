@@ -11,9 +11,12 @@ balanced DMP. ``learned`` is PoWER's last iterate, ``chosen`` the iterate handed
 whose Delta_ZMP does not rise). zmp_inside_fraction is measured against the support polygon in
 force at each sample (the hull of the loaded sole sensors); Delta_d on the executed joints.
 
-Seeds: the settings were chosen on TUNING_SEEDS only (docs/experiments/humanoid.md), then
-frozen; the evaluation seeds are run once. ``--tune`` runs the tuning seeds instead, and
-``--quick`` (a smoke test, a few iterations) the first tuning seed, never an evaluation seed.
+Seeds (bench/protocol.py): the settings were chosen on the tuning seeds only
+(docs/experiments/humanoid.md), then frozen; the evaluation seeds are run once. ``--quick``
+runs the first evaluation seed with the same settings, ``--seeds`` any others (tuning seeds are
+refused); ``--tune`` runs the tuning seeds, ``--smoke`` the first of them for a few iterations.
+Each motion's PoWER change of Delta_d and Delta_ZMP is reported as the mean over the seeds run,
+with its 95 % interval and per-seed values.
 
 Targets: on the planted and squat clips the balanced transfer never falls and keeps the ZMP
 inside on every sample; PoWER's last iterate lowers Delta_d by >= 30 % without raising
@@ -21,7 +24,8 @@ Delta_ZMP; the controller step <= 200 us mean (measured beside one MuJoCo step o
 robot, in the same run). Stretch: the kick and step clips stay up with the ZMP inside the
 current support on >= 95 % of the samples.
 
-Usage: python bench/humanoid.py [--quick] [--tune] [--motions a,b] [--out DIR]
+Usage: python bench/humanoid.py [--quick | --seeds S ... | --tune | --smoke] [--motions a,b]
+       [--out DIR]
 """
 
 from __future__ import annotations
@@ -42,15 +46,20 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from protocol import Protocol, add_seed_arguments, headline  # noqa: E402  (bench/protocol.py)
+
 from core.config import config_to_dict, make_config  # noqa: E402
 from core.experiments.humanoid import HumanoidConfig, plot_humanoid, run_humanoid  # noqa: E402
 from core.experiments.humanoid.motions import CLIPS, MOTIONS  # noqa: E402
 from core.jsonsafe import jsonable  # noqa: E402
 from core.sim.humanoid import Humanoid  # noqa: E402
 
-TUNING_SEEDS = (1, 2)
-EVAL_SEEDS = (200,)  # seed 100 was seen in a quick run before the settings froze: spent
-ITERATIONS, QUICK_ITERATIONS = 40, 3
+# Seed 100 was seen in a quick run before the settings froze, seed 200 evaluated the controller
+# that clipped joints after integrating: both spent (docs/experiments/humanoid.md).
+PROTOCOL = Protocol("humanoid", tuning_seeds=(1, 2), eval_seeds=(201, 202, 203, 204, 205),
+                    quick=1)
+TUNING_SEEDS, EVAL_SEEDS = PROTOCOL.tuning_seeds, PROTOCOL.eval_seeds
+ITERATIONS, SMOKE_ITERATIONS = 40, 3
 FIELDS = ("fell", "zmp_inside_fraction", "delta_d", "delta_zmp")
 
 
@@ -75,8 +84,10 @@ def _measure(m) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="a few learning iterations only")
+    add_seed_arguments(parser, PROTOCOL)
     parser.add_argument("--tune", action="store_true", help="run the tuning seeds instead")
+    parser.add_argument("--smoke", action="store_true",
+                        help="the first tuning seed, a few iterations: does it run at all")
     parser.add_argument("--motions", default=",".join(CLIPS),
                         help=f"comma-separated, from {sorted(MOTIONS)}")
     parser.add_argument("--out", type=Path, default=None, help="write result JSON and PNGs here")
@@ -84,11 +95,13 @@ def main() -> None:
                         help="a config change to try on the tuning seeds (refused otherwise)")
     args = parser.parse_args()
     motions = [m for m in args.motions.split(",") if m]
-    seeds = TUNING_SEEDS[:1] if args.quick else TUNING_SEEDS if args.tune else EVAL_SEEDS
-    if args.set and seeds == EVAL_SEEDS:
-        parser.error("--set changes settings: only on the tuning seeds (--tune or --quick)")
+    evaluating = not (args.smoke or args.tune)
+    seeds = (TUNING_SEEDS[:1] if args.smoke else TUNING_SEEDS if args.tune
+             else PROTOCOL.seeds(args))
+    if args.set and evaluating:
+        parser.error("--set changes settings: only on the tuning seeds (--tune or --smoke)")
     changes = dict(item.split("=", 1) for item in args.set)
-    iterations = QUICK_ITERATIONS if args.quick else ITERATIONS
+    iterations = SMOKE_ITERATIONS if args.smoke else ITERATIONS
     frozen = make_config(HumanoidConfig, {"learner.iterations": iterations, **changes})
     tic = time.perf_counter()
     results, times = {}, []
@@ -107,7 +120,7 @@ def main() -> None:
     wall = time.perf_counter() - tic
     mj_us = _mj_step_us(Humanoid())
     config = frozen
-    role = "evaluation" if seeds == EVAL_SEEDS else "tuning"
+    role = "evaluation" if evaluating else "tuning"
     print(f"humanoid imitation of real motion capture, G1 in MuJoCo, seeds {list(seeds)} "
           f"({role}; tuning {list(TUNING_SEEDS)}, evaluation {list(EVAL_SEEDS)}), "
           f"{iterations} PoWER iterations x {config.learner.rollouts} trials, lambda "
@@ -120,6 +133,8 @@ def main() -> None:
     extra: dict = {"sources": {}, "rollouts": {}, "what": {}, "stance": {}, "lifts": {},
                    "legs_share": {}, "kept_updates": {}, "chosen_iteration": {}}
     targets: dict = {}
+    changes_d: dict = {motion: {} for motion in motions}
+    changes_zmp: dict = {motion: {} for motion in motions}
     for (motion, seed), result in results.items():
         [m] = result.motions
         key = motion if len(seeds) == 1 else f"{motion}@{seed}"
@@ -140,6 +155,8 @@ def main() -> None:
         initial = m.curve[0]
         d_change = m.curve[-1].delta_d / initial.delta_d - 1
         z_change = m.curve[-1].delta_zmp / initial.delta_zmp - 1
+        changes_d[motion][seed] = d_change
+        changes_zmp[motion][seed] = z_change
         print(f"{'':13s} PoWER's last iterate vs the balanced DMP: Delta_d {d_change:+.1%}, "
               f"Delta_ZMP {z_change:+.1%}; {m.rollouts} rollouts, {m.lifts} lifts planned")
         bal = m.balanced
@@ -155,6 +172,10 @@ def main() -> None:
                                                       and bal.zmp_inside_fraction >= 0.95)
             if what in ("kick", "steps") else None,
         }
+    headlines: dict = {}
+    for motion in motions:
+        headlines.update(headline(f"{motion}_learned_delta_d_change", changes_d[motion]))
+        headlines.update(headline(f"{motion}_learned_delta_zmp_change", changes_zmp[motion]))
     step_us = float(np.mean(times))
     targets["controller_step_le_200us"] = step_us <= 200.0
     print(f"controller step: mean {step_us:.0f} us; one MuJoCo step of the G1 {mj_us:.0f} us "
@@ -162,9 +183,9 @@ def main() -> None:
     print(json.dumps(jsonable({"bench": "humanoid", "motions": motions, **out, **extra,
                       "controller_step_us": step_us, "mj_step_us": mj_us,
                       "controller_step_per_mj_step": step_us / mj_us,
-                      "eval_seeds": list(EVAL_SEEDS), "tuning_seeds": list(TUNING_SEEDS),
-                      "seeds_run": list(seeds), "iterations": iterations,
-                      "targets": targets, "quick": args.quick, "wall_s": wall,
+                      **headlines, **PROTOCOL.fields(seeds if evaluating else (), args.quick),
+                      "seeds_run": list(seeds), "role": role, "iterations": iterations,
+                      "targets": targets, "wall_s": wall,
                       "settings": config_to_dict(frozen)}), allow_nan=False))
 
 
