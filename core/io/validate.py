@@ -52,7 +52,7 @@ __all__ = [
 ]
 
 EAGER_FILES: tuple[str, ...] = ("trajectory.npz", "events.npz", "gt_contacts.npz",
-                                "skeleton.npz")
+                                "skeleton.npz", "scene.npz")
 """The data files whose arrays a :class:`core.io.Recording` holds in memory."""
 MAX_META_BYTES = 16 * 1024 * 1024
 """Largest ``recording.json`` read (10 000 labels take under 1 MB)."""
