@@ -475,6 +475,9 @@ class LabelTab:
                            values=tuple(self.actions) or ("",), font="11px sans-serif")
         bars = label_timeline.bar_series(self.segments, self.suggestions.pending, self.actions)
         with self.server.atomic():
+            height = 90 + 20 * n  # 20 px a row: names stay apart with many actions
+            if self.timeline.height != height:
+                self.timeline.height = height
             self.timeline.series = (uplot.Series(label="t [s]"), *bars, cur)
             self.timeline.scales = scales
             self.timeline.axes = (uplot.Axis(label="t [s]"), names)
