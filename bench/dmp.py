@@ -24,7 +24,6 @@ os.environ["OMP_NUM_THREADS"] = "1"
 os.environ["OPENBLAS_NUM_THREADS"] = "1"
 
 import argparse  # noqa: E402
-import importlib.util  # noqa: E402
 import json  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
@@ -39,17 +38,8 @@ from core.trajectory import ALDMP, DMP, arc_length  # noqa: E402
 D, N, T, TAU, K = 7, 50, 1000, 3.0, 64
 
 
-def _load_protocol():
-    """bench/protocol.py by path (bench/ on sys.path would shadow the server package)."""
-    spec = importlib.util.spec_from_file_location(
-        "bench_protocol", Path(__file__).with_name("protocol.py"))
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
+import protocol  # noqa: E402  (bench/protocol.py, beside this script)
 
-
-protocol = _load_protocol()
 PROTOCOL = protocol.Protocol("dmp", tuning_seeds=(0,), eval_seeds=tuple(range(1, 11)), quick=4)
 
 

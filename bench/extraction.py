@@ -73,19 +73,18 @@ os.environ["OMP_NUM_THREADS"] = "1"
 os.environ["OPENBLAS_NUM_THREADS"] = "1"
 
 import argparse  # noqa: E402
-import importlib.util  # noqa: E402
 import json  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from dataclasses import replace  # noqa: E402
 from pathlib import Path  # noqa: E402
-from types import ModuleType  # noqa: E402
 
 # the repository first: a script's own folder (bench/) holds server.py, which would shadow the
 # server package that section 5 imports
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
+import protocol as _protocol  # noqa: E402  (bench/protocol.py, beside this script)
 from hmmlearn.hmm import GaussianHMM  # noqa: E402
 
 from core.experiments.kitchen import (  # noqa: E402
@@ -117,19 +116,6 @@ from core.trajectory.phmm import (  # noqa: E402
     w_correlation,
 )
 
-
-def _load_protocol() -> ModuleType:
-    """bench/protocol.py by its path (bench/ is not a package)."""
-    spec = importlib.util.spec_from_file_location(
-        "bench_protocol", Path(__file__).resolve().parent / "protocol.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["bench_protocol"] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-_protocol = _load_protocol()
 PROTOCOL = _protocol.Protocol("extraction", tuning_seeds=tuple(range(10)),
                               eval_seeds=tuple(range(1000, 1020)), quick=5)
 """W recovery: the EM starts were developed on known PHMMs 0-9, evaluated on 1000-1019."""

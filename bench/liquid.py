@@ -42,7 +42,6 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
-import importlib.util  # noqa: E402
 import json  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
@@ -54,6 +53,8 @@ import mujoco.rollout  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import protocol  # noqa: E402  (bench/protocol.py, beside this script)
 
 from core.experiments.liquid import (  # noqa: E402
     LiquidConfig,
@@ -67,18 +68,6 @@ from core.experiments.liquid import (  # noqa: E402
 from core.experiments.liquid.plant import ROLLOUT_THREADS  # noqa: E402
 from core.sim.slosh import SloshParams  # noqa: E402
 
-
-def _load_protocol():
-    """bench/protocol.py by path (bench/ on sys.path would shadow the server package)."""
-    spec = importlib.util.spec_from_file_location(
-        "bench_protocol", Path(__file__).with_name("protocol.py"))
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-protocol = _load_protocol()
 PROTOCOL = protocol.Protocol("liquid", tuning_seeds=(0, 100, 200, 300, 1000),
                              eval_seeds=(2000, 2001, 2002, 2003, 2004), quick=2)
 

@@ -17,13 +17,12 @@ os.environ["OMP_NUM_THREADS"] = "1"
 os.environ["OPENBLAS_NUM_THREADS"] = "1"
 
 import argparse  # noqa: E402
-import importlib.util  # noqa: E402
 import json  # noqa: E402
-import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+import protocol  # noqa: E402  (bench/protocol.py, beside this script)
 
 from core.config import make_config  # noqa: E402
 from core.experiments.via_point import (  # noqa: E402
@@ -34,18 +33,6 @@ from core.experiments.via_point import (  # noqa: E402
 )
 from core.learning import mean_switch_iteration  # noqa: E402
 
-
-def _load_protocol():
-    """bench/protocol.py by path (bench/ on sys.path would shadow the server package)."""
-    spec = importlib.util.spec_from_file_location(
-        "bench_protocol", Path(__file__).with_name("protocol.py"))
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-protocol = _load_protocol()
 PROTOCOL = protocol.Protocol("via_point", tuning_seeds=(0, 1, 2, 3),
                              eval_seeds=(10, 11, 12, 13, 14), quick=2)
 
