@@ -46,7 +46,7 @@ def test_found_actions_are_drawn_and_an_accepted_one_is_a_label(browser, setting
         page.screenshot(path=str(tmp_path / "suggested.png"))
         first = tab.suggestions.chosen()
         assert first is not None
-        page.mouse.click(1000, 450)  # focus the canvas, away from any input
+        page.mouse.click(400, 450)  # focus the canvas, away from any input
         page.keyboard.press("a")
         expected = first.segment.to_json()
         wait_until(lambda: _segments(client, test_id) == [expected], what="the label over REST")

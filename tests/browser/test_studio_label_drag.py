@@ -107,7 +107,7 @@ def test_a_drag_labels_undo_removes_redo_restores_and_two_segments_are_two_bars(
         wait_until(lambda: _segments(client, "milk-00") == [first], what="the dragged segment")
         page.screenshot(path=str(tmp_path / "dragged.png"))
 
-        page.mouse.click(1000, 450)  # focus the canvas, away from any input
+        page.mouse.click(400, 450)  # focus the canvas, away from any input
         page.keyboard.press("Control+z")
         wait_until(lambda: _segments(client, "milk-00") == [], what="undo over REST")
         page.keyboard.press("Control+y")
@@ -132,7 +132,7 @@ def test_a_drag_labels_undo_removes_redo_restores_and_two_segments_are_two_bars(
 
         # B begins a segment of the picked action (pour, the dragged row's) and N ends it,
         # both frames included; at 6 frames it is too short for a PSM and a PHMM: a warning
-        page.mouse.click(1000, 450)
+        page.mouse.click(400, 450)
         studio.playback.seek(80)
         page.keyboard.press("b")
         wait_until(lambda: tab.begun == 80, what="a segment begun at frame 80")

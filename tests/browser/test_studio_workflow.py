@@ -56,7 +56,7 @@ def test_a_hotkey_segment_is_seen_over_rest(browser, studio_settings, tmp_path: 
         open_tab(page, "Label")
         page.get_by_text("Hotkeys:").wait_for(timeout=60_000)
         before = _segments(client, "milk-00")
-        page.mouse.click(1000, 450)  # focus the canvas, away from any input
+        page.mouse.click(400, 450)  # focus the canvas, away from any input
         for _ in range(3):
             page.keyboard.press("ArrowRight")
         wait_until(lambda: studio.playback.frame == 3, what="three frames stepped")
@@ -80,7 +80,7 @@ def test_two_pages_see_the_same_label(browser, studio_settings, tmp_path: Path) 
         studio.library_tab.select("peg-00")
         wait_until(lambda: studio.label_tab.rec is not None and studio.label_tab.rec.id == "peg-00",
                    what="peg-00 in the label tab")
-        first.mouse.click(1000, 450)
+        first.mouse.click(400, 450)
         studio.playback.seek(40)
         studio.label_tab.length.value = 10
         first.keyboard.press("2")  # peg's second action: insert
