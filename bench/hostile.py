@@ -557,7 +557,7 @@ def cases() -> list[Case]:
     refused(g, "an unknown type", loose("run.exe", b"MZ"))
     refused(g, "the same name twice", lambda b: b.upload(
         [("x.npz", npz(**good_t)), ("x.npz", npz(**good_t))], task="milk"))
-    refused(g, "an unknown task", loose("ok.npz", npz(**good_t), task="x" * 60))
+    refused(g, "a task name over 64 characters", loose("ok.npz", npz(**good_t), task="x" * 65))
     refused(g, "fps 1e309", loose("ok.npz", npz(**good_t), fps="1e309"))
     refused(g, "fps NaN", loose("ok.npz", npz(**good_t), fps="nan"))
     refused(g, "Content-Length of 10^12", _declared_length)
