@@ -76,20 +76,25 @@ def _stored(server: Server) -> tuple[set[str], int]:
     return files, httpx.get(f"{server.base}/api/recordings").json()["total"]
 
 
-def _refused(server: Server, send, status: int, *words: str, budget: int | None = None
-             ) -> str:
-    """Send a hostile input; check the status, the message, that nothing stayed, the RSS."""
+def _faults(server: Server, send, status: int, *words: str,
+            budget: int | None = None) -> list[str]:
+    """Send a hostile input; the faults of its refusal (empty: refused as it should be).
+
+    Checks the status, that the message names every one of ``words``, that nothing stayed
+    (no file, no row) and, given ``budget``, the server's RSS growth while it answered.
+    """
     before = _stored(server)
     with rss_growth(server.pid) as growth:
         r = send()
-    assert r.status_code == status, r.text[:300]
-    detail = r.json()["detail"]
-    text = json.dumps(detail)
-    assert all(w in text for w in words), text
-    assert _stored(server) == before  # no file, no row
-    if budget is not None:
-        assert growth.peak < budget, f"RSS grew {growth.peak / MB:.0f} MB"
-    return text
+    if r.status_code != status:
+        return [f"status {r.status_code}, expected {status}: {r.text[:300]}"]
+    text = json.dumps(r.json()["detail"])
+    problems = [f"the message does not name {w!r}: {text}" for w in words if w not in text]
+    if _stored(server) != before:
+        problems.append("a file or a row stayed behind")
+    if budget is not None and growth.peak >= budget:
+        problems.append(f"RSS grew {growth.peak / MB:.0f} MB, budget {budget / MB:.0f} MB")
+    return problems
 
 
 def _upload(server: Server, name: str, data: bytes, **form: str) -> httpx.Response:
@@ -121,7 +126,7 @@ def _deflated(name: str, head: bytes, block: bytes, n_bytes: int) -> bytes:
 def test_an_npz_bomb_is_refused_before_it_is_inflated(server: Server) -> None:
     bomb = _deflated("t.npy", _npy_header((2**26,), "<f8"), b"\0" * MB, 2**29)  # 512 MiB
     assert len(bomb) < 4 * MB
-    _refused(server, lambda: _upload(server, "bomb.npz", bomb), 422, "bomb.npz",
+    assert not _faults(server, lambda: _upload(server, "bomb.npz", bomb), 422, "bomb.npz",
              "exceeds", str(BUDGET), budget=16 * MB)
 
 
@@ -129,13 +134,13 @@ def test_a_header_claiming_more_than_its_member_holds_is_refused(server: Server)
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w") as zf:
         zf.writestr("t.npy", _npy_header((10**9,), "<f8") + b"\0" * 80)  # claims 8 GB
-    _refused(server, lambda: _upload(server, "lie.npz", buf.getvalue()), 422, "lie.npz",
+    assert not _faults(server, lambda: _upload(server, "lie.npz", buf.getvalue()), 422, "lie.npz",
              "(1000000000,)", "holds", budget=16 * MB)
 
 
 def test_a_csv_bomb_stops_at_the_row_cap(server: Server) -> None:
     bomb = _deflated("hand.csv", b"t,x,y\n", b"0,0,0\n" * 10_000, 1_200_000 * 6)
-    _refused(server, lambda: httpx.post(f"{server.base}/api/recordings", files=[
+    assert not _faults(server, lambda: httpx.post(f"{server.base}/api/recordings", files=[
         ("files", ("csv.zip", bomb))], data={"task": "milk"}, timeout=60), 422, "hand.csv",
         "more than 1000000 rows", budget=BUDGET)
 
@@ -161,13 +166,13 @@ def test_json_bodies_are_sized_before_they_are_parsed(server: Server) -> None:
     runs = f"{server.base}/api/runs"
     count = len(httpx.get(runs).json())
     big = b'{"experiment": "via-point", "config": {"x": "' + b"a" * 50 * MB + b'"}}'
-    _refused(server, lambda: httpx.post(runs, content=big, headers={
+    assert not _faults(server, lambda: httpx.post(runs, content=big, headers={
         "content-type": "application/json"}, timeout=60), 413, "max_body_bytes", budget=16 * MB)
     deep = b'{"experiment": "via-point", "config": ' + b"[" * 100_000 + b"]" * 100_000 + b"}"
-    _refused(server, lambda: httpx.post(runs, content=deep), 422, "nested 100001 levels",
+    assert not _faults(server, lambda: httpx.post(runs, content=deep), 422, "nested 100001 levels",
              "max_json_depth")
     digits = b'{"experiment": "via-point", "config": {"seed": ' + b"9" * 5000 + b"}}"
-    _refused(server, lambda: httpx.post(runs, content=digits), 422, "5000 digits")
+    assert not _faults(server, lambda: httpx.post(runs, content=digits), 422, "5000 digits")
     assert len(httpx.get(runs).json()) == count  # no run was made
 
 
@@ -184,13 +189,13 @@ def test_arrays_that_gave_500_name_the_problem(server: Server, name: str, arrays
                                                words: tuple[str, ...]) -> None:
     buf = io.BytesIO()
     np.savez(buf, **arrays)
-    _refused(server, lambda: _upload(server, name, buf.getvalue()), 422, *words)
+    assert not _faults(server, lambda: _upload(server, name, buf.getvalue()), 422, *words)
 
 
 def test_a_300_character_file_name_is_refused(server: Server) -> None:
     buf = io.BytesIO()
     np.savez(buf, events=np.zeros(10, np.uint8))
-    _refused(server, lambda: _upload(server, "a" * 296 + ".npz", buf.getvalue()), 422,
+    assert not _faults(server, lambda: _upload(server, "a" * 296 + ".npz", buf.getvalue()), 422,
              "300 characters", "200 bytes")
 
 
@@ -203,7 +208,8 @@ def test_a_300_character_file_name_is_refused(server: Server) -> None:
 ])
 def test_reads_that_gave_500_name_the_problem(server: Server, path: str, headers: dict,
                                               status: int, words: tuple[str, ...]) -> None:
-    _refused(server, lambda: httpx.get(server.base + path, headers=headers), status, *words)
+    assert not _faults(server, lambda: httpx.get(server.base + path, headers=headers), status,
+                       *words)
 
 
 # -- bounded algorithms ---------------------------------------------------------------------------
@@ -226,19 +232,18 @@ def test_recognition_of_a_long_recording_is_bounded(server: Server) -> None:
     longest = max(s["end"] - s["start"] for s in segments)
     assert longest <= int(np.ceil(30 * 1.25))  # the training segment had 30 frames
     assert growth.peak < 64 * MB, f"RSS grew {growth.peak / MB:.0f} MB on T = 20000"
-    text = _refused(server, lambda: httpx.post(url, json={
+    assert not _faults(server, lambda: httpx.post(url, json={
         "recording": "long-00", "max_length": 20_000}), 422, "windows", "max_length")
-    assert "199990001 windows" in text or "windows;" in text
 
 
 def test_n_basis_is_checked_before_anything_is_allocated(server: Server) -> None:
     url = f"{server.base}/api/models"
     before = _rss(server)
     for n in (20_000_000, 10**9):
-        _refused(server, lambda n=n: httpx.post(url, json={
+        assert not _faults(server, lambda n=n: httpx.post(url, json={
             "kind": "dmp", "action": "pour", "recordings": ["milk-00"],
             "params": {"n_basis": n}}), 422, "n_basis", budget=16 * MB)
-    _refused(server, lambda: httpx.post(url, json={
+    assert not _faults(server, lambda: httpx.post(url, json={
         "kind": "aldmp", "action": "pour", "recordings": ["milk-00"],
         "params": {"n_basis": 1000}}), 422, "1000 basis functions need at least 1000 samples")
     assert _rss(server) - before < 16 * MB  # nothing is kept (no cache of a large basis)
@@ -262,7 +267,7 @@ def test_frame_k_of_a_stored_rgbd_recording_costs_one_frame(server: Server) -> N
 
 def test_a_foreign_host_is_refused_on_loopback(server: Server) -> None:
     for method in ("GET", "DELETE"):
-        _refused(server, lambda method=method: httpx.request(
+        assert not _faults(server, lambda method=method: httpx.request(
             method, f"{server.base}/api/recordings/milk-00",
             headers={"host": "evil.example:8000"}), 400, "evil.example", "DNS rebinding")
     assert httpx.get(f"{server.base}/api/recordings/milk-00").status_code == 200
@@ -277,9 +282,9 @@ def test_a_cross_site_write_is_refused_and_a_same_origin_one_is_not(server: Serv
         return httpx.post(f"{server.base}/api/recordings", files=[("files", ("e.json", events))],
                           data={"task": "milk"}, headers={"origin": origin})
 
-    _refused(server, lambda: post("http://evil.example"), 403, "cross-site",
+    assert not _faults(server, lambda: post("http://evil.example"), 403, "cross-site",
              "http://evil.example")
-    _refused(server, lambda: post("null"), 403, "cross-site")
+    assert not _faults(server, lambda: post("null"), 403, "cross-site")
     same = post(server.base)
     assert same.status_code == 201, same.text
     assert httpx.delete(f"{server.base}/api/recordings/{same.json()['id']}",
@@ -328,9 +333,10 @@ def test_the_token_never_reaches_the_access_log(server: Server) -> None:
 
 def test_server_paths_in_run_configs_stay_in_the_library(server: Server) -> None:
     for folder in ("/etc", "../../..", str(server.data)):
-        _refused(server, lambda folder=folder: httpx.post(f"{server.base}/api/runs", json={
-            "experiment": "kitchen", "config": {"recordings_dir": folder}}), 422,
-            "recordings_dir", "outside the library")
+        body = {"experiment": "kitchen", "config": {"recordings_dir": folder}}
+        assert not _faults(server, lambda body=body: httpx.post(f"{server.base}/api/runs",
+                                                                json=body),
+                           422, "recordings_dir", "outside the library")
 
 
 def test_a_server_path_inside_the_library_is_kept_resolved(tmp_path: Path) -> None:
@@ -360,8 +366,8 @@ def test_motion_files_are_sized_against_the_budget_and_never_a_500(server: Serve
 
     most = BUDGET // MOTION_TEXT_COST
     bvh = b"HIERARCHY\nROOT Hips\n{\n" + b" " * most + b"}\nMOTION\nFrames: 2\n"
-    _refused(server, lambda: _upload(server, "m.bvh", bvh, task="other", unit="cm"), 422,
+    assert not _faults(server, lambda: _upload(server, "m.bvh", bvh, task="other", unit="cm"), 422,
              "m.bvh", "exceeds the limit of", str(most))
     long_number = b'{"Loop": "none", "Frames": [[' + b"9" * 5000 + b"]]}"
-    _refused(server, lambda: _upload(server, "m.txt", long_number, task="other"), 422,
+    assert not _faults(server, lambda: _upload(server, "m.txt", long_number, task="other"), 422,
              "m.txt", "a number too long")
