@@ -50,6 +50,7 @@ from core.motion.skeleton import (
     unit_scale,
     z_up,
 )
+from core.motion.text_file import read_text
 
 __all__ = ["BvhJoint", "MAX_BVH_BYTES", "MAX_BVH_JOINTS", "read_bvh", "parse_bvh",
            "bvh_positions"]
@@ -104,16 +105,7 @@ def read_bvh(path: str | os.PathLike[str], *, unit: str, up_axis: str = "y",
     """
     p = Path(path)
     where = name or p.name
-    try:
-        size = p.stat().st_size
-    except OSError as exc:
-        raise RecordingFormatError(f"{where}: cannot be read ({exc})") from exc
-    if size > max_bytes:
-        raise RecordingFormatError(f"{where}: {size} bytes exceeds the limit of {max_bytes}")
-    try:
-        text = p.read_text(encoding="utf-8", errors="strict")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RecordingFormatError(f"{where}: not UTF-8 text ({exc})") from exc
+    text = read_text(p, max_bytes, where)
     return parse_bvh(text, unit=unit, up_axis=up_axis, joints=joints, max_frames=max_frames,
                      required=required, where=where)
 

@@ -45,6 +45,7 @@ from scipy.spatial.transform import Rotation
 
 from core.errors import RecordingFormatError
 from core.motion.skeleton import SkeletonStream, check_stream, z_up
+from core.motion.text_file import read_text
 
 __all__ = ["DEEPMIMIC_JOINTS", "DEEPMIMIC_SCALE", "FRAME_SIZE", "URDF_OFFSETS",
            "MAX_DEEPMIMIC_BYTES", "read_deepmimic", "parse_deepmimic", "deepmimic_fk"]
@@ -107,16 +108,7 @@ def read_deepmimic(path: str | os.PathLike[str], *, max_bytes: int = MAX_DEEPMIM
     """
     p = Path(path)
     where = name or p.name
-    try:
-        size = p.stat().st_size
-    except OSError as exc:
-        raise RecordingFormatError(f"{where}: cannot be read ({exc})") from exc
-    if size > max_bytes:
-        raise RecordingFormatError(f"{where}: {size} bytes exceeds the limit of {max_bytes}")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RecordingFormatError(f"{where}: not UTF-8 text ({exc})") from exc
+    text = read_text(p, max_bytes, where)
     return parse_deepmimic(text, max_frames=max_frames, where=where)
 
 

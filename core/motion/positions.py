@@ -34,21 +34,13 @@ from core.motion.skeleton import (
     unit_scale,
     z_up,
 )
+from core.motion.text_file import check_size
 
 __all__ = ["MAX_POSITIONS_BYTES", "read_positions_csv", "parse_positions_csv",
            "read_positions_npy"]
 
 MAX_POSITIONS_BYTES = 64 * 1024**2
 _AXES = ("x", "y", "z")
-
-
-def _sized(path: Path, max_bytes: int, where: str) -> None:
-    try:
-        size = path.stat().st_size
-    except OSError as exc:
-        raise RecordingFormatError(f"{where}: cannot be read ({exc})") from exc
-    if size > max_bytes:
-        raise RecordingFormatError(f"{where}: {size} bytes exceeds the limit of {max_bytes}")
 
 
 def read_positions_csv(path: str | os.PathLike[str], *, joints: str | JointMap, unit: str = "m",
@@ -74,7 +66,7 @@ def read_positions_csv(path: str | os.PathLike[str], *, joints: str | JointMap, 
     """
     p = Path(path)
     where = name or p.name
-    _sized(p, max_bytes, where)
+    check_size(p, max_bytes, where)
     try:
         text = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
@@ -161,7 +153,7 @@ def read_positions_npy(path: str | os.PathLike[str], *, joints: str | JointMap, 
     """
     p = Path(path)
     where = name or p.name
-    _sized(p, max_bytes, where)
+    check_size(p, max_bytes, where)
     scale, jmap = unit_scale(unit), _map(joints)
     if not (np.isfinite(rate) and 0 < rate <= MAX_RATE_HZ):
         raise RecordingFormatError(f"{where}: rate {rate!r} Hz must be in (0, {MAX_RATE_HZ:.0f}]")
