@@ -10,14 +10,13 @@ run on are cheap and an earlier index starts the stream again (it has no index,
 from __future__ import annotations
 
 import threading
-from collections.abc import Generator
 
 import numpy as np
 from numpy.typing import NDArray
 
 from core.errors import NotFound
 from core.io.format import Recording
-from core.io.npz import iter_npz_rows, read_npz_row, stored_member
+from core.io.npz import NpzRows
 
 __all__ = ["DepthReader"]
 
@@ -34,9 +33,7 @@ class DepthReader:
     def __init__(self, rec: Recording) -> None:
         self.rec = rec
         self._lock = threading.Lock()
-        self._rows: Generator[np.ndarray, None, None] | None = None
-        self._next_row = 0
-        self._stored: bool | None = None
+        self._rows: NpzRows | None = None
 
     def frame(self, k: int) -> NDArray[np.float32]:
         """Depth frame ``k`` (H, W) float32 [m].
@@ -53,34 +50,17 @@ class DepthReader:
         with self._lock:
             if rec.depth is not None:
                 return rec.depth[int(k)]
-            return self._row(int(k))
-
-    def _row(self, k: int) -> NDArray[np.float32]:
-        name, key = (("depth.npz", "depth_mm") if "depth.npz" in self.rec.files
-                     else ("rgbd.npz", "depth"))
-        path = self.rec.folder() / name
-        if self._stored is None:
-            self._stored = stored_member(name, path, key)
-        if self._stored:
-            return _metres(name, read_npz_row(name, path, key, k))
-        if self._rows is None or k < self._next_row:
-            self._close_rows()
-            self._rows = iter_npz_rows(name, path, key)
-        for row in self._rows:
-            self._next_row += 1
-            if self._next_row == k + 1:
-                return _metres(name, row)
-        raise NotFound(f"depth frame {k} of {self.rec.id!r} is not in its {name}")
-
-    def _close_rows(self) -> None:
-        if self._rows is not None:
-            self._rows.close()
-        self._rows, self._next_row = None, 0
+            if self._rows is None:
+                name, key = (("depth.npz", "depth_mm") if "depth.npz" in rec.files
+                             else ("rgbd.npz", "depth"))
+                self._rows = NpzRows(name, rec.folder() / name, key)
+            return _metres(self._rows.name, self._rows.row(int(k)))
 
     def close(self) -> None:
         """Release the open archive."""
         with self._lock:
-            self._close_rows()
+            if self._rows is not None:
+                self._rows.close()
 
 
 def _metres(name: str, row: np.ndarray) -> NDArray[np.float32]:

@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 from core.errors import RecordingFormatError
 from core.io.format import NPZ_KEYS, RecordingLimits
 
-__all__ = ["read_npz", "read_format_npz", "format_keys", "iter_npz_rows", "read_npz_row",
+__all__ = ["NpzRows", "read_npz", "read_format_npz", "format_keys", "iter_npz_rows", "read_npz_row",
            "stored_member", "npz_headers", "NpyHeader"]
 
 KeyCheck = Callable[[frozenset[str]], None]
@@ -255,6 +255,51 @@ def stored_member(name: str, path: Path, key: str) -> bool:
             return zf.getinfo(f"{key}.npy").compress_type == zipfile.ZIP_STORED
     except (OSError, KeyError, zipfile.BadZipFile) as exc:
         raise RecordingFormatError(f"{name}[{key!r}]: cannot be read ({exc})") from exc
+
+
+class NpzRows:
+    """Row k of one array of an npz, cheap when the indices run on (not thread-safe).
+
+    A member stored without compression is read at row k's offset (:func:`read_npz_row`); a
+    compressed one is streamed (:func:`iter_npz_rows`), kept open between calls, so the next
+    index costs one row and an earlier one starts the stream again.
+
+    Args:
+        name: the archive's name in messages.
+        path: the archive.
+        key: the array.
+    """
+
+    def __init__(self, name: str, path: Path, key: str) -> None:
+        self.name, self.path, self.key = name, path, key
+        self._stored: bool | None = None
+        self._rows: Generator[NDArray[np.generic], None, None] | None = None
+        self._next = 0
+
+    def row(self, k: int) -> NDArray[np.generic]:
+        """Row ``k`` of the array.
+
+        Raises:
+            RecordingFormatError: no such array, a damaged member, or no row k.
+        """
+        if self._stored is None:
+            self._stored = stored_member(self.name, self.path, self.key)
+        if self._stored:
+            return read_npz_row(self.name, self.path, self.key, k)
+        if self._rows is None or k < self._next:
+            self.close()
+            self._rows = iter_npz_rows(self.name, self.path, self.key)
+        for row in self._rows:
+            self._next += 1
+            if self._next == k + 1:
+                return row
+        raise RecordingFormatError(f"{self.name}[{self.key!r}]: no row {k}")
+
+    def close(self) -> None:
+        """Close the stream, if one is open."""
+        if self._rows is not None:
+            self._rows.close()
+        self._rows, self._next = None, 0
 
 
 def _streamed_row(name: str, path: Path, key: str, k: int) -> NDArray[np.generic]:

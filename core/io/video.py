@@ -16,7 +16,7 @@ Frames are (H, W, 3) uint8 RGB; depth frames (H, W) float32 metres, 0 = no measu
 from __future__ import annotations
 
 import threading
-from collections.abc import Generator, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from core.errors import InvalidParameter, NotFound, RecordingFormatError, StoreError
 from core.io.format import Recording, RecordingLimits
-from core.io.npz import iter_npz_rows, read_format_npz, read_npz_row, stored_member
+from core.io.npz import NpzRows, iter_npz_rows, read_format_npz
 
 __all__ = [
     "VideoInfo",
@@ -335,9 +335,7 @@ class FrameReader:
         self.rec = rec
         self._lock = threading.Lock()
         self._video: VideoReader | None = None
-        self._rows: Generator[np.ndarray, None, None] | None = None
-        self._next_row = 0
-        self._stored: bool | None = None  # rgbd.npz's rgb member readable at its offset
+        self._rows: NpzRows | None = None  # rgbd.npz's rgb rows
 
     def __enter__(self) -> FrameReader:
         return self
@@ -368,29 +366,15 @@ class FrameReader:
             return self._video.frame(k)
 
     def _rgbd_frame(self, k: int) -> NDArray[np.uint8]:
-        path = self.rec.folder() / "rgbd.npz"
-        if self._stored is None:
-            self._stored = stored_member("rgbd.npz", path, "rgb")
-        if self._stored:
-            return np.asarray(read_npz_row("rgbd.npz", path, "rgb", k), dtype=np.uint8)
-        if self._rows is None or k < self._next_row:
-            self._close_rows()
-            self._rows = iter_npz_rows("rgbd.npz", self.rec.folder() / "rgbd.npz", "rgb")
-        for row in self._rows:
-            self._next_row += 1
-            if self._next_row == k + 1:
-                return np.asarray(row, dtype=np.uint8)
-        raise NotFound(f"frame {k} of {self.rec.id!r} is not in its rgbd.npz")
-
-    def _close_rows(self) -> None:
-        if self._rows is not None:
-            self._rows.close()
-        self._rows, self._next_row = None, 0
+        if self._rows is None:
+            self._rows = NpzRows("rgbd.npz", self.rec.folder() / "rgbd.npz", "rgb")
+        return np.asarray(self._rows.row(k), dtype=np.uint8)
 
     def close(self) -> None:
         """Release the open video or archive."""
         with self._lock:
-            self._close_rows()
+            if self._rows is not None:
+                self._rows.close()
             if self._video is not None:
                 self._video.close()
                 self._video = None
