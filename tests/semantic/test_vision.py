@@ -9,6 +9,7 @@ from core.io import KITCHEN_TASKS, CameraIntrinsics, depth_to_mm
 from core.semantic.vision import (
     EventParams,
     SegmentTracker,
+    TouchingParams,
     TrackingParams,
     VisionParams,
     back_project,
@@ -129,10 +130,47 @@ def test_touch_ends_move_to_where_the_count_reaches_its_plateau():
     shrinks to the frames at or above edge_level x its median, and is never emptied."""
     counts = np.array([0, 3, 6, 40, 42, 41, 40, 12, 4, 0, 0, 5, 6, 5, 0])[:, None]
     touch = counts >= 3
-    refined = _refine_edges(touch, counts, 0.5)
+    refined = _refine_edges(touch, counts, 0.5, 300)
     np.testing.assert_array_equal(np.flatnonzero(refined[:, 0]), [3, 4, 5, 6, 11, 12, 13])
-    np.testing.assert_array_equal(_refine_edges(touch, counts, 0.0), touch)
+    np.testing.assert_array_equal(_refine_edges(touch, counts, 0.0, 300), touch)
     assert not (refined & ~touch).any()  # only ever shrinks
+
+
+def test_touch_ends_move_no_farther_than_edge_shift():
+    """A first contact of a few close pairs, then many while carried: the start moves by at
+    most ``shift`` frames, not to where the carrying begins."""
+    counts = np.array([0, 6, 6, 6, 6, 6, 6, 6, 40, 40, 40, 40, 40, 40, 40, 40, 40, 6, 0])[:, None]
+    touch = counts >= 3
+    np.testing.assert_array_equal(np.flatnonzero(_refine_edges(touch, counts, 0.85, 300)),
+                                  np.arange(8, 17))
+    np.testing.assert_array_equal(np.flatnonzero(_refine_edges(touch, counts, 0.85, 2)),
+                                  np.arange(3, 17))
+
+
+def test_a_touch_seen_across_an_occlusion_edge_lasts_and_does_not_start():
+    """The green square touches the red one, then is seen 20 mm in front of it (a hand holding
+    an object from the front: their border is an occlusion edge, the contact hidden), then at
+    its depth again, then leaves: one touch and one untouch with the keep distance (25 mm),
+    two more without it (8 mm). Seen only 20 mm in front from the start, it never touches.
+
+    ``min_touch_pixels`` 7: the segmentation gives a few edge pixels of one square to the other,
+    whose 6 border pairs are close at any depth.
+    """
+    params = replace(EVERY_FRAME, touching=replace(EVERY_FRAME.touching, min_touch_pixels=7))
+    plan = [(8, 1.0)] * 3 + [(0, 1.0)] * 8 + [(0, 0.98)] * 8 + [(0, 1.0)] * 8 + [(8, 1.0)] * 4
+    frames, depths = zip(*(_two_squares(g, z) for g, z in plan), strict=True)
+    rgb, depth = np.stack(frames), np.stack(depths)
+    assert np.flatnonzero(process_frames(rgb, depth, CAM, params).events).tolist() == [3, 27]
+    short = replace(params, touching=replace(params.touching, keep_distance=0.008))
+    assert np.flatnonzero(process_frames(rgb, depth, CAM, short).events).tolist() == [3, 11, 19, 27]
+    front = [(8, 1.0)] * 3 + [(0, 0.98)] * 8 + [(8, 1.0)] * 4
+    frames, depths = zip(*(_two_squares(g, z) for g, z in front), strict=True)
+    assert not process_frames(np.stack(frames), np.stack(depths), CAM, params).events.any()
+
+
+def test_keep_distance_below_touch_distance_is_refused():
+    with pytest.raises(InvalidParameter, match="keep_distance"):
+        TouchingParams(touch_distance=0.01, keep_distance=0.005)
 
 
 def test_bad_inputs_are_refused():

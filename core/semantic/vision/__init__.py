@@ -18,7 +18,8 @@ The pipeline of thesis 2.1.1 and 4.1 (after Aksoy et al.), built from OpenCV and
    objects, e.g. a hand in front of a bowl).
 4. De-noising in time and objects (:mod:`~core.semantic.vision.relations`): short gaps in a
    track filled; the hold rule (:mod:`~core.semantic.vision.hold`: a presence or relation
-   changes only after the new state has held for ``hold`` frames) on presence and touching;
+   changes only after the new state has held for ``hold`` frames) on presence and touching,
+   a touch lasting while border points stay within ``keep_distance`` (hysteresis in 3-D);
    tracks that always touch and look alike joined into one object.
 5. Events (2.1.1): E(t) = 1 when, between frames t-1 and t, an object appears or disappears or
    a pair starts or stops touching; E(0) = 0, with the relation table in SEC codes.

@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from core.config import check_config, nested, param
+from core.errors import InvalidParameter
 
 __all__ = ["SegmentationParams", "TrackingParams", "TouchingParams", "EventParams",
            "VisionParams", "VisionResult"]
@@ -79,6 +80,9 @@ class TouchingParams:
 
     touch_distance: float = param(0.008, gt=0.0, le=0.2,
                                   doc="border points closer than this touch [m]")
+    keep_distance: float = param(0.025, gt=0.0, le=0.2,
+                                 doc="border points closer than this keep a touch going [m], "
+                                     ">= touch_distance")
     min_touch_pixels: int = param(3, ge=1, le=10_000,
                                   doc="close border pairs to keep touching (twice to start)")
     border_reach: int = param(2, ge=1, le=10, doc="farthest border pixel pairs [px]")
@@ -89,6 +93,9 @@ class TouchingParams:
 
     def __post_init__(self) -> None:
         check_config(self)
+        if self.keep_distance < self.touch_distance:
+            raise InvalidParameter(f"keep_distance {self.keep_distance} m must be at least "
+                                   f"touch_distance {self.touch_distance} m")
 
 
 @dataclass(frozen=True)
@@ -97,12 +104,17 @@ class EventParams:
 
     hold: int = param(3, ge=1, le=300,
                       doc="a presence or relation changes only after holding this long [frames]")
+    keep_after: int = param(2, ge=0, le=300,
+                            doc="frames a touch lasts on close pairs before the keep distance "
+                                "holds it [frames]")
     fill_gap: int = param(15, ge=0, le=300,
                           doc="a track unseen this long or shorter is still there [frames]")
     min_track_frames: int = param(30, ge=1, le=100_000, doc="shortest track kept [frames]")
     edge_level: float = param(0.85, ge=0.0, le=1.0,
                               doc="touch ends where the close-pair count crosses this share of "
                                   "its median, 0 off")
+    edge_shift: int = param(4, ge=0, le=300,
+                            doc="farthest an end of a touch moves in the refinement [frames]")
     group: bool = param(True, choices=_ONOFF,
                         doc="tracks that always touch and share a colour are one object")
     group_touch: float = param(0.9, gt=0.0, le=1.0,

@@ -12,7 +12,7 @@ from core.io import CameraIntrinsics, Recording, read_depth, read_rgb
 from core.semantic.vision.params import VisionParams, VisionResult
 from core.semantic.vision.relations import Observations, assemble
 from core.semantic.vision.segmentation import segment_smoothed, smooth_depth
-from core.semantic.vision.touching import back_project, touch_counts
+from core.semantic.vision.touching import back_project, touch_counts_within
 from core.semantic.vision.tracking import SegmentTracker
 
 __all__ = ["process_frames", "process_recording"]
@@ -45,7 +45,7 @@ def process_frames(rgb: NDArray[np.uint8], depth: NDArray[np.float32] | None,
     if depth is not None and camera is None:
         raise InvalidParameter("camera intrinsics are needed to back-project depth")
     tracker = SegmentTracker(params.tracking)
-    seen, touches, maps, places = [], [], [], []
+    seen, touches, keeps, maps, places = [], [], [], [], []
     for k in range(rgb.shape[0]):
         z = None if depth is None else smooth_depth(depth[k])
         thin = None if depth is None or not params.segmentation.thin_edges else \
@@ -56,9 +56,11 @@ def process_frames(rgb: NDArray[np.uint8], depth: NDArray[np.float32] | None,
             maps.append(tracks[labels].astype(np.int32))
         seen.append(np.unique(tracks[1:]))
         places.append(tracker.positions(seen[-1]))
-        touches.append(_track_touches(labels, tracks, _points(depth, z, k, camera, params),
-                                      params))
-    obs = Observations(seen, touches, tracker.n_tracks, tracker.colours(),
+        near, keep = _track_touches(labels, tracks, _points(depth, z, k, camera, params),
+                                    params)
+        touches.append(near)
+        keeps.append(keep)
+    obs = Observations(seen, touches, keeps, tracker.n_tracks, tracker.colours(),
                        _position_table(seen, places, tracker.n_tracks), tracker.merges,
                        params.segmentation.lightness_weight, depth is not None)
     result, roots = assemble(obs, params.events, params.touching.min_touch_pixels)
@@ -94,16 +96,22 @@ def _points(depth: NDArray[np.float32] | None, z: NDArray[np.float32] | None, k:
 
 
 def _track_touches(labels: NDArray[np.int32], tracks: NDArray[np.int64],
-                   points: NDArray[np.float32] | None,
-                   params: VisionParams) -> dict[tuple[int, int], int]:
-    """Close-pair counts between tracks (a < b); pieces of one track do not touch themselves."""
-    frame: dict[tuple[int, int], int] = {}
-    for (a, b), c in touch_counts(labels, points, params.touching).items():
-        ta, tb = int(tracks[a]), int(tracks[b])
-        if ta != tb:
-            key = (min(ta, tb), max(ta, tb))
-            frame[key] = frame.get(key, 0) + c
-    return frame
+                   points: NDArray[np.float32] | None, params: VisionParams
+                   ) -> tuple[dict[tuple[int, int], int], dict[tuple[int, int], int]]:
+    """Close-pair counts between tracks (a < b) within ``touch_distance`` and ``keep_distance``.
+
+    Pieces of one track do not touch themselves.
+    """
+    p = params.touching
+    out: tuple[dict[tuple[int, int], int], dict[tuple[int, int], int]] = ({}, {})
+    counts = touch_counts_within(labels, points, p, (p.touch_distance, p.keep_distance))
+    for frame, segs in zip(out, counts, strict=True):
+        for (a, b), c in segs.items():
+            ta, tb = int(tracks[a]), int(tracks[b])
+            if ta != tb:
+                key = (min(ta, tb), max(ta, tb))
+                frame[key] = frame.get(key, 0) + c
+    return out
 
 
 def process_recording(rec: Recording, params: VisionParams = VisionParams()) -> VisionResult:

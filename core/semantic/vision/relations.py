@@ -4,10 +4,15 @@
    moment and found again, :mod:`~core.semantic.vision.tracking`, was there all along), then
    the hold rule (:mod:`~core.semantic.vision.hold`); tracks present in fewer than
    ``min_track_frames`` frames are dropped.
-2. Touching of each pair of tracks: it starts at >= 2 ``min_touch_pixels`` close pixel pairs and
-   lasts while there are >= ``min_touch_pixels`` (hysteresis in the count); in the filled gaps
-   of either track the last seen state is kept; each touching interval's ends move to where its
-   count crosses ``edge_level`` x its median (:func:`_refine_edges`); then the hold rule.
+2. Touching of each pair of tracks: it starts at >= 2 ``min_touch_pixels`` pixel pairs closer than
+   ``touch_distance`` and lasts while >= ``min_touch_pixels`` are; once it has lasted
+   ``keep_after`` frames, while >= ``min_touch_pixels`` are closer than ``keep_distance``
+   (hysteresis in the count and in the distance: where a hand holds an object, the hand is in
+   front of it and their common border is an occlusion edge a finger's thickness deep, while the
+   contact itself is hidden; a one-frame dip is not held by it); in the filled gaps of either
+   track the last seen state is kept; each touching interval's ends move to where its
+   count crosses ``edge_level`` x its median, by at most ``edge_shift`` frames
+   (:func:`_refine_edges`); then the hold rule.
 3. Objects (``group``): two tracks are one object, joined transitively, when they touch in at
    least ``group_touch`` of the frames they are both present (and at least
    ``min_track_frames`` of them) and either look alike (mean colours within ``group_colour``,
@@ -41,6 +46,7 @@ class Observations:
     Attributes:
         seen: per frame, the track ids present.
         touches: per frame, the close-pair count of each pair of track ids (a < b).
+        keeps: per frame, the same within the keep distance (``TouchingParams``).
         n_tracks: the number of tracks (ids 1..n_tracks).
         colours: (n_tracks + 1, 3) each track's mean Lab colour.
         positions: (T, n_tracks + 1, 2) [px] each track's centroid, NaN where unseen.
@@ -50,10 +56,11 @@ class Observations:
     """
 
     def __init__(self, seen: list[NDArray[np.int64]], touches: list[dict[tuple[int, int], int]],
-                 n_tracks: int, colours: NDArray[np.float64], positions: NDArray[np.float64],
+                 keeps: list[dict[tuple[int, int], int]], n_tracks: int,
+                 colours: NDArray[np.float64], positions: NDArray[np.float64],
                  merges: set[tuple[int, int]], lightness_weight: float,
                  used_depth: bool) -> None:
-        self.seen, self.touches, self.n_tracks = seen, touches, n_tracks
+        self.seen, self.touches, self.keeps, self.n_tracks = seen, touches, keeps, n_tracks
         self.colours, self.positions, self.merges = colours, positions, merges
         self.lightness_weight, self.used_depth = lightness_weight, used_depth
 
@@ -70,11 +77,12 @@ def assemble(obs: Observations, params: EventParams,
     presence = hold_filter(fill_gaps(raw, params.fill_gap), params.hold)
     presence[:, presence.sum(axis=0) < params.min_track_frames] = False
     presence[:, 0] = False
-    pairs, counts = _pair_counts(obs, presence, min_touch_pixels)
-    touch = _hysteresis(counts, min_touch_pixels)
+    pairs, counts, kept = _pair_counts(obs, presence, min_touch_pixels)
+    touch = _hysteresis(counts, kept, min_touch_pixels, params.keep_after)
     unseen = ~raw[:, pairs[:, 0]] | ~raw[:, pairs[:, 1]]
     touch = _carry(touch, unseen)
-    touch = hold_filter(_refine_edges(touch, counts, params.edge_level), params.hold)
+    touch = hold_filter(_refine_edges(touch, counts, params.edge_level, params.edge_shift),
+                        params.hold)
     touch &= presence[:, pairs[:, 0]] & presence[:, pairs[:, 1]]
     roots = _objects(presence, pairs, touch, obs, params) if params.group else \
         np.arange(obs.n_tracks + 1)
@@ -90,27 +98,42 @@ def _raw_presence(obs: Observations) -> NDArray[np.bool_]:
     return presence
 
 
-def _pair_counts(obs: Observations, presence: NDArray[np.bool_],
-                 k: int) -> tuple[NDArray[np.int64], NDArray[np.int32]]:
-    """The pairs of kept tracks that ever reach 2k close pixel pairs, and their counts (T, P)."""
-    kept: NDArray[np.bool_] = np.asarray(presence.any(axis=0))
+def _pair_counts(obs: Observations, presence: NDArray[np.bool_], k: int
+                 ) -> tuple[NDArray[np.int64], NDArray[np.int32], NDArray[np.int32]]:
+    """The pairs of kept tracks that ever reach 2k close pixel pairs, and their counts.
+
+    Returns:
+        pairs (P, 2); counts (T, P) within the touch distance and within the keep distance.
+    """
+    alive: NDArray[np.bool_] = np.asarray(presence.any(axis=0))
     pairs = sorted({p for fr in obs.touches for p, c in fr.items()
-                    if c >= 2 * k and kept[p[0]] and kept[p[1]]})
-    counts = np.zeros((len(obs.seen), len(pairs)), np.int32)
+                    if c >= 2 * k and alive[p[0]] and alive[p[1]]})
     index = {p: i for i, p in enumerate(pairs)}
-    for t, fr in enumerate(obs.touches):
-        for p, c in fr.items():
-            if p in index:
-                counts[t, index[p]] = c
-    return np.array(pairs, dtype=np.int64).reshape(-1, 2), counts
+    tables = []
+    for frames in (obs.touches, obs.keeps):
+        counts = np.zeros((len(obs.seen), len(pairs)), np.int32)
+        for t, fr in enumerate(frames):
+            for p, c in fr.items():
+                if p in index:
+                    counts[t, index[p]] = c
+        tables.append(counts)
+    return np.array(pairs, dtype=np.int64).reshape(-1, 2), tables[0], tables[1]
 
 
-def _hysteresis(counts: NDArray[np.int32], k: int) -> NDArray[np.bool_]:
-    """Touching starts at >= 2k close pixel pairs and lasts while there are >= k."""
+def _hysteresis(counts: NDArray[np.int32], kept: NDArray[np.int32], k: int,
+                after: int) -> NDArray[np.bool_]:
+    """Hysteresis in count and distance (module docstring, item 2).
+
+    Touching starts at >= 2k close pixel pairs and lasts while >= k are close; once it has
+    lasted ``after`` frames, while >= k are within the keep distance.
+    """
     on = np.zeros(counts.shape, bool)
     state = np.zeros(counts.shape[1], bool)
+    age = np.zeros(counts.shape[1], np.int64)
     for t in range(counts.shape[0]):
-        state = np.where(state, counts[t] >= k, counts[t] >= 2 * k)
+        lasts = np.where(age >= after, kept[t] >= k, counts[t] >= k)
+        state = np.where(state, lasts, counts[t] >= 2 * k)
+        age = np.where(state, age + 1, 0)
         on[t] = state
     return on
 
@@ -124,14 +147,16 @@ def _carry(touch: NDArray[np.bool_], unseen: NDArray[np.bool_]) -> NDArray[np.bo
 
 
 def _refine_edges(touch: NDArray[np.bool_], counts: NDArray[np.int32],
-                  level: float) -> NDArray[np.bool_]:
+                  level: float, shift: int) -> NDArray[np.bool_]:
     """Move each touch interval's ends to where its close-pair count crosses ``level`` x its median.
 
     Border pixels come within ``touch_distance`` a few frames before the surfaces meet and stay
     so a few frames after they part (the count ramps over the last millimetres), so the
     hysteresis detects touches early and untouches late. Like a rise time measured at half
     amplitude, the ends are put where the count crosses a fixed share of the interval's median
-    count; intervals only shrink, and an interval never vanishes.
+    count, but no more than ``shift`` frames from where they were (the ramp lasts a few frames;
+    a held object's median count, from the frames it is carried, says nothing about its first
+    contact); intervals only shrink, and an interval never vanishes.
     """
     if level <= 0 or touch.size == 0:
         return touch
@@ -144,8 +169,8 @@ def _refine_edges(touch: NDArray[np.bool_], counts: NDArray[np.int32],
             above = np.flatnonzero(counts[s:e, j] >= level * np.median(counts[s:e, j]))
             if above.size == 0:
                 continue
-            out[s:s + above[0], j] = False
-            out[s + above[-1] + 1:e, j] = False
+            out[s:s + min(int(above[0]), shift), j] = False
+            out[max(s + int(above[-1]) + 1, e - shift):e, j] = False
     return out
 
 

@@ -3,6 +3,8 @@
 Two segments touch when at least ``min_touch_pixels`` pairs of neighbouring border pixels (up to
 ``border_reach`` pixels apart in the image) are closer than ``touch_distance`` in 3-D. Without
 depth, segments touch when they share at least ``min_touch_pixels`` 4-neighbour border pixels.
+The counts within a second, larger distance (``keep_distance``) decide how long a touch lasts
+(:mod:`~core.semantic.vision.relations`).
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from core.errors import ShapeMismatch
 from core.io import CameraIntrinsics
 from core.semantic.vision.params import TouchingParams, VisionParams
 
-__all__ = ["back_project", "touch_counts", "touching_pairs"]
+__all__ = ["back_project", "touch_counts", "touch_counts_within", "touching_pairs"]
 
 
 def back_project(depth: NDArray[np.float32], camera: CameraIntrinsics) -> NDArray[np.float32]:
@@ -61,23 +63,41 @@ def touch_counts(labels: NDArray[np.int32], points: NDArray[np.float32] | None,
             2-D fallback.
         params: the touching parameters.
     """
+    return touch_counts_within(labels, points, params, (params.touch_distance,))[0]
+
+
+def touch_counts_within(labels: NDArray[np.int32], points: NDArray[np.float32] | None,
+                        params: TouchingParams, distances: tuple[float, ...]
+                        ) -> list[dict[tuple[int, int], int]]:
+    """Close border-pixel pairs of each pair of segments within each of ``distances`` [m].
+
+    One pass over the border pixels for all the distances (:func:`touch_counts` is the first
+    with ``touch_distance``). Without points (2-D fallback) every distance gets the shared
+    border counts.
+    """
     n = int(labels.max()) + 1
-    codes = []
+    codes: list[list[NDArray[np.int64]]] = [[] for _ in distances]
     shifts = _shifts(params.border_reach) if points is not None else [(0, 1), (1, 0)]
     for dy, dx in shifts:
         a, b = _views(labels, dy, dx)
         m = (a != b) & (a > 0) & (b > 0)
-        if points is not None:
-            pa, pb = _views(points, dy, dx)
-            m &= (pa[:, :, 2] > 0) & (pb[:, :, 2] > 0)
-            idx = np.nonzero(m)
-            d2 = ((pa[idx] - pb[idx]) ** 2).sum(axis=1)
-            sel = d2 < params.touch_distance**2
-            la, lb = a[idx][sel], b[idx][sel]
-        else:
-            la, lb = a[m], b[m]
-        codes.append(np.minimum(la, lb).astype(np.int64) * n + np.maximum(la, lb))
+        if points is None:
+            code = np.minimum(a[m], b[m]).astype(np.int64) * n + np.maximum(a[m], b[m])
+            for c in codes:
+                c.append(code)
+            continue
+        pa, pb = _views(points, dy, dx)
+        m &= (pa[:, :, 2] > 0) & (pb[:, :, 2] > 0)
+        idx = np.nonzero(m)
+        d2 = ((pa[idx] - pb[idx]) ** 2).sum(axis=1)
+        la, lb = a[idx], b[idx]
+        code = np.minimum(la, lb).astype(np.int64) * n + np.maximum(la, lb)
+        for c, dist in zip(codes, distances, strict=True):
+            c.append(code[d2 < dist**2])
+    return [_count(c, n) for c in codes]
+
+
+def _count(codes: list[NDArray[np.int64]], n: int) -> dict[tuple[int, int], int]:
     allc = np.concatenate(codes) if codes else np.zeros(0, np.int64)
     uniq, cnt = np.unique(allc, return_counts=True)
     return {(int(c // n), int(c % n)): int(k) for c, k in zip(uniq, cnt, strict=True)}
-
