@@ -21,8 +21,9 @@ with its 95 % interval and per-seed values.
 Targets: on the planted and squat clips the balanced transfer never falls and keeps the ZMP
 inside on every sample; PoWER's last iterate lowers Delta_d by >= 30 % without raising
 Delta_ZMP; the controller step <= 200 us mean (measured beside one MuJoCo step of the same
-robot, in the same run). Stretch: the kick and step clips stay up with the ZMP inside the
-current support on >= 95 % of the samples.
+robot, in the same run; wall time, with the thread's CPU time beside it, which leaves out what
+other processes on a shared machine took meanwhile). Stretch: the kick and step clips stay up
+with the ZMP inside the current support on >= 95 % of the samples.
 
 Usage: python bench/humanoid.py [--quick | --seeds S ... | --tune | --smoke] [--motions a,b]
        [--out DIR]
@@ -63,14 +64,14 @@ ITERATIONS, SMOKE_ITERATIONS = 40, 3
 FIELDS = ("fell", "zmp_inside_fraction", "delta_d", "delta_zmp")
 
 
-def _mj_step_us(h: Humanoid, n: int = 2000) -> float:
-    """Mean wall time of one MuJoCo step of the G1 standing [us] (the peer of a control step)."""
+def _mj_step_us(h: Humanoid, n: int = 2000) -> tuple[float, float]:
+    """Mean wall and CPU time of one MuJoCo step of the G1 standing [us] (a control step's peer)."""
     data = mujoco.MjData(h.model)
     data.qpos[:] = h.standing_qpos(h.stance_joints())
-    tic = time.perf_counter()
+    tic, cpu = time.perf_counter(), time.thread_time()
     for _ in range(n):
         mujoco.mj_step(h.model, data)
-    return (time.perf_counter() - tic) / n * 1e6
+    return (time.perf_counter() - tic) / n * 1e6, (time.thread_time() - cpu) / n * 1e6
 
 
 def _row(name: str, kind: str, m) -> str:
@@ -104,7 +105,7 @@ def main() -> None:
     iterations = SMOKE_ITERATIONS if args.smoke else ITERATIONS
     frozen = make_config(HumanoidConfig, {"learner.iterations": iterations, **changes})
     tic = time.perf_counter()
-    results, times = {}, []
+    results, times, cpu_times, medians = {}, [], [], []
     for motion in motions:
         for seed in seeds:
             config = make_config(HumanoidConfig, {**config_to_dict(frozen), "seed": seed,
@@ -112,13 +113,15 @@ def main() -> None:
             result = run_humanoid(config)
             results[(motion, seed)] = result
             times.append(result.controller_step_us)
+            cpu_times.append(result.controller_step_cpu_us)
+            medians.append(result.controller_step_median_us)
             if args.out is not None:
                 args.out.mkdir(parents=True, exist_ok=True)
                 (args.out / f"humanoid_{motion}_{seed}.json").write_text(
                     json.dumps(result.to_dict()))
                 plot_humanoid(result, args.out)
     wall = time.perf_counter() - tic
-    mj_us = _mj_step_us(Humanoid())
+    mj_us, mj_cpu_us = _mj_step_us(Humanoid())
     config = frozen
     role = "evaluation" if evaluating else "tuning"
     print(f"humanoid imitation of real motion capture, G1 in MuJoCo, seeds {list(seeds)} "
@@ -176,13 +179,18 @@ def main() -> None:
     for motion in motions:
         headlines.update(headline(f"{motion}_learned_delta_d_change", changes_d[motion]))
         headlines.update(headline(f"{motion}_learned_delta_zmp_change", changes_zmp[motion]))
-    step_us = float(np.mean(times))
+    step_us, cpu_us = float(np.mean(times)), float(np.mean(cpu_times))
     targets["controller_step_le_200us"] = step_us <= 200.0
-    print(f"controller step: mean {step_us:.0f} us; one MuJoCo step of the G1 {mj_us:.0f} us "
-          f"(ratio {step_us / mj_us:.1f}); wall time {wall:.0f} s")
+    print(f"controller step: mean {step_us:.0f} us wall (median {np.mean(medians):.0f}), "
+          f"{cpu_us:.0f} us CPU; one MuJoCo step of the G1 {mj_us:.0f} us wall, {mj_cpu_us:.0f} "
+          f"us CPU (ratio {step_us / mj_us:.1f} wall, {cpu_us / mj_cpu_us:.1f} CPU); "
+          f"wall time {wall:.0f} s")
     print(json.dumps(jsonable({"bench": "humanoid", "motions": motions, **out, **extra,
                       "controller_step_us": step_us, "mj_step_us": mj_us,
                       "controller_step_per_mj_step": step_us / mj_us,
+                      "controller_step_median_us": float(np.mean(medians)),
+                      "controller_step_cpu_us": cpu_us, "mj_step_cpu_us": mj_cpu_us,
+                      "controller_step_per_mj_step_cpu": cpu_us / mj_cpu_us,
                       **headlines, **PROTOCOL.fields(seeds if evaluating else (), args.quick),
                       "seeds_run": list(seeds), "role": role, "iterations": iterations,
                       "targets": targets, "wall_s": wall,

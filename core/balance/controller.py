@@ -42,6 +42,7 @@ from core.balance.task_priority import (
     CoMReference,
     augmented_jacobian,
     feet_fixed_jacobians,
+    pinv_solve,
     task_priority_velocity,
 )
 from core.balance.zmp import inside_polygon, polygon_center, support_polygon
@@ -106,6 +107,8 @@ class BalanceController:
         secondary = "r" if gains.primary == "l" else "l"
         self.primary = self.model.getFrameId(FOOT_BODIES[gains.primary], pin.BODY)
         self.secondary = self.model.getFrameId(FOOT_BODIES[secondary], pin.BODY)
+        self._foot_frames = {side: self.model.getFrameId(FOOT_BODIES[side], pin.BODY)
+                             for side in "lr"}
         self.q = humanoid.pin_configuration(qpos0)
         self._lower = humanoid.lower + _LIMIT_MARGIN
         self._upper = humanoid.upper - _LIMIT_MARGIN
@@ -117,6 +120,8 @@ class BalanceController:
         self.msp = polygon_center(self.polygon)
         self.phase = DOUBLE
         self._polygons: dict[int, np.ndarray] = {}
+        self._centres: dict[int, np.ndarray] = {}
+        self._hull_orders: dict[int, np.ndarray] = {}
         com = pin.centerOfMass(self.model, self.data, self.q)
         self.reference = CoMReference(com[:2], self.polygon, self.msp, gains.poles, gains.margin)
 
@@ -141,18 +146,39 @@ class BalanceController:
 
     def sole_polygon(self, support: int) -> np.ndarray:
         """The model's support polygon (M, 2) [m] of ``support``: one sole or both."""
+        return support_polygon(self._sole_points(support))
+
+    def _sole_points(self, support: int) -> np.ndarray:
+        """The model's sole sensor points (4 or 8, 3) [m] of ``support`` in the world."""
         sides = "lr" if support == DOUBLE else _SIDE[support]
         points = []
         for side in sides:
-            frame = self.model.getFrameId(FOOT_BODIES[side], pin.BODY)
-            placement = self.data.oMf[frame]
+            placement = self.data.oMf[self._foot_frames[side]]
             points.append(self.sole_offsets[side] @ placement.rotation.T + placement.translation)
-        return support_polygon(np.concatenate(points))
+        return np.concatenate(points) if len(points) > 1 else points[0]
+
+    def _sole_hull(self, stance: int) -> np.ndarray:
+        """:meth:`sole_polygon` of one sole (4, 2), its vertex order kept while it holds.
+
+        A sole's four sensor points are all vertices of their hull; while the kept cyclic
+        order still turns left at every vertex it is that hull (the same edges as
+        :func:`~core.balance.zmp.support_polygon`'s, possibly from another first vertex), and
+        the hull is computed again otherwise.
+        """
+        points = self._sole_points(stance)[:, :2]
+        order = self._hull_orders.get(stance)
+        if order is not None and _turns_left(points[order]):
+            return points[order]
+        polygon = support_polygon(points)
+        if len(polygon) == len(points):
+            self._hull_orders[stance] = np.array(
+                [np.flatnonzero((points == vertex).all(axis=1))[0] for vertex in polygon])
+        return polygon
 
     @property
     def joints(self) -> np.ndarray:
-        """Current joint reference q_r (23,) [rad]."""
-        return self.q[self.h.pin_q_index].copy()
+        """Current joint reference q_r (23,) [rad] (a copy)."""
+        return self.q[self.h.pin_q_index]
 
     def step(self, q_d: np.ndarray, qdot_d: np.ndarray, dt: float,
              support: Support | None = None) -> np.ndarray:
@@ -178,7 +204,7 @@ class BalanceController:
                                    self.primary, self.secondary)
         xdot_a = np.concatenate([self._com_velocity(jac.com_position, dt),
                                  self._feet_velocity(dt)])
-        j_a = augmented_jacobian(jac.com[:2], jac.feet)
+        j_a = np.concatenate([jac.com[:2], jac.feet])  # Eq. (61)
         qdot_imitate = qdot_d + self.gains.k_q * (q_d - self.joints)
         qdot_r = task_priority_velocity(j_a, xdot_a, qdot_imitate)
         qdot_r = self._within_limits(j_a, xdot_a, qdot_imitate, qdot_r, dt)
@@ -194,7 +220,7 @@ class BalanceController:
         jac = feet_fixed_jacobians(self.model, self.data, self.q, self.h.pin_v_index,
                                    self.primary, self.secondary)
         j_a = augmented_jacobian(jac.com[:2], jac.feet)
-        return dq - np.linalg.pinv(j_a, rcond=1e-6) @ (j_a @ dq)
+        return dq - pinv_solve(j_a, j_a @ dq)
 
     def com_shift_map(self) -> np.ndarray:
         """J_a^+ restricted to the CoG rows (23, 2), Eqs. (61)-(62), at the current configuration.
@@ -206,7 +232,7 @@ class BalanceController:
         jac = feet_fixed_jacobians(self.model, self.data, self.q, self.h.pin_v_index,
                                    self.primary, self.secondary)
         j_a = augmented_jacobian(jac.com[:2], jac.feet)
-        return np.linalg.pinv(j_a, rcond=1e-6)[:, :2]
+        return pinv_solve(j_a, np.eye(len(j_a))[:, :2])
 
     def _com_velocity(self, com: np.ndarray, dt: float) -> np.ndarray:
         height = com[2] - self.anchor.translation[2]
@@ -231,7 +257,7 @@ class BalanceController:
                 self._lift(support.phase)
         target = support.shift if self.phase == DOUBLE else self.phase
         self.reference.polygon = self._polygon(self.phase)  # the ZMP stays in the support
-        self.reference.msp = polygon_center(self._polygon(target))
+        self.reference.msp = self._centre(target)
         if self.phase != DOUBLE:
             self.feet_goal.translation = self._in_primary(support.swing)
 
@@ -241,9 +267,15 @@ class BalanceController:
             self._polygons[support] = self.sole_polygon(support)
         return self._polygons[support]
 
+    def _centre(self, support: int) -> np.ndarray:
+        """The centre of :meth:`_polygon`, kept with it."""
+        if support not in self._centres:
+            self._centres[support] = polygon_center(self._polygon(support))
+        return self._centres[support]
+
     def _over(self, stance: int) -> bool:
         """Whether the CoG reference and the model's CoG are inside the stance sole (shrunk)."""
-        polygon = self.sole_polygon(stance)
+        polygon = self._sole_hull(stance)
         com = pin.centerOfMass(self.model, self.data, self.q)[:2]
         points = np.array([self.reference.position, com])
         return bool(inside_polygon(points, polygon, self.gains.margin / 2).all())
@@ -255,14 +287,14 @@ class BalanceController:
             self.anchor = self.data.oMf[self.primary].copy()
         self.feet_goal = self.anchor.actInv(self.data.oMf[self.secondary])
         self.phase = stance
-        self._polygons = {}
+        self._polygons, self._centres = {}, {}
 
     def _touch_down(self) -> None:
         """Both feet down: the swing foot set level with the stance foot, held there."""
         relative = self.data.oMf[self.primary].actInv(self.data.oMf[self.secondary])
         self.feet_goal = pin.SE3(self.feet_goal.rotation, relative.translation * [1, 1, 0])
         self.phase = DOUBLE
-        self._polygons = {}
+        self._polygons, self._centres = {}, {}
 
     def _in_primary(self, swing: np.ndarray) -> np.ndarray:
         """A world vector (3,) expressed in the primary foot's frame."""
@@ -286,22 +318,22 @@ class BalanceController:
         v_min, v_max = (self._lower - q) / dt, (self._upper - q) / dt
         held = np.zeros(len(q), dtype=bool)
         while True:
-            over = ~held & ((qdot_r < v_min) | (qdot_r > v_max))
-            if not over.any() or over.sum() + held.sum() == len(q):
+            over = ((qdot_r < v_min) | (qdot_r > v_max)) & ~held
+            if not over.any() or (over | held).all():
                 return qdot_r
             held |= over
-            out = np.where(held, np.clip(qdot_r, v_min, v_max), 0.0)
+            out = np.where(held, np.minimum(np.maximum(qdot_r, v_min), v_max), 0.0)
             free = ~held
-            j_free = j_a[:, free]
             task = xdot_a - j_a[:, held] @ out[held]
-            out[free] = task_priority_velocity(j_free, task, qdot_d[free])
+            out[free] = task_priority_velocity(j_a[:, free], task, qdot_d[free])
             qdot_r = out
 
     def _integrate(self, qdot_r: np.ndarray, v_base: np.ndarray, dt: float) -> None:
         v = np.zeros(self.model.nv)
         v[:6], v[self.h.pin_v_index] = v_base, qdot_r
         q = pin.integrate(self.model, self.q, v * dt)
-        q[self.h.pin_q_index] = np.clip(q[self.h.pin_q_index], self._lower, self._upper)
+        index = self.h.pin_q_index
+        q[index] = np.minimum(np.maximum(q[index], self._lower), self._upper)
         pin.framesForwardKinematics(self.model, self.data, q)
         base = pin.XYZQUATToSE3(q[:7])
         fix = self.anchor * self.data.oMf[self.primary].inverse()
@@ -311,3 +343,10 @@ class BalanceController:
     def base_qpos(self) -> np.ndarray:
         """The kinematic model's base pose as MuJoCo's (x, y, z, qw, qx, qy, qz) (7,)."""
         return np.concatenate([self.q[:3], self.q[[6, 3, 4, 5]]])
+
+
+def _turns_left(polygon: np.ndarray) -> bool:
+    """Whether a closed polygon (M, 2) turns strictly left at every vertex."""
+    edges = np.roll(polygon, -1, axis=0) - polygon
+    after = np.roll(edges, -1, axis=0)
+    return bool((edges[:, 0] * after[:, 1] - edges[:, 1] * after[:, 0] > 0.0).all())

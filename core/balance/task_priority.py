@@ -12,6 +12,13 @@ floating base is not a control variable: it follows from keeping the primary foo
 * ``J_a = [J_CoG; J_F]``, ``x'_a = [x'_CoG_ref; 0]`` (Eq. (61)) and
   ``q'_r = J_a^+ x'_a + (I - J_a^+ J_a) q'_d`` (Eqs. (62)-(63)).
 
+Speed: J_a has full row rank on the G1's stances (condition 12-25 on the clips), so
+J_a^+ = J_a^T (J_a J_a^T)^-1, and J_a^+ r is one Cholesky solve of the 8 x 8 Gram matrix
+(:func:`pinv_solve`) instead of an SVD of J_a; that is np.linalg.pinv (cut at 1e-6 of the largest
+singular value) to round-off whenever no singular value is cut. When the Gram matrix's estimated
+reciprocal condition is below 1e-8 (J_a's condition above about 1e4, still 100 times short of
+the cut), the SVD is taken instead.
+
 Choices (stated, not in the thesis): only the horizontal CoG (x, y) is constrained, so that a
 squat (vertical CoG motion) passes through the null space; the relative-foot row of x'_a carries a
 small drift correction ``-k_foot * error`` (zero error gives the thesis's 0); the demonstrated
@@ -20,10 +27,12 @@ velocity is q'_d = dq_d/dt + k_q (q_d - q_r), so the imitation does not drift.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack
 
 from core.balance.zmp import GRAVITY, polygon_center, polygon_radius
 from core.errors import InvalidParameter, ShapeMismatch
@@ -34,9 +43,13 @@ __all__ = [
     "augmented_jacobian",
     "nullspace_projector",
     "task_priority_velocity",
+    "pinv_solve",
     "pole_placement_gains",
     "CoMReference",
 ]
+
+
+_FRAME = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 @dataclass(frozen=True)
@@ -75,15 +88,17 @@ def feet_fixed_jacobians(model: pin.Model, data: pin.Data, q: np.ndarray, v_inde
     jcom = pin.jacobianCenterOfMass(model, data, q, False)
     pin.computeJointJacobians(model, data)
     pin.updateFramePlacements(model, data)
-    frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-    jp = pin.getFrameJacobian(model, data, primary, frame)
-    js = pin.getFrameJacobian(model, data, secondary, frame)
-    base = -np.linalg.solve(jp[:, :6], jp[:, v_index])
+    jp = pin.getFrameJacobian(model, data, primary, _FRAME)
+    _, _, solved, info = lapack.dgesv(jp[:, :6], jp[:, v_index])
+    if info != 0:
+        raise InvalidParameter(f"the primary foot's base Jacobian is singular (dgesv info {info})")
+    base = -solved
+    rows = np.concatenate([jcom, pin.getFrameJacobian(model, data, secondary, _FRAME)])
+    rows = rows[:, v_index] + rows[:, :6] @ base  # (9, n): CoG, then the secondary foot
     rot = data.oMf[primary].rotation.T
-    feet = js[:, v_index] + js[:, :6] @ base
-    feet = np.vstack([rot @ feet[:3], rot @ feet[3:]])
-    com = jcom[:, v_index] + jcom[:, :6] @ base
-    return FeetFixedJacobians(com=com, feet=feet, base=base, com_position=data.com[0].copy())
+    return FeetFixedJacobians(com=rows[:3],
+                              feet=np.concatenate([rot @ rows[3:6], rot @ rows[6:]]),
+                              base=base, com_position=data.com[0].copy())
 
 
 def augmented_jacobian(j_com: np.ndarray, j_feet: np.ndarray) -> np.ndarray:
@@ -113,8 +128,31 @@ def task_priority_velocity(j_a: np.ndarray, xdot_a: np.ndarray, qdot_d: np.ndarr
     """
     if xdot_a.shape != (j_a.shape[0],) or qdot_d.shape != (j_a.shape[1],):
         raise ShapeMismatch(f"J_a {j_a.shape}, x'_a {xdot_a.shape}, q'_d {qdot_d.shape} disagree")
-    pinv = np.linalg.pinv(j_a, rcond=1e-6)
-    return pinv @ xdot_a + qdot_d - pinv @ (j_a @ qdot_d)
+    return qdot_d + pinv_solve(j_a, xdot_a - j_a @ qdot_d)
+
+
+_PINV_RCOND = 1e-6  # np.linalg.pinv's cut, relative to the largest singular value
+_GRAM_RCOND = 1e-8  # below this estimated reciprocal condition of J J^T: the SVD
+
+
+def pinv_solve(j: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """J^+ rhs (n,) or (n, k) for J (m, n) and rhs (m,) or (m, k), Eq. (62).
+
+    By Cholesky of J J^T (m, m): J^+ = J^T (J J^T)^-1 for J of full row rank. When J J^T is
+    ill-conditioned (estimated reciprocal condition below 1e-8, or not positive definite)
+    np.linalg.pinv (cut at 1e-6) is applied instead, so rank-deficient J are handled as by the
+    SVD.
+    """
+    gram = j @ j.T
+    chol, info = lapack.dpotrf(gram)
+    if info == 0:
+        # ||G||_1 <= m max_i G_ii for a positive definite G: the estimate errs to the SVD side
+        rcond, info = lapack.dpocon(chol, len(gram) * float(gram.diagonal().max()))
+        if info == 0 and rcond >= _GRAM_RCOND:
+            y, info = lapack.dpotrs(chol, rhs)
+            if info == 0:
+                return j.T @ y
+    return np.linalg.pinv(j, rcond=_PINV_RCOND) @ rhs
 
 
 def pole_placement_gains(poles: tuple[float, float], omega: float) -> tuple[float, float]:
@@ -149,16 +187,16 @@ class CoMReference:
         self.velocity = np.zeros(2)
         self.polygon, self.msp, self.poles, self.margin = polygon, np.asarray(msp), poles, margin
         self.zmp = self.position.copy()
-        self._region: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._region: tuple[np.ndarray, ...] | None = None
         self._region_of: np.ndarray | None = None
 
     def step(self, height: float, dt: float) -> np.ndarray:
         """Advance by ``dt`` [s] with the CoG at ``height`` [m]; return the velocity (2,) [m/s]."""
-        omega = np.sqrt(GRAVITY / height)
+        omega = math.sqrt(GRAVITY / float(height))
         k1, k2 = pole_placement_gains(self.poles, omega)
         zmp = self.msp + k1 * (self.position - self.msp) + k2 * self.velocity
         self.zmp = self._project(zmp)
-        self.velocity = self.velocity + omega**2 * (self.position - self.zmp) * dt
+        self.velocity = self.velocity + (omega * omega) * (self.position - self.zmp) * dt
         self.position = self.position + self.velocity * dt
         return self.velocity.copy()
 
@@ -171,13 +209,13 @@ class CoMReference:
             shrunk = _shrunk(self.polygon, self.margin)
             starts, seg = shrunk, np.roll(shrunk, -1, axis=0) - shrunk
             normals = np.stack([-seg[:, 1], seg[:, 0]], axis=1)
-            self._region = (starts, seg, normals, (seg * seg).sum(axis=1))
+            self._region = (starts, seg, normals, (seg * seg).sum(axis=1),
+                            np.einsum("mk,mk->m", starts, normals))
             self._region_of = self.polygon
-        starts, seg, normals, length2 = self._region
-        rel = point - starts
-        if np.all(np.einsum("mk,mk->m", rel, normals) >= 0.0):
+        starts, seg, normals, length2, offsets = self._region
+        if (normals @ point >= offsets).all():  # inside every edge's line
             return point.copy()
-        s = np.clip(np.einsum("mk,mk->m", rel, seg) / length2, 0.0, 1.0)
+        s = np.clip(np.einsum("mk,mk->m", point - starts, seg) / length2, 0.0, 1.0)
         candidates = starts + s[:, None] * seg
         return candidates[np.argmin(np.sum((candidates - point) ** 2, axis=1))]
 

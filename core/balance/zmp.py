@@ -195,9 +195,12 @@ def inside_polygon(points: np.ndarray, polygon: np.ndarray, margin: float = 0.0)
     NaN points (no ZMP) are outside.
     """
     pts = np.atleast_2d(np.asarray(points, dtype=float))[:, :2]
+    finite = np.isfinite(pts).all(axis=1)
+    if finite.all():  # the common case, without the cost of np.errstate
+        return np.asarray((_edge_distances(pts, polygon) >= margin).all(axis=1))
     with np.errstate(invalid="ignore"):
         inside = (_edge_distances(pts, polygon) >= margin).all(axis=1)
-    return inside & np.isfinite(pts).all(axis=1)
+    return inside & finite
 
 
 def distance_outside(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:

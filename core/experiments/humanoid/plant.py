@@ -37,9 +37,11 @@ def direct(scene: MotionScene) -> tuple[Measures, Rollout]:
 
 def balanced_references(scene: MotionScene
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Controller output q_r, its null-space target, CoG shift maps and step wall times.
+    """Controller output q_r, its null-space target, CoG shift maps and step times.
 
-    Shapes: q_r and the target (T_c, 23) [rad], the maps (T_c, 23, 2) [rad / m], times (T_c,) [s].
+    Shapes: q_r and the target (T_c, 23) [rad], the maps (T_c, 23, 2) [rad / m], times (T_c, 2)
+    [s]: each step's wall-clock time and its thread's CPU time (the wall time less what other
+    processes took of the core meanwhile).
     The null-space target is q_r + (I - J_a^+ J_a)(q_d - q_r): the part of the fidelity gap
     that moves neither the horizontal CoG nor the feet (to first order, Eq. (63)). The CoG shift
     map is J_a^+'s CoG columns (:meth:`BalanceController.com_shift_map`) at each step.
@@ -48,12 +50,12 @@ def balanced_references(scene: MotionScene
     qdot_d = np.gradient(q_d, 1.0 / scene.rate, axis=0)
     controller = BalanceController(scene.h, scene.qpos0)
     supports = control_supports(scene, len(q_d))
-    out, null, times = np.empty_like(q_d), np.empty_like(q_d), np.empty(len(q_d))
+    out, null, times = np.empty_like(q_d), np.empty_like(q_d), np.empty((len(q_d), 2))
     shift = np.empty((len(q_d), q_d.shape[1], 2))
     for k in range(len(q_d)):
-        tic = time.perf_counter()
+        tic, cpu = time.perf_counter(), time.thread_time()
         out[k] = controller.step(q_d[k], qdot_d[k], 1.0 / scene.rate, supports[k])
-        times[k] = time.perf_counter() - tic
+        times[k] = time.perf_counter() - tic, time.thread_time() - cpu
         null[k] = out[k] + controller.nullspace_part(q_d[k] - out[k])
         shift[k] = controller.com_shift_map()
     return out, null, shift, times

@@ -108,6 +108,9 @@ class HumanoidResult:
         controller_step_us: mean wall time of one balance-controller step [us].
         controller_step_p99_us: 99th percentile of the step time [us].
         controller_step_max_us: slowest step [us] (the first steps warm caches up).
+        controller_step_median_us: median wall time of a step [us].
+        controller_step_cpu_us: mean CPU time of a step [us] (its thread's): the wall time
+            less the time other processes held the core during the step.
     """
 
     config: HumanoidConfig
@@ -115,10 +118,14 @@ class HumanoidResult:
     controller_step_us: float
     controller_step_p99_us: float
     controller_step_max_us: float
+    controller_step_median_us: float
+    controller_step_cpu_us: float
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe form (arrays as nested lists, NaN as None)."""
         return jsonable({"config": asdict(self.config), "motions": [asdict(m) for m in
                            self.motions], "controller_step_us": self.controller_step_us,
                            "controller_step_p99_us": self.controller_step_p99_us,
-                           "controller_step_max_us": self.controller_step_max_us})
+                           "controller_step_max_us": self.controller_step_max_us,
+                           "controller_step_median_us": self.controller_step_median_us,
+                           "controller_step_cpu_us": self.controller_step_cpu_us})

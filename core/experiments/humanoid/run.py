@@ -57,7 +57,7 @@ class _Progress:
 
 def _run_motion(h: Humanoid, index: int, demonstrator: Demonstrator, config: HumanoidConfig,
                 rng: np.random.Generator, progress: _Progress) -> tuple[MotionResult, np.ndarray]:
-    """Parts (a) and (b) for one motion; also the controller's step wall times (T_c,) [s]."""
+    """Parts (a) and (b) for one motion; also the controller's step times (T_c, 2) [s]."""
     scene = motion_scene(h, demonstrator, config)
     direct_measures, direct_rollout = direct(scene)
     balanced_ref, null_ref, shift, times = balanced_references(scene)
@@ -106,6 +106,7 @@ def run_humanoid(config: HumanoidConfig = HumanoidConfig(),
         result, times = _run_motion(h, i, demonstrator, config, rng, progress)
         results.append(result)
         step_times.append(times)
-    all_times = np.concatenate(step_times)
-    return HumanoidResult(config, tuple(results), float(all_times.mean() * 1e6),
-                          float(np.percentile(all_times, 99) * 1e6), float(all_times.max() * 1e6))
+    wall, cpu = np.concatenate(step_times).T * 1e6
+    return HumanoidResult(config, tuple(results), float(wall.mean()),
+                          float(np.percentile(wall, 99)), float(wall.max()),
+                          float(np.median(wall)), float(cpu.mean()))
