@@ -56,8 +56,10 @@ from core.jsonsafe import jsonable  # noqa: E402
 from core.sim.humanoid import Humanoid  # noqa: E402
 
 # Seed 100 was seen in a quick run before the settings froze, seed 200 evaluated the controller
-# that clipped joints after integrating: both spent (docs/experiments/humanoid.md).
-PROTOCOL = Protocol("humanoid", tuning_seeds=(1, 2), eval_seeds=(201, 202, 203, 204, 205),
+# that clipped joints after integrating, seeds 201-205 the exploration and lambda before they
+# were tuned again (legs' null space, feed-forward, lambda 0.3): all spent
+# (docs/experiments/humanoid.md).
+PROTOCOL = Protocol("humanoid", tuning_seeds=(1, 2), eval_seeds=(211, 212, 213, 214, 215),
                     quick=1)
 TUNING_SEEDS, EVAL_SEEDS = PROTOCOL.tuning_seeds, PROTOCOL.eval_seeds
 ITERATIONS, SMOKE_ITERATIONS = 40, 3

@@ -119,11 +119,16 @@ def test_the_legs_are_explored_when_their_error_dominates():
     arms_off[:, 13:] += 0.1
     assert legs_share(legs_off, q_d) == pytest.approx(1.0)
     assert legs_share(arms_off, q_d) == pytest.approx(0.0)
-    config = HumanoidConfig().exploration
+    config = make_config(HumanoidConfig, {"exploration.legs": 0.0,
+                                          "exploration.legs_dominant": 0.5}).exploration
     quiet, explored = exploration_std(config, False), exploration_std(config, True)
     assert quiet[0] == config.std * config.legs == 0.0
     assert explored[0] == config.std * config.legs_dominant > 0.0
     np.testing.assert_array_equal(quiet[1:], explored[1:])
+    still = make_config(HumanoidConfig, {"exploration.towards": 0.0}).exploration
+    towards = [3 * g for g in range(1, 4)]  # the waist's and the arms' "towards" rows
+    assert (exploration_std(still, True)[towards] == 0.0).all()
+    assert (explored[towards] == config.std).all()
 
 
 @pytest.mark.slow

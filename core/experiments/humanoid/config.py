@@ -155,8 +155,12 @@ class ExplorationConfig:
         legs: factor on ``std`` for the legs' "towards the demonstration" blend while their
             error does not dominate (the legs keep the robot up).
         legs_dominant: that factor when the legs' share of the balanced transfer's Delta_d
-            is at least ``legs_share``: then fidelity is mostly the legs'.
+            is at least ``legs_share``: then fidelity is mostly the legs'. 0 by default: on
+            the real clips that error is the stance's kinematic mismatch, and a trial along
+            this row tips the robot (the legs explore their null-space row instead).
         legs_share: the share of Delta_d (Eq. (66)) over which the legs' error dominates.
+        towards: factor on ``std`` for the "towards the demonstration" blends of the waist and
+            the arms.
         null: factor on ``std`` for the null-space blends of every group (towards
             q_r + (I - J_a^+ J_a)(q_d - q_r): fidelity that, to first order, moves neither the
             CoG nor the feet, so the legs explore it too).
@@ -172,11 +176,12 @@ class ExplorationConfig:
 
     std: float = param(0.5, gt=0.0, le=_MAX_FACTOR)
     legs: float = param(0.0, ge=0.0, le=_MAX_FACTOR)
-    legs_dominant: float = param(0.5, ge=0.0, le=_MAX_FACTOR)
+    legs_dominant: float = param(0.0, ge=0.0, le=_MAX_FACTOR)
     legs_share: float = param(0.5, ge=0.0, le=1.0)
-    null: float = param(1.0, ge=0.0, le=_MAX_FACTOR)
+    towards: float = param(1.0, ge=0.0, le=_MAX_FACTOR)
+    null: float = param(2.0, ge=0.0, le=_MAX_FACTOR)
     amplitude: float = param(0.0, ge=0.0, le=_MAX_FACTOR)
-    feedforward: float = param(0.3, ge=0.0, le=_MAX_FACTOR)
+    feedforward: float = param(1.0, ge=0.0, le=_MAX_FACTOR)
     cog: float = param(1.0, ge=0.0, le=_MAX_FACTOR)
 
     def __post_init__(self) -> None:
@@ -194,7 +199,7 @@ class RewardConfig:
             (:func:`~core.experiments.humanoid.reward.reward_scales`).
     """
 
-    zmp_weight: float = param(0.5, ge=0.0, le=1.0)
+    zmp_weight: float = param(0.3, ge=0.0, le=1.0)
     scale_pairing: str = param("initial", choices=SCALE_PAIRINGS)
 
     def __post_init__(self) -> None:

@@ -160,10 +160,10 @@ def exploration_std(cfg: ExplorationConfig, legs_dominate: bool) -> np.ndarray:
     """Standard deviation (3 G + 2,) of each theta row: per group ``KINDS``, then ``WHOLE``.
 
     The legs' "towards" row explores by ``cfg.legs_dominant`` when the legs' error dominates
-    (``legs_dominate``), else by ``cfg.legs``.
+    (``legs_dominate``), else by ``cfg.legs``; the other groups' by ``cfg.towards``.
     """
     legs = cfg.legs_dominant if legs_dominate else cfg.legs
-    per_group = [{"towards": legs if g == 0 else 1.0,
+    per_group = [{"towards": legs if g == 0 else cfg.towards,
                   "null": cfg.null, "amplitude": cfg.amplitude}
                  for g in range(len(GROUPS))]
     factors = [p[kind] for p in per_group for kind in KINDS]
