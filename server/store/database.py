@@ -1,15 +1,4 @@
-"""SQLite index of recordings, labels, models and runs.
-
-Arrays stay in files (the recording format of DESIGN.md); the store keeps what is needed to
-list, find and join them. The database runs in WAL mode, so readers never block the writer, and
-its schema is versioned: :data:`MIGRATIONS` is applied in order, each in one transaction, and
-``schema_version`` records how far a file has come.
-
-Writes go through one connection under a lock; reads use one connection per thread, so a read
-never waits for a writer (WAL) nor for another reader's Python work. Every write bumps a
-*generation* of what it changed (``"recordings"``, which includes labels, or ``"run:<id>"``),
-so callers can cache answers built from the store and know when they are stale.
-"""
+"""The SQLite store: one locked write connection, one read connection a thread."""
 
 from __future__ import annotations
 
@@ -19,138 +8,23 @@ import threading
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from core.errors import NotFound, StoreError
 from core.io.labels import Segment
-
-__all__ = [
-    "MIGRATIONS",
-    "SCHEMA_VERSION",
-    "RUN_STATUSES",
-    "Store",
-    "RecordingRow",
-    "ModelRow",
-    "RunRow",
-    "RunEvent",
-]
-
-RUN_STATUSES = ("queued", "running", "done", "failed", "cancelled", "interrupted")
-_MAX_SEQ = 2**62  # sequence numbers past this cannot exist (SQLite integers are 64-bit)
-
-MIGRATIONS: tuple[str, ...] = (
-    # 1: the four resources.
-    """
-    CREATE TABLE recordings (
-        id TEXT PRIMARY KEY,
-        task TEXT NOT NULL,
-        source TEXT NOT NULL,
-        fps REAL NOT NULL,
-        frames INTEGER NOT NULL,
-        path TEXT NOT NULL,
-        created_at REAL NOT NULL,
-        meta TEXT NOT NULL DEFAULT '{}'
-    );
-    CREATE TABLE labels (
-        recording_id TEXT NOT NULL REFERENCES recordings(id) ON DELETE CASCADE,
-        action TEXT NOT NULL,
-        start INTEGER NOT NULL,
-        "end" INTEGER NOT NULL,
-        PRIMARY KEY (recording_id, action, start)
-    );
-    CREATE TABLE models (
-        id TEXT PRIMARY KEY,
-        kind TEXT NOT NULL,
-        action TEXT NOT NULL,
-        recordings TEXT NOT NULL,
-        params TEXT NOT NULL,
-        body TEXT NOT NULL,
-        created_at REAL NOT NULL
-    );
-    CREATE TABLE runs (
-        id TEXT PRIMARY KEY,
-        experiment TEXT NOT NULL,
-        status TEXT NOT NULL,
-        config TEXT NOT NULL,
-        created_at REAL NOT NULL,
-        started_at REAL,
-        finished_at REAL,
-        error TEXT,
-        result TEXT
-    );
-    """,
-    # 2: progress events of runs (for SSE replay and the dashboard), and a task index.
-    """
-    CREATE TABLE run_events (
-        run_id TEXT NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
-        seq INTEGER NOT NULL,
-        step INTEGER NOT NULL,
-        metrics TEXT NOT NULL,
-        created_at REAL NOT NULL,
-        PRIMARY KEY (run_id, seq)
-    );
-    CREATE INDEX recordings_by_task ON recordings(task, source);
-    """,
+from server.store.rows import (
+    ModelRow,
+    RecordingRow,
+    RunEvent,
+    RunRow,
+    model_row,
+    recording_row,
+    run_row,
 )
-SCHEMA_VERSION = len(MIGRATIONS)
+from server.store.schema import MIGRATIONS, RUN_STATUSES, SCHEMA_VERSION, read_version
 
-
-@dataclass(frozen=True)
-class RecordingRow:
-    """One recording in the index; its arrays are in the folder ``path``."""
-
-    id: str
-    task: str
-    source: str
-    fps: float
-    frames: int
-    path: str
-    created_at: float = 0.0
-    meta: dict[str, Any] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class ModelRow:
-    """A trained model: its kind (psm, phmm, dmp, aldmp), action and JSON body."""
-
-    id: str
-    kind: str
-    action: str
-    recordings: list[str]
-    params: dict[str, Any]
-    body: dict[str, Any]
-    created_at: float = 0.0
-
-
-@dataclass(frozen=True)
-class RunRow:
-    """A learning run and how far it got."""
-
-    id: str
-    experiment: str
-    status: str
-    config: dict[str, Any]
-    created_at: float
-    started_at: float | None = None
-    finished_at: float | None = None
-    error: str | None = None
-    result: dict[str, Any] | None = None
-
-
-@dataclass(frozen=True)
-class RunEvent:
-    """One ``on_progress`` call of a run, numbered from 1 in order.
-
-    ``created_at`` is when it was stored (seconds since the epoch).
-    """
-
-    run_id: str
-    seq: int
-    step: int
-    metrics: dict[str, Any]
-    created_at: float = 0.0
+_MAX_SEQ = 2**62  # sequence numbers past this cannot exist (SQLite integers are 64-bit)
 
 
 class Store:
@@ -212,7 +86,7 @@ class Store:
         """Apply the migrations from the file's version up to ``target``; return the version."""
         with self._lock:
             self._db.execute("CREATE TABLE IF NOT EXISTS schema_version (version INTEGER)")
-            current = _read_version(self._db)
+            current = read_version(self._db)
             if current > SCHEMA_VERSION:
                 raise StoreError(
                     f"{self.path} has schema version {current}; this Apprentice knows up to "
@@ -220,7 +94,7 @@ class Store:
                 )
             for version in range(current + 1, target + 1):
                 self._apply(version)
-            self._version = _read_version(self._db)
+            self._version = read_version(self._db)
             return self._version
 
     def _apply(self, version: int) -> None:
@@ -319,7 +193,7 @@ class Store:
             )
             if labels is not None:
                 _replace_labels(db, row.id, labels)
-            out = _recording(self._written(db, "recordings", row.id))
+            out = recording_row(self._written(db, "recordings", row.id))
         self._bump("recordings")
         return out
 
@@ -329,7 +203,7 @@ class Store:
         Raises:
             NotFound: no recording has this id.
         """
-        return _recording(self._one("recordings", "recording", recording_id))
+        return recording_row(self._one("recordings", "recording", recording_id))
 
     def list_recordings(
         self, task: str | None = None, source: str | None = None, limit: int = 100, offset: int = 0
@@ -340,7 +214,7 @@ class Store:
         rows = self._query(
             f"SELECT * FROM recordings{where} ORDER BY id LIMIT ? OFFSET ?", [*args, limit, offset]
         )
-        return [_recording(r) for r in rows], int(total)
+        return [recording_row(r) for r in rows], int(total)
 
     def delete_recording(self, recording_id: str) -> None:
         """Delete a recording and its labels.
@@ -398,7 +272,7 @@ class Store:
                 (row.id, row.kind, row.action, json.dumps(row.recordings), json.dumps(row.params),
                  json.dumps(row.body), row.created_at or time.time()),
             )
-            out = _model(self._written(db, "models", row.id))
+            out = model_row(self._written(db, "models", row.id))
         self._bump("models")
         return out
 
@@ -408,13 +282,13 @@ class Store:
         Raises:
             NotFound: no model has this id.
         """
-        return _model(self._one("models", "model", model_id))
+        return model_row(self._one("models", "model", model_id))
 
     def list_models(self, kind: str | None = None, action: str | None = None) -> list[ModelRow]:
         """Return the models, newest first."""
         where, args = _where({"kind": kind, "action": action})
         rows = self._query(f"SELECT * FROM models{where} ORDER BY created_at DESC", args)
-        return [_model(r) for r in rows]
+        return [model_row(r) for r in rows]
 
     # -- runs ----------------------------------------------------------------------------------
 
@@ -425,7 +299,7 @@ class Store:
                 "INSERT INTO runs (id, experiment, status, config, created_at) VALUES (?,?,?,?,?)",
                 (run_id, experiment, "queued", json.dumps(config), time.time()),
             )
-            out = _run(self._written(db, "runs", run_id))
+            out = run_row(self._written(db, "runs", run_id))
         self._bump(f"run:{run_id}")
         return out
 
@@ -450,7 +324,7 @@ class Store:
         self._bump(f"run:{run_id}")
         if row is None:
             raise NotFound(f"run {run_id!r} does not exist")
-        return _run(row)
+        return run_row(row)
 
     def get_run(self, run_id: str) -> RunRow:
         """Return one run.
@@ -458,14 +332,14 @@ class Store:
         Raises:
             NotFound: no run has this id.
         """
-        return _run(self._one("runs", "run", run_id))
+        return run_row(self._one("runs", "run", run_id))
 
     def list_runs(self, status: str | None = None, limit: int = 100) -> list[RunRow]:
         """Return runs, newest first."""
         where, args = _where({"status": status})
         rows = self._query(f"SELECT * FROM runs{where} ORDER BY created_at DESC LIMIT ?",
                            [*args, limit])
-        return [_run(r) for r in rows]
+        return [run_row(r) for r in rows]
 
     def mark_interrupted(self) -> list[str]:
         """Mark runs left queued or running by a previous process as interrupted."""
@@ -517,15 +391,6 @@ class Store:
                 for r in rows]
 
 
-def _read_version(db: sqlite3.Connection) -> int:
-    exists = db.execute(
-        "SELECT name FROM sqlite_master WHERE type='table' AND name='schema_version'"
-    ).fetchone()
-    if not exists:
-        return 0
-    row = db.execute("SELECT MAX(version) FROM schema_version").fetchone()
-    return int(row[0] or 0)
-
 
 def _where(filters: dict[str, Any]) -> tuple[str, list[Any]]:
     used = {k: v for k, v in filters.items() if v is not None}
@@ -541,17 +406,3 @@ def _replace_labels(db: sqlite3.Connection, recording_id: str,
                    [(recording_id, s.action, s.start, s.end) for s in segments])
 
 
-def _recording(r: sqlite3.Row) -> RecordingRow:
-    return RecordingRow(r["id"], r["task"], r["source"], float(r["fps"]), int(r["frames"]),
-                        r["path"], float(r["created_at"]), json.loads(r["meta"]))
-
-
-def _model(r: sqlite3.Row) -> ModelRow:
-    return ModelRow(r["id"], r["kind"], r["action"], json.loads(r["recordings"]),
-                    json.loads(r["params"]), json.loads(r["body"]), float(r["created_at"]))
-
-
-def _run(r: sqlite3.Row) -> RunRow:
-    return RunRow(r["id"], r["experiment"], r["status"], json.loads(r["config"]),
-                  float(r["created_at"]), r["started_at"], r["finished_at"], r["error"],
-                  json.loads(r["result"]) if r["result"] else None)
