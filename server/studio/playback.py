@@ -3,13 +3,19 @@
 The frame slider is the cursor: everything else (the scene, the RGB and depth frames, the event
 and trajectory plots, the labelling timeline) follows its value. A ticker thread
 advances it while playing, at ``speed`` times real time (0.25x-4x), in steps of whole frames.
+A press or a drag on the event or the hand-path plot moves the cursor to the time under the
+pointer (:mod:`server.studio.plot_scrub`). Cursor moves are serialised: hotkeys, the slider,
+scrubbing and the ticker move it from different threads.
 
 Scene: the recording's own coordinates (the kitchen table's frame, +Z up, metres) under
 ``/recording``: the hand path as a line; with a scene track (``scene.npz``, the kitchen
 generator writes one) the recorded objects and hand under ``/recording/scene`` posed as MuJoCo
 had them at the cursor's frame (:class:`SceneTrackView`); without one a table, the hand as a
-sphere at the cursor and the object's position as a marker. The depth frame (colour-mapped,
-near = warm, black = no measurement) is drawn beside the RGB frame. The playback state is
+sphere at the cursor and the object's position as a marker. A motion capture
+(``skeleton.npz``) shows the person's skeleton under ``/recording/skeleton`` in its own
+coordinates, posed at the cursor's time (:class:`SkeletonView`), over a floor instead of the
+table. The depth frame (colour-mapped, near = warm, black = no measurement) is drawn beside the
+RGB frame. The playback state is
 shared by every browser tab (GUI elements on ``server.gui`` are).
 """
 
@@ -23,17 +29,24 @@ import numpy as np
 import viser
 from viser import uplot
 
+from core.errors import InvalidData
 from core.io import DepthReader, FrameReader, Recording
-from server.studio.charts import COLORS, Y_AXES, cursor_series, frame_trajectory, with_cursor
+from server.studio.charts import COLORS, axes, cursor_series, frame_trajectory, with_cursor
+from server.studio.plot_scrub import read_scrub, send_scrub_script, x_scale
 from server.studio.scene_track_view import SceneTrackView
+from server.studio.skeleton_view import SkeletonView
 
-__all__ = ["Playback", "SPEEDS", "FrameSource"]
+__all__ = ["Playback", "SPEEDS", "FrameSource", "EVENTS_TITLE", "PATH_TITLE", "SCENE_ROOT",
+           "SKELETON_ROOT"]
 
 SPEEDS = ("0.25x", "0.5x", "1x", "2x", "4x")
 _TICK_S = 0.05
 _BLANK = np.full((120, 160, 3), 235, np.uint8)
 _DEPTH_RANGE_M = (0.3, 2.5)  # [m] the colour map's near and far ends
 SCENE_ROOT = "/recording/scene"
+SKELETON_ROOT = "/recording/skeleton"
+EVENTS_TITLE = "Events"
+PATH_TITLE = "Hand path [m]"
 
 
 def depth_colours(depth: np.ndarray, height: int) -> np.ndarray:
@@ -100,9 +113,14 @@ class Playback:
         self._frames: FrameSource | None = None
         self._traj: np.ndarray | None = None
         self.scene_view: SceneTrackView | None = None
+        self.skeleton = SkeletonView(server, SKELETON_ROOT, bay=(0.0, 0.0, 0.0), anchored=False)
         self._listeners: list[Callable[[int], None]] = []
         self._stop = threading.Event()
         self._acc = 0.0
+        # One cursor move at a time: viser runs each hotkey's callback on its own pool thread,
+        # and a listener that sets a slider of its own (the Label tab's) seeks back to the
+        # frame it was shown; interleaved, two steps could land one frame or move backwards.
+        self._cursor = threading.RLock()
         self._build()
         self._thread = threading.Thread(target=self._tick, name="studio-playback", daemon=True)
         self._thread.start()
@@ -118,11 +136,16 @@ class Playback:
                                           hint="space: play / pause")
         self.speed = gui.add_dropdown("Speed", SPEEDS, initial_value="1x")
         self.image = gui.add_image(_BLANK, label="RGB | depth", format="jpeg", jpeg_quality=80)
-        self.events_chart = gui.add_uplot(*self._empty_chart("events"), height=110,
-                                          title="Events")
-        self.traj_chart = gui.add_uplot(*self._empty_chart("x"), height=150,
-                                        title="Hand path [m]")
-        self.slider.on_update(lambda _: self._show(int(self.slider.value)))
+        self.events_chart = gui.add_uplot(*self._empty_chart("events"), height=140,
+                                          title=EVENTS_TITLE)
+        self.traj_chart = gui.add_uplot(*self._empty_chart("x"), height=180,
+                                        title=PATH_TITLE)
+        gui.add_markdown("<sub>Press or drag on a plot to move the cursor; "
+                         "&larr; / &rarr; step a frame, space plays.</sub>")
+        self.scrub = gui.add_text("Plot scrub", "", visible=False)
+        self.scrub.on_update(lambda _: self._on_scrub(self.scrub.value))
+        send_scrub_script(self.server, (EVENTS_TITLE, PATH_TITLE), self.scrub._impl.uuid)
+        self.slider.on_update(lambda _: self._show(self.frame))  # the value now, not then
         self.play_button.on_click(lambda _: self.toggle())
         self._add_hotkeys()
 
@@ -151,6 +174,10 @@ class Playback:
 
     def load(self, rec: Recording) -> None:
         """Show ``rec`` from frame 0 (paused)."""
+        with self._cursor:
+            self._load_locked(rec)
+
+    def _load_locked(self, rec: Recording) -> None:
         self.playing = False
         if self._frames is not None:
             self._frames.close()
@@ -171,14 +198,31 @@ class Playback:
 
     def seek(self, k: int) -> None:
         """Move the cursor to frame ``k`` (clamped)."""
-        if self.rec is not None:
-            self.slider.value = int(np.clip(k, 0, self.rec.frame_count - 1))
+        with self._cursor:
+            if self.rec is not None:
+                self.slider.value = int(np.clip(k, 0, self.rec.frame_count - 1))
 
     def step(self, n: int) -> None:
         """Move the cursor ``n`` frames and pause."""
-        self.playing = False
-        self._sync_button()
-        self.seek(self.frame + n)
+        with self._cursor:
+            self.playing = False
+            self._sync_button()
+            self.seek(self.frame + n)
+
+    def _on_scrub(self, value: str) -> None:
+        """A press or drag on a time plot: pause and put the cursor under the pointer."""
+        rec = self.rec
+        if rec is None or not value:
+            return
+        try:
+            k = read_scrub(value, rec.frame_count)
+        except InvalidData:
+            return  # not the script's message (the page sent something else): nothing moves
+        with self._cursor:
+            if self.playing:
+                self.playing = False
+                self._sync_button()
+            self.seek(k)
 
     def toggle(self) -> None:
         """Play or pause; playing from the last frame starts again at 0."""
@@ -204,12 +248,18 @@ class Playback:
 
     def _draw_scene(self, rec: Recording) -> None:
         scene = self.server.scene
-        if rec.scene is not None:
+        if rec.skeleton is not None:  # a person: the skeleton over its floor, no table
+            self.skeleton.show(rec.skeleton)
+        else:
+            self.skeleton.clear()
+        if rec.scene is not None or rec.skeleton is not None:
             scene.remove_by_name("/recording/table")
+        if rec.scene is not None:
             self.scene_view = SceneTrackView(scene, rec.scene, SCENE_ROOT)
         else:
             scene.remove_by_name(SCENE_ROOT)
             self.scene_view = None
+        if rec.scene is None and rec.skeleton is None:
             scene.add_box("/recording/table", color=(158, 122, 84), dimensions=(1.2, 0.8, 0.04),
                           position=(0.0, 0.0, -0.02))
         if rec.position is not None and len(rec.position) > 1:
@@ -217,7 +267,8 @@ class Playback:
             scene.add_spline_catmull_rom("/recording/path", points=path, color=(30, 110, 200),
                                          thickness=2.5, thickness_units="screen")
         self.hand = scene.add_icosphere("/recording/hand", radius=0.025, color=(230, 80, 40),
-                                        visible=self._traj is not None and rec.scene is None)
+                                        visible=self._traj is not None and rec.scene is None
+                                        and rec.skeleton is None)
         if (rec.scene is None and rec.object_position is not None
                 and len(rec.object_position) >= 3):
             scene.add_icosphere("/recording/object", radius=0.02, color=(40, 170, 90),
@@ -227,6 +278,7 @@ class Playback:
 
     def _setup_charts(self, rec: Recording) -> None:
         cur, scales = cursor_series()
+        scales = {**scales, "x": x_scale(rec.frame_count, rec.fps)}  # what read_scrub inverts
         tf = np.arange(rec.frame_count) / rec.fps
         events = rec.events.astype(float) if rec.events is not None else np.zeros(len(tf))
         self._event_series = (tf, [events])
@@ -242,9 +294,14 @@ class Playback:
                                                  width=1.5) for d, n in enumerate(names)),
                                   cur)
         self.traj_chart.scales = scales
-        self.traj_chart.axes = self.events_chart.axes = Y_AXES
+        self.events_chart.axes = axes("t [s]", "event", y_size=56)
+        self.traj_chart.axes = axes("t [s]", "hand [m]" if traj.shape[1] == 3 else "q", y_size=56)
 
     def _show(self, k: int) -> None:
+        with self._cursor:
+            self._show_locked(k)
+
+    def _show_locked(self, k: int) -> None:
         rec = self.rec
         if rec is None or not 0 <= k < rec.frame_count:
             return
@@ -252,6 +309,8 @@ class Playback:
             self.hand.position = _xyz(self._traj[k])
         if self.scene_view is not None:
             self.scene_view.show(k)
+        if rec.skeleton is not None:  # frame k is at k / fps on the skeleton's own clock
+            self.skeleton.pose(k / rec.fps - float(rec.skeleton.t[0]))
         assert self._frames is not None
         self.image.image = self._frames.frame_with_depth(k)
         self.events_chart.data = with_cursor(self._event_series[0], self._event_series[1], k)
@@ -267,10 +326,11 @@ class Playback:
                 continue
             self._acc += _TICK_S * rec.fps * float(self.speed.value.rstrip("x"))
             n, self._acc = int(self._acc), self._acc - int(self._acc)
-            if n and self.frame + n >= rec.frame_count - 1:
-                self.seek(rec.frame_count - 1)
-                self.playing = False
-                self._sync_button()
-            elif n:
-                self.seek(self.frame + n)
+            with self._cursor:
+                if n and self.frame + n >= rec.frame_count - 1:
+                    self.seek(rec.frame_count - 1)
+                    self.playing = False
+                    self._sync_button()
+                elif n:
+                    self.seek(self.frame + n)
 

@@ -54,3 +54,40 @@ def open_tab(page, name: str) -> None:
     page.mouse.click(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
     wait_until(lambda: tab.get_attribute("aria-selected") == "true", timeout=10,
                what=f"the {name} tab to open")
+
+
+def focus_scene(page, x: float = 400, y: float = 450) -> None:
+    """Give the keyboard to the page, not to a control, once the studio's key script runs.
+
+    The script of :mod:`server.studio.keyboard` (it keeps the arrow keys from the camera)
+    arrives with the GUI; the click lands on the 3-D canvas, and whatever control kept the
+    focus (a tab button takes arrow keys for itself, a slider moves with them) is blurred.
+    """
+    page.wait_for_function("window.__apprenticeArrowKeys === true", timeout=60_000)
+    page.mouse.click(x, y)
+    page.evaluate("() => { const el = document.activeElement;"
+                  " if (el && el !== document.body && el.blur) el.blur(); }")
+
+
+def press_until(page, key: str, done: Callable[[], bool], what: str, tries: int = 3,
+                wait_s: float = 15.0, hold_ms: float = 0) -> None:
+    """Press ``key`` and wait for ``done``; press again (refocused) if nothing moved.
+
+    A press is pressed again only when ``done`` still fails ``wait_s`` seconds later (a key
+    that reached the page before its hotkeys were listening); ``tries`` bounds it.
+    """
+    for attempt in range(tries):
+        if attempt:
+            focus_scene(page)
+        if hold_ms:
+            page.keyboard.down(key)
+            page.wait_for_timeout(hold_ms)
+            page.keyboard.up(key)
+        else:
+            page.keyboard.press(key)
+        try:
+            wait_until(done, timeout=wait_s, what=what)
+            return
+        except AssertionError:
+            continue
+    raise AssertionError(f"{what}: {tries} presses of {key} did nothing")

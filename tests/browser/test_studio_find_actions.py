@@ -8,7 +8,7 @@ import numpy as np
 from fastapi.testclient import TestClient
 
 from server.app import create_app
-from tests.browser.conftest import open_tab, wait_until
+from tests.browser.conftest import focus_scene, open_tab, press_until, wait_until
 from tests.server import tea
 
 VIEWPORT = {"width": 1400, "height": 900}
@@ -46,15 +46,16 @@ def test_found_actions_are_drawn_and_an_accepted_one_is_a_label(browser, setting
         page.screenshot(path=str(tmp_path / "suggested.png"))
         first = tab.suggestions.chosen()
         assert first is not None
-        page.mouse.click(400, 450)  # focus the canvas, away from any input
-        page.keyboard.press("a")
+        focus_scene(page)  # the canvas, away from any input
         expected = first.segment.to_json()
-        wait_until(lambda: _segments(client, test_id) == [expected], what="the label over REST")
+        press_until(page, "a", lambda: _segments(client, test_id) == [expected],
+                    what="the label over REST")
         planted = next(s for s in truth if s["action"] == expected["action"])
         overlap = min(planted["end"], expected["end"]) - max(planted["start"], expected["start"])
         assert overlap > 0.8 * (planted["end"] - planted["start"])
         page.get_by_text("1 suggested").wait_for(timeout=60_000)
-        page.keyboard.press("x")  # reject the other: no label, no suggestion left
+        press_until(page, "x", lambda: tab.suggestions.chosen() is None,  # reject the other
+                    what="the other suggestion rejected")
         page.get_by_text("No suggestion left").wait_for(timeout=60_000)
         assert _segments(client, test_id) == [expected]
         page.screenshot(path=str(tmp_path / "accepted.png"))

@@ -17,7 +17,7 @@ from fastapi.testclient import TestClient
 
 from core.io import save_recording
 from server.app import create_app
-from tests.browser.conftest import wait_until
+from tests.browser.conftest import focus_scene, press_until, wait_until
 from tests.server.conftest import make_recording
 
 VIEWPORT = {"width": 1400, "height": 900}
@@ -67,14 +67,14 @@ def test_arrow_keys_step_the_frame_and_leave_the_camera(browser, studio_settings
         studio.library_tab.select("milk-00")
         wait_until(lambda: studio.playback.rec is not None, what="milk-00 loaded")
         page.get_by_role("tab", name="Library").wait_for(timeout=60_000)
-        page.mouse.click(500, 450)  # focus the canvas, away from any input
+        focus_scene(page, 500, 450)  # the canvas, away from any input; the key script runs
         before = _settled_pose(client, page)
         page.screenshot(path=str(tmp_path / "keys_before.png"))
 
-        for key, frame in (("ArrowRight", 1), ("ArrowRight", 2), ("ArrowLeft", 1)):
-            _hold(page, key)
-            wait_until(lambda f=frame: studio.playback.frame == f, timeout=10,
-                       what=f"{key} to step to frame {frame}")
+        for key, frame, was in (("ArrowRight", 1, 0), ("ArrowRight", 2, 1), ("ArrowLeft", 1, 2)):
+            press_until(page, key, lambda w=was: studio.playback.frame != w, hold_ms=HOLD_MS,
+                        what=f"{key} to step to frame {frame}")
+            assert studio.playback.frame == frame, (key, studio.playback.frame)
         _hold(page, "ArrowUp")
         after = _settled_pose(client, page)
         page.screenshot(path=str(tmp_path / "keys_after_arrows.png"))

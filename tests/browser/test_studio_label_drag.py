@@ -16,7 +16,7 @@ from core.io import save_recording
 from server.app import create_app
 from server.studio.charts import COLORS
 from server.studio.label_timeline import TITLE, y_range
-from tests.browser.conftest import open_tab, wait_until
+from tests.browser.conftest import focus_scene, open_tab, press_until, wait_until
 from tests.server.conftest import make_recording
 
 VIEWPORT = {"width": 1400, "height": 900}
@@ -107,11 +107,11 @@ def test_a_drag_labels_undo_removes_redo_restores_and_two_segments_are_two_bars(
         wait_until(lambda: _segments(client, "milk-00") == [first], what="the dragged segment")
         page.screenshot(path=str(tmp_path / "dragged.png"))
 
-        page.mouse.click(400, 450)  # focus the canvas, away from any input
-        page.keyboard.press("Control+z")
-        wait_until(lambda: _segments(client, "milk-00") == [], what="undo over REST")
-        page.keyboard.press("Control+y")
-        wait_until(lambda: _segments(client, "milk-00") == [first], what="redo over REST")
+        focus_scene(page)  # the canvas, away from any input
+        press_until(page, "Control+z", lambda: _segments(client, "milk-00") == [],
+                    what="undo over REST")
+        press_until(page, "Control+y", lambda: _segments(client, "milk-00") == [first],
+                    what="redo over REST")
 
         line.drag(pour, 70, 60)  # right to left: the same segment as left to right
         second = {"action": "pour", "start": 60, "end": 71}
@@ -132,15 +132,13 @@ def test_a_drag_labels_undo_removes_redo_restores_and_two_segments_are_two_bars(
 
         # B begins a segment of the picked action (pour, the dragged row's) and N ends it,
         # both frames included; at 6 frames it is too short for a PSM and a PHMM: a warning
-        page.mouse.click(400, 450)
+        focus_scene(page)
         studio.playback.seek(80)
-        page.keyboard.press("b")
-        wait_until(lambda: tab.begun == 80, what="a segment begun at frame 80")
+        press_until(page, "b", lambda: tab.begun == 80, what="a segment begun at frame 80")
         studio.playback.seek(85)
-        page.keyboard.press("n")
         short = {"action": "pour", "start": 80, "end": 86}
-        wait_until(lambda: _segments(client, "milk-00") == [moved, second, short],
-                   what="the B...N segment")
+        press_until(page, "n", lambda: _segments(client, "milk-00") == [moved, second, short],
+                    what="the B...N segment")
         page.get_by_text("Too short to train on").wait_for()
         assert "pour [80, 86) (6)" in page.inner_text("body")
         page.screenshot(path=str(tmp_path / "short.png"))

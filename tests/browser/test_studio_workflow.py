@@ -16,7 +16,7 @@ from fastapi.testclient import TestClient
 
 from core.io import save_recording
 from server.app import create_app
-from tests.browser.conftest import open_tab, wait_until
+from tests.browser.conftest import focus_scene, open_tab, press_until, wait_until
 from tests.server.conftest import make_recording
 
 VIEWPORT = {"width": 1400, "height": 900}
@@ -56,14 +56,16 @@ def test_a_hotkey_segment_is_seen_over_rest(browser, studio_settings, tmp_path: 
         open_tab(page, "Label")
         page.get_by_text("Hotkeys:").wait_for(timeout=60_000)
         before = _segments(client, "milk-00")
-        page.mouse.click(400, 450)  # focus the canvas, away from any input
-        for _ in range(3):
-            page.keyboard.press("ArrowRight")
-        wait_until(lambda: studio.playback.frame == 3, what="three frames stepped")
+        assert studio.playback.frame == 0
+        focus_scene(page)  # the canvas, away from the tab button and the frame slider
+        for frame in (1, 2, 3):  # one frame a press, never two
+            press_until(page, "ArrowRight", lambda f=frame: studio.playback.frame >= f,
+                        what=f"ArrowRight to step to frame {frame}")
+            assert studio.playback.frame == frame
         studio.label_tab.length.value = 4
-        page.keyboard.press("2")  # the task's second action: pour
         expected = {"action": "pour", "start": 3, "end": 7}
-        wait_until(lambda: expected in _segments(client, "milk-00"), what="the segment over REST")
+        press_until(page, "2", lambda: expected in _segments(client, "milk-00"),  # pour
+                    what="the segment over REST")
         assert len(_segments(client, "milk-00")) == len(before) + 1
         page.screenshot(path=str(tmp_path / "label.png"))
         page.close()
@@ -80,12 +82,11 @@ def test_two_pages_see_the_same_label(browser, studio_settings, tmp_path: Path) 
         studio.library_tab.select("peg-00")
         wait_until(lambda: studio.label_tab.rec is not None and studio.label_tab.rec.id == "peg-00",
                    what="peg-00 in the label tab")
-        first.mouse.click(400, 450)
+        focus_scene(first)
         studio.playback.seek(40)
         studio.label_tab.length.value = 10
-        first.keyboard.press("2")  # peg's second action: insert
-        wait_until(lambda: {"action": "insert", "start": 40, "end": 50} in _segments(
-            client, "peg-00"), what="the segment over REST")
+        press_until(first, "2", lambda: {"action": "insert", "start": 40, "end": 50} in  # insert
+                    _segments(client, "peg-00"), what="the segment over REST")
         second.get_by_text("insert [40, 50)").first.wait_for(timeout=60_000)
         assert "insert [40, 50)" in second.inner_text("body")
         # And REST -> studio: labels replaced over REST reach both pages.
