@@ -64,11 +64,15 @@ class SkeletonView:
         server: the viser server.
         root: scene-graph name of the skeleton's bay.
         bay: where the bay stands in the world [m].
+        anchored: put the stream's first pelvis at the bay's origin and its lowest joint on
+            the bay's floor; False draws the stream in its own coordinates (the recording's,
+            as its path is drawn), the floor under its lowest joint.
     """
 
     def __init__(self, server: viser.ViserServer, root: str = "/demonstration",
-                 bay: tuple[float, float, float] = DEMO_BAY) -> None:
+                 bay: tuple[float, float, float] = DEMO_BAY, anchored: bool = True) -> None:
         self.server, self.root, self.bay = server, root, np.asarray(bay, float)
+        self.anchored = anchored
         self.stream: SkeletonStream | None = None
         self.time = 0.0  # [s] the time last shown
         self._offset = np.zeros(3)
@@ -94,7 +98,10 @@ class SkeletonView:
         first = stream.positions[0]
         pelvis = (stream.joint("pelvis")[0] if stream.has("pelvis")
                   else 0.5 * (stream.joint("l_hip")[0] + stream.joint("r_hip")[0]))
-        offset = np.array([-pelvis[0], -pelvis[1], -float(first[:, 2].min())])
+        offset = (np.array([-pelvis[0], -pelvis[1], -float(first[:, 2].min())])
+                  if self.anchored else np.zeros(3))
+        floor = 0.0 if self.anchored else float(stream.positions[..., 2].min())
+        centre = (0.0, 0.0) if self.anchored else (float(pelvis[0]), float(pelvis[1]))
         with self._lock:
             self.clear_locked()
             self.stream, self._offset = stream, offset
@@ -102,7 +109,7 @@ class SkeletonView:
             scene.add_frame(self.root, show_axes=False, position=tuple(self.bay),
                             visible=self.visible)
             scene.add_grid(f"{self.root}/floor", width=2.0, height=2.0, cell_size=0.1,
-                           section_size=0.5, position=(0.0, 0.0, -0.001))
+                           section_size=0.5, position=(*centre, floor - 0.001))
             points, left = bone_segments(stream, first + offset)
             colors = np.array([[_LEFT, _LEFT] if is_left else [_COLOR, _COLOR]
                                for is_left in left], np.uint8).reshape(-1, 2, 3)
