@@ -1,22 +1,34 @@
-"""Use cases of models: train one from labelled segments and store it, list, get, recognise."""
+"""Use cases of models: train one from labelled segments and store it, list, get, recognise.
+
+:func:`psm_held_out_confusion` scores PSMs on recordings they were not trained on: the
+labelled recordings are split (a seeded permutation), a PSM of each action is trained on one
+part with the settings of the action's newest stored PSM, and each labelled segment of the
+other part goes to the PSM under which its events are most likely (Eq. (15)-(16)).
+"""
 
 from __future__ import annotations
 
+import math
 import uuid
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from core.errors import ApprenticeError, NotFound
+from core.errors import ApprenticeError, InvalidData, InvalidParameter, NotFound
 from core.models import KINDS, Example, recognize, train_model
 from core.semantic import PSM
 from server.services.context import Context
 from server.store import ModelRow
 
 __all__ = ["KINDS", "train", "list_models", "get_model", "recognize_recording",
-           "newest_psms", "psm_confusion", "generation", "examples_of"]
+           "newest_psms", "psm_confusion", "psm_held_out_confusion", "HeldOutConfusion",
+           "HELD_OUT_FRACTION", "generation", "examples_of"]
+
+HELD_OUT_FRACTION = 0.3
+"""The share of the labelled recordings (with events) a held-out confusion scores on."""
 
 
 def examples_of(ctx: Context, recording_ids: Sequence[str], action: str) -> list[Example]:
@@ -105,17 +117,93 @@ def psm_confusion(ctx: Context, models: Mapping[str, PSM]) -> NDArray[np.int64]:
         (A, A) counts: row = the labelled action, column = the PSM under which the segment's
         events are most likely.
     """
+    return _confusion(ctx, models, sorted(ctx.store.labelled_ids()))
+
+
+@dataclass(frozen=True)
+class HeldOutConfusion:
+    """PSMs trained on some labelled recordings, scored on the others.
+
+    Attributes:
+        actions: the actions of the rows and columns (those with a PSM trained on the split).
+        counts: (A, A) held-out segments: row = the labelled action, column = the PSM under
+            which the segment's events are most likely.
+        train_ids: the recordings the PSMs were trained on.
+        test_ids: the held-out recordings the segments come from.
+        left_out: actions with a stored PSM but none trained on the split, and why.
+    """
+
+    actions: tuple[str, ...]
+    counts: NDArray[np.int64]
+    train_ids: tuple[str, ...]
+    test_ids: tuple[str, ...]
+    left_out: tuple[str, ...]
+
+    @property
+    def accuracy(self) -> float:
+        """The share of held-out segments on the diagonal (NaN without any)."""
+        total = int(self.counts.sum())
+        return float(np.trace(self.counts) / total) if total else float("nan")
+
+
+def psm_held_out_confusion(ctx: Context, rng: np.random.Generator,
+                           held_out: float = HELD_OUT_FRACTION) -> HeldOutConfusion:
+    """Confusion of PSMs on labelled recordings they were not trained on (module docstring).
+
+    Args:
+        ctx: the server.
+        rng: draws the split of the labelled recordings with events (sorted by id first).
+        held_out: the share of them scored on, in (0, 1); at least one is held out and one
+            is trained on.
+
+    Raises:
+        InvalidParameter: ``held_out`` outside (0, 1).
+        InvalidData: no stored PSM, or fewer than two labelled recordings with events.
+    """
+    if not 0.0 < held_out < 1.0:
+        raise InvalidParameter(f"held_out={held_out!r} must lie in (0, 1)")
+    newest = _newest_psm_rows(ctx)
+    if not newest:
+        raise InvalidData("no PSM is stored: train one in the Models tab or POST /api/models")
+    ids = sorted(rid for rid in ctx.store.labelled_ids() if ctx.library.get(rid).events
+                 is not None)
+    if len(ids) < 2:
+        raise InvalidData(f"a held-out confusion needs two labelled recordings with events, "
+                          f"not {len(ids)}")
+    order = [ids[i] for i in rng.permutation(len(ids))]
+    n_test = min(len(ids) - 1, max(1, math.ceil(held_out * len(ids))))
+    test, train = sorted(order[:n_test]), sorted(order[n_test:])
+    psms: dict[str, PSM] = {}
+    left_out = []
+    for action, row in newest.items():
+        try:
+            examples = examples_of(ctx, train, action)
+            psms[action] = PSM.from_dict(train_model("psm", examples, row.params).body["psm"])
+        except ApprenticeError as exc:
+            left_out.append(f"{action}: {exc}")
+    counts = _confusion(ctx, psms, test)
+    return HeldOutConfusion(tuple(psms), counts, tuple(train), tuple(test), tuple(left_out))
+
+
+def _newest_psm_rows(ctx: Context) -> dict[str, ModelRow]:
+    out: dict[str, ModelRow] = {}
+    for row in ctx.store.list_models(kind="psm"):  # newest first
+        out.setdefault(row.action, row)
+    return dict(sorted(out.items()))
+
+
+def _confusion(ctx: Context, models: Mapping[str, PSM], recording_ids: Sequence[str]
+               ) -> NDArray[np.int64]:
     names = list(models)
     counts = np.zeros((len(names), len(names)), np.int64)
-    for rid in sorted(ctx.store.labelled_ids()):
+    for rid in recording_ids:
         rec = ctx.library.get(rid)
-        if rec.events is None:
+        if rec.events is None or not names:
             continue
         for seg in ctx.store.get_labels(rid):
-            if seg.action not in models:
-                continue
-            scores = [_score(m, rec.events[seg.start:seg.end]) for m in models.values()]
-            counts[names.index(seg.action), int(np.argmax(scores))] += 1
+            if seg.action in models:
+                scores = [_score(m, rec.events[seg.start:seg.end]) for m in models.values()]
+                counts[names.index(seg.action), int(np.argmax(scores))] += 1
     return counts
 
 

@@ -3,9 +3,11 @@
 Training reads the labelled segments of the action in every labelled recording and runs
 :func:`server.services.models.train` (what ``POST /api/models`` runs) in a background thread, so
 the model is stored and listed by ``GET /api/models``. The charts: P(O=1) per state of the
-newest PSM of each action (Fig. 9-15), the confusion matrix of those PSMs on the labelled
-segments (each segment given to the PSM under which its events are most likely, Eq. (15)-(16)),
-and the speed profile sigma_dot(x) of the newest AL-DMP.
+newest PSM of each action (Fig. 9-15), a confusion matrix on held-out recordings (PSMs with the
+newest one's settings trained on part of the labelled recordings, each labelled segment of the
+others given to the PSM under which its events are most likely, Eq. (15)-(16);
+:func:`server.services.models.psm_held_out_confusion`, split by :data:`SPLIT_SEED`), and the
+speed profile sigma_dot(x) of the newest AL-DMP.
 """
 
 from __future__ import annotations
@@ -25,9 +27,14 @@ from core.semantic import PSM
 from server.services import Context, ModelRow, labels, models
 from server.studio.charts import Y_AXES, axes, y_scale
 
-__all__ = ["ModelsTab", "figure_image", "psm_bars_figure"]
+__all__ = ["ModelsTab", "figure_image", "psm_bars_figure", "confusion_figure", "SPLIT_SEED",
+           "CONFUSION_TITLE"]
 
 _BLANK = np.full((60, 200, 3), 245, np.uint8)
+SPLIT_SEED = 0
+"""Seed of the held-out confusion's split of the labelled recordings (fixed: the same labels
+give the same matrix on every redraw)."""
+CONFUSION_TITLE = "Confusion of the PSMs on held-out recordings"
 
 
 def figure_image(fig: Figure, dpi: int = 100) -> np.ndarray:
@@ -57,18 +64,24 @@ def psm_bars_figure(models: Mapping[str, PSM]) -> Figure:
     return fig
 
 
-def confusion_figure(names: Sequence[str], counts: np.ndarray) -> Figure:
-    """Heat map of a confusion matrix with the counts written in the cells."""
-    fig = Figure(figsize=(1.6 + 0.6 * len(names), 1.2 + 0.5 * len(names)), layout="constrained")
+def confusion_figure(result: models.HeldOutConfusion) -> Figure:
+    """Heat map of a held-out confusion matrix, the counts in the cells, the split in the title."""
+    names, counts = list(result.actions), result.counts
+    n = max(1, len(names))
+    fig = Figure(figsize=(2.6 + 0.6 * n, 1.6 + 0.5 * n), layout="constrained")
     ax = fig.subplots()
-    ax.imshow(counts, cmap="Blues")
+    ax.imshow(counts if counts.size else np.zeros((1, 1)), cmap="Blues", vmin=0)
     for (i, j), c in np.ndenumerate(counts):
         ax.text(j, i, str(c), ha="center", va="center",
                 color="white" if c > counts.max() / 2 else "black", fontsize=9)
     ax.set_xticks(range(len(names)), names, rotation=45, ha="right")
     ax.set_yticks(range(len(names)), names)
-    ax.set_xlabel("most likely PSM")
+    ax.set_xlabel("most likely PSM (trained without these recordings)")
     ax.set_ylabel("labelled action")
+    total = int(counts.sum())
+    acc = f", {100 * result.accuracy:.0f}% right" if total else ""
+    ax.set_title(f"held-out: {total} segments of {len(result.test_ids)} recordings{acc}\n"
+                 f"PSMs trained on the other {len(result.train_ids)}", fontsize=9)
     return fig
 
 
@@ -96,8 +109,8 @@ class ModelsTab:
         self.listing = gui.add_markdown("")
         with gui.add_folder("PSMs: P(O=1) per state"):
             self.bars = gui.add_image(_BLANK, format="png")
-        with gui.add_folder("Confusion of the PSMs (on their training segments)",
-                            expand_by_default=False):
+        with gui.add_folder(CONFUSION_TITLE, expand_by_default=False):
+            self.confusion_note = gui.add_markdown("")
             self.confusion = gui.add_image(_BLANK, format="png")
         self.speed = gui.add_uplot(
             (np.zeros(1), np.full(1, np.nan)),
@@ -105,6 +118,7 @@ class ModelsTab:
              uplot.Series(label="sigma_dot", stroke="#1f77b4", width=2)),
             height=160, title="AL-DMP speed profile", visible=False,
             scales={"x": uplot.Scale(time=False, dir=-1)}, axes=Y_AXES)
+        self.held_out: models.HeldOutConfusion | None = None  # the matrix drawn last
         self.train_button.on_click(lambda _: None if self.train_async() else None)
         self.refresh()
 
@@ -171,9 +185,7 @@ class ModelsTab:
         psms = models.newest_psms(self.ctx)
         if psms:
             self.bars.image = figure_image(psm_bars_figure(psms))
-            names = list(psms)
-            self.confusion.image = figure_image(
-                confusion_figure(names, models.psm_confusion(self.ctx, psms)))
+            self._draw_confusion()
         aldmp = next((r for r in rows if r.kind == "aldmp"), None)
         if aldmp is not None:
             profile = aldmp.body["summary"]["speed_profile"]
@@ -184,6 +196,26 @@ class ModelsTab:
             self.speed.axes = axes("phase x (1 at the start, falling)", "sigma_dot [1/s]")
             self.speed.data = (np.asarray(profile["x"])[order], sigma_dot)
             self.speed.visible = True
+
+
+    def _draw_confusion(self) -> None:
+        try:
+            result = models.psm_held_out_confusion(self.ctx, np.random.default_rng(SPLIT_SEED))
+        except ApprenticeError as exc:
+            self.confusion_note.content = f"<sub>No held-out confusion: {exc}</sub>"
+            return
+        self.confusion.image = figure_image(confusion_figure(result))
+        skipped = "; ".join(result.left_out)
+        self.confusion_note.content = (
+            f"<sub>Scored on {_some(result.test_ids)} (held out, seed {SPLIT_SEED}); "
+            f"the stored PSMs are trained on all labelled recordings."
+            + (f" Not in the matrix: {skipped}" if skipped else "") + "</sub>")
+        self.held_out = result
+
+
+def _some(ids: Sequence[str], most: int = 6) -> str:
+    shown = ", ".join(ids[:most])
+    return shown + (f" and {len(ids) - most} more" if len(ids) > most else "")
 
 
 def _models_markdown(rows: Sequence[ModelRow]) -> str:
