@@ -45,6 +45,7 @@ _BLANK = np.full((120, 160, 3), 235, np.uint8)
 _DEPTH_RANGE_M = (0.3, 2.5)  # [m] the colour map's near and far ends
 SCENE_ROOT = "/recording/scene"
 SKELETON_ROOT = "/recording/skeleton"
+_PERSON_VIEW = (2.6, -2.6, 1.2)  # [m] the camera's offset from a person's middle
 EVENTS_TITLE = "Events"
 PATH_TITLE = "Hand path [m]"
 
@@ -114,6 +115,9 @@ class Playback:
         self._traj: np.ndarray | None = None
         self.scene_view: SceneTrackView | None = None
         self.skeleton = SkeletonView(server, SKELETON_ROOT, bay=(0.0, 0.0, 0.0), anchored=False)
+        self._framed = "table"  # what the cameras were last pointed at (the studio's first view)
+        self._table_view = (np.asarray(server.initial_camera.position, float),
+                            np.asarray(server.initial_camera.look_at, float))
         self._listeners: list[Callable[[int], None]] = []
         self._stop = threading.Event()
         self._acc = 0.0
@@ -252,6 +256,7 @@ class Playback:
             self.skeleton.show(rec.skeleton)
         else:
             self.skeleton.clear()
+        self._frame_cameras(rec)
         if rec.scene is not None or rec.skeleton is not None:
             scene.remove_by_name("/recording/table")
         if rec.scene is not None:
@@ -275,6 +280,32 @@ class Playback:
                                 position=_xyz(rec.object_position))
         else:
             scene.remove_by_name("/recording/object")
+
+    def _frame_cameras(self, rec: Recording) -> None:
+        """Point the browsers' cameras at a person, or back at the table, when that changes.
+
+        A person is some 1.7 m tall and may stand anywhere in the capture's coordinates; the
+        studio's first view is of a table at the origin. The camera moves only when a
+        recording of the other kind is loaded, so a view the user chose stays between two
+        recordings of one kind.
+        """
+        kind = "person" if rec.skeleton is not None else "table"
+        if kind == self._framed:
+            return
+        self._framed = kind
+        if rec.skeleton is not None:
+            joints = rec.skeleton.positions
+            target = np.r_[np.median(joints[..., :2].reshape(-1, 2), axis=0),
+                           float(np.median(joints[..., 2]))]
+            position = target + np.array(_PERSON_VIEW)
+        else:
+            position, target = self._table_view
+        initial = self.server.initial_camera  # for browsers that connect later
+        initial.position, initial.look_at = _xyz(position), _xyz(target)
+        for client in self.server.get_clients().values():
+            with client.atomic():
+                client.camera.position = _xyz(position)
+                client.camera.look_at = _xyz(target)
 
     def _setup_charts(self, rec: Recording) -> None:
         cur, scales = cursor_series()

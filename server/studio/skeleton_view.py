@@ -116,7 +116,8 @@ class SkeletonView:
             self._bones = scene.add_line_segments(f"{self.root}/bones", points, colors,
                                                   thickness=0.025)
             self._joints = scene.add_point_cloud(f"{self.root}/joints", first + offset,
-                                                 colors=(20, 20, 20), point_size=0.04)
+                                                 colors=(20, 20, 20), point_size=0.035,
+                                                 point_shape="circle")
             self.time = 0.0
 
     def pose(self, t: float) -> NDArray[np.float64]:
