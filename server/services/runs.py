@@ -1,10 +1,13 @@
 """Use cases of learning runs: start, cancel, list, follow, compare; each experiment's config.
 
-Every run that can replay its policy in 3-D does so, wherever it was started: ``start`` asks
-for a replay every :data:`REPLAY_EVERY` iterations unless the config names ``replay_every``
-(0 switches it off). :func:`series` splits a run's progress into its learning series (one per
-method and seed, per trial, per motion), each with the x axes it can be drawn on (iteration,
-rollouts, wall time) and every numeric metric it reported: what a comparison of runs draws.
+A run that would read "the embedded set" (an empty ``recordings_dir``) reads the server's
+library folder, and waits for the server's first-start build of it with progress reports
+(:func:`start`). Every run that can replay its policy in 3-D does so, wherever it was
+started: ``start`` asks for a replay every :data:`REPLAY_EVERY` iterations unless the config
+names ``replay_every`` (0 switches it off). :func:`series` splits a run's progress into its
+learning series (one per method and seed, per trial, per motion), each with the x axes it can
+be drawn on (iteration, rollouts, wall time) and every numeric metric it reported: what a
+comparison of runs draws.
 """
 
 from __future__ import annotations
@@ -17,10 +20,12 @@ from typing import Any
 import numpy as np
 
 from core.config import ConfigField, config_schema, config_to_dict, flat_fields, make_config
+from core.config.types import field_bounds
 from core.errors import InvalidData, InvalidParameter, NotFound
 from core.experiments.demonstration import Demonstration
 from core.experiments.registry import LoadedExperiment, load_experiment
 from server.runs import Listener, check_run_status
+from server.services import data
 from server.services.context import Context
 from server.store import RunEvent, RunRow
 
@@ -68,11 +73,31 @@ def start(ctx: Context, experiment: str, config: Mapping[str, Any] | None = None
     cfg = make_config(exp.config_type, given)
     if hasattr(cfg, "replay_every") and "replay_every" not in given:
         cfg = dataclasses.replace(cfg, replay_every=REPLAY_EVERY)
+    cfg = _on_the_library(ctx, cfg, given)
     cfg = make_config(exp.config_type, check_server_paths(ctx, config_to_dict(cfg)))
     demo = getattr(cfg, "demonstration", None)
     if isinstance(demo, Demonstration) and demo.given:
         cfg = _with_demonstration(ctx, exp, cfg, demo)
     return ctx.runner.submit(experiment, config_to_dict(cfg))
+
+
+def _on_the_library(ctx: Context, cfg: Any, given: Mapping[str, Any]) -> Any:
+    """A config reading "the embedded set" reads the server's library folder, not its own.
+
+    An empty ``recordings_dir`` would make the experiment build the data set again in a
+    folder of its own; it is pointed at the library's embedded folder instead, and while the
+    server's first-start build still writes it, the run waits for it (``data_wait_s``, unless
+    given) and reports the build's progress.
+    """
+    if getattr(cfg, "recordings_dir", None) != "":
+        return cfg
+    cfg = dataclasses.replace(cfg, recordings_dir=str(ctx.library.embedded.resolve()))
+    flat = {k.split(".")[-1] for k in given}
+    building = data.build_progress(ctx).status in ("idle", "building")
+    if hasattr(cfg, "data_wait_s") and "data_wait_s" not in flat and building:
+        wait = next(f for f in dataclasses.fields(cfg) if f.name == "data_wait_s")
+        cfg = dataclasses.replace(cfg, data_wait_s=float(field_bounds(wait).le or 0.0))
+    return cfg
 
 
 def check_server_paths(ctx: Context, config: Mapping[str, Any], where: str = ""

@@ -14,11 +14,13 @@ from core.io import KITCHEN_TASKS
 from core.recognition import N_HYPOTHESES, SCORES, SELECTIONS
 
 __all__ = ["KitchenConfig", "PsmConfig", "PhmmConfig", "ExtractionConfig", "CvConfig",
-           "RECORDINGS_DIR_PATTERN"]
+           "RECORDINGS_DIR_PATTERN", "MAX_DATA_WAIT_S"]
 
 RECORDINGS_DIR_PATTERN = r"[\w ./+-]*"
 """Characters a recordings folder may be written with (letters, digits, ``_ ./+-``)."""
 _MAX_PHMM_STATES = 50
+MAX_DATA_WAIT_S = 3000.0
+"""[s] the longest wait for the data set: a run's wall-clock budget is an hour."""
 _MAX_COVAR_REG = 1.0  # [m^2] a regulariser of a metre squared blurs every kitchen path away
 
 
@@ -111,6 +113,9 @@ class KitchenConfig:
         seed: the split of task k uses SeedSequence([seed, k]).
         recordings_dir: recordings folder; "" means the embedded default set (generated,
             cached). Letters, digits and ``_ ./+-`` only, at most 1024 characters.
+        data_wait_s: how long [s] to wait for ``recordings_dir`` to hold the whole kitchen
+            set while a builder writes it (the server's first-start build), reporting its
+            progress; 0: read the folder as it is.
         train_fraction: share of each task's recordings used for training.
         tasks: which tasks to run, from ``core.io.KITCHEN_TASKS``.
         psm: the PSMs.
@@ -121,6 +126,7 @@ class KitchenConfig:
 
     seed: int = param(0, ge=0, le=2**31 - 1)
     recordings_dir: str = param("", pattern=RECORDINGS_DIR_PATTERN, max_length=1024)
+    data_wait_s: float = param(0.0, ge=0.0, le=MAX_DATA_WAIT_S)
     train_fraction: float = param(0.75, gt=0.0, lt=1.0)
     tasks: tuple[str, ...] = param(KITCHEN_TASKS, choices=KITCHEN_TASKS, min_items=1,
                                    max_items=len(KITCHEN_TASKS))

@@ -96,12 +96,13 @@ def run_kitchen(
     Args:
         config: the configuration.
         on_progress: called after each held-out recording as ``on_progress(step, metrics)``
-            with the running hierarchical accuracy.
+            with the running hierarchical accuracy; while the run waits for its data set
+            (``config.data_wait_s``), as ``on_progress(0, {"data_done", "data_total"})``.
 
     Raises:
         ExperimentError: if a task has fewer than two recordings.
     """
-    root = recordings_root(config.recordings_dir)
+    root = recordings_root(config.recordings_dir, config.data_wait_s, on_progress)
     run = _Run(config, on_progress)
     outcomes = [run.task(k, task, root) for k, task in enumerate(config.tasks)]
     matrix, rows, columns = confusion(run.models, run.tests)
