@@ -217,7 +217,8 @@ def visit(args: argparse.Namespace) -> dict[str, Any]:
                                            log_level="warning"))
     steps, fig = Steps(), {"first_recording_s": None, "first_kitchen_recording_s": None,
                            "train_psm_ms": None, "train_phmm_ms": None, "run_202_ms": None,
-                           "label_drag_ms": None}
+                           "label_drag_ms": None, "kitchen_reads_library": None,
+                           "kitchen_data_wait_s": None}
     each: dict[str, float] = {}
     api = httpx.Client(base_url=f"http://127.0.0.1:{settings.port}", timeout=60)
     t_start = time.perf_counter()
@@ -291,9 +292,13 @@ def visit(args: argparse.Namespace) -> dict[str, Any]:
                 if r.status_code != 202:
                     raise RuntimeError(f"{name}: {r.status_code} {r.text[:200]}")
                 ids[name] = r.json()["id"]
+            kitchen = api.get(f"/api/runs/{ids['kitchen']}").json()["config"]
             for name in ("humanoid", "kitchen"):
                 api.delete(f"/api/runs/{ids[name]}")
             fig["run_202_ms"] = max(each.values())
+            fig["kitchen_reads_library"] = (
+                Path(kitchen["recordings_dir"]) == settings.recordings_path.resolve())
+            fig["kitchen_data_wait_s"] = kitchen.get("data_wait_s")
             note["note"] = ", ".join(f"{k} {v:.0f} ms" for k, v in each.items())
         with steps.step("via-point and liquid runs to done"):
             for name in ("via-point", "liquid"):
@@ -359,7 +364,9 @@ def main() -> None:
         "first_kitchen_recording_s": res["first_kitchen_recording_s"],
         "label_drag_ms": res["label_drag_ms"], "train_psm_ms": res["train_psm_ms"],
         "train_phmm_ms": res["train_phmm_ms"], "run_202_ms": res["run_202_ms"],
-        "run_202_ms_each": res["each"], "charts_with_finite_scales": len(res["finite"]),
+        "run_202_ms_each": res["each"], "kitchen_reads_library": res["kitchen_reads_library"],
+        "kitchen_data_wait_s": res["kitchen_data_wait_s"],
+        "charts_with_finite_scales": len(res["finite"]),
         "charts": len(res["charts"]), "steps_failed": res["steps"].failed,
         "steps": len(res["steps"].rows), "total_s": round(res["total_s"], 1),
         "load_1min": round(os.getloadavg()[0], 1),
