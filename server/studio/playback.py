@@ -14,9 +14,9 @@ had them at the cursor's frame (:class:`SceneTrackView`); without one a table, t
 sphere at the cursor and the object's position as a marker. A motion capture
 (``skeleton.npz``) shows the person's skeleton under ``/recording/skeleton`` in its own
 coordinates, posed at the cursor's time (:class:`SkeletonView`), over a floor instead of the
-table. The depth frame (colour-mapped, near = warm, black = no measurement) is drawn beside the
-RGB frame. The playback state is
-shared by every browser tab (GUI elements on ``server.gui`` are).
+table; the cameras turn to the person (or back to the table) when the kind of scene changes.
+The depth frame (colour-mapped, near = warm, black = no measurement) is drawn beside the RGB
+frame. The playback state is shared by every browser tab (GUI elements on ``server.gui`` are).
 """
 
 from __future__ import annotations

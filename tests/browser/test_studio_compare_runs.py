@@ -3,8 +3,11 @@
 A via-point run and a liquid run are started over REST (no ``replay_every`` given, a third
 with replays switched off). The Learn tab lists them in its runs table with their config; the
 via-point run, shown, replays its arm in 3-D; the liquid run overlaid on it draws a line of its
-own, against rollouts too, on a finite y scale with titled axes; showing the run without
-replays clears the replay and its words.
+own, against rollouts too, on a finite y scale with titled axes. The liquid run shown alone
+(a linear y axis, the case whose NaN gaps used to leave uPlot's scale at [NaN, NaN]) leaves
+every chart of the studio on a finite y scale, and Chromium draws its line: the chart's canvas
+holds pixels of the line's colour. Showing the run without replays clears the replay and its
+words.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from fastapi.testclient import TestClient
 
 from core.io import save_recording
 from server.app import create_app
+from server.studio.charts import COLORS
 from tests.browser.conftest import open_tab, wait_until
 from tests.server.conftest import make_recording
 
@@ -37,6 +41,28 @@ def studio_settings(settings, tmp_path: Path):
 def _finite_scale(chart) -> bool:
     lo, hi = chart.scales["y"]["range"]
     return bool(np.isfinite([lo, hi]).all() and lo < hi)
+
+
+def _every_chart(studio) -> dict[str, object]:
+    charts = {"events": studio.playback.events_chart, "hand path": studio.playback.traj_chart,
+              "timeline": studio.label_tab.timeline, "learning": studio.learn_tab.chart}
+    for name, h in (("speed", studio.models_tab.speed), ("profiles", studio.learn_tab.profiles)):
+        if h.visible:
+            charts[name] = h
+    return charts
+
+
+_PIXELS_JS = """([title, rgb]) => {
+  const root = [...document.querySelectorAll(".uplot")].find(
+      (r) => r.querySelector(".u-title")?.textContent.startsWith(title));
+  const canvas = root.querySelector("canvas");
+  const d = canvas.getContext("2d").getImageData(0, 0, canvas.width, canvas.height).data;
+  let n = 0;
+  for (let i = 0; i < d.length; i += 4)
+    if (Math.abs(d[i] - rgb[0]) + Math.abs(d[i + 1] - rgb[1]) + Math.abs(d[i + 2] - rgb[2]) < 40)
+      n++;
+  return n;
+}"""
 
 
 def test_runs_from_rest_replay_and_compare_in_the_learn_tab(browser, studio_settings,
@@ -87,6 +113,22 @@ def test_runs_from_rest_replay_and_compare_in_the_learn_tab(browser, studio_sett
                    what="two methods x two series of the via-point run")
         page.wait_for_timeout(500)
         page.screenshot(path=str(tmp_path / "compare_rollouts_series.png"))
+
+        learn.mode.value = learn.mode.options[0]
+        learn.compare([])
+        learn.x_axis.value = "iteration"
+        learn.run.value = f"{liquid['id']} · liquid"
+        wait_until(lambda: learn.run_id == liquid["id"] and len(learn.chart.series) >= 2 and
+                   not any(via["id"] in s["label"] for s in learn.chart.series),
+                   what="the liquid run alone")
+        unscaled = [n for n, h in _every_chart(studio).items()
+                    if h.scales.get("y") is not None and not _finite_scale(h)]
+        assert not unscaled, f"charts without a finite y scale: {unscaled}"
+        assert not learn.chart.scales["y"].get("distr") == 3  # linear: the case that broke
+        colour = [int(COLORS[0][i:i + 2], 16) for i in (1, 3, 5)]
+        wait_until(lambda: page.evaluate(_PIXELS_JS, ["Learning curves", colour]) > 30,
+                   timeout=30, what="the liquid run's line drawn")
+        page.screenshot(path=str(tmp_path / "liquid_alone.png"))
 
         learn.run.value = f"{quiet['id']} · via-point"
         wait_until(lambda: learn.replay.replay is None, what="the replay cleared")
