@@ -165,8 +165,9 @@ def psm_held_out_confusion(ctx: Context, rng: np.random.Generator,
     newest = _newest_psm_rows(ctx)
     if not newest:
         raise InvalidData("no PSM is stored: train one in the Models tab or POST /api/models")
-    ids = sorted(rid for rid in ctx.store.labelled_ids() if ctx.library.get(rid).events
-                 is not None)
+    recs = {rid: ctx.library.get(rid) for rid in sorted(ctx.store.labelled_ids())}
+    segs = {rid: ctx.store.get_labels(rid) for rid, rec in recs.items() if rec.events is not None}
+    ids = sorted(segs)
     if len(ids) < 2:
         raise InvalidData(f"a held-out confusion needs two labelled recordings with events, "
                           f"not {len(ids)}")
@@ -176,13 +177,23 @@ def psm_held_out_confusion(ctx: Context, rng: np.random.Generator,
     psms: dict[str, PSM] = {}
     left_out = []
     for action, row in newest.items():
+        examples = [Example(recs[rid], s) for rid in train for s in segs[rid] if s.action == action]
         try:
-            examples = examples_of(ctx, train, action)
+            if not examples:
+                raise NotFound(f"no segment labelled {action!r} in the {len(train)} training "
+                               f"recordings")
             psms[action] = PSM.from_dict(train_model("psm", examples, row.params).body["psm"])
         except ApprenticeError as exc:
             left_out.append(f"{action}: {exc}")
-    counts = _confusion(ctx, psms, test)
-    return HeldOutConfusion(tuple(psms), counts, tuple(train), tuple(test), tuple(left_out))
+    names = list(psms)
+    counts = np.zeros((len(names), len(names)), np.int64)
+    for rid in test:
+        for seg in segs[rid]:
+            if seg.action in psms:
+                events = recs[rid].events[seg.start:seg.end]  # type: ignore[index]
+                scores = [_score(m, events) for m in psms.values()]
+                counts[names.index(seg.action), int(np.argmax(scores))] += 1
+    return HeldOutConfusion(tuple(names), counts, tuple(train), tuple(test), tuple(left_out))
 
 
 def _newest_psm_rows(ctx: Context) -> dict[str, ModelRow]:

@@ -119,6 +119,9 @@ class ModelsTab:
             height=160, title="AL-DMP speed profile", visible=False,
             scales={"x": uplot.Scale(time=False, dir=-1)}, axes=Y_AXES)
         self.held_out: models.HeldOutConfusion | None = None  # the matrix drawn last
+        self._confusion_lock = threading.Lock()
+        self._confusion_pending = False
+        self._confusion_thread: threading.Thread | None = None
         self.train_button.on_click(lambda _: None if self.train_async() else None)
         self.refresh()
 
@@ -185,7 +188,7 @@ class ModelsTab:
         psms = models.newest_psms(self.ctx)
         if psms:
             self.bars.image = figure_image(psm_bars_figure(psms))
-            self._draw_confusion()
+            self._draw_confusion_soon()
         aldmp = next((r for r in rows if r.kind == "aldmp"), None)
         if aldmp is not None:
             profile = aldmp.body["summary"]["speed_profile"]
@@ -197,6 +200,33 @@ class ModelsTab:
             self.speed.data = (np.asarray(profile["x"])[order], sigma_dot)
             self.speed.visible = True
 
+
+    def _draw_confusion_soon(self) -> None:
+        """Redraw the held-out confusion in a thread of its own.
+
+        It trains PSMs and scores every held-out segment: about a second with a hundred
+        recordings on a loaded machine, too long for the studio's sync. One runs at a time; a
+        request while it runs makes it run once more.
+        """
+        with self._confusion_lock:
+            self._confusion_pending = True
+            if self._confusion_thread is not None:
+                return
+            self._confusion_thread = threading.Thread(target=self._confusion_loop, daemon=True,
+                                                      name="studio-confusion")
+            self._confusion_thread.start()
+
+    def _confusion_loop(self) -> None:
+        while True:
+            with self._confusion_lock:
+                if not self._confusion_pending:
+                    self._confusion_thread = None
+                    return
+                self._confusion_pending = False
+            try:
+                self._draw_confusion()
+            except Exception:  # the next request must find the loop gone, not stuck
+                traceback.print_exc()
 
     def _draw_confusion(self) -> None:
         try:

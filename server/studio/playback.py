@@ -325,8 +325,8 @@ class Playback:
                                                  width=1.5) for d, n in enumerate(names)),
                                   cur)
         self.traj_chart.scales = scales
-        self.events_chart.axes = axes("t [s]", "event", y_size=56)
-        self.traj_chart.axes = axes("t [s]", "hand [m]" if traj.shape[1] == 3 else "q", y_size=56)
+        self.events_chart.axes = axes("t [s]", "event")
+        self.traj_chart.axes = axes("t [s]", "hand [m]" if traj.shape[1] == 3 else "q")
 
     def _show(self, k: int) -> None:
         with self._cursor:
