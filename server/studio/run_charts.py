@@ -18,7 +18,7 @@ import numpy as np
 from viser import uplot
 
 from server.services.runs import MetricSeries
-from server.studio.charts import COLORS, PHASE_NAMES, axes, y_scale
+from server.studio.charts import COLORS, PHASE_NAMES, axes, finite_range, y_scale
 
 __all__ = ["Line", "lines", "overlay_chart", "smooth", "metric_label", "x_label", "LINE_MODES",
            "metric_names", "OverlayChart"]
@@ -218,7 +218,12 @@ def overlay_chart(drawn: Sequence[Line], metric: str, axis: str, band: bool = Fa
                                            points=uplot.Series_Points(show=True, size=6,
                                                                       fill=color)))
     log = _log(ys)
-    scales = {"x": uplot.Scale(time=False), "y": y_scale(ys, log)}
+    # a fixed x range too: left automatic, uPlot kept the last chart's (a rollouts axis of
+    # 40 stayed on when an iteration axis of 6 followed it)
+    lo, hi = finite_range([xs], pad=0.0)
+    scales = {"x": uplot.Scale(time=False, auto=False,
+                               range=(lo, hi) if hi > lo else (lo - 0.5, hi + 0.5)),
+              "y": y_scale(ys, log)}
     return OverlayChart(tuple(data), tuple(series), tuple(bands), scales,
                         axes(x_label(axis), metric_label(metric) + (" (log)" if log else ""),
                              y_size=100),

@@ -54,7 +54,8 @@ def _every_chart(studio) -> dict[str, object]:
 
 _PIXELS_JS = """([title, rgb]) => {
   const root = [...document.querySelectorAll(".uplot")].find(
-      (r) => r.querySelector(".u-title")?.textContent.startsWith(title));
+      (r) => r.querySelector(".u-title")?.textContent === title);
+  if (!root) return 0;  // not drawn (yet) under that title
   const canvas = root.querySelector("canvas");
   const d = canvas.getContext("2d").getImageData(0, 0, canvas.width, canvas.height).data;
   let n = 0;
@@ -125,9 +126,13 @@ def test_runs_from_rest_replay_and_compare_in_the_learn_tab(browser, studio_sett
                     if h.scales.get("y") is not None and not _finite_scale(h)]
         assert not unscaled, f"charts without a finite y scale: {unscaled}"
         assert not learn.chart.scales["y"].get("distr") == 3  # linear: the case that broke
+        x_range = learn.chart.scales["x"]["range"]  # the liquid run's, not the last chart's
+        assert x_range[1] == float(np.max(learn.chart.data[0])), x_range
         colour = [int(COLORS[0][i:i + 2], 16) for i in (1, 3, 5)]
-        wait_until(lambda: page.evaluate(_PIXELS_JS, ["Learning curves", colour]) > 30,
-                   timeout=30, what="the liquid run's line drawn")
+        wait_until(lambda: page.evaluate(_PIXELS_JS, [learn.chart.title, colour]) > 30,
+                   timeout=30, what=f"the liquid run's line drawn in {learn.chart.title!r}")
+        page.locator(".uplot").filter(has=page.locator(
+            ".u-title", has_text=learn.chart.title)).scroll_into_view_if_needed()
         page.screenshot(path=str(tmp_path / "liquid_alone.png"))
 
         learn.run.value = f"{quiet['id']} · via-point"
