@@ -9,11 +9,10 @@ call ``PUT /api/recordings/{id}/labels`` makes; changes made over REST show up h
 (:meth:`LabelTab.sync`). A new action is named in "New action" (the name rule of
 :mod:`core.io.labels`).
 
-"Find actions" asks :func:`server.services.extractions.start` (the job ``POST /api/extractions``
-runs) for every action that has a trained PSM and PHMM; when the job is done the found segments
-are drawn as suggestions, dashed, on a row just below each action's labels
-(:mod:`server.studio.suggestions`). Hotkey ``A`` accepts the current suggestion (it becomes a
-label through ``set_labels``, like a typed one), ``X`` rejects it; the next one becomes current.
+"Find actions" (:mod:`server.studio.suggestion_panel`) fills the timeline with the segments the
+extraction job found, drawn as suggestions, dashed, on a row just below each action's labels
+(:mod:`server.studio.suggestions`); ``A`` accepts one (it becomes a label through ``set_labels``,
+like a typed one), ``X`` rejects it.
 
 The tab is a player too: the cursor's RGB frame, a frame slider and Play (the Library's
 playback, :class:`~server.studio.playback.Playback`, moves with them). On the timeline
@@ -38,12 +37,13 @@ from viser import uplot
 from core.errors import ApprenticeError
 from core.io import Recording, Segment, check_name
 from core.sim.kitchen import ACTIONS
-from server.services import Context, extractions, labels
+from server.services import Context, labels
 from server.studio import label_timeline
 from server.studio.charts import Y_AXES, cursor_series, with_cursor
 from server.studio.playback import Playback
 from server.studio.segment_edits import History, drag_edit
-from server.studio.suggestions import ROW_OFFSET, Suggestions
+from server.studio.suggestion_panel import SuggestionPanel
+from server.studio.suggestions import ROW_OFFSET
 
 __all__ = ["LabelTab", "action_list", "segment_at"]
 
@@ -121,22 +121,9 @@ class LabelTab:
         self._build_files()
         self.new_action = gui.add_text("New action", "", hint="a name of your own, then Enter")
         self.new_action.on_update(lambda _: self._name_action())
-        with gui.add_folder("Suggested segments"):
-            self.find_button = gui.add_button("Find actions", icon=viser.Icon.SEARCH)
-            self.found_info = gui.add_markdown("")
-            self.suggestion = gui.add_dropdown("Suggestion", (NONE,))
-            verdict = gui.add_button_group("Suggested", ("accept (A)", "reject (X)"))
-        self.suggestions = Suggestions()
-        self.job_id: str | None = None
         self.extra_actions: list[str] = []
-        self.find_button.on_click(lambda _: self.find())
-        verdict.on_click(lambda e: self.accept() if e.target.value.startswith("accept")
-                         else self.reject())
-        self.suggestion.on_update(lambda _: self.suggestions.choose(self.suggestion.value))
-        gui.add_command("Accept the suggested segment", hotkey="A").on_trigger(
-            lambda _: self.accept())
-        gui.add_command("Reject the suggested segment", hotkey="X").on_trigger(
-            lambda _: self.reject())
+        self.panel = SuggestionPanel(gui, ctx, status, lambda: (self.rec, self.segments),
+                                     self._save, self._relist)
         self.add_button.on_click(lambda _: self.add(self.action.value))
         self.delete_button.on_click(lambda _: self.delete_chosen())
         row.on_click(lambda e: self._move(e.target.value))
@@ -199,9 +186,7 @@ class LabelTab:
         self.begun = None
         self.slider.max = max(1, rec.frame_count - 1)
         self.slider.disabled = False
-        self.job_id = None
-        self.suggestions.clear()
-        self.found_info.content = ""
+        self.panel.clear()
         self.segments = labels.get_labels(self.ctx, rec.id)
         self._set_actions()
         self.header.content = f"Labels of **{rec.id}** ({rec.task}, {rec.frame_count} frames)"
@@ -211,7 +196,7 @@ class LabelTab:
         """Pick up labels changed elsewhere (REST, another studio tab) and finished searches."""
         if self.rec is None:
             return
-        self._poll()
+        self.panel.poll()
         stored = labels.get_labels(self.ctx, self.rec.id)
         if stored != self.segments:
             self.segments = stored
@@ -285,77 +270,12 @@ class LabelTab:
         if seg is not None and self._save([s for s in self.segments if s != seg]):
             self.status(f"Deleted {_name(seg)}.")
 
-    def find(self) -> None:
-        """Start a search for every action with a trained PSM and PHMM in this recording."""
-        if self.rec is None:
-            self.status("Select a recording first.")
-            return
-        names = extractions.actions_with_models(self.ctx)
-        if not names:
-            self.status("No action has both a PSM and a PHMM yet: train them in Models.")
-            return
-        try:
-            job = extractions.start(self.ctx, self.rec.id, actions=names)
-        except ApprenticeError as exc:
-            self.status(f"Cannot search: {exc}")
-            return
-        self.job_id = job.id
-        self.found_info.content = f"*Searching for {', '.join(names)} ...*"
-        self.status(f"Finding {', '.join(names)} in {self.rec.id}.")
-
-    def accept(self) -> None:
-        """Hotkey ``A``: the current suggestion becomes a label (as a typed one does)."""
-        chosen = self.suggestions.chosen()
-        if chosen is None or self.rec is None:
-            self.status("No suggestion to accept.")
-            return
-        if self._save([*self.segments, chosen.segment]):
-            self.suggestions.take()
-            self.status(f"Accepted {chosen.name}.")
-            self._show_suggestions()
-
-    def reject(self) -> None:
-        """Hotkey ``X``: drop the current suggestion."""
-        chosen = self.suggestions.take()
-        if chosen is None:
-            self.status("No suggestion to reject.")
-            return
-        self.status(f"Rejected {chosen.name}.")
-        self._show_suggestions()
-        self._draw_axes()
-
     # -- internals ---------------------------------------------------------------------------
 
-    def _poll(self) -> None:
-        """Show the search's segments once its job has ended."""
-        if self.job_id is None or self.rec is None:
-            return
-        job = extractions.get(self.ctx, self.job_id)
-        if not job.final:
-            return
-        self.job_id = None
-        if job.status != "done" or job.result is None:
-            self.found_info.content = f"*Search {job.status}: {job.error}*"
-            return
-        self.suggestions.set(job.result["segments"], self.segments)
+    def _relist(self) -> None:
+        """The action list and every drawing, after the suggestions changed."""
         self._set_actions()
         self._refresh()
-        self._show_suggestions()
-
-    def _show_suggestions(self) -> None:
-        pending = self.suggestions.pending
-        names = tuple(s.name for s in pending) or (NONE,)
-        if tuple(self.suggestion.options) != names:
-            self.suggestion.options = names
-        chosen = self.suggestions.chosen()
-        if chosen is not None:
-            self.suggestion.value = chosen.name
-            self.found_info.content = (
-                f"{len(pending)} suggested: `A` accepts, `X` rejects **{chosen.name}** "
-                f"(PSM {chosen.psm_log_likelihood:.1f}, PHMM {chosen.phmm_log_likelihood:.0f} "
-                f"nats, object at {', '.join(f'{v:.3f}' for v in chosen.theta)} m)")
-        else:
-            self.found_info.content = "*No suggestion left.*" if self.rec else ""
 
     def _name_action(self) -> None:
         name = self.new_action.value.strip()
@@ -375,7 +295,7 @@ class LabelTab:
 
     def _set_actions(self) -> None:
         used = (labels.actions(self.ctx) + [s.action for s in self.segments] + self.extra_actions
-                + [s.segment.action for s in self.suggestions.pending])
+                + [s.segment.action for s in self.panel.suggestions.pending])
         self.actions = action_list(self.rec.task if self.rec else None, used)
         if tuple(self.action.options) != tuple(self.actions) and self.actions:
             self.action.options = self.actions
@@ -473,7 +393,8 @@ class LabelTab:
             scales = {**scales, **label_timeline.scales(rec.frame_count, rec.fps, n)}
         names = uplot.Axis(size=Y_AXES[1]["size"], splits=tuple(float(i) for i in range(n)),
                            values=tuple(self.actions) or ("",), font="11px sans-serif")
-        bars = label_timeline.bar_series(self.segments, self.suggestions.pending, self.actions)
+        pending = self.panel.suggestions.pending
+        bars = label_timeline.bar_series(self.segments, pending, self.actions)
         with self.server.atomic():
             height = 90 + 20 * n  # 20 px a row: names stay apart with many actions
             if self.timeline.height != height:
@@ -492,7 +413,7 @@ class LabelTab:
         self.image.image = self.playback.image.image
         tf = np.arange(rec.frame_count) / rec.fps
         rows = label_timeline.segment_rows(self.segments, self.actions, rec.frame_count)
-        rows += label_timeline.segment_rows([s.segment for s in self.suggestions.pending],
+        rows += label_timeline.segment_rows([s.segment for s in self.panel.suggestions.pending],
                                             self.actions, rec.frame_count, ROW_OFFSET)
         self.timeline.data = with_cursor(tf, rows, k)
 

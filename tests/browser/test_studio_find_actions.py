@@ -44,7 +44,7 @@ def test_found_actions_are_drawn_and_an_accepted_one_is_a_label(browser, setting
         for d in suggested:
             assert np.isfinite(d).sum() > 0 and (np.nanmin(d) % 1) > 0.2  # off a label row
         page.screenshot(path=str(tmp_path / "suggested.png"))
-        first = tab.suggestions.chosen()
+        first = tab.panel.suggestions.chosen()
         assert first is not None
         focus_scene(page)  # the canvas, away from any input
         expected = first.segment.to_json()
@@ -54,7 +54,7 @@ def test_found_actions_are_drawn_and_an_accepted_one_is_a_label(browser, setting
         overlap = min(planted["end"], expected["end"]) - max(planted["start"], expected["start"])
         assert overlap > 0.8 * (planted["end"] - planted["start"])
         page.get_by_text("1 suggested").wait_for(timeout=60_000)
-        press_until(page, "x", lambda: tab.suggestions.chosen() is None,  # reject the other
+        press_until(page, "x", lambda: tab.panel.suggestions.chosen() is None,  # reject the other
                     what="the other suggestion rejected")
         page.get_by_text("No suggestion left").wait_for(timeout=60_000)
         assert _segments(client, test_id) == [expected]
