@@ -24,6 +24,8 @@ MAIN_FIELDS: dict[str, tuple[str, ...]] = {  # config field paths, as make_confi
     "humanoid": ("learner.iterations", "seed"),
     "kitchen": ("seed",),
 }
+SHORT_NAMES = {"rollouts_per_iteration": "rollouts/iter", "exploration_std": "std"}
+"""Shorter names for long config fields, so the table fits the side panel."""
 
 
 def _clock(t: float | None) -> str:
@@ -52,8 +54,9 @@ def config_summary(row: RunRow, limit: int = 4) -> str:
     for path in MAIN_FIELDS.get(row.experiment, ()):
         value = _get(row.config, path)
         if value is not None:
-            items.append(f"{path.rpartition('.')[2]}={value:g}" if isinstance(value, float)
-                         else f"{path.rpartition('.')[2]}={value}")
+            name = path.rpartition(".")[2]
+            name = SHORT_NAMES.get(name, name)
+            items.append(f"{name}={value:g}" if isinstance(value, float) else f"{name}={value}")
     demo = row.config.get("demonstration")
     if isinstance(demo, Mapping) and demo.get("recording"):
         items.append(f"demo={demo['recording']}")
