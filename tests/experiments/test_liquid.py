@@ -15,6 +15,8 @@ from core.experiments.liquid import (
     run_liquid_seeds,
     uniform_speedup_limit,
 )
+from core.sim.cup_arm import IIWA14_VELOCITY_LIMIT
+from core.sim.slosh import simulate_slosh
 
 SMALL = {"plant.path_steps": 1000, "costs.cost_steps": 50, "costs.settle_steps": 10}
 
@@ -227,7 +229,9 @@ def test_over_the_joint_velocity_limit_the_arm_stops_and_the_trial_fails(task):
 
 def test_a_batch_of_rollouts_equals_the_rollouts_one_by_one(task):
     # four horizons (3-7 s), a safety stop and a random profile in one batch: each is read
-    # over its own horizon, so the batch pads nothing into a rollout's figures
+    # over its own horizon, so the batch pads nothing into a rollout's figures; the batch's
+    # MuJoCo chunks end at all four horizons, a rollout alone's at its own only, so this also
+    # checks that a rollout continued from a chunk's end state is the rollout unchunked
     t_sigma, rate = (np.concatenate(a) for a in zip(*(
         task.timing(th, scale) for th, scale in (
             (task.theta0[None], 2.0), (task.theta0[None], 6.0), (task.theta0[None], 3.5),
@@ -240,3 +244,25 @@ def test_a_batch_of_rollouts_equals_the_rollouts_one_by_one(task):
                  "velocity_ratio", "torque_ratio", "tracking_error", "max_tilt", "stopped"):
         np.testing.assert_array_equal(getattr(batch, name),
                                       np.concatenate([getattr(s, name) for s in singles]), name)
+
+
+def test_the_chunked_arm_equals_one_rollout_of_the_whole_reference(task):
+    # the reference computed at once and run as one mujoco.rollout (CupArm.execute), read
+    # over the horizon here, against the plant's chunked execution and slosh
+    noise = np.random.default_rng(3).standard_normal(task.theta0.shape)
+    thetas = np.stack([task.theta0, task.theta0 + 0.05 * noise])
+    scale = 2.2
+    trials = task.simulate(thetas, scale)
+    ref = task.arm_reference(thetas, scale)
+    run = task.arm.execute(ref["q"], ref["qd"], ref["tau_ff"], task.joints[0])
+    c = task.config.plant
+    horizon = task.plant.horizon(ref["duration"])
+    assert not trials.stopped.any() and len(set(horizon.tolist())) == 2
+    for k, n in enumerate(horizon * c.arm_substeps):
+        assert trials.velocity_ratio[k] == np.max(np.abs(run.qd[k, :n]) / IIWA14_VELOCITY_LIMIT)
+        assert trials.max_tilt[k] == run.tilt[k, :n].max()
+        force = run.specific_force[k, :n].reshape(-1, c.arm_substeps, 3).mean(axis=1)
+        force[:, 2] -= task.config.cup.slosh().gravity
+        trace = simulate_slosh(force[None], c.dt, task.config.cup.slosh())
+        assert trials.max_wall[k] == trace.wall[0, 1:].max() > 0.0
+        assert trials.max_voltage[k] == trace.voltage[0, 1:].max()

@@ -4,9 +4,10 @@ A timing t(sigma) (from :class:`~core.experiments.liquid.policy.SpeedPolicy`) be
 commanded joint motion q(sigma(t)), q'(sigma) sigma_dot and its inverse-dynamics torques on the
 arm's 1 ms grid (at rest before the start and after arrival; the joint path q(sigma) is the IK
 of the path at ``plant.ik_points`` samples, pinocchio keeping the cup upright, a cubic spline
-between). The arm executes it in MuJoCo under its torque-limited servos
-(:meth:`core.sim.cup_arm.CupArm.execute`: the iiwa 14's joint torques); a joint over the iiwa's
-velocity limit triggers a safety stop, and the trial counts as failed. The cup's accelerometer
+between). The arm executes it in MuJoCo under its torque-limited servos (the servos of
+:meth:`core.sim.cup_arm.CupArm.execute`, the iiwa 14's joint torques), K rollouts in time chunks
+that each end at a rollout's own horizon (:mod:`.execution`); a joint over the iiwa's velocity
+limit triggers a safety stop, and the trial counts as failed. The cup's accelerometer
 (a - g in the cup's frame), averaged over each slosh step dt, drives the slosh pendulum
 (:mod:`core.sim.slosh`, vectorised RK4 in numpy), whose wall height the spill sensor reads as
 U_s(t). The simulation runs ``plant.settle`` seconds past arrival, so liquid that spills after
@@ -25,15 +26,8 @@ from scipy.interpolate import CubicSpline
 
 from core.errors import ExperimentError
 from core.experiments.liquid.config import LiquidConfig
-from core.sim.cup_arm import (
-    IIWA14_TORQUE_LIMIT,
-    IIWA14_VELOCITY_LIMIT,
-    ArmRun,
-    CupArm,
-    IkResult,
-    PathDynamics,
-    ServoGains,
-)
+from core.experiments.liquid.execution import execute_chunked
+from core.sim.cup_arm import CupArm, IkResult, PathDynamics, ServoGains
 from core.sim.slosh import SloshParams, simulate_slosh
 
 __all__ = ["CupTrials", "CupPlant", "IK_POSITION_TOLERANCE", "IK_TILT_TOLERANCE", "IK_ITERATIONS",
@@ -67,8 +61,8 @@ class CupTrials:
         max_voltage: (K,) max U_s over the whole trial [V].
         max_wall: (K,) highest surface elevation at the wall [m].
         spilled: (K,) max U_s > U_0.
-        row_steps: (K,) MuJoCo arm steps each rollout took (its horizon; twice that after a
-            safety stop, which runs it again); the slosh takes one step per ``arm_substeps``.
+        row_steps: (K,) MuJoCo arm steps of each rollout (its horizon); the slosh takes one
+            step per ``arm_substeps``.
         velocity_ratio: (K,) max |q'| / the iiwa 14's joint velocity limit of the executed motion.
         torque_ratio: (K,) max |tau| / the torque limit (1: a motor saturated).
         tracking_error: (K,) largest distance of the executed cup from the commanded one [m]
@@ -188,25 +182,41 @@ class CupPlant:
             [N m], "duration" (K,) [s], "t_sigma" (K, J + 1) the time t(sigma) [s].
         """
         c = self.config.plant
+        n = int(np.ceil((t_sigma[:, -1].max() + c.settle) / c.dt)) + 1
+        ref = self.reference_span(t_sigma, rate, 0, n * c.arm_substeps)
+        return {**ref, "duration": t_sigma[:, -1], "t_sigma": t_sigma}
+
+    def reference_span(self, t_sigma: np.ndarray, rate: np.ndarray, start: int,
+                       stop: int) -> dict[str, np.ndarray]:
+        """The commanded joint motion of arm steps start .. stop - 1 (:meth:`arm_reference`).
+
+        Every sample is computed on its own (s'' from the step before), so a span equals the
+        same steps of the whole reference exactly.
+
+        Returns:
+            "q", "qd", "tau_ff", "cup", "gravity" as in :meth:`arm_reference`, each
+            (K, stop - start, .).
+        """
+        c = self.config.plant
         duration = t_sigma[:, -1]
-        n = int(np.ceil((duration.max() + c.settle) / c.dt)) + 1
         h = c.dt / c.arm_substeps
-        tau = (np.arange(n * c.arm_substeps) + 1) * h - c.dt
+        lo = max(start - 1, 0)
+        tau = (np.arange(lo, stop) + 1) * h - c.dt
         sig = np.empty((len(t_sigma), tau.size))
         sd = np.zeros_like(sig)
         for i in range(len(t_sigma)):
             sig[i] = np.interp(tau, t_sigma[i], self.sigma)  # 0 before the start, 1 after
             moving = (tau >= 0) & (tau <= duration[i])
             sd[i, moving] = np.interp(sig[i, moving], self.sigma, rate[i])
-        sdd = np.diff(sd, axis=1, prepend=0.0) / h
+        sdd = (np.diff(sd, axis=1, prepend=0.0) if start == 0 else np.diff(sd, axis=1)) / h
+        sig, sd = sig[:, start - lo:], sd[:, start - lo:]
         j, w = self._grid_weights(sig)
         at = lambda a: a[j] * (1.0 - w) + a[j + 1] * w  # noqa: E731 (linear in sigma)
         d = self.dynamics
         tau_ff = at(d.a) * sdd[..., None] + at(d.b) * sd[..., None] ** 2 \
             + at(d.d) * sd[..., None] + at(d.g)
         return {"q": at(self.joints), "qd": at(self.joints_ds) * sd[..., None], "tau_ff": tau_ff,
-                "cup": at(self.path), "gravity": at(d.g), "duration": duration,
-                "t_sigma": t_sigma}
+                "cup": at(self.path), "gravity": at(d.g)}
 
     def _grid_weights(self, sig: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Left sample index and weight of sigma values on the uniform sigma grid."""
@@ -228,7 +238,9 @@ class CupPlant:
         """Run K transfers: the arm executes the motion, the liquid feels the cup's accelerometer.
 
         The commanded joint motion (:meth:`arm_reference`) goes to the arm's torque-limited
-        servos (:meth:`execute`, MuJoCo, ``ROLLOUT_THREADS`` threads); the cup's specific
+        servos (:func:`~.execution.execute_chunked`, MuJoCo, ``ROLLOUT_THREADS`` threads; a
+        joint over its velocity limit makes a safety stop: the servos hold the pose of that
+        instant, the arm brakes, the sensor reads U_max from then on); the cup's specific
         force, averaged over each slosh step, drives the slosh model (:func:`simulate_slosh`,
         g_eff = -(a - g) in the cup's frame); the spill sensor reads its wall height. Each
         rollout is read over its own :meth:`horizon`.
@@ -244,80 +256,33 @@ class CupPlant:
         """
         c = self.config
         substeps, dt = c.plant.arm_substeps, c.plant.dt
-        ref = self.arm_reference(t_sigma, rate)
-        horizon = self.horizon(ref["duration"])
-        run, stop = self.execute(ref, horizon * substeps)
-        k, steps = run.specific_force.shape[:2]
-        force = run.specific_force.reshape(k, steps // substeps, substeps, 3)
-        accel = force.mean(axis=2)
+        duration = t_sigma[:, -1]
+        horizon = self.horizon(duration)
+        arm_steps = horizon * substeps
+        run = execute_chunked(
+            self.arm, lambda rows, a, b: self.reference_span(t_sigma[rows], rate[rows], a, b),
+            arm_steps, substeps, self.joints[0], ROLLOUT_THREADS)
+        accel = run.specific_force
         params = c.cup.slosh() if slosh is None else slosh
         accel[..., 2] -= params.gravity  # simulate_slosh's g_eff = -accel - g e_z = -(a - g)
         trace = simulate_slosh(accel, dt, params)
         u = trace.voltage[:, 1:]  # the state after each held acceleration
         t = np.arange(u.shape[1]) * dt
-        sigma = np.array([np.interp(t, tn, self.sigma) for tn in ref["t_sigma"]])
-        step = self._step_index(t, sigma, ref["duration"])
+        sigma = np.array([np.interp(t, tn, self.sigma) for tn in t_sigma])
+        step = self._step_index(t, sigma, duration)
         per_step = np.zeros((len(u), c.costs.cost_steps + c.costs.settle_steps))
         beyond = np.arange(u.shape[1])[None] >= horizon[:, None]  # past a rollout's horizon
-        stopped = np.arange(u.shape[1])[None] * substeps >= stop[:, None]
-        u[stopped] = params.u_max  # an aborted transfer is a failed one (see execute)
+        stopped = np.arange(u.shape[1])[None] * substeps >= run.stop[:, None]
+        u[stopped] = params.u_max  # an aborted transfer is a failed one (module docstring)
         u[beyond] = 0.0
         for i in range(len(u)):
             np.maximum.at(per_step[i], step[i], u[i])
         peak = u.max(axis=1)
         wall = np.where(beyond, -np.inf, trace.wall[:, 1:])
-        arm_steps = horizon * substeps
-        late = np.arange(steps)[None] >= arm_steps[:, None]
-        track = np.linalg.norm(run.cup_position[:, 1:] - ref["cup"][:, :-1], axis=2)
-        track[np.arange(track.shape[1])[None] >= np.minimum(stop, arm_steps - 1)[:, None]] = 0.0
-        hit = stop < arm_steps
-        ratio = lambda a, lim: np.where(late, 0.0, np.max(np.abs(a) / lim, axis=2)).max(1)  # noqa: E731
-        return CupTrials(ref["duration"], per_step, peak, np.max(wall, axis=1),
-                         peak > params.threshold, arm_steps * (1 + hit),
-                         ratio(run.qd, IIWA14_VELOCITY_LIMIT),
-                         ratio(run.torque, IIWA14_TORQUE_LIMIT), track.max(axis=1),
-                         np.where(late, 0.0, run.tilt).max(axis=1), hit)
-
-    def execute(self, ref: dict[str, np.ndarray],
-                horizon: np.ndarray | None = None) -> tuple[ArmRun, np.ndarray]:
-        """The arm runs the reference; a joint over its velocity limit triggers a safety stop.
-
-        The iiwa monitors its axis speeds and stops when one exceeds its limit; here the
-        servos then hold the commanded pose of that instant (q'_ref = 0, gravity feed-forward)
-        with whatever torque they have, i.e. the arm brakes as hard as its motors allow, and
-        the rollout is simulated again with that reference from the start (the same motion up
-        to the stop). The cup never arrives, so :meth:`simulate` counts the trial as failed
-        (the sensor read as U_max from the stop on); the braking alone spills too.
-
-        Args:
-            ref: the reference (:meth:`arm_reference`), K rollouts.
-            horizon: (K,) arm steps each rollout is watched for (default: all); a joint
-                speed past a rollout's horizon does not stop it.
-
-        Returns:
-            The executed motions and, per rollout (K,), the arm step of the safety stop
-            (its horizon, or the number of steps, if none).
-        """
-        run = self.arm.execute(ref["q"], ref["qd"], ref["tau_ff"], self.joints[0],
-                               threads=ROLLOUT_THREADS)
-        over = np.any(np.abs(run.qd) > IIWA14_VELOCITY_LIMIT, axis=2)
-        steps = over.shape[1]
-        horizon = np.full(len(over), steps) if horizon is None else np.minimum(horizon, steps)
-        over &= np.arange(steps)[None] < horizon[:, None]
-        stop = np.where(over.any(axis=1), np.argmax(over, axis=1) + 1, horizon)
-        hit = np.flatnonzero(stop < horizon)
-        if hit.size == 0:
-            return run, stop
-        q, qd, tau = (ref[key][hit].copy() for key in ("q", "qd", "tau_ff"))
-        for j, i in enumerate(stop[hit]):
-            q[j, i:], qd[j, i:], tau[j, i:] = q[j, i], 0.0, ref["gravity"][hit[j], i]
-        again = self.arm.execute(q, qd, tau, self.joints[0], threads=ROLLOUT_THREADS)
-        fields = {}
-        for name in ("q", "qd", "torque", "specific_force", "cup_position", "cup_axis"):
-            a = getattr(run, name).copy()
-            a[hit] = getattr(again, name)
-            fields[name] = a
-        return ArmRun(**fields), stop
+        return CupTrials(duration, per_step, peak, np.max(wall, axis=1),
+                         peak > params.threshold, run.steps, run.velocity_ratio,
+                         run.torque_ratio, run.tracking_error, run.max_tilt,
+                         run.stop < arm_steps)
 
     def _step_index(self, t: np.ndarray, sigma: np.ndarray, duration: np.ndarray) -> np.ndarray:
         """Cost step of every time sample (K, n): sigma bin while moving, then settle bin."""
