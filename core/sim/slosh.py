@@ -196,10 +196,16 @@ def slosh_rhs(state: np.ndarray, accel: np.ndarray, params: SloshParams) -> np.n
 
 
 def _rhs(s: np.ndarray, g: np.ndarray, c: float, inv_l: float) -> np.ndarray:
+    return _rhs_gl(s, g * inv_l, c)
+
+
+def _rhs_gl(s: np.ndarray, gl: np.ndarray, c: float) -> np.ndarray:
+    """The state's rate (K, 6) from the state (K, 6) and G / L (K, 3) [1/s^2]."""
     n, dn = s[:, :3], s[:, 3:]
-    gl = g * inv_l
-    ddn = gl - np.sum(gl * n, 1)[:, None] * n - np.sum(dn * dn, 1)[:, None] * n - c * dn
-    return np.concatenate([dn, ddn], 1)
+    out = np.empty_like(s)
+    out[:, :3] = dn
+    out[:, 3:] = gl - (gl * n).sum(1)[:, None] * n - (dn * dn).sum(1)[:, None] * n - c * dn
+    return out
 
 
 def rest_state(k: int) -> np.ndarray:
@@ -254,8 +260,9 @@ def simulate_slosh(accel: np.ndarray, dt: float, params: SloshParams,
     g_eff[..., 2] -= params.gravity
     c, inv_l = 2.0 * params.damping_ratio * params.omega, 1.0 / params.length
     cap = RATE_CAP * params.omega
+    gl = g_eff * inv_l  # G / L of every step, once
     for i in range(n):
-        s = _project(_rk4(s, g_eff[:, i], dt, c, inv_l), cap)
+        s = _project(_rk4(s, gl[:, i], dt, c), cap)
         out[:, i + 1] = s
     wall = wall_height(out, params)
     return SloshTrace(np.arange(n + 1) * dt, out, wall, sensor_voltage(wall, params))
@@ -263,18 +270,21 @@ def simulate_slosh(accel: np.ndarray, dt: float, params: SloshParams,
 
 def _project(s: np.ndarray, rate_cap: float) -> np.ndarray:
     """Put n back on the unit sphere, n' into its tangent plane, and |n'| under the cap."""
-    n = s[:, :3] / np.linalg.norm(s[:, :3], axis=1, keepdims=True)
-    dn = s[:, 3:] - np.sum(s[:, 3:] * n, 1)[:, None] * n
-    speed = np.linalg.norm(dn, axis=1, keepdims=True)
-    dn *= np.minimum(1.0, rate_cap / np.maximum(speed, 1e-300))
-    return np.concatenate([n, dn], 1)
+    out = np.empty_like(s)
+    n = out[:, :3]
+    np.divide(s[:, :3], np.sqrt((s[:, :3] * s[:, :3]).sum(1, keepdims=True)), out=n)
+    dn = s[:, 3:] - (s[:, 3:] * n).sum(1)[:, None] * n
+    speed = np.sqrt((dn * dn).sum(1, keepdims=True))
+    np.multiply(dn, np.minimum(1.0, rate_cap / np.maximum(speed, 1e-300)), out=out[:, 3:])
+    return out
 
 
-def _rk4(s: np.ndarray, g: np.ndarray, dt: float, c: float, inv_l: float) -> np.ndarray:
-    k1 = _rhs(s, g, c, inv_l)
-    k2 = _rhs(s + 0.5 * dt * k1, g, c, inv_l)
-    k3 = _rhs(s + 0.5 * dt * k2, g, c, inv_l)
-    k4 = _rhs(s + dt * k3, g, c, inv_l)
+def _rk4(s: np.ndarray, gl: np.ndarray, dt: float, c: float) -> np.ndarray:
+    """One RK4 step of :func:`_rhs` with G / L held."""
+    k1 = _rhs_gl(s, gl, c)
+    k2 = _rhs_gl(s + 0.5 * dt * k1, gl, c)
+    k3 = _rhs_gl(s + 0.5 * dt * k2, gl, c)
+    k4 = _rhs_gl(s + dt * k3, gl, c)
     return s + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
