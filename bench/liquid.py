@@ -9,10 +9,13 @@ lockstep (:func:`core.experiments.liquid.run_liquid_seeds`), and the limit searc
 too, so the plant takes each step's rollouts as one batch on several MuJoCo threads.
 
 Protocol (bench/protocol.py). The settings are the defaults of ``LiquidConfig`` (8 trials of 58
-iterations per seed), frozen before the evaluation seeds ran. Tuning seeds 0, 100, 200, 300 and
-1000 (1000 was run again after settings changed, so it counts as a tuning seed); evaluation
-seeds 2000-2004 (``--quick``: the first two, the same experiment). Trial s of seed r draws from
-SeedSequence([r, s]).
+iterations per seed) and the limit search's constants below, frozen before the evaluation seeds
+ran. Tuning seeds 0, 100, 200, 300 and 1000 (1000 was run again after settings changed, so it
+counts as a tuning seed); evaluation seeds 3000-3005 (``--quick``: the first two, the same
+experiment, the same limit search). Seeds 2000-2004 are spent (evaluated under the earlier limit
+search) and refused. Trial s of seed r draws from SeedSequence([r, s]); the limit search's
+CMA-ES restarts draw from seeds 1, 2, ... (its settings were chosen on restarts with seeds
+901-910).
 
 Headline: Algorithm 1's final PI2 policy theta_{I+1} of every trial, a policy no learning
 rollout ran, evaluated once: ``policy_ratio_to_limit`` (per seed: the mean duration of its
@@ -25,9 +28,10 @@ learning rollout the sensor called dry ("shortest_dry", "best_dry"; their evalua
 rollout they were selected on).
 
 The limit, "best found": CMA-ES (``cma``) over the same theta from the demonstration's
-profile, minimising T + 20 [spilled] + 2 (U_max - U_0)+, popsize 16, ``LIMIT_EVALUATIONS``
-rollouts per restart; restarts run two at a time until the two shortest agree within 1 %
-(at most ``MAX_RESTARTS``). Every restart is reported.
+profile sped up ``LIMIT_START_SPEEDUP`` (dry), initial step ``LIMIT_SIGMA0``, minimising
+T + 20 [spilled] + 2 (U_max - U_0)+, popsize 16, ``LIMIT_EVALUATIONS`` rollouts per restart;
+restarts run two at a time until the two shortest agree within 1 % (at most ``MAX_RESTARTS``).
+Every restart is reported.
 
 Targets (issue 15): policy_ratio_to_limit_mean <= 1.10 (counted as met only if the limit's
 restarts agreed) with no spill at nominal and +-1 % timing, over >= 5 evaluation seeds; full
@@ -80,12 +84,18 @@ def _load_protocol():
 
 protocol = _load_protocol()
 PROTOCOL = protocol.Protocol("liquid", tuning_seeds=(0, 100, 200, 300, 1000),
-                             eval_seeds=(2000, 2001, 2002, 2003, 2004), quick=2)
+                             eval_seeds=(3000, 3001, 3002, 3003, 3004, 3005), quick=2)
+SPENT_SEEDS = (2000, 2001, 2002, 2003, 2004)
+"""Evaluation seeds of the earlier limit search (docs/experiments/liquid.md): never again."""
 
-LIMIT_EVALUATIONS = 2000
-"""CMA-ES rollouts per restart of the limit search (--quick: ``QUICK_LIMIT_EVALUATIONS``)."""
-QUICK_LIMIT_EVALUATIONS = 400
-MAX_RESTARTS = 6
+LIMIT_EVALUATIONS = 4000
+"""CMA-ES rollouts per restart of the limit search (``--quick`` too)."""
+LIMIT_START_SPEEDUP = 1.8
+"""The limit search starts at the demonstration's profile sped up this much (5.6 s, dry; the
+uniform speed-up spills from 2.0x, 5.0 s)."""
+LIMIT_SIGMA0 = 0.03
+"""CMA-ES's initial step on theta [1/s] (near the start, +0.1 on a weight spills)."""
+MAX_RESTARTS = 4
 """Restarts of the limit search at most (two at a time)."""
 AGREEMENT = 0.01
 """The two shortest restarts must agree within this fraction."""
@@ -121,11 +131,23 @@ def simulate_chunked(task: LiquidTask, thetas: np.ndarray, scale: float = 1.0,
             sum(o.steps for o in out))
 
 
-def _cma_restart(task: LiquidTask, batcher: RolloutBatcher, evaluations: int, seed: int) -> dict:
-    """One CMA-ES restart over theta; the shortest dry rollout it found."""
+def limit_start(task: LiquidTask) -> np.ndarray:
+    """(M,) the limit search's start: the demonstration's profile sped up ``LIMIT_START_SPEEDUP``.
+
+    theta is the least-squares fit of ``LIMIT_START_SPEEDUP`` x sigma_dot_1(sigma) on the path's
+    sigma grid (a uniform speed-up is not exactly in the policy's space: sigma_dot = 1 + ...).
+    """
+    x = task.policy.phase(task.sigma)
+    target = LIMIT_START_SPEEDUP * task.sigma_dot(task.theta0[None], x)[0]
+    return np.linalg.lstsq(task.policy.features(x), target - 1.0, rcond=None)[0]
+
+
+def _cma_restart(task: LiquidTask, batcher: RolloutBatcher, evaluations: int, seed: int,
+                 start: np.ndarray) -> dict:
+    """One CMA-ES restart over theta from ``start`` (M,); the shortest dry rollout it found."""
     import cma
 
-    es = cma.CMAEvolutionStrategy(task.theta0[0], 0.1, {
+    es = cma.CMAEvolutionStrategy(start, LIMIT_SIGMA0, {
         "popsize": 16, "seed": seed, "verbose": -9, "maxfevals": evaluations})
     best, best_theta, n = np.inf, None, 0
     threshold = task.config.cup.threshold
@@ -146,11 +168,12 @@ def best_found_limit(task: LiquidTask, evaluations: int) -> tuple[dict, RolloutB
     """CMA-ES restarts, two at a time in lockstep, until the two shortest agree within 1 %."""
     restarts: list[dict] = []
     total = RolloutBatcher(task.simulate, 0)
+    start = limit_start(task)
     while len(restarts) < MAX_RESTARTS:
         seeds = [len(restarts) + 1, len(restarts) + 2]
         batcher = RolloutBatcher(task.simulate, len(seeds))
         restarts += run_lockstep(batcher, [
-            partial(_cma_restart, task, batcher, evaluations, s) for s in seeds])
+            partial(_cma_restart, task, batcher, evaluations, s, start) for s in seeds])
         for name in ("rollouts", "simulated", "steps", "batches", "wall_s"):
             setattr(total, name, getattr(total, name) + getattr(batcher, name))
         found = sorted(r["best_s"] for r in restarts)
@@ -218,6 +241,9 @@ def main() -> None:
     protocol.add_seed_arguments(ap, PROTOCOL)
     args = ap.parse_args()
     seeds = PROTOCOL.seeds(args)
+    if set(seeds) & set(SPENT_SEEDS):
+        raise protocol.SeedError(f"seeds {sorted(set(seeds) & set(SPENT_SEEDS))} are spent "
+                                 f"evaluation seeds; evaluate on new ones")
     start = time.perf_counter()
     config = LiquidConfig()  # the frozen settings
     results, learn = run_liquid_seeds(config, seeds)
@@ -225,18 +251,21 @@ def main() -> None:
     print(f"learning: {len(seeds)} seeds x {config.trials} trials in {learn_wall:.1f} s",
           file=sys.stderr, flush=True)
     task = LiquidTask(config)
+    policies = np.concatenate([r.handover_theta["policy"] for r in results])
+    probe = policies[: min(len(policies), 32)]
+    rollout_rates = [mujoco_rollout_rate(task, probe)]  # measured beside each phase (load)
     t0 = time.perf_counter()
-    limit, search = best_found_limit(
-        task, QUICK_LIMIT_EVALUATIONS if args.quick else LIMIT_EVALUATIONS)
+    limit, search = best_found_limit(task, LIMIT_EVALUATIONS)
     limit_wall = time.perf_counter() - t0
+    rollout_rates.append(mujoco_rollout_rate(task, probe))
     t0 = time.perf_counter()
     ev = evaluate(task, results, limit["limit_s"])
     limit_margin = ~np.any([task.simulate(limit["theta"][None], s).spilled
                             for s in TIMING_MARGIN])
     uniform = uniform_speedup_limit(task)
     eval_wall = time.perf_counter() - t0
-    policies = np.concatenate([r.handover_theta["policy"] for r in results])
-    rollout_rate = mujoco_rollout_rate(task, policies[: min(len(policies), 32)])
+    rollout_rates.append(mujoco_rollout_rate(task, probe))
+    rollout_rate = float(np.mean(rollout_rates))
     wall = time.perf_counter() - start
     plant_rate = (learn.steps + search.steps) / (learn.wall_s + search.wall_s)
 
@@ -287,6 +316,15 @@ def main() -> None:
         "learner_rollouts_simulated": learn.simulated,
         "plant_steps_per_s": round(plant_rate),
         "rollout_steps_per_s": round(rollout_rate),
+        "rollout_steps_per_s_each": [round(r) for r in rollout_rates],
+        "plant_to_rollout_rate": round(plant_rate / rollout_rate, 3),
+        "learn_plant_wall_s": round(learn.wall_s, 1),
+        "limit_plant_wall_s": round(search.wall_s, 1),
+        "eval_wall_s": round(eval_wall, 1),
+        "limit_start_speedup": LIMIT_START_SPEEDUP,
+        "limit_sigma0": LIMIT_SIGMA0,
+        "limit_evaluations_per_restart": LIMIT_EVALUATIONS,
+        "spent_seeds": list(SPENT_SEEDS),
         "rollout_threads": ROLLOUT_THREADS,
         "learn_wall_s": round(learn_wall, 1),
         "limit_wall_s": round(limit_wall, 1),
