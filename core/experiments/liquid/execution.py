@@ -32,8 +32,8 @@ from core.sim.cup_arm import IIWA14_TORQUE_LIMIT, IIWA14_VELOCITY_LIMIT, ArmRun,
 __all__ = ["CHUNK_STEPS", "ArmSummary", "Reference", "execute_chunked"]
 
 CHUNK_STEPS = 1000
-"""Arm steps per ``mujoco.rollout`` call at most (a multiple of any ``plant.arm_substeps``
-that divides it; the chunks also end at every rollout's horizon)."""
+"""Arm steps per ``mujoco.rollout`` call at most (rounded down to whole slosh steps; the chunks
+also end at every rollout's horizon)."""
 
 Reference = Callable[[np.ndarray, int, int], dict[str, np.ndarray]]
 """(rows (L,), start, stop) -> the commanded "q", "qd", "tau_ff", "cup", "gravity" of those
@@ -86,7 +86,8 @@ def execute_chunked(arm: CupArm, reference: Reference, arm_steps: np.ndarray, su
     k, total = len(arm_steps), int(arm_steps.max())
     run = _Chunks(arm, reference, arm_steps, substeps, threads, k, total)
     state = arm._initial_states(np.broadcast_to(np.asarray(q0, float), (k, 7)))
-    bounds = np.unique(np.concatenate([np.arange(0, total, CHUNK_STEPS), arm_steps, [total]]))
+    grid = max(1, CHUNK_STEPS // substeps) * substeps  # chunks hold whole slosh steps
+    bounds = np.unique(np.concatenate([np.arange(0, total, grid), arm_steps, [total]]))
     for a, b in zip(bounds[:-1].tolist(), bounds[1:].tolist(), strict=True):
         live = np.flatnonzero(arm_steps > a)
         state[live] = run.chunk(live, state[live], a, b)
