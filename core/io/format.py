@@ -17,6 +17,8 @@ A recording is a folder ``<root>/<id>/`` (DESIGN.md "Data"; the schema is writte
   ``positions`` (S, J, 3) m, world frame z up, ``joints`` (J,) canonical names
   (:data:`core.motion.JOINTS`), optional ``orientations`` (S, J, 4) unit quaternions w, x, y, z
   from the calibration pose.
+- ``scene.npz``: the 3-D scene (:class:`core.io.scene_track.SceneTrack`): the objects' shapes
+  and every body's world pose at every frame (the kitchen generator writes it).
 
 Two clocks. The *frame clock* runs at ``fps``: video frame k, event sample k and label
 frame k are all at time k / fps seconds. The trajectory and the skeleton have their own sample
@@ -40,11 +42,13 @@ from numpy.typing import NDArray
 
 from core.errors import InvalidData, InvalidParameter, NotFound
 from core.io.labels import Segment
+from core.io.scene_track import SCENE_KEYS, SceneTrack
 from core.motion.skeleton import SkeletonStream
 
 __all__ = [
     "SCHEMA_VERSION",
     "KITCHEN_TASKS",
+    "EXAMPLE_TASKS",
     "KNOWN_TASKS",
     "SOURCES",
     "LABEL_SOURCES",
@@ -66,7 +70,7 @@ __all__ = [
 
 SCHEMA_VERSION = 1
 KITCHEN_TASKS: tuple[str, ...] = ("milk", "cereal", "box", "bottle", "peg")
-KNOWN_TASKS: tuple[str, ...] = KITCHEN_TASKS + (
+EXAMPLE_TASKS: tuple[str, ...] = KITCHEN_TASKS + (
     "boxing",
     "waving",
     "via_point",
@@ -78,6 +82,10 @@ KNOWN_TASKS: tuple[str, ...] = KITCHEN_TASKS + (
     "walk",
     "other",
 )
+"""Tasks of the embedded examples and experiments. Not a closed list: a recording's task is any
+name that follows the one name rule (:data:`core.io.labels.NAME_PATTERN`), like ``"pour tea"``."""
+KNOWN_TASKS = EXAMPLE_TASKS
+"""The former name of :data:`EXAMPLE_TASKS` (examples, not a closed list)."""
 SOURCES: tuple[str, ...] = ("generated", "uploaded")
 LABEL_SOURCES: tuple[str, ...] = ("ground_truth", "user", "none")
 META_FILE = "recording.json"
@@ -92,6 +100,7 @@ DATA_FILES: tuple[str, ...] = (
     "gt_contacts.npz",
     "rgb.avi",
     "skeleton.npz",
+    "scene.npz",
 )
 NPZ_KEYS: Mapping[str, tuple[frozenset[str], frozenset[str]]] = {  # file -> (required, optional)
     "trajectory.npz": (frozenset({"t", "position"}), frozenset({"object_position"})),
@@ -100,6 +109,7 @@ NPZ_KEYS: Mapping[str, tuple[frozenset[str], frozenset[str]]] = {  # file -> (re
     "rgbd.npz": (frozenset({"rgb", "depth"}), frozenset()),
     "gt_contacts.npz": (frozenset({"contacts", "pairs"}), frozenset()),
     "skeleton.npz": (frozenset({"t", "positions", "joints"}), frozenset({"orientations"})),
+    "scene.npz": (frozenset(SCENE_KEYS), frozenset()),
 }
 RELATION_CODES = (1, 2, 9)
 UNITS = {"t": "s", "position": "m", "object_position": "m", "depth": "m", "fps": "1/s",
@@ -188,7 +198,8 @@ class Recording:
 
     Attributes:
         id: folder name, :data:`ID_PATTERN`.
-        task: task name (one of :data:`KNOWN_TASKS` unless validation is told otherwise).
+        task: task name (:data:`core.io.labels.NAME_PATTERN`; :data:`EXAMPLE_TASKS` are the
+            embedded examples').
         source: ``"generated"`` or ``"uploaded"``.
         fps: rate of the frame clock (video, events, labels) [1/s].
         frame_count: T, number of frames on the frame clock.
@@ -227,6 +238,7 @@ class Recording:
     gt_contacts: NDArray[np.uint8] | None = None
     gt_pairs: NDArray[np.str_] | None = None
     skeleton: SkeletonStream | None = field(default=None, repr=False)
+    scene: SceneTrack | None = field(default=None, repr=False)
     camera: CameraIntrinsics | None = None
     rgb: NDArray[np.uint8] | None = field(default=None, repr=False)
     depth: NDArray[np.float32] | None = field(default=None, repr=False)

@@ -27,7 +27,6 @@ import numpy as np
 
 from core.errors import InvalidParameter, StoreError
 from core.io.format import (
-    KNOWN_TASKS,
     META_FILE,
     SCHEMA_VERSION,
     SOURCES,
@@ -44,8 +43,10 @@ from core.io.video import VideoInfo, depth_to_mm, write_mp4
 __all__ = ["save_recording", "store_recording", "adopt_recording", "recording_meta"]
 
 _FILE_ORDER = ("trajectory.npz", "skeleton.npz", "events.npz", "rgbd.npz", "rgb.mp4", "rgb.avi",
-               "depth.npz", "gt_contacts.npz")
-_UNCOMPRESSED = ("trajectory.npz",)
+               "depth.npz", "gt_contacts.npz", "scene.npz")
+_UNCOMPRESSED = ("trajectory.npz", "rgbd.npz")
+"""Stored without compression: ``rgbd.npz`` so that frame k is read alone at its offset
+(:func:`core.io.npz.read_npz_row`); compressed, frame k would inflate the k frames before it."""
 
 FilePlan = dict[str, dict[str, np.ndarray]]
 """The files to write from memory, in order: file name -> arrays (``rgb.mp4``: its ``rgb``)."""
@@ -97,6 +98,8 @@ def _plan(rec: Recording, video_format: str) -> FilePlan:
         if rec.depth is not None:
             put("depth.npz", depth_mm=depth_to_mm(rec.depth))
     put("gt_contacts.npz", contacts=rec.gt_contacts, pairs=rec.gt_pairs)
+    if rec.scene is not None:
+        put("scene.npz", **rec.scene.to_arrays())
     return plan
 
 
@@ -166,7 +169,7 @@ def save_recording(
     *,
     overwrite: bool = False,
     video_format: str = "mp4",
-    tasks: Collection[str] | None = KNOWN_TASKS,
+    tasks: Collection[str] | None = None,
 ) -> Path:
     """Write ``rec`` to ``root/<rec.id>/`` atomically and return that folder.
 
@@ -205,7 +208,7 @@ def store_recording(
     video: tuple[str, Path, VideoInfo] | None = None,
     video_format: str = "mp4",
     limits: RecordingLimits = RecordingLimits(),
-    tasks: Collection[str] | None = KNOWN_TASKS,
+    tasks: Collection[str] | None = None,
 ) -> Recording:
     """Check ``rec`` in memory, then write it to ``root/<rec.id>/`` once, reading nothing back.
 

@@ -14,8 +14,9 @@ from server.library import Library
 from server.runs import JobRunner
 from server.services import Context, recordings
 from server.store import Store
-from server.studio.charts import learning_curve, with_cursor
-from server.studio.label_tab import action_list, segment_at, timeline_rows
+from server.studio.charts import with_cursor
+from server.studio.label_tab import action_list, segment_at
+from server.studio.label_timeline import segment_rows
 
 
 def upload_bytes(ctx: Context, name: str, content: bytes):
@@ -32,16 +33,6 @@ def test_the_cursor_repeats_one_sample_and_draws_a_vertical_line() -> None:
     assert xs[2] == xs[3] == 2 and (cursor[2], cursor[3]) == (0.0, 1.0)
 
 
-def test_the_learning_curve_is_the_mean_and_std_over_series() -> None:
-    events = [(k, {"iteration": float(i), "cost_mean": c, "series": float(s), "phase": 2.0})
-              for k, (s, i, c) in enumerate([(0, 1, 4.0), (0, 2, 2.0), (1, 1, 6.0)])]
-    curve = learning_curve(events)
-    assert curve is not None
-    assert curve.x.tolist() == [1.0, 2.0] and curve.n_series.tolist() == [2]
-    assert curve.mean[0].tolist() == [5.0, 2.0] and curve.std[0].tolist() == [1.0, 0.0]
-    assert learning_curve([(1, {"unrelated": 1.0})]) is None
-
-
 def test_a_new_segment_stops_at_the_next_one_of_its_action() -> None:
     segs = [Segment("pour", 10, 20), Segment("reach", 0, 30)]
     assert segment_at(segs, "pour", 5, 30, 100) == Segment("pour", 5, 10)
@@ -53,8 +44,9 @@ def test_a_new_segment_stops_at_the_next_one_of_its_action() -> None:
 def test_actions_list_the_tasks_own_first() -> None:
     assert action_list("peg", ["zzz", "reach", "pour"]) == [
         "reach", "insert", "withdraw", "pour", "zzz"]
-    rows = timeline_rows([Segment("insert", 2, 4)], ["reach", "insert"], 6)
-    assert np.isnan(rows[0]).all() and np.flatnonzero(rows[1] == 1).tolist() == [2, 3]
+    rows = segment_rows([Segment("insert", 2, 4), Segment("zzz", 0, 1)], ["reach", "insert"], 6)
+    assert len(rows) == 1 and np.flatnonzero(rows[0] == 1).tolist() == [2, 3]
+    assert np.isnan(rows[0][[0, 1, 4, 5]]).all()
 
 
 def test_a_rejected_upload_leaves_nothing(settings, tmp_path: Path) -> None:

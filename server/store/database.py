@@ -1,15 +1,4 @@
-"""SQLite index of recordings, labels, models and runs.
-
-Arrays stay in files (the recording format of DESIGN.md); the store keeps what is needed to
-list, find and join them. The database runs in WAL mode, so readers never block the writer, and
-its schema is versioned: :data:`MIGRATIONS` is applied in order, each in one transaction, and
-``schema_version`` records how far a file has come.
-
-Writes go through one connection under a lock; reads use one connection per thread, so a read
-never waits for a writer (WAL) nor for another reader's Python work. Every write bumps a
-*generation* of what it changed (``"recordings"``, which includes labels, or ``"run:<id>"``),
-so callers can cache answers built from the store and know when they are stale.
-"""
+"""The SQLite store: one locked write connection, one read connection a thread."""
 
 from __future__ import annotations
 
@@ -19,133 +8,23 @@ import threading
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from core.errors import NotFound, StoreError
 from core.io.labels import Segment
-
-__all__ = [
-    "MIGRATIONS",
-    "SCHEMA_VERSION",
-    "RUN_STATUSES",
-    "Store",
-    "RecordingRow",
-    "ModelRow",
-    "RunRow",
-    "RunEvent",
-]
-
-RUN_STATUSES = ("queued", "running", "done", "failed", "cancelled", "interrupted")
-
-MIGRATIONS: tuple[str, ...] = (
-    # 1: the four resources.
-    """
-    CREATE TABLE recordings (
-        id TEXT PRIMARY KEY,
-        task TEXT NOT NULL,
-        source TEXT NOT NULL,
-        fps REAL NOT NULL,
-        frames INTEGER NOT NULL,
-        path TEXT NOT NULL,
-        created_at REAL NOT NULL,
-        meta TEXT NOT NULL DEFAULT '{}'
-    );
-    CREATE TABLE labels (
-        recording_id TEXT NOT NULL REFERENCES recordings(id) ON DELETE CASCADE,
-        action TEXT NOT NULL,
-        start INTEGER NOT NULL,
-        "end" INTEGER NOT NULL,
-        PRIMARY KEY (recording_id, action, start)
-    );
-    CREATE TABLE models (
-        id TEXT PRIMARY KEY,
-        kind TEXT NOT NULL,
-        action TEXT NOT NULL,
-        recordings TEXT NOT NULL,
-        params TEXT NOT NULL,
-        body TEXT NOT NULL,
-        created_at REAL NOT NULL
-    );
-    CREATE TABLE runs (
-        id TEXT PRIMARY KEY,
-        experiment TEXT NOT NULL,
-        status TEXT NOT NULL,
-        config TEXT NOT NULL,
-        created_at REAL NOT NULL,
-        started_at REAL,
-        finished_at REAL,
-        error TEXT,
-        result TEXT
-    );
-    """,
-    # 2: progress events of runs (for SSE replay and the dashboard), and a task index.
-    """
-    CREATE TABLE run_events (
-        run_id TEXT NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
-        seq INTEGER NOT NULL,
-        step INTEGER NOT NULL,
-        metrics TEXT NOT NULL,
-        created_at REAL NOT NULL,
-        PRIMARY KEY (run_id, seq)
-    );
-    CREATE INDEX recordings_by_task ON recordings(task, source);
-    """,
+from server.store.rows import (
+    ModelRow,
+    RecordingRow,
+    RunEvent,
+    RunRow,
+    model_row,
+    recording_row,
+    run_row,
 )
-SCHEMA_VERSION = len(MIGRATIONS)
+from server.store.schema import MIGRATIONS, RUN_STATUSES, SCHEMA_VERSION, read_version
 
-
-@dataclass(frozen=True)
-class RecordingRow:
-    """One recording in the index; its arrays are in the folder ``path``."""
-
-    id: str
-    task: str
-    source: str
-    fps: float
-    frames: int
-    path: str
-    created_at: float = 0.0
-    meta: dict[str, Any] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class ModelRow:
-    """A trained model: its kind (psm, phmm, dmp, aldmp), action and JSON body."""
-
-    id: str
-    kind: str
-    action: str
-    recordings: list[str]
-    params: dict[str, Any]
-    body: dict[str, Any]
-    created_at: float = 0.0
-
-
-@dataclass(frozen=True)
-class RunRow:
-    """A learning run and how far it got."""
-
-    id: str
-    experiment: str
-    status: str
-    config: dict[str, Any]
-    created_at: float
-    started_at: float | None = None
-    finished_at: float | None = None
-    error: str | None = None
-    result: dict[str, Any] | None = None
-
-
-@dataclass(frozen=True)
-class RunEvent:
-    """One ``on_progress`` call of a run, numbered from 1 in order."""
-
-    run_id: str
-    seq: int
-    step: int
-    metrics: dict[str, Any]
+_MAX_SEQ = 2**62  # sequence numbers past this cannot exist (SQLite integers are 64-bit)
 
 
 class Store:
@@ -165,6 +44,7 @@ class Store:
         self._readers: dict[threading.Thread, sqlite3.Connection] = {}
         self._generations: dict[str, int] = {}
         self._closed = False
+        self._version = 0
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._db = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None)
@@ -196,15 +76,17 @@ class Store:
 
     @property
     def version(self) -> int:
-        """The schema version of the open file."""
-        with self._lock:
-            return _read_version(self._db)
+        """The schema version of the open file, as :meth:`migrate` left it.
+
+        No lock is taken, so the health check never waits behind a write.
+        """
+        return self._version
 
     def migrate(self, target: int = SCHEMA_VERSION) -> int:
         """Apply the migrations from the file's version up to ``target``; return the version."""
         with self._lock:
             self._db.execute("CREATE TABLE IF NOT EXISTS schema_version (version INTEGER)")
-            current = _read_version(self._db)
+            current = read_version(self._db)
             if current > SCHEMA_VERSION:
                 raise StoreError(
                     f"{self.path} has schema version {current}; this Apprentice knows up to "
@@ -212,7 +94,8 @@ class Store:
                 )
             for version in range(current + 1, target + 1):
                 self._apply(version)
-            return _read_version(self._db)
+            self._version = read_version(self._db)
+            return self._version
 
     def _apply(self, version: int) -> None:
         statements = [s for s in MIGRATIONS[version - 1].split(";") if s.strip()]
@@ -281,10 +164,26 @@ class Store:
             raise NotFound(f"{kind} {key!r} does not exist")
         return rows[0]
 
+    @staticmethod
+    def _written(db: sqlite3.Connection, table: str, key: str) -> sqlite3.Row:
+        """The row a write is about to commit, read inside its transaction.
+
+        A write returns this row instead of reading it after its commit: a read that failed
+        after the commit would raise :class:`StoreError` (HTTP 503) for a write that happened.
+        """
+        return db.execute(f"SELECT * FROM {table} WHERE id = ?", (key,)).fetchone()
+
     # -- recordings ----------------------------------------------------------------------------
 
-    def add_recording(self, row: RecordingRow) -> RecordingRow:
-        """Insert (or replace) a recording's index row and return it with its creation time."""
+    def add_recording(self, row: RecordingRow,
+                      labels: Sequence[Segment] | None = None) -> RecordingRow:
+        """Insert (or replace) a recording's index row and return it with its creation time.
+
+        Args:
+            row: the index row.
+            labels: if given, the recording's labels (validated by the caller), replaced in
+                the same transaction: a recording is never indexed without them.
+        """
         created = row.created_at or time.time()
         with self._transaction() as db:
             db.execute(
@@ -292,8 +191,11 @@ class Store:
                 (row.id, row.task, row.source, row.fps, row.frames, row.path, created,
                  json.dumps(row.meta)),
             )
+            if labels is not None:
+                _replace_labels(db, row.id, labels)
+            out = recording_row(self._written(db, "recordings", row.id))
         self._bump("recordings")
-        return self.get_recording(row.id)
+        return out
 
     def get_recording(self, recording_id: str) -> RecordingRow:
         """Return one recording.
@@ -301,7 +203,7 @@ class Store:
         Raises:
             NotFound: no recording has this id.
         """
-        return _recording(self._one("recordings", "recording", recording_id))
+        return recording_row(self._one("recordings", "recording", recording_id))
 
     def list_recordings(
         self, task: str | None = None, source: str | None = None, limit: int = 100, offset: int = 0
@@ -312,7 +214,7 @@ class Store:
         rows = self._query(
             f"SELECT * FROM recordings{where} ORDER BY id LIMIT ? OFFSET ?", [*args, limit, offset]
         )
-        return [_recording(r) for r in rows], int(total)
+        return [recording_row(r) for r in rows], int(total)
 
     def delete_recording(self, recording_id: str) -> None:
         """Delete a recording and its labels.
@@ -344,13 +246,12 @@ class Store:
         """Replace the labels of a recording (validated by the caller) and return them."""
         self.get_recording(recording_id)
         with self._transaction() as db:
-            db.execute("DELETE FROM labels WHERE recording_id = ?", (recording_id,))
-            db.executemany(
-                "INSERT INTO labels VALUES (?,?,?,?)",
-                [(recording_id, s.action, s.start, s.end) for s in segments],
-            )
+            _replace_labels(db, recording_id, segments)
+            rows = db.execute(
+                'SELECT action, start, "end" FROM labels WHERE recording_id = ? '
+                "ORDER BY start, action", (recording_id,)).fetchall()
         self._bump("recordings")
-        return self.get_labels(recording_id)
+        return [Segment(r[0], int(r[1]), int(r[2])) for r in rows]
 
     def get_labels(self, recording_id: str) -> list[Segment]:
         """Return the labels of a recording, ordered by start frame."""
@@ -371,8 +272,9 @@ class Store:
                 (row.id, row.kind, row.action, json.dumps(row.recordings), json.dumps(row.params),
                  json.dumps(row.body), row.created_at or time.time()),
             )
+            out = model_row(self._written(db, "models", row.id))
         self._bump("models")
-        return self.get_model(row.id)
+        return out
 
     def get_model(self, model_id: str) -> ModelRow:
         """Return one model.
@@ -380,13 +282,13 @@ class Store:
         Raises:
             NotFound: no model has this id.
         """
-        return _model(self._one("models", "model", model_id))
+        return model_row(self._one("models", "model", model_id))
 
     def list_models(self, kind: str | None = None, action: str | None = None) -> list[ModelRow]:
         """Return the models, newest first."""
         where, args = _where({"kind": kind, "action": action})
         rows = self._query(f"SELECT * FROM models{where} ORDER BY created_at DESC", args)
-        return [_model(r) for r in rows]
+        return [model_row(r) for r in rows]
 
     # -- runs ----------------------------------------------------------------------------------
 
@@ -397,8 +299,9 @@ class Store:
                 "INSERT INTO runs (id, experiment, status, config, created_at) VALUES (?,?,?,?,?)",
                 (run_id, experiment, "queued", json.dumps(config), time.time()),
             )
+            out = run_row(self._written(db, "runs", run_id))
         self._bump(f"run:{run_id}")
-        return self.get_run(run_id)
+        return out
 
     def update_run(self, run_id: str, **fields: Any) -> RunRow:
         """Set some of: status, started_at, finished_at, error, result.
@@ -417,10 +320,11 @@ class Store:
         sets = ", ".join(f"{k} = ?" for k in fields)
         with self._transaction() as db:
             cur = db.execute(f"UPDATE runs SET {sets} WHERE id = ?", [*fields.values(), run_id])
+            row = self._written(db, "runs", run_id) if cur.rowcount else None
         self._bump(f"run:{run_id}")
-        if cur.rowcount == 0:
+        if row is None:
             raise NotFound(f"run {run_id!r} does not exist")
-        return self.get_run(run_id)
+        return run_row(row)
 
     def get_run(self, run_id: str) -> RunRow:
         """Return one run.
@@ -428,14 +332,14 @@ class Store:
         Raises:
             NotFound: no run has this id.
         """
-        return _run(self._one("runs", "run", run_id))
+        return run_row(self._one("runs", "run", run_id))
 
     def list_runs(self, status: str | None = None, limit: int = 100) -> list[RunRow]:
         """Return runs, newest first."""
         where, args = _where({"status": status})
         rows = self._query(f"SELECT * FROM runs{where} ORDER BY created_at DESC LIMIT ?",
                            [*args, limit])
-        return [_run(r) for r in rows]
+        return [run_row(r) for r in rows]
 
     def mark_interrupted(self) -> list[str]:
         """Mark runs left queued or running by a previous process as interrupted."""
@@ -457,12 +361,13 @@ class Store:
             seq = db.execute(
                 "SELECT COALESCE(MAX(seq), 0) + 1 FROM run_events WHERE run_id = ?", (run_id,)
             ).fetchone()[0]
+            now = time.time()
             db.execute(
                 "INSERT INTO run_events VALUES (?,?,?,?,?)",
-                (run_id, seq, step, json.dumps(metrics), time.time()),
+                (run_id, seq, step, json.dumps(metrics), now),
             )
         self._bump(f"run:{run_id}")
-        return RunEvent(run_id, int(seq), step, metrics)
+        return RunEvent(run_id, int(seq), step, metrics, now)
 
     def run_event_summary(self, run_id: str) -> tuple[int, RunEvent | None]:
         """The number of a run's progress events and the last one (cheap: two indexed reads)."""
@@ -474,23 +379,17 @@ class Store:
         r = rows[0]
         return int(r[0]), RunEvent(run_id, int(r[0]), int(r[1]), json.loads(r[2]))
 
-    def run_events(self, run_id: str, after: int = 0) -> list[RunEvent]:
-        """Return a run's progress events with ``seq > after``, in order."""
+    def run_events(self, run_id: str, after: int = 0, limit: int | None = None
+                   ) -> list[RunEvent]:
+        """Return a run's progress events with ``seq > after``, in order (at most ``limit``)."""
         rows = self._query(
-            "SELECT seq, step, metrics FROM run_events WHERE run_id = ? AND seq > ? ORDER BY seq",
-            (run_id, after),
+            "SELECT seq, step, metrics, created_at FROM run_events WHERE run_id = ? AND seq > ? "
+            "ORDER BY seq LIMIT ?",
+            (run_id, min(after, _MAX_SEQ), -1 if limit is None else limit),
         )
-        return [RunEvent(run_id, int(r[0]), int(r[1]), json.loads(r[2])) for r in rows]
+        return [RunEvent(run_id, int(r[0]), int(r[1]), json.loads(r[2]), float(r[3]))
+                for r in rows]
 
-
-def _read_version(db: sqlite3.Connection) -> int:
-    exists = db.execute(
-        "SELECT name FROM sqlite_master WHERE type='table' AND name='schema_version'"
-    ).fetchone()
-    if not exists:
-        return 0
-    row = db.execute("SELECT MAX(version) FROM schema_version").fetchone()
-    return int(row[0] or 0)
 
 
 def _where(filters: dict[str, Any]) -> tuple[str, list[Any]]:
@@ -500,17 +399,10 @@ def _where(filters: dict[str, Any]) -> tuple[str, list[Any]]:
     return " WHERE " + " AND ".join(f"{k} = ?" for k in used), list(used.values())
 
 
-def _recording(r: sqlite3.Row) -> RecordingRow:
-    return RecordingRow(r["id"], r["task"], r["source"], float(r["fps"]), int(r["frames"]),
-                        r["path"], float(r["created_at"]), json.loads(r["meta"]))
+def _replace_labels(db: sqlite3.Connection, recording_id: str,
+                    segments: Sequence[Segment]) -> None:
+    db.execute("DELETE FROM labels WHERE recording_id = ?", (recording_id,))
+    db.executemany("INSERT INTO labels VALUES (?,?,?,?)",
+                   [(recording_id, s.action, s.start, s.end) for s in segments])
 
 
-def _model(r: sqlite3.Row) -> ModelRow:
-    return ModelRow(r["id"], r["kind"], r["action"], json.loads(r["recordings"]),
-                    json.loads(r["params"]), json.loads(r["body"]), float(r["created_at"]))
-
-
-def _run(r: sqlite3.Row) -> RunRow:
-    return RunRow(r["id"], r["experiment"], r["status"], json.loads(r["config"]),
-                  float(r["created_at"]), r["started_at"], r["finished_at"], r["error"],
-                  json.loads(r["result"]) if r["result"] else None)

@@ -18,7 +18,7 @@ Requests alternate between ``GET /api/recordings`` and ``GET /api/runs/{id}`` of
 takes a core). Then the SSE stream of a fresh running run is read to its end: events per second
 as the run makes them, and whether every stored event arrived.
 
-Usage: python bench/server.py [--quick] [--clients 50] [--seconds 10] [--rate 5] [--repeats 3]
+Usage: python bench/api_load.py [--quick] [--clients 50] [--seconds 10] [--rate 5] [--repeats 3]
 Last line: {"bench": "server", "p50_ms", "p99_ms", "rps", "errors", "sse_events_per_s", ...};
 p50/p99/rps there are the paced model's medians; the closed-loop ones are ``closed_*``.
 """
@@ -80,7 +80,7 @@ class Phase:
 
 def _serve(port: int, studio_port: int, data: Path) -> None:
     """Child process: the app under uvicorn as the bench measures it."""
-    # This file is bench/server.py: the repository goes first so that ``server`` is the package;
+    # The repository goes first so that ``server`` is the package;
     # bench/ stays on the path for the run workers, which re-import this file as __mp_main__.
     sys.path.insert(0, str(REPO))
     import uvicorn
