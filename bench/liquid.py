@@ -11,11 +11,11 @@ too, so the plant takes each step's rollouts as one batch on several MuJoCo thre
 Protocol (bench/protocol.py). The settings are the defaults of ``LiquidConfig`` (8 trials of 58
 iterations per seed) and the limit search's constants below, frozen before the evaluation seeds
 ran. Tuning seeds 0, 100, 200, 300 and 1000 (1000 was run again after settings changed, so it
-counts as a tuning seed); evaluation seeds 3000-3005 (``--quick``: the first two, the same
-experiment, the same limit search). Seeds 2000-2004 are spent (evaluated under the earlier limit
-search) and refused. Trial s of seed r draws from SeedSequence([r, s]); the limit search's
-CMA-ES restarts draw from seeds 1, 2, ... (its settings were chosen on restarts with seeds
-901-910).
+counts as a tuning seed); evaluation seeds 3010-3015 (``--quick``: the first two, the same
+experiment, the same limit search). Seeds 2000-2004 and 3000-3005 are spent (evaluated under
+earlier limit searches) and refused. Trial s of seed r draws from SeedSequence([r, s]); the
+limit search's CMA-ES restarts draw from Generators of seeds 1, 2, ... (its settings were chosen
+on restarts with seeds 901-910).
 
 Headline: Algorithm 1's final PI2 policy theta_{I+1} of every trial, a policy no learning
 rollout ran, evaluated once: ``policy_ratio_to_limit`` (per seed: the mean duration of its
@@ -73,8 +73,8 @@ from core.experiments.liquid.plant import ROLLOUT_THREADS  # noqa: E402
 from core.sim.slosh import SloshParams  # noqa: E402
 
 PROTOCOL = protocol.Protocol("liquid", tuning_seeds=(0, 100, 200, 300, 1000),
-                             eval_seeds=(3000, 3001, 3002, 3003, 3004, 3005), quick=2)
-SPENT_SEEDS = (2000, 2001, 2002, 2003, 2004)
+                             eval_seeds=(3010, 3011, 3012, 3013, 3014, 3015), quick=2)
+SPENT_SEEDS = (2000, 2001, 2002, 2003, 2004, 3000, 3001, 3002, 3003, 3004, 3005)
 """Evaluation seeds of the earlier limit search (docs/experiments/liquid.md): never again."""
 
 LIMIT_EVALUATIONS = 4000
@@ -136,8 +136,12 @@ def _cma_restart(task: LiquidTask, batcher: RolloutBatcher, evaluations: int, se
     """One CMA-ES restart over theta from ``start`` (M,); the shortest dry rollout it found."""
     import cma
 
+    # its own Generator: with "seed", cma draws from numpy's global RNG, which the restarts
+    # running in lockstep threads would share (in whatever order the threads ask)
+    rng = np.random.default_rng(seed)
     es = cma.CMAEvolutionStrategy(start, LIMIT_SIGMA0, {
-        "popsize": 16, "seed": seed, "verbose": -9, "maxfevals": evaluations})
+        "popsize": 16, "seed": np.nan, "randn": lambda *shape: rng.standard_normal(shape),
+        "verbose": -9, "maxfevals": evaluations})
     best, best_theta, n = np.inf, None, 0
     threshold = task.config.cup.threshold
     while not es.stop():
