@@ -193,6 +193,7 @@ class Playback:
                               f"{rec.frame_count} frames · {duration:.1f} s @ {rec.fps:g} fps")
         self._draw_scene(rec)
         self._setup_charts(rec)
+        self.image.visible = rec.has_video or rec.has_depth  # a motion capture has no frames
         self.slider.disabled = False
         self.slider.max = max(1, rec.frame_count - 1)
         if self.slider.value != 0:
@@ -343,7 +344,8 @@ class Playback:
         if rec.skeleton is not None:  # frame k is at k / fps on the skeleton's own clock
             self.skeleton.pose(k / rec.fps - float(rec.skeleton.t[0]))
         assert self._frames is not None
-        self.image.image = self._frames.frame_with_depth(k)
+        if self.image.visible:
+            self.image.image = self._frames.frame_with_depth(k)
         self.events_chart.data = with_cursor(self._event_series[0], self._event_series[1], k)
         self.traj_chart.data = with_cursor(self._traj_series[0], self._traj_series[1], k)
         for listener in list(self._listeners):
