@@ -17,6 +17,10 @@ CHROMIUM_FLAGS = [
 ]
 
 
+VIEWPORT = {"width": 1400, "height": 900}
+"""The page size of the studio tests (the side panel and the 3-D view both fit)."""
+
+
 @pytest.fixture(scope="module")
 def browser() -> Iterator[Browser]:
     """One Chromium per test module.
@@ -39,6 +43,20 @@ def wait_until(predicate: Callable[[], bool], timeout: float = 90.0, what: str =
             return
         time.sleep(0.1)
     raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+def open_studio(browser: Browser, studio, clients: int = 1, timeout_ms: int = 90_000,
+                **options: object):
+    """A new page on the studio, returned once the studio counts ``clients`` connections.
+
+    ``timeout_ms`` is the page's default wait (a loaded 2-core machine draws slowly);
+    ``options`` go to ``new_page`` (e.g. ``accept_downloads``).
+    """
+    page = browser.new_page(viewport=VIEWPORT, **options)
+    page.set_default_timeout(timeout_ms)
+    page.goto(studio.url)
+    wait_until(lambda: len(studio.server.get_clients()) == clients, what="the connection")
+    return page
 
 
 def open_tab(page, name: str) -> None:

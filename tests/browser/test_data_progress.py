@@ -18,10 +18,9 @@ from fastapi.testclient import TestClient
 from core.motion.examples import MOTION_EXAMPLES
 from server.app import create_app
 from server.databuild import BuildPlan
-from tests.browser.conftest import wait_until
+from tests.browser.conftest import VIEWPORT, open_studio, wait_until
 
 PLAN = BuildPlan(stages=(("--tasks", "box", "--count", "1"),), kitchen=("box-000",))
-VIEWPORT = {"width": 1400, "height": 900}
 SITE = "http://apprentice.test"  # the landing page, answered by the app through TestClient
 
 
@@ -70,10 +69,7 @@ def test_health_landing_page_and_library_show_the_build(browser, settings,
                                        r"recordings")).wait_for(timeout=60_000)
         landing.screenshot(path=str(tmp_path / "landing_building.png"))
 
-        page = browser.new_page(viewport=VIEWPORT)
-        page.set_default_timeout(90_000)  # a loaded 2-core machine
-        page.goto(studio.url)
-        wait_until(lambda: len(studio.server.get_clients()) == 1, what="the studio connection")
+        page = open_studio(browser, studio)
         page.get_by_text(re.compile(r"Data:.*Building the demonstration data: \d+/\d+"))\
             .first.wait_for(timeout=60_000)
         page.screenshot(path=str(tmp_path / "library_building.png"))

@@ -22,10 +22,9 @@ from fastapi.testclient import TestClient
 from core.io import save_recording
 from server.app import create_app
 from server.studio.charts import COLORS
-from tests.browser.conftest import open_tab, wait_until
+from tests.browser.conftest import open_studio, open_tab, wait_until
 from tests.server.conftest import make_recording
 
-VIEWPORT = {"width": 1400, "height": 900}
 VIA = {"series": 2, "learner.iterations": 10, "learner.rollouts_per_iteration": 4,
        "learner.n_best": 4}
 LIQUID = {"trials": 1, "learner.iterations": 6}
@@ -72,10 +71,7 @@ def test_runs_from_rest_replay_and_compare_in_the_learn_tab(browser, studio_sett
     with TestClient(app) as client:
         studio = app.state.studio
         learn = studio.learn_tab
-        page = browser.new_page(viewport=VIEWPORT)
-        page.set_default_timeout(90_000)  # a loaded 2-core machine
-        page.goto(studio.url)
-        wait_until(lambda: len(studio.server.get_clients()) == 1, what="the connection")
+        page = open_studio(browser, studio)
         open_tab(page, "Learn")
         via = client.post("/api/runs", json={"experiment": "via-point", "config": VIA}).json()
         liquid = client.post("/api/runs", json={"experiment": "liquid", "config": LIQUID}).json()

@@ -8,10 +8,8 @@ import numpy as np
 from fastapi.testclient import TestClient
 
 from server.app import create_app
-from tests.browser.conftest import focus_scene, open_tab, press_until, wait_until
+from tests.browser.conftest import focus_scene, open_studio, open_tab, press_until, wait_until
 from tests.server import tea
-
-VIEWPORT = {"width": 1400, "height": 900}
 
 
 def _segments(client: TestClient, rid: str) -> list[dict]:
@@ -24,10 +22,7 @@ def test_found_actions_are_drawn_and_an_accepted_one_is_a_label(browser, setting
     with TestClient(app) as client:
         test_id, truth, _, _ = tea.teach(client)
         studio = app.state.studio
-        page = browser.new_page(viewport=VIEWPORT)
-        page.set_default_timeout(90_000)  # a loaded 2-core machine
-        page.goto(studio.url)
-        wait_until(lambda: len(studio.server.get_clients()) == 1, what="the connection")
+        page = open_studio(browser, studio)
         page.get_by_role("tab", name="Label").wait_for(timeout=60_000)
         open_tab(page, "Label")
         studio.select(test_id)

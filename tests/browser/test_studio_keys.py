@@ -17,10 +17,9 @@ from fastapi.testclient import TestClient
 
 from core.io import save_recording
 from server.app import create_app
-from tests.browser.conftest import focus_scene, press_until, wait_until
+from tests.browser.conftest import focus_scene, open_studio, press_until, wait_until
 from tests.server.conftest import make_recording
 
-VIEWPORT = {"width": 1400, "height": 900}
 HOLD_MS = 400
 
 
@@ -59,10 +58,7 @@ def test_arrow_keys_step_the_frame_and_leave_the_camera(browser, studio_settings
     app = create_app(studio_settings)
     with TestClient(app):
         studio = app.state.studio
-        page = browser.new_page(viewport=VIEWPORT)
-        page.set_default_timeout(90_000)  # a loaded 2-core machine
-        page.goto(studio.url)
-        wait_until(lambda: len(studio.server.get_clients()) == 1, what="the connection")
+        page = open_studio(browser, studio)
         client = next(iter(studio.server.get_clients().values()))
         studio.library_tab.select("milk-00")
         wait_until(lambda: studio.playback.rec is not None, what="milk-00 loaded")

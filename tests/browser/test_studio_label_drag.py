@@ -16,10 +16,9 @@ from core.io import save_recording
 from server.app import create_app
 from server.studio.charts import COLORS
 from server.studio.label_timeline import TITLE, y_range
-from tests.browser.conftest import focus_scene, open_tab, press_until, wait_until
+from tests.browser.conftest import focus_scene, open_studio, open_tab, press_until, wait_until
 from tests.server.conftest import make_recording
 
-VIEWPORT = {"width": 1400, "height": 900}
 FRAMES = 90
 
 _PIXEL_JS = """([x, y]) => {
@@ -85,10 +84,7 @@ def test_a_drag_labels_undo_removes_redo_restores_and_two_segments_are_two_bars(
         assert client.put("/api/recordings/milk-00/labels",
                           json={"segments": []}).status_code == 200
         studio = app.state.studio
-        page = browser.new_page(viewport=VIEWPORT)
-        page.set_default_timeout(90_000)  # a loaded 2-core machine
-        page.goto(studio.url)
-        wait_until(lambda: len(studio.server.get_clients()) == 1, what="the connection")
+        page = open_studio(browser, studio)
         open_tab(page, "Label")
         studio.select("milk-00")
         tab = studio.label_tab
@@ -154,10 +150,7 @@ def test_labels_exported_from_the_tab_import_back_through_its_upload_button(
         client.put("/api/recordings/milk-00/labels", json={"segments": labels})
         stored = _segments(client, "milk-00")
         studio = app.state.studio
-        page = browser.new_page(viewport=VIEWPORT, accept_downloads=True)
-        page.set_default_timeout(90_000)
-        page.goto(studio.url)
-        wait_until(lambda: len(studio.server.get_clients()) == 1, what="the connection")
+        page = open_studio(browser, studio, accept_downloads=True)
         open_tab(page, "Label")
         studio.select("milk-00")
         tab = studio.label_tab

@@ -19,10 +19,9 @@ from fastapi.testclient import TestClient
 
 from core.io import save_recording
 from server.app import create_app
-from tests.browser.conftest import open_tab, wait_until
+from tests.browser.conftest import open_studio, open_tab, wait_until
 from tests.server.conftest import make_recording
 
-VIEWPORT = {"width": 1400, "height": 900}
 CANVAS = {"x": 0, "y": 0, "width": 950, "height": 900}  # left of the control panel
 RUN = {"series": 1, "learner.iterations": 12, "learner.rollouts_per_iteration": 4,
        "learner.n_best": 4}
@@ -62,10 +61,7 @@ def test_a_run_from_the_learn_tab_runs_finishes_and_replays_its_robot(
     app = create_app(studio_settings)
     with TestClient(app) as client:
         studio = app.state.studio
-        page = browser.new_page(viewport=VIEWPORT)
-        page.set_default_timeout(90_000)  # a loaded 2-core machine
-        page.goto(studio.url)
-        wait_until(lambda: len(studio.server.get_clients()) == 1, what="the connection")
+        page = open_studio(browser, studio)
         open_tab(page, "Learn")
         learn = studio.learn_tab
         for key, value in RUN.items():

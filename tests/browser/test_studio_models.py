@@ -17,10 +17,9 @@ from fastapi.testclient import TestClient
 from core.io import save_recording
 from server.app import create_app
 from server.studio.models_tab import CONFUSION_TITLE
-from tests.browser.conftest import open_tab, wait_until
+from tests.browser.conftest import open_studio, open_tab, wait_until
 from tests.server.conftest import make_recording
 
-VIEWPORT = {"width": 1400, "height": 900}
 IDS = [f"milk-{i:02d}" for i in range(4)]
 
 
@@ -37,10 +36,7 @@ def test_a_rest_model_is_listed_within_2_s_and_the_confusion_is_held_out(
     app = create_app(models_settings)
     with TestClient(app) as client:
         studio = app.state.studio
-        page = browser.new_page(viewport=VIEWPORT)
-        page.set_default_timeout(90_000)  # a loaded 2-core machine
-        page.goto(studio.url)
-        wait_until(lambda: len(studio.server.get_clients()) == 1, what="the connection")
+        page = open_studio(browser, studio)
         open_tab(page, "Models")
         page.get_by_text("No models yet.").wait_for(timeout=60_000)
 

@@ -15,10 +15,9 @@ from fastapi.testclient import TestClient
 from core.io import save_recording
 from server.app import create_app
 from server.studio.playback import EVENTS_TITLE, PATH_TITLE
-from tests.browser.conftest import open_tab, wait_until
+from tests.browser.conftest import open_studio, open_tab, wait_until
 from tests.server.conftest import make_recording
 
-VIEWPORT = {"width": 1400, "height": 900}
 FRAMES = 90
 
 
@@ -53,10 +52,7 @@ def test_pressing_and_dragging_on_a_plot_moves_the_cursor(browser, scrub_setting
     app = create_app(scrub_settings)
     with TestClient(app):
         studio = app.state.studio
-        page = browser.new_page(viewport=VIEWPORT)
-        page.set_default_timeout(90_000)  # a loaded 2-core machine
-        page.goto(studio.url)
-        wait_until(lambda: len(studio.server.get_clients()) == 1, what="the connection")
+        page = open_studio(browser, studio)
         open_tab(page, "Library")
         studio.library_tab.select("milk-00")
         wait_until(lambda: studio.playback.rec is not None, what="milk-00 loaded")

@@ -21,9 +21,8 @@ from fastapi.testclient import TestClient
 
 from core.motion.examples import write_motion_examples
 from server.app import create_app
-from tests.browser.conftest import open_tab, wait_until
+from tests.browser.conftest import open_studio, open_tab, wait_until
 
-VIEWPORT = {"width": 1400, "height": 900}
 RECORDING, SEGMENT = "mocap-punch", "punch [19, 48)"
 
 
@@ -62,10 +61,7 @@ def test_a_demonstration_picked_in_the_learn_tab_drives_a_humanoid_run_and_both_
     with TestClient(app) as client:
         studio = app.state.studio
         learn = studio.learn_tab
-        page = browser.new_page(viewport=VIEWPORT)
-        page.set_default_timeout(180_000)  # a starved renderer takes its time on a busy machine
-        page.goto(studio.url)
-        wait_until(lambda: len(studio.server.get_clients()) == 1, what="the connection")
+        page = open_studio(browser, studio, timeout_ms=180_000)
         open_tab(page, "Learn")
         _pick(page, "Experiment", "humanoid")
         wait_until(lambda: "learner.iterations" in learn.params, 120, "humanoid's fields")

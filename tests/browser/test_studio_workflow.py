@@ -16,10 +16,8 @@ from fastapi.testclient import TestClient
 
 from core.io import save_recording
 from server.app import create_app
-from tests.browser.conftest import focus_scene, open_tab, press_until, wait_until
+from tests.browser.conftest import focus_scene, open_studio, open_tab, press_until, wait_until
 from tests.server.conftest import make_recording
-
-VIEWPORT = {"width": 1400, "height": 900}
 
 
 @pytest.fixture
@@ -31,10 +29,7 @@ def studio_settings(settings, tmp_path: Path):
 
 
 def _open(browser, studio, n_clients: int):
-    page = browser.new_page(viewport=VIEWPORT)
-    page.set_default_timeout(90_000)  # a loaded 2-core machine
-    page.goto(studio.url)
-    wait_until(lambda: len(studio.server.get_clients()) == n_clients, what="the connection")
+    page = open_studio(browser, studio, n_clients)
     page.get_by_role("tab", name="Label").wait_for(timeout=60_000)
     return page
 
