@@ -24,7 +24,7 @@ from server.services.context import Context
 from server.store import ModelRow
 
 __all__ = ["KINDS", "train", "list_models", "get_model", "recognize_recording",
-           "newest_psms", "psm_confusion", "psm_held_out_confusion", "HeldOutConfusion",
+           "newest_psms", "psm_held_out_confusion", "HeldOutConfusion",
            "HELD_OUT_FRACTION", "generation", "examples_of"]
 
 HELD_OUT_FRACTION = 0.3
@@ -103,21 +103,8 @@ def recognize_recording(ctx: Context, model_id: str, recording_id: str, *, top: 
 
 def newest_psms(ctx: Context) -> dict[str, PSM]:
     """The newest PSM of each action (actions sorted)."""
-    out: dict[str, PSM] = {}
-    for row in ctx.store.list_models(kind="psm"):  # newest first
-        if row.action not in out:
-            out[row.action] = PSM.from_dict(row.body["psm"])
-    return dict(sorted(out.items()))
-
-
-def psm_confusion(ctx: Context, models: Mapping[str, PSM]) -> NDArray[np.int64]:
-    """Confusion of PSMs on the labelled segments (Eq. (15)-(16)).
-
-    Returns:
-        (A, A) counts: row = the labelled action, column = the PSM under which the segment's
-        events are most likely.
-    """
-    return _confusion(ctx, models, sorted(ctx.store.labelled_ids()))
+    return {action: PSM.from_dict(row.body["psm"])
+            for action, row in _newest_psm_rows(ctx).items()}
 
 
 @dataclass(frozen=True)
@@ -188,10 +175,11 @@ def psm_held_out_confusion(ctx: Context, rng: np.random.Generator,
     names = list(psms)
     counts = np.zeros((len(names), len(names)), np.int64)
     for rid in test:
+        events = recs[rid].events
+        assert events is not None  # segs holds only recordings with events
         for seg in segs[rid]:
             if seg.action in psms:
-                events = recs[rid].events[seg.start:seg.end]  # type: ignore[index]
-                scores = [_score(m, events) for m in psms.values()]
+                scores = [_score(m, events[seg.start:seg.end]) for m in psms.values()]
                 counts[names.index(seg.action), int(np.argmax(scores))] += 1
     return HeldOutConfusion(tuple(names), counts, tuple(train), tuple(test), tuple(left_out))
 
@@ -201,21 +189,6 @@ def _newest_psm_rows(ctx: Context) -> dict[str, ModelRow]:
     for row in ctx.store.list_models(kind="psm"):  # newest first
         out.setdefault(row.action, row)
     return dict(sorted(out.items()))
-
-
-def _confusion(ctx: Context, models: Mapping[str, PSM], recording_ids: Sequence[str]
-               ) -> NDArray[np.int64]:
-    names = list(models)
-    counts = np.zeros((len(names), len(names)), np.int64)
-    for rid in recording_ids:
-        rec = ctx.library.get(rid)
-        if rec.events is None or not names:
-            continue
-        for seg in ctx.store.get_labels(rid):
-            if seg.action in models:
-                scores = [_score(m, rec.events[seg.start:seg.end]) for m in models.values()]
-                counts[names.index(seg.action), int(np.argmax(scores))] += 1
-    return counts
 
 
 def _score(psm: PSM, events: NDArray[np.uint8]) -> float:
