@@ -63,9 +63,10 @@ from core.sim.kitchen import FPS, KitchenScene, plan_demo, record_demo, sample_l
 from core.sim.kitchen_dataset import GENERATOR_VERSION, _rng, codec_roundtrip  # noqa: E402
 
 TOLERANCE = 3  # [frames]
-PROTOCOL = Protocol("vision", tuning_seeds=(0, 1), eval_seeds=(2006, 2007, 2008, 2009, 2010),
+PROTOCOL = Protocol("vision", tuning_seeds=(0, 1), eval_seeds=(2011, 2012, 2013, 2014, 2015),
                     quick=2)
-"""Seeds 2001-2005 evaluated the settings before ``keep_distance`` and ``edge_shift``: spent."""
+"""Spent: seeds 2001-2005 evaluated the settings before ``keep_distance`` and ``edge_shift``,
+seeds 2006-2010 those before the keep distance's confirmation (``keep_evidence``)."""
 PER_TASK, QUICK_PER_TASK = 6, 2
 DEFAULTS = VisionParams()
 
@@ -87,6 +88,7 @@ ABLATION = {
     "no edge refinement": _variant(ev={"edge_level": 0.0}),
     "edge refinement unbounded": _variant(ev={"edge_shift": 300}),
     "no keep distance (8 mm)": _variant(tch={"keep_distance": DEFAULTS.touching.touch_distance}),
+    "keep distance unconfirmed": _variant(ev={"keep_evidence": 1}),
     "no objects from tracks": _variant(ev={"group": False}),
     "no thin-object depth edges": _variant(seg={"thin_edges": False}),
     "touching on the measured depth": _variant(tch={"depth": "raw"}),

@@ -168,6 +168,32 @@ def test_a_touch_seen_across_an_occlusion_edge_lasts_and_does_not_start():
     assert not process_frames(np.stack(frames), np.stack(depths), CAM, params).events.any()
 
 
+def _squares_clip(plan: list[tuple[int, float]]) -> tuple[np.ndarray, np.ndarray]:
+    frames, depths = zip(*(_two_squares(g, z) for g, z in plan), strict=True)
+    return np.stack(frames), np.stack(depths)
+
+
+def test_a_grasp_whose_close_pairs_flicker_at_first_is_held_a_one_frame_dip_is_not():
+    """A touch at one depth (frame 3), 20 mm in front (4), at one depth again (5), then 20 mm in
+    front until the squares part (14): its close pairs in 2 of its first 5 frames confirm it,
+    so the keep distance holds it from its start (a grasp). A touch at one depth for one frame
+    only, then 20 mm in front (a dip, then hovering): unconfirmed, it ends after that frame.
+    Holding from the second frame on (the rule before the confirmation) lost the grasp."""
+    params = replace(EVERY_FRAME, touching=replace(EVERY_FRAME.touching, min_touch_pixels=7))
+    apart, touch, front = (8, 1.0), (0, 1.0), (0, 0.98)
+    grasp = _squares_clip([apart] * 3 + [touch, front, touch] + [front] * 8 + [apart] * 4)
+    assert np.flatnonzero(process_frames(*grasp, CAM, params).events).tolist() == [3, 14]
+    dip = _squares_clip([apart] * 3 + [touch] + [front] * 8 + [apart] * 4)
+    assert np.flatnonzero(process_frames(*dip, CAM, params).events).tolist() == [3, 4]
+    at_once = replace(params, events=replace(params.events, keep_evidence=1))
+    assert np.flatnonzero(process_frames(*dip, CAM, at_once).events).tolist() == [3, 12]
+
+
+def test_keep_evidence_beyond_its_window_is_refused():
+    with pytest.raises(InvalidParameter, match="keep_window"):
+        EventParams(keep_evidence=6, keep_window=5)
+
+
 def test_keep_distance_below_touch_distance_is_refused():
     with pytest.raises(InvalidParameter, match="keep_distance"):
         TouchingParams(touch_distance=0.01, keep_distance=0.005)

@@ -104,9 +104,11 @@ class EventParams:
 
     hold: int = param(3, ge=1, le=300,
                       doc="a presence or relation changes only after holding this long [frames]")
-    keep_after: int = param(2, ge=0, le=300,
-                            doc="frames a touch lasts on close pairs before the keep distance "
-                                "holds it [frames]")
+    keep_evidence: int = param(2, ge=1, le=300,
+                               doc="frames with close pairs among a touch's first keep_window "
+                                   "for the keep distance to hold it [frames], 1: at once")
+    keep_window: int = param(5, ge=1, le=300,
+                             doc="first frames of a touch searched for its close pairs [frames]")
     fill_gap: int = param(15, ge=0, le=300,
                           doc="a track unseen this long or shorter is still there [frames]")
     min_track_frames: int = param(30, ge=1, le=100_000, doc="shortest track kept [frames]")
@@ -131,6 +133,9 @@ class EventParams:
 
     def __post_init__(self) -> None:
         check_config(self)
+        if self.keep_evidence > self.keep_window:
+            raise InvalidParameter(f"keep_evidence {self.keep_evidence} frames must fit in "
+                                   f"keep_window {self.keep_window} frames")
 
 
 @dataclass(frozen=True)

@@ -5,12 +5,16 @@
    the hold rule (:mod:`~core.semantic.vision.hold`); tracks present in fewer than
    ``min_track_frames`` frames are dropped.
 2. Touching of each pair of tracks: it starts at >= 2 ``min_touch_pixels`` pixel pairs closer than
-   ``touch_distance`` and lasts while >= ``min_touch_pixels`` are; once it has lasted
-   ``keep_after`` frames, while >= ``min_touch_pixels`` are closer than ``keep_distance``
+   ``touch_distance`` and lasts while >= ``min_touch_pixels`` are closer than ``keep_distance``
    (hysteresis in the count and in the distance: where a hand holds an object, the hand is in
    front of it and their common border is an occlusion edge a finger's thickness deep, while the
-   contact itself is hidden; a one-frame dip is not held by it); in the filled gaps of either
-   track the last seen state is kept; each touching interval's ends move to where its
+   contact itself is hidden), provided the touch is confirmed: >= ``min_touch_pixels`` pairs
+   closer than ``touch_distance`` in at least ``keep_evidence`` of its first ``keep_window``
+   frames (counted from its start, whether or not the touch lasts through them). An unconfirmed
+   touch lasts only while >= ``min_touch_pixels`` pairs are closer than ``touch_distance``: a
+   one-frame dip onto an object is not held by the hand hovering near it, while a grasp whose
+   close pairs flicker in its first frames is. In the filled gaps of either track the last seen
+   state is kept; each touching interval's ends move to where its
    count crosses ``edge_level`` x its median, by at most ``edge_shift`` frames
    (:func:`_refine_edges`); then the hold rule.
 3. Objects (``group``): two tracks are one object, joined transitively, when they touch in at
@@ -78,7 +82,8 @@ def assemble(obs: Observations, params: EventParams,
     presence[:, presence.sum(axis=0) < params.min_track_frames] = False
     presence[:, 0] = False
     pairs, counts, kept = _pair_counts(obs, presence, min_touch_pixels)
-    touch = _hysteresis(counts, kept, min_touch_pixels, params.keep_after)
+    touch = _hysteresis(counts, kept, min_touch_pixels, params.keep_evidence,
+                        params.keep_window)
     unseen = ~raw[:, pairs[:, 0]] | ~raw[:, pairs[:, 1]]
     touch = _carry(touch, unseen)
     touch = hold_filter(_refine_edges(touch, counts, params.edge_level, params.edge_shift),
@@ -121,19 +126,31 @@ def _pair_counts(obs: Observations, presence: NDArray[np.bool_], k: int
 
 
 def _hysteresis(counts: NDArray[np.int32], kept: NDArray[np.int32], k: int,
-                after: int) -> NDArray[np.bool_]:
-    """Hysteresis in count and distance (module docstring, item 2).
+                evidence: int, window: int) -> NDArray[np.bool_]:
+    """Hysteresis in count and distance, with the confirmation (module docstring, item 2).
 
-    Touching starts at >= 2k close pixel pairs and lasts while >= k are close; once it has
-    lasted ``after`` frames, while >= k are within the keep distance.
+    Args:
+        counts: (T, P) close pairs within the touch distance.
+        kept: (T, P) close pairs within the keep distance.
+        k: ``min_touch_pixels``; a touch starts at >= 2k.
+        evidence: frames with >= k close pairs among a touch's first ``window`` that confirm it.
+        window: [frames].
+
+    Returns:
+        (T, P) touching.
     """
+    close = counts >= k
+    ahead = np.cumsum(np.vstack([np.zeros((1, counts.shape[1]), np.int64), close]), axis=0)
+    confirmed_at = (ahead[np.minimum(np.arange(counts.shape[0]) + window, counts.shape[0])]
+                    - ahead[:-1]) >= evidence
     on = np.zeros(counts.shape, bool)
     state = np.zeros(counts.shape[1], bool)
-    age = np.zeros(counts.shape[1], np.int64)
+    confirmed = np.zeros(counts.shape[1], bool)
     for t in range(counts.shape[0]):
-        lasts = np.where(age >= after, kept[t] >= k, counts[t] >= k)
-        state = np.where(state, lasts, counts[t] >= 2 * k)
-        age = np.where(state, age + 1, 0)
+        start = ~state & (counts[t] >= 2 * k)
+        confirmed = np.where(start, confirmed_at[t], confirmed)
+        lasts = np.where(confirmed, kept[t] >= k, close[t])
+        state = np.where(state, lasts, start)
         on[t] = state
     return on
 
