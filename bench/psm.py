@@ -1,6 +1,6 @@
 """Benchmark of the semantic level: exact cross-validation, subsequence scoring, KDE vs binned PSM.
 
-Run: python bench/psm.py [--quick] [--plots DIR] [--recordings DIR]
+Run: python bench/psm.py [--quick] [--seeds S ...] [--plots DIR] [--recordings DIR]
 
 1. Cross-task averaging (4.1.2) at n = 20 other examples, k = 15 (C(20, 15) = 15504 training
    sets), for the 21 recordings of one action (each scored against the other 20): the closed
@@ -21,17 +21,24 @@ Run: python bench/psm.py [--quick] [--plots DIR] [--recordings DIR]
 4. PSM against the SEC classifier (the baseline of 2.1.1) on the embedded kitchen data set
    (``recordings/``, 96 recordings x 3 labelled action segments, 15 task/action classes): per
    split seed a seeded 3/4 - 1/4 split per class, the same test segments for both (paired).
-   The PSM (N_s = 10, default eps) sees the segment's events, the SEC classifier its
-   relation-table slice, de-noised with fixed settings (flicker under 3 frames merged, static
-   rows dropped; a slice where no row changes keeps its rows, one column). Neither classifier
-   has a tuned setting, so no split seed is a tuning seed; the evaluation protocol of issue 15
-   (``bench/protocol.py``) reports each accuracy and the paired difference PSM - SEC as the mean
-   over the split seeds (1..10; ``--quick``: the first 3, and the first 6 recordings of each
-   task) with a 95 % interval, and every split's value. The splits share their data, so the
-   interval is over the choice of split, not over new data. Without the data set this part is
-   skipped and its JSON fields are null. Also Fig. 16 on the kitchen data: every segment
-   under every action's PSM, exactly averaged over the training sets (``fig16_diagonal_share``:
-   how often the segment's own action scores highest).
+   The PSM sees the segment's events, phased by the normalised arc length of the hand's path
+   over the segment (the phase mapping 2.1.2.1.1 names for recordings with a trajectory; the
+   path is interpolated at the frame times), with N_s = 25 and the default eps
+   (``PSM_PHASE``, ``PSM_STATES``: chosen on the tuning split seeds 101-110, then frozen; see
+   docs/experiments/psm.md). The previous configuration (uniform time scaling, Eq. (3),
+   N_s = 10) is scored on the same splits beside it (``psm_uniform10_*``). The SEC classifier
+   sees the segment's relation-table slice, de-noised with fixed settings (flicker under 3
+   frames merged, static rows dropped; a slice where no row changes keeps its rows, one
+   column). The evaluation protocol of issue 15 (``bench/protocol.py``) reports each accuracy
+   and the paired difference PSM - SEC as the mean over the evaluation split seeds (11..20;
+   ``--quick``: the first 3, and the first 6 recordings of each task; ``--seeds``: others,
+   never a tuning seed; 1..10 are spent: they were evaluated before the phase and N_s changed)
+   with a 95 % interval, and every split's value. The splits share their data, so the interval
+   is over the choice of split, not over new data; the pooled discordant pairs and their sign
+   test are printed too. Without the data set this part is skipped and its JSON fields are
+   null. Also Fig. 16 on the kitchen data: every segment under every action's PSM (uniform
+   phase, N_s = 10, as the closed form takes event sequences), exactly averaged over the
+   training sets (``fig16_diagonal_share``: how often the segment's own action scores highest).
 
 ``--plots DIR`` writes the kitchen data's PSMs (``psm_<task>.png``, Fig. 9-15) and its Fig. 16
 (``confusion.png``), and part 3's synthetic confusion (``synthetic_confusion.png``).
@@ -56,13 +63,15 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.protocol import Protocol, headline  # noqa: E402
+from bench.protocol import Protocol, add_seed_arguments, headline  # noqa: E402
 from core.figures import save_png  # noqa: E402
-from core.io import list_recordings, load_recording  # noqa: E402
+from core.io import Recording, list_recordings, load_recording  # noqa: E402
+from core.models.frames import frame_positions  # noqa: E402
 from core.semantic import (  # noqa: E402
     PSM,
     SECClassifier,
     SemanticEventChain,
+    arc_length_phase,
     classify,
     confusion_figure,
     cross_task_likelihoods,
@@ -85,8 +94,12 @@ EPS = 0.01
 RECORDINGS = Path(__file__).resolve().parents[1] / "recordings"
 SEC_MIN_FRAMES = 3  # [frames] flicker merged by the SEC de-noising; fixed, not tuned
 QUICK_PER_TASK = 6
-SPLITS = Protocol("psm_vs_sec", tuning_seeds=(), eval_seeds=tuple(range(1, 11)), quick=3)
-"""The split seeds of the PSM-vs-SEC comparison (nothing in it is tuned)."""
+PSM_STATES = 25  # N_s of part 4's PSM, chosen on the tuning split seeds
+PSM_PHASE = "arc_length"  # part 4's phase mapping: the hand path's normalised arc length
+SPLITS = Protocol("psm_vs_sec", tuning_seeds=tuple(range(101, 111)),
+                  eval_seeds=tuple(range(11, 21)), quick=3)
+"""The split seeds of the PSM-vs-SEC comparison: PSM_STATES and PSM_PHASE were chosen on the
+tuning seeds 101-110; 11-20 evaluate them (1-10 are spent, docs/experiments/psm.md)."""
 
 
 def _best_ms(fn, repeats: int) -> tuple[float, object]:
@@ -250,7 +263,23 @@ def _segment_chain(relations: np.ndarray, pairs: np.ndarray) -> SemanticEventCha
     return event_chain(r, p) if r.shape[1] > 0 else event_chain(relations, pairs)
 
 
-Segment = tuple[np.ndarray, SemanticEventChain]  # (events (T,), its SEC)
+Segment = tuple[np.ndarray, np.ndarray, SemanticEventChain]  # (events (T,), phase (T,), SEC)
+
+
+def segment_phase(rec: Recording, start: int, end: int) -> np.ndarray:
+    """The phase of frames start..end-1: the normalised arc length of the hand path over them.
+
+    The path is the trajectory interpolated at the frame times k / fps
+    (:func:`core.models.frames.frame_positions`), its phase :func:`arc_length_phase` (2.2.1.2,
+    the phase mapping 2.1.2.1.1 offers where a trajectory is recorded).
+
+    Returns:
+        (end - start,) phase, non-decreasing from 0 to 1.
+
+    Raises:
+        InvalidData: the recording has no trajectory, or the hand never moves in the segment.
+    """
+    return arc_length_phase(frame_positions(rec, start, end))
 
 
 def _kitchen_segments(root: Path, quick: bool) -> tuple[dict[str, list[Segment]], int]:
@@ -267,7 +296,8 @@ def _kitchen_segments(root: Path, quick: bool) -> tuple[dict[str, list[Segment]]
         for seg in rec.labels:
             rel = rec.relations[seg.start : seg.end]
             data.setdefault(f"{rec.task}/{seg.action}", []).append(
-                (rec.events[seg.start : seg.end], _segment_chain(rel, rec.pairs)))
+                (rec.events[seg.start : seg.end], segment_phase(rec, seg.start, seg.end),
+                 _segment_chain(rel, rec.pairs)))
     return data, sum(per_task.values())
 
 
@@ -295,18 +325,29 @@ _NO_DATA = {"psm_accuracy_mean": None, "sec_accuracy_mean": None, "n_test": None
             "classes": None}
 
 
-def _one_split(data: dict[str, list[Segment]], seed: int) -> tuple[np.ndarray, np.ndarray,
-                                                                     np.ndarray, float, float]:
-    """Both classifiers on one split: (labels, PSM right, SEC right, PSM s, SEC s)."""
+def _psm_right(train: dict[str, list[Segment]], test: list[tuple[str, Segment]],
+               n_states: int, phased: bool) -> np.ndarray:
+    """Whether the PSMs (N_s = n_states; arc-length phase if ``phased``, else uniform) label
+    each test segment right."""
+    psms = {a: train_psm([e for e, _, _ in items], n_states, EPS,
+                         [ph for _, ph, _ in items] if phased else None)
+            for a, items in train.items()}
+    return np.array([classify(psms, e, phase=ph if phased else None).label == a
+                     for a, (e, ph, _) in test])
+
+
+def _one_split(data: dict[str, list[Segment]], seed: int) -> tuple[np.ndarray, ...]:
+    """Both classifiers on one split: (labels, PSM right, SEC right, PSM s, SEC s, uniform
+    N_s = 10 PSM right)."""
     train, test = _split(data, np.random.default_rng([SEED, 4, seed]))
-    psms = {a: train_psm([e for e, _ in items], N_STATES) for a, items in train.items()}
-    sec = SECClassifier({a: [c for _, c in items] for a, items in train.items()})
+    sec = SECClassifier({a: [c for _, _, c in items] for a, items in train.items()})
     t0 = time.perf_counter()
-    psm_ok = np.array([classify(psms, e).label == a for a, (e, _) in test])
+    psm_ok = _psm_right(train, test, PSM_STATES, PSM_PHASE == "arc_length")
     t1 = time.perf_counter()
-    sec_ok = np.array([sec.classify(c) == a for a, (_, c) in test])
+    sec_ok = np.array([sec.classify(c) == a for a, (_, _, c) in test])
     t2 = time.perf_counter()
-    return np.array([a for a, _ in test]), psm_ok, sec_ok, t1 - t0, t2 - t1
+    old_ok = _psm_right(train, test, N_STATES, False)
+    return np.array([a for a, _ in test]), psm_ok, sec_ok, t1 - t0, t2 - t1, old_ok
 
 
 def _fig16(data: dict[str, list[Segment]], plots: Path | None) -> dict[str, float]:
@@ -315,7 +356,7 @@ def _fig16(data: dict[str, list[Segment]], plots: Path | None) -> dict[str, floa
     Returns the share of segments whose own action's model gives the highest mean L*; with
     ``plots``, writes confusion.png and psm_<task>.png (each task's three actions, Fig. 9-15).
     """
-    events = {a: [e for e, _ in items] for a, items in data.items()}
+    events = {a: [e for e, _, _ in items] for a, items in data.items()}
     result = cross_task_likelihoods(events, N_STATES, EPS)
     best = np.array(result.actions)[np.argmax(result.matrix, axis=1)]
     share = float(np.mean(best == np.array(result.row_actions)))
@@ -336,7 +377,7 @@ def _fig16(data: dict[str, list[Segment]], plots: Path | None) -> dict[str, floa
 def bench_psm_vs_sec(quick: bool, root: Path,
                      seeds: tuple[int, ...] | None = None,
                      plots: Path | None = None) -> dict[str, dict]:
-    """PSM (events) against the SEC classifier (relation slices), paired, per split seed."""
+    """PSM (events, arc-length phase) against the SEC classifier (relation slices), paired."""
     seeds = seeds or (SPLITS.eval_seeds[: SPLITS.quick] if quick else SPLITS.eval_seeds)
     segments, n_rec = _kitchen_segments(root, quick)
     data = {a: v for a, v in segments.items() if len(v) >= 2}
@@ -345,28 +386,34 @@ def bench_psm_vs_sec(quick: bool, root: Path,
               "(build them with `apprentice generate kitchen`)")
         return {"psm_vs_sec": dict(_NO_DATA)}
     rows = {s: _one_split(data, s) for s in seeds}
-    print(f"\nPSM vs SEC classifier: kitchen data set, {n_rec} recordings, {len(data)} classes, "
-          f"a seeded 3/4-1/4 split per class for each of the split seeds {list(seeds)}, the same "
-          f"test segments for both (chance {1 / len(data):.3f})")
+    print(f"\nPSM vs SEC classifier: kitchen data set {root}, {n_rec} recordings, {len(data)} "
+          f"classes, a seeded 3/4-1/4 split per class for each of the split seeds {list(seeds)}, "
+          f"the same test segments for both (chance {1 / len(data):.3f}); PSM: N_s = "
+          f"{PSM_STATES}, phase {PSM_PHASE}, eps {EPS}; 'unif10': uniform phase, N_s = {N_STATES}")
     print(f"  {'split':>5}{'test':>6}{'PSM':>8}{'SEC':>8}{'PSM-SEC':>9}{'only PSM':>10}"
-          f"{'only SEC':>10}{'PSM s':>7}{'SEC s':>7}")
+          f"{'only SEC':>10}{'PSM s':>7}{'SEC s':>7}{'unif10':>8}")
     acc: dict[str, dict[int, float]] = {"psm_accuracy": {}, "sec_accuracy": {},
-                                        "psm_minus_sec": {}}
+                                        "psm_minus_sec": {}, "psm_uniform10_accuracy": {}}
     only = np.zeros(2, int)
-    for s, (_, p, c, tp, tc) in rows.items():
+    for s, (_, p, c, tp, tc, u) in rows.items():
         acc["psm_accuracy"][s] = round(float(p.mean()), 6)
         acc["sec_accuracy"][s] = round(float(c.mean()), 6)
         acc["psm_minus_sec"][s] = round(float(p.mean() - c.mean()), 6)
+        acc["psm_uniform10_accuracy"][s] = round(float(u.mean()), 6)
         only += [int(np.sum(p & ~c)), int(np.sum(c & ~p))]
         print(f"  {s:>5}{len(p):>6}{p.mean():>8.3f}{c.mean():>8.3f}{p.mean() - c.mean():>+9.3f}"
-              f"{int(np.sum(p & ~c)):>10}{int(np.sum(c & ~p)):>10}{tp:>7.2f}{tc:>7.2f}")
-    labels, p0, c0, _, _ = rows[seeds[0]]
-    print(f"  per class, split {seeds[0]}:")
+              f"{int(np.sum(p & ~c)):>10}{int(np.sum(c & ~p)):>10}{tp:>7.2f}{tc:>7.2f}"
+              f"{u.mean():>8.3f}")
+    print(f"  per class, pooled over the {len(seeds)} splits: test segments, PSM, SEC, unif10")
+    labels = np.concatenate([r[0] for r in rows.values()])
+    right = [np.concatenate([r[i] for r in rows.values()]) for i in (1, 2, 5)]
     for a in data:
         m = labels == a
-        print(f"    {a:<18}{int(m.sum()):>4}{p0[m].mean():>8.2f}{c0[m].mean():>8.2f}")
-    out: dict = {"n_test": len(p0), "classes": len(data), "split_seeds": list(seeds),
-                 "recordings": n_rec, "only_psm_right": int(only[0]),
+        print(f"    {a:<18}{int(m.sum()):>4}" + "".join(f"{r[m].mean():>8.2f}" for r in right))
+    out: dict = {"n_test": len(rows[seeds[0]][1]), "classes": len(data),
+                 "split_seeds": list(seeds), "tuning_seeds": list(SPLITS.tuning_seeds),
+                 "recordings": n_rec, "data": str(root), "psm_states": PSM_STATES,
+                 "psm_phase": PSM_PHASE, "eps": EPS, "only_psm_right": int(only[0]),
                  "only_sec_right": int(only[1]),
                  "sign_test_p_pooled": round(_sign_test(int(only[0]), int(only[1])), 6)}
     for name, values in acc.items():
@@ -375,14 +422,15 @@ def bench_psm_vs_sec(quick: bool, root: Path,
     print(f"  mean over splits: PSM {out['psm_accuracy_mean']:.3f}, SEC "
           f"{out['sec_accuracy_mean']:.3f}, PSM - SEC {out['psm_minus_sec_mean']:+.3f} "
           f"(95 % interval {out['psm_minus_sec_ci95']}); pooled discordant pairs {only[0]} / "
-          f"{only[1]} (sign test p = {out['sign_test_p_pooled']:.3f}, the splits overlap)")
+          f"{only[1]} (sign test p = {out['sign_test_p_pooled']:.3f}, the splits overlap); "
+          f"uniform N_s = {N_STATES} PSM {out['psm_uniform10_accuracy_mean']:.3f}")
     return {"psm_vs_sec": out}
 
 
 def main() -> None:
     """Run the four parts and print the JSON line last."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="short run, extrapolated timings")
+    add_seed_arguments(parser, SPLITS)
     parser.add_argument("--plots", type=Path, default=None, help="write PNG figures here")
     parser.add_argument("--recordings", type=Path, default=RECORDINGS,
                         help="kitchen data set folder (part 4)")
@@ -393,7 +441,8 @@ def main() -> None:
     out.update(bench_cross_validation(rng, args.quick))
     out.update(bench_subsequences(rng, args.quick))
     out.update(bench_kde(rng, args.quick, args.plots))
-    out.update(bench_psm_vs_sec(args.quick, args.recordings, plots=args.plots))
+    out.update(bench_psm_vs_sec(args.quick, args.recordings, SPLITS.seeds(args) if args.seeds
+                                 else None, plots=args.plots))
     print(f"\ntargets: |diff| <= 1e-9: {out['cv_max_abs_diff'] <= 1e-9}; "
           f"speed-up >= 1000: {out['cv_speedup'] >= 1000}; "
           f"subsequences <= 50 ms: {out['subseq_T600_ms'] <= 50}")
