@@ -374,6 +374,11 @@ def _fig16(data: dict[str, list[Segment]], plots: Path | None) -> dict[str, floa
     return {"fig16_diagonal_share": round(share, 6)}
 
 
+def _interval(ci: list[float] | None) -> str:
+    """A 95 % interval as "[low, high]" to 3 decimals ("n/a" for fewer than 2 splits)."""
+    return "n/a" if ci is None else f"[{ci[0]:.3f}, {ci[1]:.3f}]"
+
+
 def bench_psm_vs_sec(quick: bool, root: Path,
                      seeds: tuple[int, ...] | None = None,
                      plots: Path | None = None) -> dict[str, dict]:
@@ -419,10 +424,11 @@ def bench_psm_vs_sec(quick: bool, root: Path,
     for name, values in acc.items():
         out.update(headline(name, values))
     out.update(_fig16(data, plots))
-    print(f"  mean over splits: PSM {out['psm_accuracy_mean']:.3f}, SEC "
-          f"{out['sec_accuracy_mean']:.3f}, PSM - SEC {out['psm_minus_sec_mean']:+.3f} "
-          f"(95 % interval {out['psm_minus_sec_ci95']}); pooled discordant pairs {only[0]} / "
-          f"{only[1]} (sign test p = {out['sign_test_p_pooled']:.3f}, the splits overlap); "
+    print(f"  mean over splits [95 % interval]: PSM {out['psm_accuracy_mean']:.3f} "
+          f"{_interval(out['psm_accuracy_ci95'])}, SEC {out['sec_accuracy_mean']:.3f} "
+          f"{_interval(out['sec_accuracy_ci95'])}, PSM - SEC {out['psm_minus_sec_mean']:+.3f} "
+          f"{_interval(out['psm_minus_sec_ci95'])}; pooled discordant pairs {only[0]} / {only[1]} "
+          f"(sign test p = {out['sign_test_p_pooled']:.3f}, the splits overlap); "
           f"uniform N_s = {N_STATES} PSM {out['psm_uniform10_accuracy_mean']:.3f}")
     return {"psm_vs_sec": out}
 
