@@ -283,12 +283,15 @@ def segment_phase(rec: Recording, start: int, end: int) -> np.ndarray:
 
 
 def _kitchen_segments(root: Path, quick: bool) -> tuple[dict[str, list[Segment]], int]:
-    """Per class "task/action": every labelled segment, in recording order; and the recordings."""
+    """Per class "task/action": every labelled segment, in recording order; and the recordings.
+
+    Recordings without events, relations, labels or a trajectory (the PSM's phase) are left out.
+    """
     data: dict[str, list[Segment]] = {}
     per_task: dict[str, int] = {}
     for path in list_recordings(root):
         rec = load_recording(path, validate=False)
-        if rec.events is None or rec.relations is None or not rec.labels:
+        if rec.events is None or rec.relations is None or not rec.labels or rec.t is None:
             continue
         if quick and per_task.get(rec.task, 0) >= QUICK_PER_TASK:
             continue
@@ -336,7 +339,10 @@ def _psm_right(train: dict[str, list[Segment]], test: list[tuple[str, Segment]],
                      for a, (e, ph, _) in test])
 
 
-def _one_split(data: dict[str, list[Segment]], seed: int) -> tuple[np.ndarray, ...]:
+SplitResult = tuple[np.ndarray, np.ndarray, np.ndarray, float, float, np.ndarray]
+
+
+def _one_split(data: dict[str, list[Segment]], seed: int) -> SplitResult:
     """Both classifiers on one split: (labels, PSM right, SEC right, PSM s, SEC s, uniform
     N_s = 10 PSM right)."""
     train, test = _split(data, np.random.default_rng([SEED, 4, seed]))
@@ -387,8 +393,8 @@ def bench_psm_vs_sec(quick: bool, root: Path,
     segments, n_rec = _kitchen_segments(root, quick)
     data = {a: v for a, v in segments.items() if len(v) >= 2}
     if not data:
-        print(f"\nPSM vs SEC: no labelled recordings with relations under {root}: skipped "
-              "(build them with `apprentice generate kitchen`)")
+        print(f"\nPSM vs SEC: no labelled recordings with relations and a trajectory under {root}: "
+              "skipped (build them with `apprentice generate kitchen`)")
         return {"psm_vs_sec": dict(_NO_DATA)}
     rows = {s: _one_split(data, s) for s in seeds}
     print(f"\nPSM vs SEC classifier: kitchen data set {root}, {n_rec} recordings, {len(data)} "
