@@ -87,7 +87,7 @@ class ModelIn(BaseModel):
     kind: Literal["psm", "phmm", "dmp", "aldmp"]
     action: str = Field(min_length=1, max_length=64)
     recordings: list[str] = Field(min_length=1, max_length=10_000)
-    params: dict[str, float | int] = Field(default_factory=dict)
+    params: dict[str, float | int | str | None] = Field(default_factory=dict)
 
 
 class ModelOut(BaseModel):

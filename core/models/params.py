@@ -9,7 +9,12 @@ from typing import Any
 from core.config import check_config, config_to_dict, make_config, param
 from core.errors import InvalidParameter
 
-__all__ = ["PsmParams", "PathParams", "PhmmParams", "PARAMS", "KINDS", "check_params"]
+__all__ = ["PSM_STATES", "PsmParams", "PathParams", "PhmmParams", "PARAMS", "KINDS", "check_params"]
+
+
+PSM_STATES = {"uniform": 10, "arc_length": 25}
+"""Default N_s per phase mapping: 25 bins for the arc-length phase, 10 for the uniform one (the
+figures tuned on the kitchen data, docs/experiments/psm.md)."""
 
 
 @dataclass(frozen=True)
@@ -17,12 +22,18 @@ class PsmParams:
     """Training a PSM (Eq. (6)-(14)).
 
     Attributes:
-        n_states: N_s, phase bins.
+        n_states: N_s, phase bins; unset: :data:`PSM_STATES` of the phase (25 for arc length,
+            10 for uniform).
         eps: clamp of B to [eps, 1 - eps].
+        phase: the phase mapping, ``"uniform"`` (Eq. (3)) or ``"arc_length"`` (the normalised
+            arc length of the hand's path over the segment, 2.2.1.2); unset: ``"arc_length"``
+            when every training segment's recording has a hand trajectory, else ``"uniform"``
+            (:func:`core.models.training.train_model` stores the outcome and the rule).
     """
 
-    n_states: int = param(10, ge=1, le=1000)
+    n_states: int | None = param(None, ge=1, le=1000)
     eps: float = param(0.01, gt=0.0, lt=0.5)
+    phase: str | None = param(None, choices=("uniform", "arc_length"))
 
     def __post_init__(self) -> None:
         check_config(self)

@@ -5,6 +5,12 @@ The windows are scored in memory bounded independently of the recording's length
 window is :data:`LENGTH_MARGIN` longer than the longest segment the PSM was trained on (its
 summary's ``segment_lengths``; the whole recording for a model whose summary has none), and a
 request whose windows outnumber ``max_windows`` is refused before any is scored.
+
+A PSM scores with its own phase mapping: an arc-length PSM phases each window by the arc
+length of the hand path over it (on the frame clock, :func:`core.models.frames.frame_positions`;
+:func:`core.semantic.top_path_windows`) and refuses a recording without a trajectory. It bins
+every sample of every window, so its budget counts window samples (sum of the window lengths,
+:func:`core.semantic.path_window_cells`) against ``max_windows``.
 """
 
 from __future__ import annotations
@@ -15,7 +21,16 @@ from typing import Any
 
 from core.errors import InvalidData, InvalidParameter
 from core.io import Recording
-from core.semantic import PSM, log_likelihood, top_subsequences, window_count
+from core.models.frames import frame_positions
+from core.semantic import (
+    PSM,
+    SubsequenceScores,
+    log_likelihood,
+    path_window_cells,
+    top_path_windows,
+    top_subsequences,
+    window_count,
+)
 
 __all__ = ["recognize", "LENGTH_MARGIN", "MAX_WINDOWS"]
 
@@ -47,7 +62,8 @@ def recognize(kind: str, body: Mapping[str, Any], rec: Recording, *, top: int = 
     Raises:
         InvalidParameter: the kind cannot recognise, bad window lengths, or more windows than
             ``max_windows``.
-        InvalidData: the recording lacks the events the model reads.
+        InvalidData: the recording lacks the events the model reads, or the trajectory an
+            arc-length PSM reads.
     """
     if kind != "psm":
         raise InvalidParameter(f"recognition is implemented for psm models, not {kind!r}")
@@ -59,17 +75,35 @@ def recognize(kind: str, body: Mapping[str, Any], rec: Recording, *, top: int = 
     hi = min(max_length or max(lo, _default_max_length(body, n)), n)
     if not lo <= hi:
         raise InvalidParameter(f"min_length={lo} must be <= max_length={hi}")
-    count = window_count(n, lo, hi)
+    if psm.phase == "arc_length":
+        if rec.position is None or rec.t is None:
+            raise InvalidData(f"recording {rec.id!r} has no trajectory: this PSM's phase is the "
+                              "arc length of the hand's path, it cannot score without one")
+        count, what = path_window_cells(n, lo, hi), "window samples"
+    else:
+        count, what = window_count(n, lo, hi), "windows"
     if count > max_windows:
         raise InvalidParameter(
-            f"windows of {lo} to {hi} frames in {n} frames are {count} windows; at most "
+            f"windows of {lo} to {hi} frames in {n} frames are {count} {what}; at most "
             f"{max_windows} are scored at once: give a smaller max_length")
-    windows = top_subsequences(psm, rec.events, lo, hi, top)
+    whole, windows = _score(psm, rec, lo, hi, top)
     return {
-        "log_likelihood": log_likelihood(psm, rec.events),
+        "log_likelihood": whole,
+        "phase": psm.phase,
         "segments": [{"start": s, "end": e, "log_likelihood": v}
                      for s, e, v in windows.as_tuples()],
     }
+
+
+def _score(psm: PSM, rec: Recording, lo: int, hi: int, top: int
+           ) -> tuple[float, SubsequenceScores]:
+    """L* of the whole recording and its ``top`` best windows, with the PSM's own phase."""
+    assert rec.events is not None  # recognize checked
+    if psm.phase == "uniform":
+        return log_likelihood(psm, rec.events), top_subsequences(psm, rec.events, lo, hi, top)
+    x = frame_positions(rec)
+    return (log_likelihood(psm, rec.events, path=x),
+            top_path_windows(psm, rec.events, x, lo, hi, top))
 
 
 def _default_max_length(body: Mapping[str, Any], n: int) -> int:

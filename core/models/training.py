@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 from core.errors import InvalidData, InvalidParameter
 from core.io import Recording, Segment, segment_samples
 from core.models.frames import CLOCK, frame_positions, object_theta
-from core.models.params import check_params
+from core.models.params import PSM_STATES, check_params
 from core.recognition import Background
 from core.semantic import train_psm
 from core.trajectory import ALDMP, DMP
@@ -102,14 +102,73 @@ def _source(ex: Example) -> dict[str, Any]:
     return {"recording": ex.recording.id, "start": ex.segment.start, "end": ex.segment.end}
 
 
+PHASE_RULE = ("phase unset: arc_length when every training segment's recording has a hand "
+              "trajectory, else uniform")
+"""The stated default of a PSM's phase (:class:`core.models.params.PsmParams`)."""
+
+
+def _psm_phase(examples: list[Example], p: dict[str, Any]) -> tuple[str, str]:
+    """The PSM's phase mapping and why: given, or by :data:`PHASE_RULE`.
+
+    Raises:
+        InvalidData: ``arc_length`` asked for segments whose recording has no trajectory.
+    """
+    bare = sorted({ex.recording.id for ex in examples
+                   if ex.recording.position is None or ex.recording.t is None})
+    if p["phase"] is None:
+        return ("uniform" if bare else "arc_length"), PHASE_RULE
+    if p["phase"] == "arc_length" and bare:
+        raise InvalidData(f"phase='arc_length' needs the hand's path of every segment; "
+                          f"recording(s) {bare} have no trajectory: leave them out or use "
+                          "phase='uniform'")
+    return p["phase"], "given"
+
+
+STATES_RULE = ("n_states unset: 10 under uniform phase; 25 under arc-length phase, lowered to "
+               "the shortest training segment's frames but not below 10")
+"""The stated default of a PSM's N_s (:data:`core.models.params.PSM_STATES`)."""
+
+
+def _psm_states(examples: list[Example], given: int | None, phase: str) -> tuple[int, str]:
+    """N_s and why: given, or by :data:`STATES_RULE` (a PSM needs T >= N_s samples)."""
+    if given is not None:
+        return given, "given"
+    if phase == "uniform":
+        return PSM_STATES[phase], STATES_RULE
+    shortest = min(ex.segment.end - ex.segment.start for ex in examples)
+    return min(PSM_STATES[phase], max(PSM_STATES["uniform"], shortest)), STATES_RULE
+
+
 def _train_psm(examples: list[Example], p: dict[str, Any]) -> TrainedModel:
+    """The PSM of the segments' events, phased by its mapping (:func:`_psm_phase`).
+
+    The arc-length phase reads the hand path on the frame clock
+    (:func:`core.models.frames.frame_positions`), where events and labels live. The stored
+    params hold the phase and N_s used; the summary says how the phase was chosen.
+    """
+    phase, chosen = _psm_phase(examples, p)
+    n_states, states_chosen = _psm_states(examples, p["n_states"], phase)
+    p = {**p, "phase": phase, "n_states": n_states}
     events = [_events(ex, p["n_states"]) for ex in examples]
-    psm = train_psm(events, p["n_states"], p["eps"])
+    paths = None
+    if phase == "arc_length":
+        paths = [_moving_path(ex) for ex in examples]
+    psm = train_psm(events, p["n_states"], p["eps"], phase=phase, paths=paths)
     lengths = [len(e) for e in events]
     summary = {"n_examples": psm.n_examples, "p_event": psm.p_event.tolist(),
-               "segment_lengths": [min(lengths), max(lengths)]}
+               "segment_lengths": [min(lengths), max(lengths)], "phase": phase,
+               "phase_chosen": chosen, "n_states_chosen": states_chosen}
     body = {"psm": psm.to_dict(), "lengths": lengths}
     return TrainedModel("psm", body, summary, p)
+
+
+def _moving_path(ex: Example) -> NDArray[np.float64]:
+    """The segment's hand path on the frame clock; refused if the hand never moves in it."""
+    y = frame_positions(ex.recording, ex.segment.start, ex.segment.end)
+    if not np.any(np.diff(y, axis=0)):
+        raise InvalidData(f"the hand never moves in segment {ex.where}: it has no arc-length "
+                          "phase; leave it out or use phase='uniform'")
+    return y
 
 
 def _pick(examples: list[Example], p: dict[str, Any]) -> Example:

@@ -154,6 +154,7 @@ def train_action_model(
     n_psm_states: int = 10,
     n_phmm_states: int = 8,
     length_margin: float = 0.25,
+    psm_phase: str = "uniform",
     **phmm_options: Any,
 ) -> ActionModel:
     """Train an action's PSM and PHMM from its labelled training segments.
@@ -167,6 +168,8 @@ def train_action_model(
         n_psm_states: N_s of the PSM.
         n_phmm_states: S of the left-right PHMM.
         length_margin: searched lengths are [(1 - m) min T_n, (1 + m) max T_n].
+        psm_phase: the PSM's phase mapping (:data:`core.semantic.events.PHASES`); an
+            arc-length PSM is phased by the segments' positions.
         **phmm_options: passed to :func:`core.trajectory.phmm.train_phmm` (n_iter, tol,
             covar_reg, w_ridge, topology, starts, restarts, rng).
 
@@ -180,7 +183,8 @@ def train_action_model(
         raise ShapeMismatch("each event segment must be as long as its position segment")
     if not 0.0 <= length_margin < 1.0:
         raise InvalidParameter(f"length_margin must lie in [0, 1), got {length_margin!r}")
-    psm = train_psm(list(events), n_psm_states)
+    paths = list(positions) if psm_phase == "arc_length" else None
+    psm = train_psm(list(events), n_psm_states, phase=psm_phase, paths=paths)
     phmm = train_phmm(list(positions), thetas, n_phmm_states, **phmm_options).model
     lo, hi = length_bounds(lengths, n_psm_states, length_margin)
     return ActionModel(name, psm, phmm, lo, hi, background, phmm.topology == "left-right",

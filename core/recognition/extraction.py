@@ -4,7 +4,9 @@ For a recording of T samples (events E (T,) and hand positions X (T, D) on one c
 object's position theta (P,)) and one action's models (:mod:`core.recognition.action_models`):
 
 1. the action's PSM scores every window [s, e) with min_length <= e - s <= max_length
-   (:func:`core.semantic.subsequence.score_subsequences`, Eq. (15));
+   (:func:`core.semantic.subsequence.score_subsequences`, Eq. (15)), with its own phase
+   mapping (an arc-length PSM phases each window by the hand path over it,
+   :func:`core.semantic.path_windows.score_path_windows`);
 2. the ``n_hypotheses`` (30 in the thesis) best windows go to the action's PHMM
    (:mod:`core.recognition.hypotheses`);
 3. the window with the best length-fair PHMM score (:mod:`core.recognition.scoring`) is the
@@ -39,6 +41,7 @@ from core.recognition.refinement import refine as refine_window
 from core.recognition.scoring import Band, Scorer
 from core.recognition.window_likelihoods import all_window_log_likelihoods
 from core.semantic.events import check_events
+from core.semantic.path_windows import score_path_windows
 from core.semantic.psm import log_likelihood
 from core.semantic.subsequence import SubsequenceScores, score_subsequences
 from core.trajectory.phmm import PHMM
@@ -165,7 +168,7 @@ def extract_action(
     check_hypotheses(n_hypotheses)
     e, x = check_recording(events, positions, model.phmm)
     top = psm_hypotheses(model.psm, e, model.min_length, model.max_length, n_hypotheses,
-                         selection)
+                         selection, path=x)
     if theta is None:
         own = score_at_own_theta(model, x, top.starts, top.ends, score)
         fair = own.fair
@@ -193,7 +196,7 @@ def extract_action(
     if not np.isfinite(ll):
         ll = window_log_likelihood(model, x[start:end], th)
     return Extraction(model.name, start, end, value, top, fair, th, ll,
-                      float(log_likelihood(model.psm, e[start:end])))
+                      float(log_likelihood(model.psm, e[start:end], path=x[start:end])))
 
 
 def check_refine(refine: bool | str) -> str:
@@ -241,10 +244,21 @@ def _refine_locally(model: ActionModel, x: NDArray[np.float64], theta: NDArray[n
     return s + lo, e + lo, v
 
 
-def extract_psm_only(model: ActionModel, events: ArrayLike) -> Extraction:
-    """Baseline: the window with the best PSM score L* (ties: earlier start, then earlier end)."""
+def extract_psm_only(model: ActionModel, events: ArrayLike,
+                     positions: ArrayLike | None = None) -> Extraction:
+    """Baseline: the window with the best PSM score L* (ties: earlier start, then earlier end).
+
+    ``positions`` (T, D) [m] is the hand path an arc-length PSM phases its windows by.
+    """
     e = check_events(events)
-    top = score_subsequences(model.psm, e, model.min_length, model.max_length).top(1)
+    if model.psm.phase == "uniform":
+        every = score_subsequences(model.psm, e, model.min_length, model.max_length)
+    elif positions is None:
+        raise InvalidData("an arc-length PSM scores windows by the hand path: give positions")
+    else:
+        every = score_path_windows(model.psm, e, np.asarray(positions, dtype=np.float64),
+                                   model.min_length, model.max_length)
+    top = every.top(1)
     return Extraction(model.name, int(top.starts[0]), int(top.ends[0]), float(top.scores[0]),
                       top, np.full(1, np.nan))
 

@@ -15,6 +15,11 @@ every chunk). For ``"distinct"`` each chunk is suppressed on its own first, then
 together: a window can survive that one pass would have suppressed by a better window of a
 neighbouring chunk that was itself suppressed there, so with more than one chunk the result
 can differ from one pass; it always starts with the best window and keeps the overlap bound.
+
+The PSM scores with its own phase mapping: a uniform one by its fixed bins
+(:func:`core.semantic.subsequence.score_subsequences`), an arc-length one by the arc length of
+the hand path over each window (:func:`core.semantic.path_windows.score_path_windows`; windows
+over which the hand never moves have no phase and are not passed on).
 """
 
 from __future__ import annotations
@@ -22,7 +27,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from core.errors import InvalidParameter
+from core.errors import InvalidData, InvalidParameter
+from core.semantic.path_windows import score_path_windows
 from core.semantic.psm import PSM
 from core.semantic.subsequence import SubsequenceScores, score_subsequences
 
@@ -89,6 +95,18 @@ def check_hypotheses(n_hypotheses: int) -> None:
         raise InvalidParameter(f"n_hypotheses must be an integer >= 1, got {n_hypotheses!r}")
 
 
+def _scores(psm: PSM, events: NDArray[np.uint8], path: NDArray[np.float64] | None,
+            min_length: int, max_length: int) -> SubsequenceScores:
+    """Every window's L* under the PSM's own phase mapping (module docstring)."""
+    if psm.phase == "uniform":
+        return score_subsequences(psm, events, min_length, max_length)
+    assert path is not None  # psm_hypotheses checked
+    found = score_path_windows(psm, events, path, min_length, max_length)
+    if len(found) == 0:
+        raise InvalidData("the hand never moves in any window: an arc-length PSM has no phase")
+    return found
+
+
 def _concat(parts: list[SubsequenceScores]) -> SubsequenceScores:
     return SubsequenceScores(np.concatenate([p.starts for p in parts]),
                              np.concatenate([p.ends for p in parts]),
@@ -103,6 +121,7 @@ def psm_hypotheses(
     k: int,
     selection: str = "distinct",
     max_cells: int = MAX_CELLS,
+    path: NDArray[np.float64] | None = None,
 ) -> SubsequenceScores:
     """The k windows the PSM passes on, scored in bounded chunks of starts (module docstring).
 
@@ -114,21 +133,28 @@ def psm_hypotheses(
         k: how many.
         selection: one of :data:`SELECTIONS`.
         max_cells: most (start, length) cells scored at once, >= the number of lengths.
+        path: (T, D) hand path [m] on the events' clock, read by an arc-length PSM.
 
     Raises:
         InvalidParameter / InvalidData: as :func:`score_subsequences` and
-        :func:`select_hypotheses`.
+        :func:`select_hypotheses`; InvalidData: an arc-length PSM without a path, or a path
+        that never moves.
     """
+    if psm.phase == "arc_length" and path is None:
+        raise InvalidData("this PSM's phase is the arc length of the hand's path: its windows "
+                          "need the path, none was given")
     n = events.shape[0]
     lengths = max(1, min(max_length, n) - min_length + 1)
     if n * lengths <= max_cells:
-        return select_hypotheses(score_subsequences(psm, events, min_length, max_length), k,
+        return select_hypotheses(_scores(psm, events, path, min_length, max_length), k,
                                  selection)
     step = max(1, max_cells // lengths)
     kept = []
     for first in range(0, n - min_length + 1, step):
-        part = events[first:first + step + max_length - 1]
-        every = score_subsequences(psm, part, min_length, max_length)
+        stop = first + step + max_length - 1
+        part = events[first:stop]
+        every = _scores(psm, part, None if path is None else path[first:stop], min_length,
+                        max_length)
         own = every.take(np.flatnonzero(every.starts < step))
         best = select_hypotheses(own, k, selection)
         kept.append(SubsequenceScores(best.starts + first, best.ends + first, best.scores))

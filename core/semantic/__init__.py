@@ -21,6 +21,7 @@ from core.semantic.cross_validation import (
     leave_one_out_log_likelihood,
 )
 from core.semantic.events import (
+    PHASES,
     EventSequence,
     arc_length_phase,
     check_events,
@@ -28,11 +29,18 @@ from core.semantic.events import (
     check_phase,
     min_sequence_length,
     observations,
+    sequence_phase,
     state_index,
     uniform_phase,
     uniform_state_index,
 )
 from core.semantic.kde_psm import DEFAULT_FLOOR, KDEPSM, event_phases, train_kde_psm
+from core.semantic.path_windows import (
+    BLOCK_CELLS,
+    path_window_cells,
+    score_path_windows,
+    top_path_windows,
+)
 from core.semantic.plots import confusion_figure, psm_bar_figure
 from core.semantic.psm import (
     DEFAULT_EPS,
@@ -76,6 +84,7 @@ from core.semantic.subsequence import (
 
 __all__ = [
     # events
+    "PHASES",
     "EventSequence",
     "arc_length_phase",
     "check_events",
@@ -83,6 +92,7 @@ __all__ = [
     "check_phase",
     "min_sequence_length",
     "observations",
+    "sequence_phase",
     "state_index",
     "uniform_phase",
     "uniform_state_index",
@@ -109,6 +119,11 @@ __all__ = [
     "KDEPSM",
     "event_phases",
     "train_kde_psm",
+    # path_windows
+    "BLOCK_CELLS",
+    "path_window_cells",
+    "score_path_windows",
+    "top_path_windows",
     # subsequence
     "SubsequenceScores",
     "score_subsequences",

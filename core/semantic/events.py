@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from core.errors import InvalidData, InvalidParameter, ShapeMismatch
 
 __all__ = [
+    "PHASES",
     "EventSequence",
     "arc_length_phase",
     "check_events",
@@ -33,6 +34,7 @@ __all__ = [
     "check_phase",
     "min_sequence_length",
     "observations",
+    "sequence_phase",
     "state_index",
     "uniform_phase",
     "uniform_state_index",
@@ -152,6 +154,43 @@ def arc_length_phase(position: ArrayLike) -> NDArray[np.float64]:
     phi = s / s[-1]
     phi[-1] = 1.0
     return phi
+
+
+PHASES = ("uniform", "arc_length")
+"""The phase mappings a PSM is trained and scored with: uniform time scaling, Eq. (3), or the
+normalised arc length of the hand's path over the sequence (2.1.2.1.1, 2.2.1.2)."""
+
+
+def sequence_phase(mapping: str, n_samples: int, path: ArrayLike | None
+                   ) -> NDArray[np.float64] | None:
+    """The phase of a sequence of T samples under a phase mapping of :data:`PHASES`.
+
+    Args:
+        mapping: ``"uniform"`` or ``"arc_length"``.
+        n_samples: T.
+        path: (T, D) hand positions [m] at the sequence's samples; read by ``"arc_length"``
+            only, which refuses to go without it.
+
+    Returns:
+        None for ``"uniform"`` (the exact integer bins of Eq. (3), :func:`uniform_state_index`),
+        else the (T,) :func:`arc_length_phase` of the path.
+
+    Raises:
+        InvalidParameter: an unknown mapping.
+        InvalidData: ``"arc_length"`` without a path, or with a path that never moves.
+        ShapeMismatch: a path of another length than T.
+    """
+    if mapping not in PHASES:
+        raise InvalidParameter(f"phase must be one of {list(PHASES)}, got {mapping!r}")
+    if mapping == "uniform":
+        return None
+    if path is None:
+        raise InvalidData("this PSM's phase is the arc length of the hand's path (2.2.1.2): "
+                          "scoring a sequence needs its hand path, none was given")
+    y = np.asarray(path, dtype=np.float64)
+    if y.ndim != 2 or y.shape[0] != n_samples:
+        raise ShapeMismatch(f"the hand path must have shape ({n_samples}, D), got {y.shape}")
+    return arc_length_phase(y)
 
 
 def uniform_state_index(n_samples: int, n_states: int) -> NDArray[np.int64]:

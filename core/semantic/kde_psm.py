@@ -108,12 +108,14 @@ class KDEPSM:
         mass = ndtr((1.0 - c) / self.bandwidth) - ndtr(-c / self.bandwidth)
         return float(mass.sum()) / self.n_examples + self.floor
 
-    def log_likelihood(self, events: ArrayLike, phase: ArrayLike | None = None) -> float:
+    def log_likelihood(self, events: ArrayLike, phase: ArrayLike | None = None,
+                       path: ArrayLike | None = None) -> float:
         """Poisson log-likelihood L* of an event sequence (module docstring; cf. Eq. (15)).
 
         Args:
             events: (T,) event sequence in {0, 1}, T >= 2.
             phase: optional (T,) phase; uniform time scaling by default.
+            path: not read (the KDE PSM has no phase mapping of its own; give ``phase``).
         """
         psi = event_phases(events, phase)
         return float(np.log(self.intensity(psi)).sum()) - self.expected_count()

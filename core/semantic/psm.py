@@ -5,6 +5,12 @@ one semantic event, B[2, i] = P(O_i = 1) = N_i / N_ex, Eq. (11), and B[1, i] = 1
 Eq. (12)-(13), both clamped to [eps, 1 - eps] (end of 2.1.2.2) so that no bin has probability 0.
 We store the counts N_i and N_ex and derive B, so a model round-trips exactly through JSON.
 
+A PSM carries its phase mapping (:data:`core.semantic.events.PHASES`): ``"uniform"``, Eq. (3),
+or ``"arc_length"``, the normalised arc length of the hand's path over the sequence (2.1.2.1.1,
+2.2.1.2). Training and scoring use the same mapping: an arc-length PSM scores a sequence only
+with its hand path and refuses one without (no fallback to uniform). A stored PSM without the
+``phase`` key (written before the key existed) reads back as uniform, which it was.
+
 Classification by the highest L* is in :mod:`core.semantic.classification`, the exact
 cross-validation of 4.1.2 in :mod:`core.semantic.cross_validation`.
 """
@@ -20,9 +26,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from core.errors import InvalidData, InvalidParameter, ShapeMismatch
 from core.semantic.events import (
+    PHASES,
     check_n_states,
     min_sequence_length,
     observations,
+    sequence_phase,
     uniform_state_index,
 )
 
@@ -79,11 +87,14 @@ class PSM:
         counts: (N_s,) N_i, the number of training sequences with an event in bin i, Eq. (10).
         n_examples: N_ex >= 1, the number of training sequences.
         eps: the clamp, 0 < eps < 0.5.
+        phase: the phase mapping it was trained with and scores with, one of
+            :data:`core.semantic.events.PHASES`.
     """
 
     counts: NDArray[np.int64]
     n_examples: int
     eps: float = DEFAULT_EPS
+    phase: str = "uniform"
 
     def __post_init__(self) -> None:
         """Check counts, N_ex and eps."""
@@ -100,6 +111,8 @@ class PSM:
         object.__setattr__(self, "counts", c)
         object.__setattr__(self, "n_examples", int(self.n_examples))
         object.__setattr__(self, "eps", check_eps(self.eps))
+        if self.phase not in PHASES:
+            raise InvalidParameter(f"phase must be one of {list(PHASES)}, got {self.phase!r}")
 
     @property
     def n_states(self) -> int:
@@ -117,9 +130,10 @@ class PSM:
         p = self.p_event
         return np.stack([1.0 - p, p])
 
-    def log_likelihood(self, events: ArrayLike, phase: ArrayLike | None = None) -> float:
+    def log_likelihood(self, events: ArrayLike, phase: ArrayLike | None = None,
+                       path: ArrayLike | None = None) -> float:
         """L* of one event sequence, Eq. (15)-(16); see :func:`log_likelihood`."""
-        return log_likelihood(self, events, phase)
+        return log_likelihood(self, events, phase, path)
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-safe description (ints, floats, lists) that :meth:`from_dict` reads back."""
@@ -129,6 +143,7 @@ class PSM:
             "n_examples": self.n_examples,
             "eps": self.eps,
             "counts": [int(c) for c in self.counts],
+            "phase": self.phase,
         }
 
     @classmethod
@@ -139,24 +154,28 @@ class PSM:
             InvalidData: on a wrong schema, missing or unknown keys, or inconsistent values.
         """
         keys = {"schema", "n_states", "n_examples", "eps", "counts"}
-        if not isinstance(data, Mapping) or set(data) != keys:
+        if not isinstance(data, Mapping) or not keys <= set(data) <= keys | {"phase"}:
             got = sorted(data) if isinstance(data, Mapping) else type(data).__name__
-            raise InvalidData(f"a PSM dict needs exactly the keys {sorted(keys)}, got {got}")
+            raise InvalidData(f"a PSM dict needs the keys {sorted(keys)} and optionally "
+                              f"'phase', got {got}")
         if data["schema"] != _SCHEMA:
             raise InvalidData(f"PSM schema must be {_SCHEMA!r}, got {data['schema']!r}")
         if len(data["counts"]) != data["n_states"]:
             raise InvalidData(
                 f"counts has {len(data['counts'])} entries but n_states is {data['n_states']}"
             )
-        return cls(np.asarray(data["counts"], dtype=np.int64), data["n_examples"], data["eps"])
+        return cls(np.asarray(data["counts"], dtype=np.int64), data["n_examples"], data["eps"],
+                   data.get("phase", "uniform"))
 
 
-def train_psm_from_observations(obs: ArrayLike, eps: float = DEFAULT_EPS) -> PSM:
+def train_psm_from_observations(obs: ArrayLike, eps: float = DEFAULT_EPS,
+                                phase: str = "uniform") -> PSM:
     """Train a PSM from per-bin observations, Eq. (10)-(13).
 
     Args:
         obs: (N_ex, N_s) O_in in {0, 1}, one row per training sequence.
         eps: clamp of B, 0 < eps < 0.5.
+        phase: the phase mapping the observations were binned with (stored in the model).
 
     Raises:
         InvalidData: if the training set is empty or obs is not 0/1.
@@ -164,7 +183,7 @@ def train_psm_from_observations(obs: ArrayLike, eps: float = DEFAULT_EPS) -> PSM
     o = check_observation_matrix(obs, "obs")
     if o.shape[0] == 0:
         raise InvalidData("the training set is empty: at least one sequence is needed")
-    return PSM(o.sum(axis=0, dtype=np.int64), o.shape[0], eps)
+    return PSM(o.sum(axis=0, dtype=np.int64), o.shape[0], eps, phase)
 
 
 def train_psm(
@@ -172,6 +191,9 @@ def train_psm(
     n_states: int,
     eps: float = DEFAULT_EPS,
     phases: Sequence[ArrayLike] | None = None,
+    *,
+    phase: str = "uniform",
+    paths: Sequence[ArrayLike] | None = None,
 ) -> PSM:
     """Train a PSM from N_ex event sequences, Eq. (6)-(14).
 
@@ -179,22 +201,32 @@ def train_psm(
         sequences: N_ex >= 1 event sequences, each (T_n,) in {0, 1}, T_n >= max(2, N_s).
         n_states: N_s >= 1.
         eps: clamp of B, 0 < eps < 0.5.
-        phases: optional phase per sequence, (T_n,) each; uniform time scaling by default.
+        phases: optional explicit phase per sequence, (T_n,) each, for a uniform model (a
+            caller's own phase; the model is labelled uniform).
+        phase: the model's phase mapping (:data:`core.semantic.events.PHASES`); with
+            ``"arc_length"`` each sequence is phased by its path's normalised arc length.
+        paths: (T_n, D) hand path per sequence [m], needed by ``"arc_length"``.
 
     Raises:
-        InvalidData: on an empty training set or a bad sequence; InvalidParameter on N_s or eps.
+        InvalidData: on an empty training set, a bad sequence, or ``"arc_length"`` without a
+            path; InvalidParameter on N_s, eps or phase, or explicit phases with
+            ``"arc_length"``.
     """
     check_n_states(n_states)
     check_eps(eps)
     if len(sequences) == 0:
         raise InvalidData("the training set is empty: at least one sequence is needed")
-    if phases is not None and len(phases) != len(sequences):
-        raise ShapeMismatch(f"{len(phases)} phases given for {len(sequences)} sequences")
-    obs = [
-        observations(s, n_states, None if phases is None else phases[n])
-        for n, s in enumerate(sequences)
-    ]
-    return train_psm_from_observations(np.stack(obs), eps)
+    if phases is not None and phase != "uniform":
+        raise InvalidParameter(f"explicit phases are for a uniform model, not phase={phase!r}")
+    for name, given in (("phases", phases), ("paths", paths)):
+        if given is not None and len(given) != len(sequences):
+            raise ShapeMismatch(f"{len(given)} {name} given for {len(sequences)} sequences")
+    own: Sequence[ArrayLike | None] = phases if phases is not None else [
+        sequence_phase(phase, np.shape(s)[0] if np.ndim(s) else 0,
+                       None if paths is None else paths[n])
+        for n, s in enumerate(sequences)]
+    obs = [observations(s, n_states, own[n]) for n, s in enumerate(sequences)]
+    return train_psm_from_observations(np.stack(obs), eps, phase)
 
 
 def log_likelihood_observations(psm: PSM, obs: ArrayLike) -> NDArray[np.float64] | float:
@@ -218,17 +250,26 @@ def log_likelihood_observations(psm: PSM, obs: ArrayLike) -> NDArray[np.float64]
     return float(out) if o.ndim == 1 else np.asarray(out, dtype=np.float64)
 
 
-def log_likelihood(psm: PSM, events: ArrayLike, phase: ArrayLike | None = None) -> float:
+def log_likelihood(psm: PSM, events: ArrayLike, phase: ArrayLike | None = None,
+                   path: ArrayLike | None = None) -> float:
     """Log-likelihood L* of an event sequence under a PSM, Eq. (15)-(16).
 
     Args:
         psm: the model.
         events: (T,) event sequence in {0, 1}, T >= max(2, N_s).
-        phase: optional (T,) phase; uniform time scaling, Eq. (3), by default.
+        phase: optional explicit (T,) phase; by default the model's own mapping
+            (:func:`core.semantic.events.sequence_phase`).
+        path: (T, D) hand path [m] at the events' samples; an arc-length PSM needs it when no
+            explicit phase is given, a uniform one does not read it.
 
     Returns:
         L* [nats].
+
+    Raises:
+        InvalidData: an arc-length PSM given neither a phase nor a path, or bad events.
     """
+    if phase is None:
+        phase = sequence_phase(psm.phase, np.shape(events)[0] if np.ndim(events) else 0, path)
     return float(log_likelihood_observations(psm, observations(events, psm.n_states, phase)))
 
 

@@ -2,8 +2,11 @@
 
 :func:`psm_held_out_confusion` scores PSMs on recordings they were not trained on: the
 labelled recordings are split (a seeded permutation), a PSM of each action is trained on one
-part with the settings of the action's newest stored PSM, and each labelled segment of the
-other part goes to the PSM under which its events are most likely (Eq. (15)-(16)).
+part with the settings of the action's newest stored PSM (its phase mapping included: a PSM
+stored before the mapping existed is uniform), and each labelled segment of the other part goes
+to the PSM under which its events are most likely (Eq. (15)-(16)), each PSM phasing the segment
+by its own mapping (an arc-length PSM reads the segment's hand path on the frame clock; it
+cannot score a segment of a recording without a trajectory, which it ranks last).
 """
 
 from __future__ import annotations
@@ -18,7 +21,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from core.errors import ApprenticeError, InvalidData, InvalidParameter, NotFound
-from core.models import KINDS, Example, recognize, train_model
+from core.io import Recording, Segment
+from core.models import KINDS, Example, frame_positions, recognize, train_model
 from core.semantic import PSM
 from server.services.context import Context
 from server.store import ModelRow
@@ -169,17 +173,16 @@ def psm_held_out_confusion(ctx: Context, rng: np.random.Generator,
             if not examples:
                 raise NotFound(f"no segment labelled {action!r} in the {len(train)} training "
                                f"recordings")
-            psms[action] = PSM.from_dict(train_model("psm", examples, row.params).body["psm"])
+            params = {**row.params, "phase": PSM.from_dict(row.body["psm"]).phase}
+            psms[action] = PSM.from_dict(train_model("psm", examples, params).body["psm"])
         except ApprenticeError as exc:
             left_out.append(f"{action}: {exc}")
     names = list(psms)
     counts = np.zeros((len(names), len(names)), np.int64)
     for rid in test:
-        events = recs[rid].events
-        assert events is not None  # segs holds only recordings with events
         for seg in segs[rid]:
             if seg.action in psms:
-                scores = [_score(m, events[seg.start:seg.end]) for m in psms.values()]
+                scores = [_score(m, recs[rid], seg) for m in psms.values()]
                 counts[names.index(seg.action), int(np.argmax(scores))] += 1
     return HeldOutConfusion(tuple(names), counts, tuple(train), tuple(test), tuple(left_out))
 
@@ -191,8 +194,13 @@ def _newest_psm_rows(ctx: Context) -> dict[str, ModelRow]:
     return dict(sorted(out.items()))
 
 
-def _score(psm: PSM, events: NDArray[np.uint8]) -> float:
+def _score(psm: PSM, rec: Recording, seg: Segment) -> float:
+    """L* of the segment's events under the PSM with its own phase; -inf if it cannot score."""
+    assert rec.events is not None  # the confusion scores only recordings with events
     try:
-        return float(psm.log_likelihood(events))
+        path = None
+        if psm.phase == "arc_length" and rec.position is not None:
+            path = frame_positions(rec, seg.start, seg.end)
+        return float(psm.log_likelihood(rec.events[seg.start:seg.end], path=path))
     except ApprenticeError:
         return -np.inf

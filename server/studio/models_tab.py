@@ -248,9 +248,18 @@ def _some(ids: Sequence[str], most: int = 6) -> str:
     return shown + (f" and {len(ids) - most} more" if len(ids) > most else "")
 
 
+def _params(row: ModelRow) -> str:
+    """The training params; a PSM's phase mapping from its body (old PSMs: uniform)."""
+    shown = dict(row.params)
+    if row.kind == "psm":
+        shown["phase"] = PSM.from_dict(row.body["psm"]).phase
+    return ", ".join(f"{k}={v}" for k, v in shown.items())
+
+
 def _models_markdown(rows: Sequence[ModelRow]) -> str:
     if not rows:
         return "*No models yet.*"
-    lines = ["| model | kind | action | recordings |", "|---|---|---|---|"]
-    lines += [f"| {r.id} | {r.kind} | {r.action} | {len(r.recordings)} |" for r in rows[:12]]
+    lines = ["| model | kind | action | recordings | params |", "|---|---|---|---|---|"]
+    lines += [f"| {r.id} | {r.kind} | {r.action} | {len(r.recordings)} | {_params(r)} |"
+              for r in rows[:12]]
     return "\n".join(lines)

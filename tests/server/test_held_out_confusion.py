@@ -4,7 +4,8 @@ Six recordings are labelled reach / pour / withdraw with events of a pattern of 
 own (reach: early in the segment, pour: dense, withdraw: late) and noise. PSMs are trained
 over REST; the held-out confusion must (1) split the labelled recordings into two disjoint
 parts, (2) equal a confusion computed here from the split alone (PSMs of the stored ones'
-settings, trained with :func:`core.semantic.train_psm` on the training part's segments, each
+settings, their phase included: uniform, or the arc length of the segment's path, by the loop
+references of tests/semantic/arc_reference.py, on the training part's segments, each
 held-out segment given to the PSM with the highest Eq. (15)-(16) log-likelihood), and (3)
 leave out an action that only held-out recordings have: no PSM can be trained on it.
 """
@@ -19,9 +20,10 @@ from fastapi.testclient import TestClient
 
 from core.errors import InvalidData, InvalidParameter
 from core.io import Segment, save_recording
-from core.semantic import train_psm
+from core.semantic import observations
 from server.app import create_app
 from server.services import models
+from tests.semantic import arc_reference as ref
 from tests.server.conftest import make_recording
 
 ACTIONS = ("reach", "pour", "withdraw")
@@ -54,35 +56,42 @@ def app_client(settings, tmp_path):
         yield app, client
 
 
-def _train_over_rest(client, n_states: int = 6) -> None:
+def _train_over_rest(client, n_states: int = 6, phase: str = "uniform") -> None:
     ids = [f"milk-{i:02d}" for i in range(6)]
     for action in ACTIONS:
         r = client.post("/api/models", json={"kind": "psm", "action": action, "recordings": ids,
-                                             "params": {"n_states": n_states}})
+                                             "params": {"n_states": n_states, "phase": phase}})
         assert r.status_code == 201, r.text
+        assert r.json()["params"]["phase"] == phase
 
 
-def _independent(client, train, test, n_states):
+def _independent(client, train, test, n_states, phase):
     def segments(rid):
         return client.get(f"/api/recordings/{rid}/labels").json()["segments"]
 
-    def events(rid):
-        return np.asarray(_recording(int(rid[-2:])).events)
+    def obs(rid, s):  # O of the segment, uniform (Eq. (3)) or by its path's arc length
+        rec = _recording(int(rid[-2:]))
+        e = rec.events[s["start"]:s["end"]]
+        if phase == "uniform":
+            return observations(e, n_states)
+        return ref.arc_observations(e, ref.frame_path(rec.t, rec.position, rec.fps,
+                                                      s["start"], s["end"]), n_states)
 
-    psms = {a: train_psm([events(r)[s["start"]:s["end"]] for r in train for s in segments(r)
-                          if s["action"] == a], n_states) for a in ACTIONS}
+    p = {a: ref.p_event([obs(r, s) for r in train for s in segments(r) if s["action"] == a],
+                        0.01) for a in ACTIONS}
     counts = np.zeros((3, 3), np.int64)
     for rid in test:
         for s in segments(rid):
-            ll = [psms[a].log_likelihood(events(rid)[s["start"]:s["end"]]) for a in ACTIONS]
+            ll = [ref.log_likelihood(p[a], list(obs(rid, s))) for a in ACTIONS]
             counts[ACTIONS.index(s["action"]), int(np.argmax(ll))] += 1
     return counts
 
 
-def test_the_matrix_scores_held_out_recordings_with_psms_trained_on_the_rest(app_client
+@pytest.mark.parametrize("phase", ["uniform", "arc_length"])
+def test_the_matrix_scores_held_out_recordings_with_psms_trained_on_the_rest(app_client, phase
                                                                             ) -> None:
     app, client = app_client
-    _train_over_rest(client)
+    _train_over_rest(client, phase=phase)
     ctx = app.state.context
     result = models.psm_held_out_confusion(ctx, np.random.default_rng(0))
     labelled = {f"milk-{i:02d}" for i in range(6)}
@@ -90,7 +99,7 @@ def test_the_matrix_scores_held_out_recordings_with_psms_trained_on_the_rest(app
     assert set(result.train_ids) | set(result.test_ids) == labelled
     assert len(result.test_ids) == 2  # ceil(0.3 * 6)
     assert result.actions == tuple(sorted(ACTIONS))
-    want = _independent(client, result.train_ids, result.test_ids, 6)
+    want = _independent(client, result.train_ids, result.test_ids, 6, phase)
     order = [ACTIONS.index(a) for a in result.actions]
     np.testing.assert_array_equal(result.counts, want[np.ix_(order, order)])
     assert result.counts.sum() == 3 * len(result.test_ids)

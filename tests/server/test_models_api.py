@@ -12,7 +12,7 @@ from core.trajectory import DMP
 def test_train_a_psm_and_read_its_b_matrix(client: TestClient, embedded) -> None:
     ids = ["milk-00", "milk-01", "milk-02"]
     r = client.post("/api/models", json={"kind": "psm", "action": "pour", "recordings": ids,
-                                         "params": {"n_states": 4}})
+                                         "params": {"n_states": 4, "phase": "uniform"}})
     assert r.status_code == 201, r.text
     model = client.get(f"/api/models/{r.json()['id']}").json()
     # The same PSM trained directly from the same segments (labels: third of 60 frames).
@@ -28,7 +28,8 @@ def test_train_a_psm_and_read_its_b_matrix(client: TestClient, embedded) -> None
 def test_recognize_scores_the_recording(client: TestClient, embedded) -> None:
     mid = client.post("/api/models", json={"kind": "psm", "action": "pour",
                                            "recordings": ["milk-00", "milk-01"],
-                                           "params": {"n_states": 4}}).json()["id"]
+                                           "params": {"n_states": 4, "phase": "uniform"}
+                                           }).json()["id"]
     out = client.post(f"/api/models/{mid}/recognize", json={"recording": "milk-02", "top": 3,
                                                              "min_length": 10,
                                                              "max_length": 30}).json()
