@@ -101,9 +101,15 @@ def _scores(psm: PSM, events: NDArray[np.uint8], path: NDArray[np.float64] | Non
     if psm.phase == "uniform":
         return score_subsequences(psm, events, min_length, max_length)
     assert path is not None  # psm_hypotheses checked
-    found = score_path_windows(psm, events, path, min_length, max_length)
+    return score_path_windows(psm, events, path, min_length, max_length)
+
+
+_STILL = "the hand never moves in any window: an arc-length PSM has no phase to score"
+
+
+def _some(found: SubsequenceScores) -> SubsequenceScores:
     if len(found) == 0:
-        raise InvalidData("the hand never moves in any window: an arc-length PSM has no phase")
+        raise InvalidData(_STILL)
     return found
 
 
@@ -146,7 +152,7 @@ def psm_hypotheses(
     n = events.shape[0]
     lengths = max(1, min(max_length, n) - min_length + 1)
     if n * lengths <= max_cells:
-        return select_hypotheses(_scores(psm, events, path, min_length, max_length), k,
+        return select_hypotheses(_some(_scores(psm, events, path, min_length, max_length)), k,
                                  selection)
     step = max(1, max_cells // lengths)
     kept = []
@@ -156,7 +162,11 @@ def psm_hypotheses(
         every = _scores(psm, part, None if path is None else path[first:stop], min_length,
                         max_length)
         own = every.take(np.flatnonzero(every.starts < step))
+        if len(own) == 0:  # an arc-length PSM: the hand rests through this chunk
+            continue
         best = select_hypotheses(own, k, selection)
         kept.append(SubsequenceScores(best.starts + first, best.ends + first, best.scores))
+    if not kept:
+        raise InvalidData(_STILL)
     merged = _concat(kept)
     return select_hypotheses(merged, k, selection)

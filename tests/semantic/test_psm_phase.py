@@ -123,3 +123,22 @@ def test_every_window_is_phased_by_its_own_path() -> None:
     top = top_path_windows(psm, events, path, 4, 20, 7)
     assert top.as_tuples() == got.top(7).as_tuples()
     assert path_window_cells(t, 4, 20) == sum((t - n + 1) * n for n in range(4, 21))
+
+
+def test_the_extraction_filter_phases_an_arc_length_psm_by_each_window_path() -> None:
+    from core.recognition.hypotheses import psm_hypotheses
+
+    rng = np.random.default_rng(7)
+    seqs, paths = _data(rng, 6, 4)
+    psm = train_psm(seqs, 4, phase="arc_length", paths=paths)
+    events = (rng.random(120) < 0.2).astype(np.uint8)
+    path = _walk(rng, 120)
+    p = psm.p_event.tolist()
+    want = sorted(ref.log_likelihood(p, ref.arc_observations(events[s:s + n], path[s:s + n], 4))
+                  for n in range(6, 16) for s in range(120 - n + 1)
+                  if np.any(np.diff(path[s:s + n], axis=0)))[::-1][:30]
+    for cells in (10**6, 100):  # one pass, and chunks of starts
+        got = psm_hypotheses(psm, events, 6, 15, 30, "top", max_cells=cells, path=path)
+        np.testing.assert_allclose(got.scores, want, atol=1e-12)
+    with pytest.raises(InvalidData, match="path"):
+        psm_hypotheses(psm, events, 6, 15, 30, "top")

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
+from core.recognition import recording_accuracy
 from core.semantic import PSM, uniform_state_index
 from server.store import ModelRow
 from server.studio.models_tab import _models_markdown
@@ -131,3 +132,34 @@ def app_client_store(settings, embedded):
     app = create_app(settings.replace(studio=False, recordings_dir=embedded))
     with TestClient(app) as c:
         yield c, app.state.context.store, load_recording(embedded / "milk-01").events
+
+
+def test_extraction_takes_psms_of_either_phase(client) -> None:
+    test_id, truth, frames, models = tea.teach(client)  # default phase: arc length
+    s = tea.segments(tea.PLANTED, np.random.default_rng(100))  # the test recording, again
+    events, t, path, _ = tea.assemble([s["rest0"], s["pour"], s["lift"], s["rest3"]])
+    whole = ref.frame_path(t, path, tea.FPS, 0, len(events))
+    ids = [rid for rid in client.get("/api/models", params={"kind": "psm"}).json()[0]
+           ["recordings"]]
+    for phase in ("arc_length", "uniform"):
+        pairs = []
+        for action in tea.ACTIONS:
+            r = client.post("/api/models", json={"kind": "psm", "action": action,
+                                                 "recordings": ids,
+                                                 "params": {"n_states": 5, "phase": phase}})
+            assert r.status_code == 201, r.text
+            pairs += [r.json()["id"], models[(action, "phmm")]]
+        job = client.post("/api/extractions", json={"recording": test_id, "models": pairs,
+                                                    "wait_s": 20}).json()
+        assert job["status"] == "done", job
+        found = {g["action"]: (g["start"], g["end"]) for g in job["result"]["segments"]}
+        planted = {g["action"]: (g["start"], g["end"]) for g in truth}
+        assert recording_accuracy(found, planted, frames) >= 0.9, (phase, found, planted)
+        for g, psm_id in zip(job["result"]["segments"], pairs[::2], strict=True):
+            p = PSM.from_dict(client.get(f"/api/models/{psm_id}").json()["body"]["psm"])
+            assert p.phase == phase
+            a, b = g["start"], g["end"]
+            obs = (ref.arc_observations(events[a:b], whole[a:b], 5) if phase == "arc_length"
+                   else _uniform(events[a:b], 5))
+            assert g["psm_log_likelihood"] == pytest.approx(
+                ref.log_likelihood(p.p_event.tolist(), obs), abs=1e-9)
