@@ -135,10 +135,10 @@ def test_the_extraction_filter_phases_an_arc_length_psm_by_each_window_path() ->
     path = _walk(rng, 120)
     p = psm.p_event.tolist()
     want = sorted(ref.log_likelihood(p, ref.arc_observations(events[s:s + n], path[s:s + n], 4))
-                  for n in range(6, 16) for s in range(120 - n + 1)
-                  if np.any(np.diff(path[s:s + n], axis=0)))[::-1][:30]
-    for cells in (10**6, 100):  # one pass, and chunks of starts
-        got = psm_hypotheses(psm, events, 6, 15, 30, "top", max_cells=cells, path=path)
+                  for n in range(6, 13) for s in range(120 - n + 1)
+                  if np.any(np.diff(path[s:s + n], axis=0)))[::-1]
+    for cells in (10**6, 100):  # one pass, and chunks of starts; k: every window
+        got = psm_hypotheses(psm, events, 6, 12, len(want), "top", max_cells=cells, path=path)
         np.testing.assert_allclose(got.scores, want, atol=1e-12)
     with pytest.raises(InvalidData, match="path"):
-        psm_hypotheses(psm, events, 6, 15, 30, "top")
+        psm_hypotheses(psm, events, 6, 12, 30, "top")

@@ -43,7 +43,9 @@ def _recording(i: int):
         where = {"reach": part < 0.3, "pour": rng.random(e - s) < 0.6, "withdraw": part > 0.7}
         events[s:e] |= where[action].astype(np.uint8)
     labels = tuple(Segment(a, bounds[k], bounds[k + 1]) for k, a in enumerate(ACTIONS))
-    return replace(rec, events=events, labels=labels)
+    u = 3.0 * (rec.t / rec.t[-1]) ** 3  # a hand that speeds up: arc length is not time
+    position = np.stack([np.sin(u), np.cos(u), 0.1 * u], axis=1)
+    return replace(rec, events=events, labels=labels, position=position)
 
 
 @pytest.fixture

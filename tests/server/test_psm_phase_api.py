@@ -98,6 +98,7 @@ def test_arc_length_without_a_trajectory_is_a_422_naming_the_recording(client) -
     r = client.post("/api/models", json={"kind": "psm", "action": "pour", "recordings": ids,
                                          "params": {"phase": "arc_length"}})
     assert r.status_code == 422 and bare in r.text and own[0][0] not in r.text, r.text
+    assert "phase='arc_length' needs the hand's path" in r.text
     r = client.post("/api/models", json={"kind": "psm", "action": "pour", "recordings": ids})
     assert r.status_code == 201, r.text
     assert (r.json()["params"]["phase"], r.json()["params"]["n_states"]) == ("uniform", 10)
