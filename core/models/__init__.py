@@ -1,6 +1,7 @@
 """Models of one action trained from labelled segments, and their use on recordings.
 
-The model kinds (:data:`KINDS`): ``psm`` (the events of the action's segments, Eq. (6)-(14)),
+The model kinds (:data:`KINDS`): ``psm`` (the events of the action's segments, Eq. (6)-(14),
+phased uniformly or by the arc length of the hand's path, :class:`core.models.params.PsmParams`),
 ``dmp`` and ``aldmp`` (the hand path of one segment, Eq. (17)-(53)), ``phmm`` (the hand paths
 of all segments with the object position as the parameter theta, Appendix A). Each kind's
 parameters are a config (:mod:`core.config`) with their bounds declared next to them. A trained

@@ -5,9 +5,11 @@ Each action comes as a trained PSM and a trained PHMM (model bodies, :mod:`core.
 bounded by the training lengths +- ``length_margin``, the PHMM's background g and training
 thetas) and checks it against the recording; :func:`extract_actions` runs the hierarchy on the
 recording (:func:`core.recognition.extract_action`):
-the PSM scores every window of the event stream in bounded chunks, the ``n_hypotheses`` best go
-to the PHMM over the hand path on the frame clock, each scored at its own theta estimated by
-the PHMM's EM (theta is never read from the recording). The options are a config
+the PSM scores every window of the event stream in bounded chunks (with its own phase
+mapping: an arc-length PSM phases each window by the hand path over it), the
+``n_hypotheses`` best go to the PHMM over the hand path on the frame clock, each scored at
+its own theta estimated by the PHMM's EM (theta is never read from the recording). The
+options are a config
 (:class:`ExtractionOptions`); by default the 30 best windows that overlap little
 (``"distinct"``) each refined by the PHMM, the other actions' PHMMs in the background. The
 thesis's own setting is ``selection="top", refine="none", competitors=False``.
