@@ -16,11 +16,13 @@ same known theta, emission matrix, length-fair score and end condition), for eve
 allowed length, with the same fast kernel: one scaled table over all starts
 (:class:`core.recognition.scoring.Band`, every window from s a prefix of the pass from s), exact
 wherever a window could win; :func:`phmm_only_reference` is its log-space reference. Neither
-method estimates theta per window: the object position is known per recording. So the two
-differ only in which windows the PHMM sees. With prefixes shared, the PHMM costs O(S) per
-(start, length) cell, the same order as the PSM's O(N_s) per window, so the semantic filter can
-save at most a constant factor here; against a PHMM that scores each window on its own (O(L S)
-per window, as the thesis's evaluation does), it saves a factor of about L.
+method estimates theta per window: the object position is known per recording, and both return
+the same fields (the window, its score, its PHMM log-likelihood read off the score, its PSM
+score). So the two differ only in which windows the PHMM sees. With prefixes shared, the PHMM
+costs O(S) per (start, length) cell, the same order as the PSM's O(N_s) per window, so the
+semantic filter can save at most a constant factor here; against a PHMM that scores each
+window on its own (O(L S) per window, as the thesis's evaluation does), it saves a factor of
+about L.
 """
 
 from __future__ import annotations
@@ -80,8 +82,10 @@ class Extraction:
             hypothesis the scaled forward could not resolve and that provably scores below
             the winner (:meth:`core.recognition.scoring.Scorer.candidates`).
         theta: (P,) the theta the winner was scored at: the one given, or its own estimate.
-        log_likelihood: the winner's PHMM log-likelihood at theta [nats] (NaN for PSM-only).
-        psm_score: the winner's PSM log-likelihood L*, Eq. (15) [nats].
+        log_likelihood: the winner's PHMM log-likelihood at theta [nats] (NaN for PSM-only);
+            with a given theta read off its score (:meth:`Scorer.log_likelihood`), the same
+            for the hierarchy and PHMM-only.
+        psm_score: the winner's PSM log-likelihood L*, Eq. (15) [nats] (NaN for PSM-only).
     """
 
     action: str
@@ -166,6 +170,7 @@ def extract_action(
     e, x = check_recording(events, positions, model.phmm)
     top = psm_hypotheses(model.psm, e, model.min_length, model.max_length, n_hypotheses,
                          selection)
+    scorer: Scorer | None = None
     if theta is None:
         own = score_at_own_theta(model, x, top.starts, top.ends, score)
         fair = own.fair
@@ -173,13 +178,15 @@ def extract_action(
         th, ll = own.thetas[best], float(own.log_likelihood[best])
     else:
         th = check_theta(theta, model.phmm.n_params)
-        fair = Scorer.build(model, x, th, score).candidates(top.starts, top.ends, np.inf)
+        scorer = Scorer.build(model, x, th, score)
+        fair = scorer.candidates(top.starts, top.ends, np.inf)
         best = int(np.nanargmax(fair))
         ll = float("nan")
     start, end, value = int(top.starts[best]), int(top.ends[best]), float(fair[best])
     how = check_refine(refine)
     if how == "winner":
-        start, end, value = _refine_locally(model, x, th, score, start, end, value)
+        known = None if theta is None else scorer  # theta known: the recording's own tables
+        start, end, value = _refine_locally(model, x, th, score, start, end, value, known)
     elif how == "each":
         thetas = own.thetas if theta is None else np.broadcast_to(th, (len(top), th.size))
         climbs = [_climb(model, x, thetas[k], theta is None, score, int(top.starts[k]),
@@ -190,6 +197,8 @@ def extract_action(
     if theta is None and how != "none":
         again = score_at_own_theta(model, x, np.array([start]), np.array([end]), score)
         value, ll, th = float(again.fair[0]), float(again.log_likelihood[0]), again.thetas[0]
+    if scorer is not None:  # theta known: the winner's likelihood is read off its score
+        ll = scorer.log_likelihood(value, start, end)
     if not np.isfinite(ll):
         ll = window_log_likelihood(model, x[start:end], th)
     return Extraction(model.name, start, end, value, top, fair, th, ll,
@@ -232,11 +241,15 @@ def _climb(model: ActionModel, x: NDArray[np.float64], theta: NDArray[np.float64
 
 
 def _refine_locally(model: ActionModel, x: NDArray[np.float64], theta: NDArray[np.float64],
-                    score: str, start: int, end: int, value: float) -> tuple[int, int, float]:
-    """The refinement on the frames within REFINE_SPAN max_length of the window."""
+                    score: str, start: int, end: int, value: float,
+                    whole: Scorer | None = None) -> tuple[int, int, float]:
+    """The refinement on the frames within REFINE_SPAN max_length of the window.
+
+    ``whole``: the recording's tables at this theta when already built (read, not rebuilt).
+    """
     lo = max(0, start - REFINE_SPAN * model.max_length)
     hi = min(x.shape[0], end + REFINE_SPAN * model.max_length)
-    local = Scorer.build(model, x[lo:hi], theta, score)
+    local = Scorer.build(model, x[lo:hi], theta, score) if whole is None else whole.part(lo, hi)
     s, e, v = refine_window(local, start - lo, end - lo, value)
     return s + lo, e + lo, v
 
@@ -276,12 +289,13 @@ def extract_phmm_only(
     """
     if kernel not in KERNELS:
         raise InvalidParameter(f"kernel={kernel!r} is unknown; allowed: {KERNELS}")
-    _, x = check_recording(events, positions, model.phmm)
+    e, x = check_recording(events, positions, model.phmm)
     n = x.shape[0]
     if n < model.min_length:
         raise InvalidData(f"the recording has {n} samples, fewer than min_length="
                           f"{model.min_length}")
-    scorer = Scorer.build(model, x, theta, score)
+    th = check_theta(theta, model.phmm.n_params)
+    scorer = Scorer.build(model, x, th, score)
     if kernel == "scaled" and scorer.scaled():
         start, end, value = Band(scorer, 0, n - model.min_length).best()
     else:
@@ -289,7 +303,9 @@ def extract_phmm_only(
     if not np.isfinite(value):
         raise InvalidData(f"no window of {model.name!r} has a finite PHMM likelihood")
     empty = SubsequenceScores(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
-    return Extraction(model.name, start, end, value, empty, np.zeros(0))
+    return Extraction(model.name, start, end, value, empty, np.zeros(0), th,
+                      scorer.log_likelihood(value, start, end),
+                      float(log_likelihood(model.psm, e[start:end])))
 
 
 def phmm_only_reference(scorer: Scorer) -> tuple[int, int, float]:

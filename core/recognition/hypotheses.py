@@ -54,32 +54,61 @@ def select_hypotheses(
         raise InvalidParameter(f"selection={selection!r} is unknown; allowed: {SELECTIONS}")
     if not 0.0 <= max_overlap < 1.0:
         raise InvalidParameter(f"max_overlap must lie in [0, 1), got {max_overlap!r}")
+    if selection == "top" and (isinstance(k, bool) or not isinstance(k, int | np.integer)
+                               or k < 1):
+        raise InvalidParameter(f"k must be an integer >= 1, got {k!r}")
+    if len(scores) == 0:
+        return scores
+    key = _order_key(scores)
     if selection == "top":
-        return scores.top(k)
-    ranked = scores.take(scores.order())
-    return ranked.take(_suppress(ranked, k, max_overlap))
+        if k < len(key):
+            pick = np.argpartition(key, k - 1)[:k]
+            return scores.take(pick[np.argsort(key[pick])])
+        return scores.take(np.argsort(key))
+    return scores.take(_suppress(scores, key, k, max_overlap))
 
 
-def _suppress(ranked: SubsequenceScores, k: int, max_overlap: float) -> NDArray[np.int64]:
-    """Greedy NMS of windows in rank order, at most k indices (tested against the plain loop).
+def _order_key(scores: SubsequenceScores) -> NDArray[np.int64]:
+    """(W,) distinct integers in the order of :meth:`SubsequenceScores.order`.
 
-    Each kept window drops the later ones it overlaps (itself included: IoU 1), and only the
-    survivors, carried as compact int32 arrays, are tested against the next, so the work
-    shrinks as windows are suppressed.
+    Rank, then start, then end, so the best windows are found without sorting every window.
     """
-    small = np.int32 if len(ranked) < 2**31 and ranked.ends.max(initial=0) < 2**31 else np.int64
-    idx = np.arange(len(ranked), dtype=small)
-    starts, ends = ranked.starts.astype(small), ranked.ends.astype(small)
+    n = int(scores.ends.max()) + 1
+    rank = scores.rank
+    if rank is None or (int(rank.max()) + 1) * n * n >= 2**62:
+        key = np.empty(len(scores), dtype=np.int64)
+        key[scores.order()] = np.arange(len(scores))
+        return key
+    return (rank.astype(np.int64) * n + scores.starts) * n + scores.ends
+
+
+def _suppress(scores: SubsequenceScores, key: NDArray[np.int64], k: int,
+              max_overlap: float) -> NDArray[np.int64]:
+    """Greedy NMS in the order of ``key``, at most k indices (tested against the plain loop).
+
+    The best survivor (smallest key) is kept and drops the survivors it overlaps (itself
+    included: IoU 1); only the survivors, carried as compact int32 arrays, are tested against
+    the next, so the work shrinks as windows are suppressed, and no window is sorted. The
+    IoU is inter / union with union = L + L_0 - inter (the same integers as
+    max(e, e_0) - min(s, s_0)).
+    """
+    small = np.int32 if len(scores) < 2**31 and scores.ends.max(initial=0) < 2**31 else np.int64
+    idx = np.arange(len(scores), dtype=small)
+    starts: NDArray[np.signedinteger] = scores.starts.astype(small)
+    ends: NDArray[np.signedinteger] = scores.ends.astype(small)
+    lengths = ends - starts
     chosen: list[int] = []
     while idx.size and len(chosen) < k:
-        chosen.append(int(idx[0]))
-        s, e = starts[0], ends[0]
+        j = int(np.argmin(key))
+        chosen.append(int(idx[j]))
+        s, e = starts[j], ends[j]
         inter = np.minimum(ends, e)
         inter -= np.maximum(starts, s)  # < 0: apart, the test holds
-        union = np.maximum(ends, e)
-        union -= np.minimum(starts, s)
+        union = lengths + (e - s)
+        union -= inter
         keep = inter / union <= max_overlap
-        idx, starts, ends = idx[keep], starts[keep], ends[keep]
+        idx, starts, ends, lengths, key = (idx[keep], starts[keep], ends[keep], lengths[keep],
+                                           key[keep])
     return np.array(chosen, dtype=np.int64)
 
 

@@ -6,8 +6,7 @@ PHMM picks the best hypothesis [s, e), it also scores every window whose start a
 within one PSM bin, ceil((e - s) / N_s) samples, of s and e (the PSM's resolution), moves to
 the best, and repeats until no neighbour scores higher (a hill-climb; the score only rises, so
 it stops). Each step scores only that neighbourhood, (2w + 1)^2 windows from 2w + 1 starts,
-read from one scaled table of every window starting within three bins of the current start
-(:class:`core.recognition.scoring.Band`).
+by one scaled pass over those starts (:meth:`core.recognition.scoring.Scorer.above`).
 """
 
 from __future__ import annotations
@@ -15,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from core.recognition.scoring import Band, Scorer, band_table
+from core.recognition.scoring import Scorer, band_table
 
 __all__ = ["neighbours", "refine", "refine_reference"]
 
@@ -36,26 +35,17 @@ def neighbours(
 def refine(scorer: Scorer, start: int, end: int, value: float) -> tuple[int, int, float]:
     """Hill-climb over one-PSM-bin neighbourhoods (module docstring).
 
-    The scores of every window starting within three bins of the current start come from one
-    scaled pass (:class:`Band`), made exact, in one log-space call, for every window of the
-    band that could beat the current one (the value only rises, so that stays true while the
-    climb is in the band); the band is recomputed only when the climb leaves it. Each step
-    moves to the best of the (2w + 1)^2 neighbours (ties: the earlier start, then the earlier
-    end).
-    :func:`refine_reference` is the plain log-space version it is tested against.
+    Each step scores the (2w + 1)^2 neighbours by one scaled pass over their 2w + 1 starts
+    (:meth:`Scorer.above`, exact for every neighbour that could be the best one and beat the
+    current value; one left NaN is never chosen) and moves to the best (ties: the earlier
+    start, then the earlier end). :func:`refine_reference` is the plain log-space version it
+    is tested against.
     """
     if not scorer.scaled():
         return refine_reference(scorer, start, end, value)
-    m, n = scorer.model, len(scorer.log_emis)
-    band: Band | None = None
     while True:
-        w = -(-(end - start) // m.psm.n_states)
-        if band is None or not band.covers(max(0, start - w), min(n - m.min_length, start + w)):
-            band = Band(scorer, max(0, start - 3 * w),
-                         max(0, min(n - m.min_length, start + 3 * w)))
-            band.resolve_above(value)  # the climb only rises: NaN entries can never be chosen
         ss, ee = neighbours(scorer, start, end)
-        near = band.scores(ss, ee)
+        near = scorer.above(ss, ee, value)
         near = np.where(np.isnan(near), -np.inf, near)
         k = int(np.argmax(near))
         if not near[k] > value:

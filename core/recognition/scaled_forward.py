@@ -42,41 +42,48 @@ TINY = 1e-280
 BLOCK = 64  # starts per solve in scaled_prefix_log_likelihoods (measured: 32-64 is fastest)
 
 
-def _solve_stay(stay: NDArray[np.float64], rhs: NDArray[np.float64]) -> NDArray[np.float64]:
-    """x_t = rhs_t + stay_t x_{t-1} along axis 0 (x_{-1} = 0), all columns at once."""
-    band = np.ones((2, stay.shape[0]))
-    band[1, :-1] = -stay[1:]
-    x, info = dtbtrs(band, rhs, uplo="L", diag="U")
-    if info != 0:
-        raise InvalidParameter(f"the bidiagonal solve failed (LAPACK info {info})")
-    return x
-
-
 def _scaled_alphas(
     phmm: PHMM, emis: NDArray[np.float64], rows: NDArray[np.int64], final_state: bool
 ) -> NDArray[np.float64]:
     """Scaled forward variables summed over states (or the last state's), (n, R).
+
+    State j's forward variables over time solve x_t = rhs_t + a_jj b~_t(j) x_{t-1}, rhs_t =
+    a_{j-1,j} b~_t(j) x_{t-1}(j - 1) (+ pi_j b~_s(j) at each start s): one unit lower
+    bidiagonal solve (LAPACK ``dtbtrs``) per state, all starts as columns. The right-hand
+    sides are built in column-major buffers that the solve overwrites in place (two, swapped
+    from state to state), so no array is allocated or copied per state.
 
     Args:
         phmm: a model with a bidiagonal transmat.
         emis: (n, S) scaled densities b~_t(j) of the frames spanned.
         rows: (R,) each start's frame index in ``emis``.
         final_state: keep the last state only.
+
+    Raises:
+        InvalidParameter: if LAPACK reports a failed solve.
     """
     n, n_states = emis.shape
-    cols = np.arange(rows.shape[0])
-    a = phmm.transmat
-    prev = np.zeros((n, rows.shape[0]))
-    total = np.zeros_like(prev)
+    r = rows.shape[0]
+    cols = np.arange(r)
+    a, pi = phmm.transmat, phmm.startprob
+    first = emis[rows]  # (R, S): each start's own frame
+    prev, rhs = np.zeros((n, r), order="F"), np.zeros((n, r), order="F")
+    total = None if final_state else np.zeros((n, r), order="F")
+    band = np.ones((2, n), order="F")
     for j in range(n_states):
-        rhs = np.zeros_like(prev)
         if j > 0:
-            rhs[1:] = prev[:-1] * (a[j - 1, j] * emis[1:, j])[:, None]
-        rhs[rows, cols] += phmm.startprob[j] * emis[rows, j]
-        prev = _solve_stay(a[j, j] * emis[:, j], rhs)
-        if not final_state:
+            rhs[0] = 0.0
+            np.multiply(prev[:-1], (a[j - 1, j] * emis[1:, j])[:, None], out=rhs[1:])
+        if pi[j] != 0.0:
+            rhs[rows, cols] += pi[j] * first[:, j]
+        np.multiply(emis[1:, j], -a[j, j], out=band[1, :-1])
+        x, info = dtbtrs(band, rhs, uplo="L", diag="U", overwrite_b=1)
+        if info != 0:
+            raise InvalidParameter(f"the bidiagonal solve failed (LAPACK info {info})")
+        prev, rhs = x, prev
+        if total is not None:
             total += prev
-    return prev if final_state else total
+    return prev if total is None else total
 
 
 def scaled_window_log_likelihoods(

@@ -29,12 +29,14 @@ Speed. Windows are scored with the scaled left-right forward of
 :mod:`core.recognition.scaled_forward` (S bidiagonal LAPACK solves over time, one column per
 distinct start, no Python loop over time); a window that underflows there is scored in log
 space when its upper bound says it could still win, and left out (NaN) when it provably cannot
-(:meth:`Scorer.candidates`). :class:`Band` holds one scaled table of every window from a run of
-consecutive starts, resolved the same way; :func:`band_table` is its log-space counterpart.
+(:meth:`Scorer.candidates`; :meth:`Scorer.above` for a climb's step). :class:`Band` holds one
+scaled table of every window from a run of consecutive starts (the PHMM-only baseline), resolved
+the same way; :func:`band_table` is its log-space counterpart.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,12 +58,23 @@ SCORES = ("background", "per_sample")
 
 @dataclass(frozen=True)
 class Scorer:
-    """Per-recording tables shared by every window: log emissions and the background's sums."""
+    """Per-recording tables shared by every window: log emissions and the background's sums.
+
+    Attributes:
+        model: the action's models.
+        log_emis: (T, S) log b_i(x_t) at theta.
+        background_prefix: (T + 1,) cumulative sums of log g(x_t), from 0.
+        score: one of :data:`SCORES`.
+        background: (T,) log g(x_t).
+        is_scaled: whether the scaled forward applies (:meth:`scaled`), decided once.
+    """
 
     model: ActionModel
     log_emis: NDArray[np.float64]
     background_prefix: NDArray[np.float64]
     score: str
+    background: NDArray[np.float64]
+    is_scaled: bool
 
     @classmethod
     def build(
@@ -76,8 +89,32 @@ class Scorer:
             raise InvalidParameter(f"score={score!r} is unknown; allowed: {SCORES}")
         log_emis = model.phmm.log_emissions(positions, theta)
         density = model.background_log_density(positions, theta)
+        return cls._of(model, log_emis, density, score)
+
+    @classmethod
+    def _of(cls, model: ActionModel, log_emis: NDArray[np.float64],
+            density: NDArray[np.float64], score: str) -> Scorer:
         prefix = np.concatenate([[0.0], np.cumsum(density)])
-        return cls(model, log_emis, prefix, score)
+        scaled = is_bidiagonal(model.phmm.transmat) and bool(np.all(np.isfinite(log_emis)))
+        return cls(model, log_emis, prefix, score, density, scaled)
+
+    def part(self, lo: int, hi: int) -> Scorer:
+        """The tables of the frames [lo, hi) alone, as :meth:`build` on them would make them.
+
+        The same rows, read not recomputed; the background's sums restart at lo.
+        """
+        if (lo, hi) == (0, self.log_emis.shape[0]):
+            return self
+        return Scorer._of(self.model, self.log_emis[lo:hi], self.background[lo:hi], self.score)
+
+    def log_likelihood(self, fair: float, start: int, end: int) -> float:
+        """The PHMM log-likelihood [nats] of the window [start, end) scoring ``fair``.
+
+        The inverse of :meth:`fair`: equal to the forward's value to round-off.
+        """
+        if self.score == "per_sample":
+            return fair * (end - start)
+        return fair + float(self.background_prefix[end] - self.background_prefix[start])
 
     def fair(self, loglik: NDArray, starts: NDArray, ends: NDArray) -> NDArray[np.float64]:
         """The length-fair score of windows with PHMM log-likelihoods ``loglik``."""
@@ -93,7 +130,7 @@ class Scorer:
 
     def scaled(self) -> bool:
         """Whether the scaled forward applies (left-right A, finite emissions)."""
-        return is_bidiagonal(self.model.phmm.transmat) and bool(np.all(np.isfinite(self.log_emis)))
+        return self.is_scaled
 
     def candidates(self, starts: NDArray, ends: NDArray, floor: float) -> NDArray[np.float64]:
         """Length-fair scores of windows, exact where they could exceed ``floor``.
@@ -103,15 +140,40 @@ class Scorer:
         or the best resolved score, whichever is lower, and is NaN otherwise: such a window is
         provably below both, so neither an argmax nor a "does any beat floor" test needs it.
         """
+        return self._resolved(starts, ends, floor, min)
+
+    def above(self, starts: NDArray, ends: NDArray, floor: float) -> NDArray[np.float64]:
+        """Length-fair scores of windows, exact where one could be the best above ``floor``.
+
+        A climb's step: only such a window is ever chosen. As :meth:`candidates`, but a
+        window the scaled forward cannot resolve is scored exactly only when its upper bound
+        reaches both ``floor`` and the best resolved score: one left NaN is provably below one
+        of them, so it is neither the argmax nor above ``floor`` unless a resolved window is
+        both.
+        """
+        return self._resolved(starts, ends, floor, max)
+
+    def scaled_scores(self, starts: NDArray, ends: NDArray
+                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Length-fair scores of K windows by the scaled forward alone.
+
+        Returns:
+            (K,) scores, NaN where the scaled forward cannot resolve a window, and (K,) upper
+            bounds (the score where resolved).
+        """
         m = self.model
-        if not self.scaled():
-            return self.windows(starts, ends)
         ll, bound = scaled_window_log_likelihoods(m.phmm, self.log_emis, starts, ends,
                                                   m.final_state)
-        fair, upper = self.fair(ll, starts, ends), self.fair(bound, starts, ends)
+        return self.fair(ll, starts, ends), self.fair(bound, starts, ends)
+
+    def _resolved(self, starts: NDArray, ends: NDArray, floor: float,
+                  pick: Callable[[float, float], float]) -> NDArray[np.float64]:
+        if not self.scaled():
+            return self.windows(starts, ends)
+        fair, upper = self.scaled_scores(starts, ends)
         resolved = ~np.isnan(fair)
-        level = min(floor, float(fair[resolved].max())) if resolved.any() else -np.inf
-        need = ~resolved & (upper >= level)
+        best = float(fair[resolved].max()) if resolved.any() else -np.inf
+        need = ~resolved & (upper >= pick(floor, best))
         if need.any():
             fair[need] = self.windows(starts[need], ends[need])
         return fair
@@ -122,8 +184,8 @@ class Band:
 
     The scaled forward (:func:`scaled_prefix_log_likelihoods`) fills the table once; the
     windows it cannot resolve (NaN) and that could exceed a caller's floor are scored exactly
-    in log space, all in one batched call (:meth:`resolve_above`), and stored. A private cache
-    of the refinement and the PHMM-only baseline.
+    in log space, all in one batched call (:meth:`resolve_above`), and stored. The PHMM-only
+    baseline's table.
     """
 
     def __init__(self, scorer: Scorer, first: int, last: int) -> None:

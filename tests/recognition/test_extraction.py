@@ -344,3 +344,137 @@ def test_phmm_only_of_a_general_transmat_uses_the_reference(reach: ActionModel) 
     found = extract_phmm_only(general, events, x, theta)
     ref = phmm_only_reference(Scorer.build(general, x, theta, "background"))
     assert (found.start, found.end, found.score) == ref
+
+
+def _plain_score(model: ActionModel, x: np.ndarray, theta: np.ndarray, start: int,
+                 end: int) -> tuple[float, float]:
+    """A window's background score and PHMM log-likelihood, computed plainly on its own slice:
+    the log-space forward (paths ending in the last state) minus the background's log density
+    summed over the window."""
+    window = x[start:end]
+    log_alpha, _ = forward_log(model.phmm.startprob, model.phmm.transmat,
+                               model.phmm.log_emissions(window, theta))
+    ll = float(log_alpha[-1, -1])
+    return ll - float(model.background_log_density(window, theta).sum()), ll
+
+
+def _plain_extraction(model: ActionModel, events: np.ndarray, x: np.ndarray, theta: np.ndarray,
+                      selection: str) -> tuple[list[tuple[int, int]], int, int, float]:
+    """The hierarchy written out plainly: the PSM's 30 windows (every window ranked, the plain
+    greedy suppression for "distinct"), each scored on its own slice, the best one, then the
+    climb over every window within one PSM bin (ties: the earlier start, then end)."""
+    from core.semantic.subsequence import score_subsequences
+
+    ranked = score_subsequences(model.psm, events, model.min_length, model.max_length)
+    ranked = ranked.top(len(ranked))
+    pick = (_greedy_suppression(ranked, 30, 0.5) if selection == "distinct"
+            else np.arange(min(30, len(ranked))))
+    hyps = [(int(ranked.starts[i]), int(ranked.ends[i])) for i in pick]
+    scores = [_plain_score(model, x, theta, s, e)[0] for s, e in hyps]
+    k = int(np.argmax(scores))
+    (start, end), value, n = hyps[k], scores[k], len(x)
+    while True:
+        w = -(-(end - start) // model.psm.n_states)
+        best = (start, end, -np.inf)
+        for s in range(max(0, start - w), min(n - model.min_length, start + w) + 1):
+            for e in range(end - w, end + w + 1):
+                if model.min_length <= e - s <= model.max_length and e <= n:
+                    v = _plain_score(model, x, theta, s, e)[0]
+                    if v > best[2]:
+                        best = (s, e, v)
+        if not best[2] > value:
+            return hyps, start, end, value
+        start, end, value = best
+
+
+def test_hierarchy_equals_the_plain_computation(reach: ActionModel) -> None:
+    """extract_action (the selection without a full sort, one scaled pass per climb step, the
+    likelihood read off the score) returns the plain computation's hypotheses, window, score
+    and likelihoods; PHMM-only reports its winner's likelihood and PSM score the same way."""
+    from core.semantic.psm import log_likelihood
+
+    rng = np.random.default_rng(20)
+    moved = 0
+    for selection in ("distinct", "top"):
+        for _ in range(2):
+            x, events, theta, _ = _recording(rng)
+            found = extract_action(reach, events, x, theta, 30, "background", selection, True)
+            hyps, start, end, value = _plain_extraction(reach, events, x, theta, selection)
+            assert list(zip(found.hypotheses.starts.tolist(), found.hypotheses.ends.tolist(),
+                            strict=True)) == hyps
+            assert (found.start, found.end) == (start, end)
+            assert found.score == pytest.approx(value, rel=1e-9)
+            assert found.log_likelihood == pytest.approx(
+                _plain_score(reach, x, theta, start, end)[1], rel=1e-9)
+            assert found.psm_score == pytest.approx(log_likelihood(reach.psm, events[start:end]),
+                                                    rel=1e-12)
+            exact = [_plain_score(reach, x, theta, s, e)[0] for s, e in hyps]
+            known = ~np.isnan(found.hypothesis_scores)
+            np.testing.assert_allclose(found.hypothesis_scores[known], np.array(exact)[known],
+                                       rtol=1e-9)
+            moved += (start, end) not in hyps
+            alone = extract_phmm_only(reach, events, x, theta)
+            assert alone.log_likelihood == pytest.approx(
+                _plain_score(reach, x, theta, alone.start, alone.end)[1], rel=1e-9)
+            assert alone.psm_score == pytest.approx(
+                log_likelihood(reach.psm, events[alone.start:alone.end]), rel=1e-12)
+    assert moved >= 1  # the climb was exercised, not only the hypotheses
+
+
+def test_selections_equal_the_full_ranking_with_or_without_a_rank(reach: ActionModel) -> None:
+    from core.semantic.subsequence import SubsequenceScores, score_subsequences
+
+    _, events, _, _ = _recording(np.random.default_rng(21))
+    every = score_subsequences(reach.psm, events, reach.min_length, reach.max_length)
+    plain = SubsequenceScores(every.starts, every.ends, every.scores)  # no rank key
+    ranked = every.top(len(every))
+    for k in (1, 7, 30, len(every) + 5):
+        for scores in (every, plain):
+            top = select_hypotheses(scores, k, "top")
+            assert np.array_equal(top.starts, ranked.starts[:k])
+            assert np.array_equal(top.ends, ranked.ends[:k])
+            distinct = select_hypotheses(scores, k, "distinct")
+            idx = _greedy_suppression(ranked, k, 0.5)
+            assert np.array_equal(distinct.starts, ranked.starts[idx])
+            assert np.array_equal(distinct.ends, ranked.ends[idx])
+    with pytest.raises(InvalidParameter, match="k must"):
+        select_hypotheses(every, 0, "top")
+
+
+def test_windows_the_scaled_pass_leaves_out_cannot_matter(reach: ActionModel) -> None:
+    """Many windows underflow in the scaled pass; ``candidates`` scores exactly every one that
+    could reach the floor or the best, ``above`` (a climb's step) every one that could be the
+    best above the floor, and each leaves out only windows provably below: the argmax and
+    "does any beat the floor" are the exact ones, also when nothing resolves and the floor sits
+    just under the best window, whose bound is within a few nats of its value."""
+    from core.recognition.scoring import Scorer
+
+    x, _, theta, _ = _recording(np.random.default_rng(22))
+    scorer = Scorer.build(reach, x, theta, "background")
+    ss, ee = np.meshgrid(np.arange(len(x)), np.arange(len(x) + 1), indexing="ij")
+    ok = (ee - ss >= reach.min_length) & (ee - ss <= reach.max_length)
+    starts, ends = ss[ok], ee[ok]
+    exact = scorer.windows(starts, ends)
+    scaled, upper = scorer.scaled_scores(starts, ends)
+    out = np.isnan(scaled)
+    assert out.sum() >= 100  # not vacuous
+    gaps = np.where(out & np.isfinite(exact), upper - exact, np.inf)
+    j = int(np.argmin(gaps))  # the window left out whose bound is the tightest
+    gap = float(gaps[j])
+    assert gap < 10  # within a few nats of its value
+    pool = out & (exact <= exact[j])  # left out, none better than j
+    finite = exact[np.isfinite(exact)]
+    cases = [(starts, ends, exact, f) for f in (-np.inf, float(np.quantile(finite, 0.9)),
+                                                 float(finite.max()) + 1.0)]
+    cases.append((starts[pool], ends[pool], exact[pool], float(exact[j] - gap / 2)))
+    for s, e, ref, floor in cases:
+        for how in ("candidates", "above"):
+            got = getattr(scorer, how)(s, e, floor)
+            known = ~np.isnan(got)
+            np.testing.assert_allclose(got[known], ref[known], rtol=1e-9)
+            best = float(got[known].max()) if known.any() else -np.inf
+            level = min(floor, best) if how == "candidates" else max(floor, best)
+            assert np.all(ref[~known] < level)
+            assert (best > floor) == (ref.max() > floor)
+            if best > floor:
+                assert np.argmax(np.where(known, got, -np.inf)) == np.argmax(ref)
