@@ -1,6 +1,6 @@
 """Benchmark of hierarchical action extraction on the kitchen recordings (thesis 4.1.4).
 
-Run: python bench/extraction.py [--quick] [--recordings DIR] [--plots DIR]
+Run: python bench/extraction.py [--quick] [--speed] [--recordings DIR] [--plots DIR]
 
 0. The headline: the thesis's own configuration (4.1.4) with theta estimated. Per task the
    same seeded 3/4 - 1/4 split as the kitchen experiment, a PSM and a PHMM of every action
@@ -23,9 +23,13 @@ Run: python bench/extraction.py [--quick] [--recordings DIR] [--plots DIR]
    competitors), PSM only and PHMM only (all windows); accuracy of Eq. (76) per task.
    Timings are per (recording, action) extraction, wall clock, one thread, one call each
    (``hierarchical_ms``, ``phmm_only_ms``: the experiment's own means, noisy on a shared
-   machine), and again best of 3 per (recording, action), the methods interleaved
-   (``hierarchical_best_ms``, ``phmm_only_best_ms``, ``phmm_only_logspace_ms``), on the
-   models the experiment used (its cross-validated S and c per task).
+   machine), and again best of 3 per (recording, action), the methods taking turns in each of
+   the 3 rounds (``hierarchical_best_ms``, ``phmm_only_best_ms``, ``phmm_only_logspace_ms``;
+   per task in ``speed_by_task``), on the models the experiment used (its cross-validated S
+   and c per task). The work timed is the same for both: one ``extract_*`` call from the
+   recording's events and positions to an Extraction with the window, its score, its PHMM
+   log-likelihood and its PSM score; both build the same per-recording tables (log emissions,
+   background with competitors) and score windows with the same scaled kernel.
 2. Scoring the 30 hypotheses with the PHMM (the same models): ours (the per-recording log
    emission matrix, then one batched log-space forward pass per distinct start) against
    hmmlearn's GaussianHMM.score called on each of the 30 windows (the same pi, A, Sigma and
@@ -57,6 +61,9 @@ Run: python bench/extraction.py [--quick] [--recordings DIR] [--plots DIR]
    a 3-minute recording (the held-out milk recordings one after another, repeated, uploaded
    without its object position): the wall time of ``POST /api/extractions`` until its job is
    done.
+
+--speed runs only the kitchen experiment (for its cross-validated models) and the timings of
+sections 1-3, and prints their figures as the JSON line.
 
 --quick uses the quick data set (2 recordings per task: 1 train, 1 test, no cross-validation)
 and 5 known PHMMs (the first 5 evaluation seeds of bench/protocol.py), so its accuracies say
@@ -147,6 +154,8 @@ def score30(config: KitchenConfig, root: Path, result) -> dict[str, float]:
     experiment used (its cross-validated S and c per task)."""
     ours_ms, theirs_ms, naive_ms, log_ms, diff = [], [], [], [], 0.0
     hier_ms, phmm_ms = [], []
+    task_ms: dict[str, list[list[float]]] = {}
+    states: dict[str, int] = {}
     rng = np.random.default_rng(0)
     for task, outcome in zip(config.tasks, result.tasks, strict=True):
         recs = load_task_recordings(root, task)
@@ -183,15 +192,35 @@ def score30(config: KitchenConfig, root: Path, result) -> dict[str, float]:
                 naive_ms.append(1e3 * (time.perf_counter() - t0) * len(every) / len(pick))
                 ours_ms.append(_best_of(ours))
                 theirs_ms.append(_best_of(theirs))
-                for out, kernel in ((hier_ms, None), (phmm_ms, "scaled"), (log_ms, "log")):
-                    out.append(_best_of(lambda m=model, x=x, rec=rec, c=chosen, k=kernel:
-                                        _extract(m, rec, x, c, k), 3))
+                best = _interleaved([
+                    lambda m=model, x=x, rec=rec, c=chosen, k=kernel: _extract(m, rec, x, c, k)
+                    for kernel in (None, "scaled", "log")])
+                for out, ms in zip((hier_ms, phmm_ms, log_ms), best, strict=True):
+                    out.append(ms)
+                task_ms.setdefault(task, []).append(best[:2])
+                states[task] = model.phmm.n_states
+    by_task = {t: {"n_phmm_states": states[t], "hierarchical_best_ms": float(np.mean(v, 0)[0]),
+                   "phmm_only_best_ms": float(np.mean(v, 0)[1]),
+                   "ratio": float(np.mean(v, 0)[1] / np.mean(v, 0)[0])}
+               for t, v in task_ms.items()}
     return {"score30_ms": float(np.mean(ours_ms)), "hmmlearn_score30_ms": float(np.mean(theirs_ms)),
             "phmm_vs_hmmlearn_max_abs_diff": diff,
             "phmm_only_per_window_ms": float(np.mean(naive_ms)),
             "phmm_only_logspace_ms": float(np.mean(log_ms)),
             "hierarchical_best_ms": float(np.mean(hier_ms)),
-            "phmm_only_best_ms": float(np.mean(phmm_ms))}
+            "phmm_only_best_ms": float(np.mean(phmm_ms)), "by_task": by_task}
+
+
+def _interleaved(calls, repeats: int = 3) -> list[float]:
+    """Best wall time [ms] of each call over ``repeats`` rounds, the calls taking turns in each
+    round (so a burst of load on the shared machine falls on all of them alike)."""
+    best = [np.inf] * len(calls)
+    for _ in range(repeats):
+        for i, call in enumerate(calls):
+            t0 = time.perf_counter()
+            call()
+            best[i] = min(best[i], 1e3 * (time.perf_counter() - t0))
+    return best
 
 
 def _extract(model, rec, x, config: KitchenConfig, kernel: str | None):
@@ -407,10 +436,64 @@ def _print_kitchen(result, wall: float, timing: dict[str, float]) -> None:
     print(f"best of 3, interleaved: hierarchical {best_h:.2f} ms, PHMM only {best_p:.2f} ms "
           f"({best_p / best_h:.2f}x), PHMM only log-space {best_log:.2f} ms "
           f"({best_log / best_h:.2f}x)")
+    print("  per task: " + ", ".join(
+        f"{t} (S = {r['n_phmm_states']}) {r['hierarchical_best_ms']:.2f} vs "
+        f"{r['phmm_only_best_ms']:.2f} ms ({r['ratio']:.2f}x)"
+        for t, r in timing["by_task"].items()))
     print(f"30 hypotheses: ours {timing['score30_ms']:.2f} ms, hmmlearn "
           f"{timing['hmmlearn_score30_ms']:.2f} ms "
           f"({timing['hmmlearn_score30_ms'] / timing['score30_ms']:.1f}x), max |diff| "
           f"{timing['phmm_vs_hmmlearn_max_abs_diff']:.2e} nats")
+
+
+def _speed_fields(result, timing: dict, speed: dict[str, float]) -> dict[str, object]:
+    """The JSON figures of the timings (the full run's and --speed's)."""
+    ms = result.milliseconds
+    return {
+        "hmmlearn_per_sequence_ratio": round(speed["left_right_ratio"], 2),
+        "hmmlearn_per_sequence_ratio_ergodic": round(speed["ergodic_ratio"], 2),
+        "hierarchical_ms": round(ms["hierarchical"], 3),
+        "phmm_only_ms": round(ms["phmm_only"], 3),
+        "score30_ms": round(timing["score30_ms"], 3),
+        "hmmlearn_score30_ms": round(timing["hmmlearn_score30_ms"], 3),
+        "phmm_vs_hmmlearn_max_abs_diff": timing["phmm_vs_hmmlearn_max_abs_diff"],
+        "phmm_only_per_window_ms": round(timing["phmm_only_per_window_ms"], 1),
+        "phmm_only_logspace_ms": round(timing["phmm_only_logspace_ms"], 3),
+        "hierarchical_best_ms": round(timing["hierarchical_best_ms"], 3),
+        "phmm_only_best_ms": round(timing["phmm_only_best_ms"], 3),
+        "speedup_vs_phmm_only": round(ms["phmm_only"] / ms["hierarchical"], 2),
+        "speedup_best_vs_phmm_only": round(timing["phmm_only_best_ms"]
+                                           / timing["hierarchical_best_ms"], 2),
+        "speedup_best_vs_logspace": round(timing["phmm_only_logspace_ms"]
+                                          / timing["hierarchical_best_ms"], 2),
+        "speedup_vs_per_window": round(timing["phmm_only_per_window_ms"] / ms["hierarchical"], 1),
+        "speedup_best_vs_per_window": round(timing["phmm_only_per_window_ms"]
+                                            / timing["hierarchical_best_ms"], 1),
+        "speed_by_task": {t: {k: round(v, 3) if isinstance(v, float) else v
+                              for k, v in row.items()} for t, row in timing["by_task"].items()},
+    }
+
+
+def _print_speed(speed: dict[str, float]) -> None:
+    print(f"30 separate sequences of 300 samples, 8 states, 3-D: left-right ours "
+          f"{speed['left_right_ours_ms']:.2f} ms, hmmlearn {speed['left_right_hmmlearn_ms']:.2f}"
+          f" ms ({speed['left_right_ratio']:.2f}x); ergodic ours {speed['ergodic_ours_ms']:.2f}"
+          f" ms, hmmlearn {speed['ergodic_hmmlearn_ms']:.2f} ms ({speed['ergodic_ratio']:.2f}x);"
+          f" max |diff| {max(speed['left_right_max_abs_diff'], speed['ergodic_max_abs_diff']):.1e}"
+          " nats")
+
+
+def speed_only(config: KitchenConfig, root: Path, quick: bool) -> None:
+    """--speed: the kitchen experiment (for its cross-validated models), then sections 2-3."""
+    t0 = time.perf_counter()
+    result = run_kitchen(config)
+    wall = time.perf_counter() - t0
+    timing = score30(config, root, result)
+    _print_kitchen(result, wall, timing)
+    speed = per_sequence_speed()
+    _print_speed(speed)
+    print(json.dumps({"bench": "extraction", "speed_only": True, "quick": quick,
+                      **_speed_fields(result, timing, speed)}))
 
 
 def main() -> None:
@@ -418,6 +501,9 @@ def main() -> None:
     _protocol.add_seed_arguments(parser, PROTOCOL)
     parser.add_argument("--recordings", default="")
     parser.add_argument("--plots", default="")
+    parser.add_argument("--speed", action="store_true",
+                        help="only the speed figures: the kitchen experiment (for its models), "
+                             "then sections 2-3")
     args = parser.parse_args()
     seeds = PROTOCOL.seeds(args)  # refuses a tuning seed before anything runs
     root = args.recordings
@@ -430,6 +516,9 @@ def main() -> None:
         root = str(target)
     # the quick set has one training recording per task: nothing to cross-validate
     config = KitchenConfig(recordings_dir=root, cv=CvConfig(folds=0 if args.quick else 3))
+    if args.speed:
+        speed_only(config, Path(root), args.quick)
+        return
     t0 = time.perf_counter()
     table = thesis_table(config, Path(root))
     thesis_wall = time.perf_counter() - t0
@@ -447,12 +536,7 @@ def main() -> None:
           f"(sd {pair['sd_diff']:.4f}, n {pair['n']}), wins {pair['wins']}, losses "
           f"{pair['losses']}, ties {pair['ties']}, sign test p = {pair['sign_test_p']:.3f}")
     speed = per_sequence_speed()
-    print(f"30 separate sequences of 300 samples, 8 states, 3-D: left-right ours "
-          f"{speed['left_right_ours_ms']:.2f} ms, hmmlearn {speed['left_right_hmmlearn_ms']:.2f}"
-          f" ms ({speed['left_right_ratio']:.2f}x); ergodic ours {speed['ergodic_ours_ms']:.2f}"
-          f" ms, hmmlearn {speed['ergodic_hmmlearn_ms']:.2f} ms ({speed['ergodic_ratio']:.2f}x);"
-          f" max |diff| {max(speed['left_right_max_abs_diff'], speed['ergodic_max_abs_diff']):.1e}"
-          " nats")
+    _print_speed(speed)
     recovery = w_recovery(seeds)
     print(f"W recovered (corr >= 0.95) of {len(seeds)} known PHMMs (seeds {list(seeds)}): "
           f"default {recovery['default']:.2f}, equal split alone "
@@ -462,7 +546,7 @@ def main() -> None:
     api = extract_api(config, Path(root))
     print(f"one extraction through POST /api/extractions: {api['extract_api_ms']:.0f} ms for "
           f"{api['extract_api_frames']:.0f} frames, {api['extract_api_actions']:.0f} actions")
-    acc, ms = result.accuracy, result.milliseconds
+    acc = result.accuracy
     thesis = table["thesis"]
     out = {
         "bench": "extraction",
@@ -474,8 +558,6 @@ def main() -> None:
                              **{t: round(row[t], 4) for t in config.tasks},
                              "ms": round(row["ms"], 1)}
                       for name, row in table.items() if name != "thesis"},
-        "hmmlearn_per_sequence_ratio": round(speed["left_right_ratio"], 2),
-        "hmmlearn_per_sequence_ratio_ergodic": round(speed["ergodic_ratio"], 2),
         "w_recovery": round(float(recovery["default"]), 3),
         "w_recovery_ci95": recovery["w_recovered_ci95"],
         **PROTOCOL.fields(seeds, args.quick),
@@ -486,21 +568,7 @@ def main() -> None:
         "mean_accuracy": round(acc["hierarchical"], 4),
         "psm_only": round(acc["psm_only"], 4),
         "phmm_only": round(acc["phmm_only"], 4),
-        "hierarchical_ms": round(ms["hierarchical"], 3),
-        "phmm_only_ms": round(ms["phmm_only"], 3),
-        "score30_ms": round(timing["score30_ms"], 3),
-        "hmmlearn_score30_ms": round(timing["hmmlearn_score30_ms"], 3),
-        "phmm_vs_hmmlearn_max_abs_diff": timing["phmm_vs_hmmlearn_max_abs_diff"],
-        "phmm_only_per_window_ms": round(timing["phmm_only_per_window_ms"], 1),
-        "phmm_only_logspace_ms": round(timing["phmm_only_logspace_ms"], 3),
-        "hierarchical_best_ms": round(timing["hierarchical_best_ms"], 3),
-        "phmm_only_best_ms": round(timing["phmm_only_best_ms"], 3),
-        "speedup_vs_phmm_only": round(ms["phmm_only"] / ms["hierarchical"], 2),
-        "speedup_best_vs_phmm_only": round(timing["phmm_only_best_ms"]
-                                           / timing["hierarchical_best_ms"], 2),
-        "speedup_best_vs_logspace": round(timing["phmm_only_logspace_ms"]
-                                          / timing["hierarchical_best_ms"], 2),
-        "speedup_vs_per_window": round(timing["phmm_only_per_window_ms"] / ms["hierarchical"], 1),
+        **_speed_fields(result, timing, speed),
         "paired_hier_minus_phmm": {k: round(v, 4) if isinstance(v, float) else v
                                    for k, v in pair.items()},
     }
