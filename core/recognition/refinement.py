@@ -6,7 +6,7 @@ PHMM picks the best hypothesis [s, e), it also scores every window whose start a
 within one PSM bin, ceil((e - s) / N_s) samples, of s and e (the PSM's resolution), moves to
 the best, and repeats until no neighbour scores higher (a hill-climb; the score only rises, so
 it stops). Each step scores only that neighbourhood, (2w + 1)^2 windows from 2w + 1 starts,
-by one scaled pass over those starts (:meth:`core.recognition.scoring.Scorer.above`).
+by one scaled pass over those starts (:meth:`core.recognition.scoring.Scorer.rectangle`).
 """
 
 from __future__ import annotations
@@ -35,22 +35,25 @@ def neighbours(
 def refine(scorer: Scorer, start: int, end: int, value: float) -> tuple[int, int, float]:
     """Hill-climb over one-PSM-bin neighbourhoods (module docstring).
 
-    Each step scores the (2w + 1)^2 neighbours by one scaled pass over their 2w + 1 starts
-    (:meth:`Scorer.above`, exact for every neighbour that could be the best one and beat the
-    current value; one left NaN is never chosen) and moves to the best (ties: the earlier
-    start, then the earlier end). :func:`refine_reference` is the plain log-space version it
-    is tested against.
+    Each step scores the neighbours, the (2w + 1)^2 windows of :func:`neighbours`, as one table
+    from one scaled pass over their 2w + 1 starts (:meth:`Scorer.rectangle`, exact for every
+    neighbour that could be the best one and beat the current value; one left NaN is never
+    chosen) and moves to the best (ties: the earlier start, then the earlier end).
+    :func:`refine_reference` is the plain log-space version it is tested against.
     """
     if not scorer.scaled():
         return refine_reference(scorer, start, end, value)
+    m, n = scorer.model, len(scorer.log_emis)
     while True:
-        ss, ee = neighbours(scorer, start, end)
-        near = scorer.above(ss, ee, value)
-        near = np.where(np.isnan(near), -np.inf, near)
-        k = int(np.argmax(near))
-        if not near[k] > value:
+        w = -(-(end - start) // m.psm.n_states)
+        first, end_lo = max(0, start - w), end - w
+        near = scorer.rectangle(first, min(n - m.min_length, start + w), end_lo,
+                                min(n, end + w), value)
+        k = int(np.argmax(np.where(np.isnan(near), -np.inf, near)))
+        r, c = divmod(k, near.shape[1])
+        if not near[r, c] > value:
             return start, end, value
-        start, end, value = int(ss[k]), int(ee[k]), float(near[k])
+        start, end, value = first + r, end_lo + c, float(near[r, c])
 
 
 def refine_reference(

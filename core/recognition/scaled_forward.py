@@ -36,7 +36,8 @@ from scipy.linalg.lapack import dtbtrs
 from core.errors import InvalidParameter
 from core.trajectory.phmm import PHMM, is_bidiagonal
 
-__all__ = ["BLOCK", "TINY", "scaled_prefix_log_likelihoods", "scaled_window_log_likelihoods"]
+__all__ = ["BLOCK", "TINY", "scaled_prefix_log_likelihoods", "scaled_rectangle_log_likelihoods",
+           "scaled_window_log_likelihoods"]
 
 TINY = 1e-280
 BLOCK = 64  # starts per solve in scaled_prefix_log_likelihoods (measured: 32-64 is fastest)
@@ -123,6 +124,62 @@ def scaled_window_log_likelihoods(
     out = np.full(starts.shape[0], np.nan)
     out[ok] = np.log(value[ok]) + scale[ok]
     return out, np.where(ok, out, np.log(2.0 * TINY) + scale)
+
+
+def scaled_rectangle_log_likelihoods(
+    phmm: PHMM,
+    log_emis: NDArray[np.float64],
+    first: int,
+    last: int,
+    end_lo: int,
+    end_hi: int,
+    final_state: bool = False,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The log-likelihoods log p(X[s:e]), every first <= s <= last and end_lo <= e <= end_hi.
+
+    The same solves and read-out as :func:`scaled_window_log_likelihoods` for those windows
+    (one column per start, the frames [first, end_hi)), returned as a table.
+
+    Args:
+        phmm: the model; its transmat must be bidiagonal.
+        log_emis: (T, S) log b_i(x_t); finite over the frames spanned.
+        first: the first start, 0 <= first <= last.
+        last: the last start, < end_hi.
+        end_lo: the first end.
+        end_hi: the last end, <= T.
+        final_state: take only paths ending in the last state.
+
+    Returns:
+        (R, E) log-likelihoods (R = last - first + 1 starts, E = end_hi - end_lo + 1 ends), NaN
+        where the read-out fell below :data:`TINY`, -inf where e <= s (no window), and (R, E)
+        upper bounds (the exact value where resolved).
+
+    Raises:
+        InvalidParameter: if the transmat is not bidiagonal, an emission spanned is not finite
+            or the ranges are out of order.
+    """
+    if not 0 <= first <= last < end_hi <= log_emis.shape[0] or end_lo > end_hi:
+        raise InvalidParameter(
+            f"need 0 <= first = {first} <= last = {last} < end_hi = {end_hi} <= T = "
+            f"{log_emis.shape[0]} and end_lo = {end_lo} <= end_hi"
+        )
+    span = log_emis[first:end_hi]
+    _check_scaled(phmm, span)
+    best = span.max(axis=1)
+    log_scale = np.concatenate([[0.0], np.cumsum(best)])
+    rows = np.arange(last - first + 1)
+    alpha = _scaled_alphas(phmm, np.exp(span - best[:, None]), rows, final_state)
+    ends = np.arange(end_lo, end_hi + 1) - first  # one past the window's last frame, in the span
+    inside = ends[None] > rows[:, None]
+    value = alpha[np.maximum(ends - 1, 0)[None], rows[:, None]]
+    scale = log_scale[np.maximum(ends, 0)][None] - log_scale[rows][:, None]
+    ok = inside & (value >= TINY)
+    out = np.full(value.shape, np.nan)
+    out[ok] = np.log(value[ok]) + scale[ok]
+    bound = np.where(ok, out, np.log(2.0 * TINY) + scale)
+    out[~inside] = -np.inf
+    bound[~inside] = -np.inf
+    return out, bound
 
 
 def _check_scaled(phmm: PHMM, span: NDArray[np.float64]) -> None:

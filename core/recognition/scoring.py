@@ -46,6 +46,7 @@ from core.errors import InvalidParameter
 from core.recognition.action_models import ActionModel
 from core.recognition.scaled_forward import (
     scaled_prefix_log_likelihoods,
+    scaled_rectangle_log_likelihoods,
     scaled_window_log_likelihoods,
 )
 from core.recognition.window_likelihoods import prefix_log_likelihoods, window_log_likelihoods
@@ -152,6 +153,31 @@ class Scorer:
         both.
         """
         return self._resolved(starts, ends, floor, max)
+
+    def rectangle(self, first: int, last: int, end_lo: int, end_hi: int,
+                  floor: float) -> NDArray[np.float64]:
+        """Length-fair scores of the windows first <= s <= last, end_lo <= e <= end_hi, (R, E).
+
+        One scaled pass over the R starts (:func:`scaled_rectangle_log_likelihoods`); -inf
+        where the window is not allowed (its length outside [min_length, max_length]); exact
+        where one could be the best above ``floor``, NaN elsewhere (as :meth:`above`).
+        Needs :meth:`scaled`.
+        """
+        m = self.model
+        ll, bound = scaled_rectangle_log_likelihoods(m.phmm, self.log_emis, first, last,
+                                                     end_lo, end_hi, m.final_state)
+        starts = np.arange(first, last + 1)[:, None]
+        ends = np.arange(end_lo, end_hi + 1)[None]
+        length = ends - starts
+        allowed = (length >= m.min_length) & (length <= m.max_length)
+        fair = np.where(allowed, self.fair(ll, starts, np.maximum(ends, starts)), -np.inf)
+        upper = np.where(allowed, self.fair(bound, starts, np.maximum(ends, starts)), -np.inf)
+        resolved = ~np.isnan(fair)
+        best = float(fair[resolved].max()) if resolved.any() else -np.inf
+        r, c = np.nonzero(~resolved & (upper >= max(floor, best)))
+        if r.size:
+            fair[r, c] = self.windows(r + first, c + end_lo)
+        return fair
 
     def scaled_scores(self, starts: NDArray, ends: NDArray
                       ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -478,3 +478,32 @@ def test_windows_the_scaled_pass_leaves_out_cannot_matter(reach: ActionModel) ->
             assert (best > floor) == (ref.max() > floor)
             if best > floor:
                 assert np.argmax(np.where(known, got, -np.inf)) == np.argmax(ref)
+
+
+def test_rectangle_is_the_step_scoring_of_its_windows(reach: ActionModel) -> None:
+    """``Scorer.rectangle`` (a climb step's table) gives every allowed window of a rectangle
+    the value ``Scorer.above`` gives it, NaN pattern included, and -inf to every other one (a
+    length outside [min_length, max_length] or no window at all); among the rectangles tried,
+    ones whose best windows the scaled pass leaves out."""
+    from core.recognition.scoring import Scorer
+
+    x, _, theta, _ = _recording(np.random.default_rng(22))
+    scorer = Scorer.build(reach, x, theta, "background")
+    n, lo, hi = len(x), reach.min_length, reach.max_length
+    hard = 0
+    for first in range(0, n - lo, 7):
+        last, end_lo, end_hi = min(first + 10, n - lo), first + lo - 3, min(n, first + hi + 13)
+        ss, ee = np.meshgrid(np.arange(first, last + 1), np.arange(end_lo, end_hi + 1),
+                             indexing="ij")
+        allowed = (ee - ss >= lo) & (ee - ss <= hi)
+        scaled, upper = scorer.scaled_scores(ss[allowed], ee[allowed])
+        best = float(np.nanmax(scaled)) if not np.isnan(scaled).all() else -np.inf
+        loose = upper[np.isnan(scaled) & (upper > best)]
+        hard += loose.size > 0
+        for floor in (-np.inf, float(np.median(loose)) if loose.size else best + 1.0):
+            table = scorer.rectangle(first, last, end_lo, end_hi, floor)
+            assert table.shape == ss.shape
+            assert np.all(np.isneginf(table[~allowed]))
+            np.testing.assert_array_equal(table[allowed],
+                                          scorer.above(ss[allowed], ee[allowed], floor))
+    assert hard >= 2  # not vacuous: some rectangles had to be resolved in log space
