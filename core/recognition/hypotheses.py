@@ -90,8 +90,11 @@ def _suppress(scores: SubsequenceScores, key: NDArray[np.int64], k: int,
     included: IoU 1); only the survivors, carried as compact int32 arrays, are tested against
     the next, so the work shrinks as windows are suppressed, and no window is sorted. The
     IoU is inter / union with union = L + L_0 - inter (the same integers as
-    max(e, e_0) - min(s, s_0)).
+    max(e, e_0) - min(s, s_0)). For max_overlap = 0.5 (the default) the test is 2 inter <=
+    union in integers, which decides as the division does: a quotient of integers below 2^52
+    above 1/2 exceeds it by at least 1 / (2 union), more than half an ulp of 1/2.
     """
+    half = max_overlap == 0.5 and scores.ends.max(initial=0) < 2**30  # 2 inter fits int32
     small = np.int32 if len(scores) < 2**31 and scores.ends.max(initial=0) < 2**31 else np.int64
     idx = np.arange(len(scores), dtype=small)
     starts: NDArray[np.signedinteger] = scores.starts.astype(small)
@@ -106,7 +109,11 @@ def _suppress(scores: SubsequenceScores, key: NDArray[np.int64], k: int,
         inter -= np.maximum(starts, s)  # < 0: apart, the test holds
         union = lengths + (e - s)
         union -= inter
-        keep = inter / union <= max_overlap
+        if half:  # 2 inter <= union: the same test in integers (see the docstring)
+            inter <<= 1
+            keep = inter <= union
+        else:
+            keep = inter / union <= max_overlap
         idx, starts, ends, lengths, key = (idx[keep], starts[keep], ends[keep], lengths[keep],
                                            key[keep])
     return np.array(chosen, dtype=np.int64)

@@ -433,10 +433,11 @@ def test_selections_equal_the_full_ranking_with_or_without_a_rank(reach: ActionM
             top = select_hypotheses(scores, k, "top")
             assert np.array_equal(top.starts, ranked.starts[:k])
             assert np.array_equal(top.ends, ranked.ends[:k])
-            distinct = select_hypotheses(scores, k, "distinct")
-            idx = _greedy_suppression(ranked, k, 0.5)
-            assert np.array_equal(distinct.starts, ranked.starts[idx])
-            assert np.array_equal(distinct.ends, ranked.ends[idx])
+            for overlap in (0.5, 0.3):  # the integer test, the division
+                distinct = select_hypotheses(scores, k, "distinct", overlap)
+                idx = _greedy_suppression(ranked, k, overlap)
+                assert np.array_equal(distinct.starts, ranked.starts[idx])
+                assert np.array_equal(distinct.ends, ranked.ends[idx])
     with pytest.raises(InvalidParameter, match="k must"):
         select_hypotheses(every, 0, "top")
 
