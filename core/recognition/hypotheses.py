@@ -15,6 +15,11 @@ every chunk). For ``"distinct"`` each chunk is suppressed on its own first, then
 together: a window can survive that one pass would have suppressed by a better window of a
 neighbouring chunk that was itself suppressed there, so with more than one chunk the result
 can differ from one pass; it always starts with the best window and keeps the overlap bound.
+
+The PSM scores with its own phase mapping: a uniform one by its fixed bins
+(:func:`core.semantic.subsequence.score_subsequences`), an arc-length one by the arc length of
+the hand path over each window (:func:`core.semantic.path_windows.score_path_windows`; windows
+over which the hand never moves have no phase and are not passed on).
 """
 
 from __future__ import annotations
@@ -22,7 +27,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from core.errors import InvalidParameter
+from core.errors import InvalidData, InvalidParameter
+from core.semantic.path_windows import score_path_windows
 from core.semantic.psm import PSM
 from core.semantic.subsequence import SubsequenceScores, score_subsequences
 
@@ -54,32 +60,68 @@ def select_hypotheses(
         raise InvalidParameter(f"selection={selection!r} is unknown; allowed: {SELECTIONS}")
     if not 0.0 <= max_overlap < 1.0:
         raise InvalidParameter(f"max_overlap must lie in [0, 1), got {max_overlap!r}")
+    if selection == "top" and (isinstance(k, bool) or not isinstance(k, int | np.integer)
+                               or k < 1):
+        raise InvalidParameter(f"k must be an integer >= 1, got {k!r}")
+    if len(scores) == 0:
+        return scores
+    key = _order_key(scores)
     if selection == "top":
-        return scores.top(k)
-    ranked = scores.take(scores.order())
-    return ranked.take(_suppress(ranked, k, max_overlap))
+        if k < len(key):
+            pick = np.argpartition(key, k - 1)[:k]
+            return scores.take(pick[np.argsort(key[pick])])
+        return scores.take(np.argsort(key))
+    return scores.take(_suppress(scores, key, k, max_overlap))
 
 
-def _suppress(ranked: SubsequenceScores, k: int, max_overlap: float) -> NDArray[np.int64]:
-    """Greedy NMS of windows in rank order, at most k indices (tested against the plain loop).
+def _order_key(scores: SubsequenceScores) -> NDArray[np.int64]:
+    """(W,) distinct integers in the order of :meth:`SubsequenceScores.order`.
 
-    Each kept window drops the later ones it overlaps (itself included: IoU 1), and only the
-    survivors, carried as compact int32 arrays, are tested against the next, so the work
-    shrinks as windows are suppressed.
+    Rank, then start, then end, so the best windows are found without sorting every window.
     """
-    small = np.int32 if len(ranked) < 2**31 and ranked.ends.max(initial=0) < 2**31 else np.int64
-    idx = np.arange(len(ranked), dtype=small)
-    starts, ends = ranked.starts.astype(small), ranked.ends.astype(small)
+    n = int(scores.ends.max()) + 1
+    rank = scores.rank
+    if rank is None or (int(rank.max()) + 1) * n * n >= 2**62:
+        key = np.empty(len(scores), dtype=np.int64)
+        key[scores.order()] = np.arange(len(scores))
+        return key
+    return (rank.astype(np.int64) * n + scores.starts) * n + scores.ends
+
+
+def _suppress(scores: SubsequenceScores, key: NDArray[np.int64], k: int,
+              max_overlap: float) -> NDArray[np.int64]:
+    """Greedy NMS in the order of ``key``, at most k indices (tested against the plain loop).
+
+    The best survivor (smallest key) is kept and drops the survivors it overlaps (itself
+    included: IoU 1); only the survivors, carried as compact int32 arrays, are tested against
+    the next, so the work shrinks as windows are suppressed, and no window is sorted. The
+    IoU is inter / union with union = L + L_0 - inter (the same integers as
+    max(e, e_0) - min(s, s_0)). For max_overlap = 0.5 (the default) the test is 2 inter <=
+    union in integers, which decides as the division does: a quotient of integers below 2^52
+    above 1/2 exceeds it by at least 1 / (2 union), more than half an ulp of 1/2.
+    """
+    half = max_overlap == 0.5 and scores.ends.max(initial=0) < 2**30  # 2 inter fits int32
+    small = np.int32 if len(scores) < 2**31 and scores.ends.max(initial=0) < 2**31 else np.int64
+    idx = np.arange(len(scores), dtype=small)
+    starts: NDArray[np.signedinteger] = scores.starts.astype(small)
+    ends: NDArray[np.signedinteger] = scores.ends.astype(small)
+    lengths = ends - starts
     chosen: list[int] = []
     while idx.size and len(chosen) < k:
-        chosen.append(int(idx[0]))
-        s, e = starts[0], ends[0]
+        j = int(np.argmin(key))
+        chosen.append(int(idx[j]))
+        s, e = starts[j], ends[j]
         inter = np.minimum(ends, e)
         inter -= np.maximum(starts, s)  # < 0: apart, the test holds
-        union = np.maximum(ends, e)
-        union -= np.minimum(starts, s)
-        keep = inter / union <= max_overlap
-        idx, starts, ends = idx[keep], starts[keep], ends[keep]
+        union = lengths + (e - s)
+        union -= inter
+        if half:  # 2 inter <= union: the same test in integers (see the docstring)
+            inter <<= 1
+            keep = inter <= union
+        else:
+            keep = inter / union <= max_overlap
+        idx, starts, ends, lengths, key = (idx[keep], starts[keep], ends[keep], lengths[keep],
+                                           key[keep])
     return np.array(chosen, dtype=np.int64)
 
 
@@ -87,6 +129,24 @@ def check_hypotheses(n_hypotheses: int) -> None:
     """Raise InvalidParameter unless ``n_hypotheses`` is an integer >= 1."""
     if isinstance(n_hypotheses, bool) or not isinstance(n_hypotheses, int) or n_hypotheses < 1:
         raise InvalidParameter(f"n_hypotheses must be an integer >= 1, got {n_hypotheses!r}")
+
+
+def _scores(psm: PSM, events: NDArray[np.uint8], path: NDArray[np.float64] | None,
+            min_length: int, max_length: int) -> SubsequenceScores:
+    """Every window's L* under the PSM's own phase mapping (module docstring)."""
+    if psm.phase == "uniform":
+        return score_subsequences(psm, events, min_length, max_length)
+    assert path is not None  # psm_hypotheses checked
+    return score_path_windows(psm, events, path, min_length, max_length)
+
+
+_STILL = "the hand never moves in any window: an arc-length PSM has no phase to score"
+
+
+def _some(found: SubsequenceScores) -> SubsequenceScores:
+    if len(found) == 0:
+        raise InvalidData(_STILL)
+    return found
 
 
 def _concat(parts: list[SubsequenceScores]) -> SubsequenceScores:
@@ -103,6 +163,7 @@ def psm_hypotheses(
     k: int,
     selection: str = "distinct",
     max_cells: int = MAX_CELLS,
+    path: NDArray[np.float64] | None = None,
 ) -> SubsequenceScores:
     """The k windows the PSM passes on, scored in bounded chunks of starts (module docstring).
 
@@ -114,23 +175,34 @@ def psm_hypotheses(
         k: how many.
         selection: one of :data:`SELECTIONS`.
         max_cells: most (start, length) cells scored at once, >= the number of lengths.
+        path: (T, D) hand path [m] on the events' clock, read by an arc-length PSM.
 
     Raises:
         InvalidParameter / InvalidData: as :func:`score_subsequences` and
-        :func:`select_hypotheses`.
+        :func:`select_hypotheses`; InvalidData: an arc-length PSM without a path, or a path
+        that never moves.
     """
+    if psm.phase == "arc_length" and path is None:
+        raise InvalidData("this PSM's phase is the arc length of the hand's path: its windows "
+                          "need the path, none was given")
     n = events.shape[0]
     lengths = max(1, min(max_length, n) - min_length + 1)
     if n * lengths <= max_cells:
-        return select_hypotheses(score_subsequences(psm, events, min_length, max_length), k,
+        return select_hypotheses(_some(_scores(psm, events, path, min_length, max_length)), k,
                                  selection)
     step = max(1, max_cells // lengths)
     kept = []
     for first in range(0, n - min_length + 1, step):
-        part = events[first:first + step + max_length - 1]
-        every = score_subsequences(psm, part, min_length, max_length)
+        stop = first + step + max_length - 1
+        part = events[first:stop]
+        every = _scores(psm, part, None if path is None else path[first:stop], min_length,
+                        max_length)
         own = every.take(np.flatnonzero(every.starts < step))
+        if len(own) == 0:  # an arc-length PSM: the hand rests through this chunk
+            continue
         best = select_hypotheses(own, k, selection)
         kept.append(SubsequenceScores(best.starts + first, best.ends + first, best.scores))
+    if not kept:
+        raise InvalidData(_STILL)
     merged = _concat(kept)
     return select_hypotheses(merged, k, selection)
