@@ -45,7 +45,7 @@ __all__ = [
     "generate_kitchen",
 ]
 
-GENERATOR_VERSION = "kitchen-6"
+GENERATOR_VERSION = "kitchen-7"
 """The generator's version, stored in each recording; a recording of another is rebuilt.
 
 What each version changed: docs/experiments/kitchen.md.
