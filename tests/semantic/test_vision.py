@@ -504,14 +504,16 @@ def test_the_milk_stream_is_a_thin_object_that_reaches_the_bowl(pour):
     assert pour["body"]["bowl"] in _milk_touches(pour)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 17 not met: the stream is one object in 33 of 50 "
-                   "pour frames; at its start and at three breaks its pieces are tracks shorter "
-                   "than min_track_frames, which are dropped")
+@pytest.mark.xfail(strict=True, reason="known limit (docs/experiments/vision.md, the milk "
+                   "stream): the stream is one object in 33 of 50 pour frames; at its start "
+                   "and at three breaks its pieces are tracks shorter than min_track_frames, "
+                   "which are dropped")
 def test_the_milk_stream_is_found_in_four_fifths_of_the_pour(pour):
     assert pour["found"] >= 0.8 * pour["frames"].size, (pour["found"], pour["frames"].size)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 17 not met: the vision sees the milk touch the "
-                   "bowl, not the carton it leaves (the ground truth's milk-carton contact)")
+@pytest.mark.xfail(strict=True, reason="known limit (docs/experiments/vision.md, the milk "
+                   "stream): the vision sees the milk touch the bowl, not the carton it "
+                   "leaves (the ground truth's milk-carton contact)")
 def test_the_milk_stream_touches_the_carton(pour):
     assert pour["body"]["milkbox"] in _milk_touches(pour)
