@@ -23,8 +23,9 @@ __all__ = ["Settings", "EXECUTORS", "is_loopback"]
 
 EXECUTORS = ("local", "ray")
 _COUNTS = ("max_upload_bytes", "max_frames", "max_body_bytes", "max_json_depth",
-           "max_input_bytes", "max_windows", "max_open_streams", "max_concurrent_runs",
-           "max_queued_runs", "run_memory_bytes", "run_max_rollouts", "run_max_events")
+           "max_input_bytes", "max_windows", "max_window_samples", "max_open_streams",
+           "max_concurrent_runs", "max_queued_runs", "run_memory_bytes", "run_max_rollouts",
+           "run_max_events")
 
 
 def is_loopback(host: str) -> bool:
@@ -59,6 +60,8 @@ class Settings:
             (shape x itemsize), CSV rows and JSON events are sized against it before they are
             read; an upload over it gets HTTP 422 naming the array.
         max_windows: most windows one recognition request scores (lengths x starts).
+        max_window_samples: most window samples (the sum of the window lengths) one
+            recognition request bins under an arc-length PSM, which bins every sample.
         max_open_streams: event streams open at once; more get HTTP 429.
         max_concurrent_runs: learning runs executing at once; more wait in the queue.
         max_queued_runs: runs allowed to wait; more get HTTP 429.
@@ -92,6 +95,7 @@ class Settings:
     max_json_depth: int = 32
     max_input_bytes: int = 256 * 1024 * 1024
     max_windows: int = 20_000_000
+    max_window_samples: int = 200_000_000
     max_open_streams: int = 256
     max_concurrent_runs: int = 2
     max_queued_runs: int = 32

@@ -9,8 +9,9 @@ request whose windows outnumber ``max_windows`` is refused before any is scored.
 A PSM scores with its own phase mapping: an arc-length PSM phases each window by the arc
 length of the hand path over it (on the frame clock, :func:`core.models.frames.frame_positions`;
 :func:`core.semantic.top_path_windows`) and refuses a recording without a trajectory. It bins
-every sample of every window, so its budget counts window samples (sum of the window lengths,
-:func:`core.semantic.path_window_cells`) against ``max_windows``.
+every sample of every window, so its budget is its own: window samples (sum of the window
+lengths, :func:`core.semantic.path_window_cells`) against ``max_window_samples``, whose default
+is about as many seconds of work as ``max_windows``' for uniform windows.
 """
 
 from __future__ import annotations
@@ -32,17 +33,21 @@ from core.semantic import (
     window_count,
 )
 
-__all__ = ["recognize", "LENGTH_MARGIN", "MAX_WINDOWS"]
+__all__ = ["recognize", "LENGTH_MARGIN", "MAX_WINDOWS", "MAX_WINDOW_SAMPLES"]
 
 LENGTH_MARGIN = 0.25
 """Default longest window: the longest training segment times 1 + this."""
 MAX_WINDOWS = 20_000_000
 """Default budget of windows one call scores (a few seconds of work)."""
+MAX_WINDOW_SAMPLES = 200_000_000
+"""Default budget of window samples an arc-length PSM bins in one call (about 35 million a
+second on one core: a few seconds of work, as :data:`MAX_WINDOWS` for uniform windows)."""
 
 
 def recognize(kind: str, body: Mapping[str, Any], rec: Recording, *, top: int = 5,
               min_length: int | None = None, max_length: int | None = None,
-              max_windows: int = MAX_WINDOWS) -> dict[str, Any]:
+              max_windows: int = MAX_WINDOWS,
+              max_window_samples: int = MAX_WINDOW_SAMPLES) -> dict[str, Any]:
     """Score a recording with a model and, for a PSM, find the best windows (Eq. (10)).
 
     Args:
@@ -53,7 +58,8 @@ def recognize(kind: str, body: Mapping[str, Any], rec: Recording, *, top: int = 
         min_length: shortest window [frames] (default: the PSM's number of states, >= 2).
         max_length: longest window [frames] (default: the longest training segment plus
             :data:`LENGTH_MARGIN`, at most the whole recording).
-        max_windows: most windows to score.
+        max_windows: most windows to score (uniform phase).
+        max_window_samples: most window samples to bin (arc-length phase).
 
     Returns:
         ``{"log_likelihood": L* of the whole recording, "segments": [{start, end,
@@ -61,7 +67,7 @@ def recognize(kind: str, body: Mapping[str, Any], rec: Recording, *, top: int = 
 
     Raises:
         InvalidParameter: the kind cannot recognise, bad window lengths, or more windows than
-            ``max_windows``.
+            ``max_windows`` (window samples than ``max_window_samples``).
         InvalidData: the recording lacks the events the model reads, or the trajectory an
             arc-length PSM reads.
     """
@@ -79,13 +85,13 @@ def recognize(kind: str, body: Mapping[str, Any], rec: Recording, *, top: int = 
         if rec.position is None or rec.t is None:
             raise InvalidData(f"recording {rec.id!r} has no trajectory: this PSM's phase is the "
                               "arc length of the hand's path, it cannot score without one")
-        count, what = path_window_cells(n, lo, hi), "window samples"
+        count, what, most = path_window_cells(n, lo, hi), "window samples", max_window_samples
     else:
-        count, what = window_count(n, lo, hi), "windows"
-    if count > max_windows:
+        count, what, most = window_count(n, lo, hi), "windows", max_windows
+    if count > most:
         raise InvalidParameter(
             f"windows of {lo} to {hi} frames in {n} frames are {count} {what}; at most "
-            f"{max_windows} are scored at once: give a smaller max_length")
+            f"{most} are scored at once: give a smaller max_length")
     whole, windows = _score(psm, rec, lo, hi, top)
     return {
         "log_likelihood": whole,

@@ -95,13 +95,14 @@ def recognize_recording(ctx: Context, model_id: str, recording_id: str, *, top: 
     Raises:
         NotFound: no such model or recording.
         InvalidParameter: the model cannot recognise, bad window lengths, or more windows than
-            ``settings.max_windows``.
+            ``settings.max_windows`` (window samples than ``settings.max_window_samples``).
         InvalidData: the recording lacks what the model reads.
     """
     row = ctx.store.get_model(model_id)
     rec = ctx.library.get(recording_id)
     out = recognize(row.kind, row.body, rec, top=top, min_length=min_length,
-                    max_length=max_length, max_windows=ctx.settings.max_windows)
+                    max_length=max_length, max_windows=ctx.settings.max_windows,
+                    max_window_samples=ctx.settings.max_window_samples)
     return {"model": model_id, "recording": recording_id, "action": row.action, **out}
 
 
