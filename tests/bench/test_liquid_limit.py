@@ -2,39 +2,21 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from functools import partial
-from pathlib import Path
-from types import ModuleType
 
 import numpy as np
 
 from core.config import make_config
 from core.experiments.liquid import LiquidConfig, LiquidTask, RolloutBatcher, run_lockstep
+from tests.bench.loading import load_bench
 
 SMALL = {"plant.path_steps": 1000, "costs.cost_steps": 50, "costs.settle_steps": 10}
-
-
-def _load_bench() -> ModuleType:
-    """bench/liquid.py by path (it imports bench/protocol.py as a module beside it)."""
-    bench = Path(__file__).resolve().parents[2] / "bench"
-    sys.path.insert(0, str(bench))
-    try:
-        spec = importlib.util.spec_from_file_location("bench_liquid", bench / "liquid.py")
-        assert spec is not None and spec.loader is not None
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[spec.name] = module
-        spec.loader.exec_module(module)
-    finally:
-        sys.path.remove(str(bench))
-    return module
 
 
 def test_lockstep_restarts_equal_the_restarts_alone():
     # two restarts (two generations of 16 each) share one batched plant in two threads; each
     # must draw its own samples (with cma's "seed" they share numpy's global RNG: this fails)
-    bench = _load_bench()
+    bench = load_bench("liquid", beside=True)
     task = LiquidTask(make_config(LiquidConfig, SMALL))
     start = bench.limit_start(task)
 

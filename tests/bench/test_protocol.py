@@ -3,27 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import importlib.util
-import sys
-from pathlib import Path
-from types import ModuleType
 
 import numpy as np
 import pytest
 
+from tests.bench.loading import load_bench
 
-def _load_protocol() -> ModuleType:
-    """bench/protocol.py by path: bench/ stays off sys.path (a script could shadow a package)."""
-    path = Path(__file__).resolve().parents[2] / "bench" / "protocol.py"
-    spec = importlib.util.spec_from_file_location("bench_protocol", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-_protocol = _load_protocol()
+_protocol = load_bench("protocol")
 Protocol = _protocol.Protocol
 SeedError = _protocol.SeedError
 add_seed_arguments = _protocol.add_seed_arguments

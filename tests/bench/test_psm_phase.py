@@ -2,28 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-from types import ModuleType
-
 import numpy as np
 
 from core.io import Recording
+from tests.bench.loading import load_bench
 
-
-def _load_psm_bench() -> ModuleType:
-    """bench/psm.py by path (bench/ stays off sys.path, as in test_protocol)."""
-    path = Path(__file__).resolve().parents[2] / "bench" / "psm.py"
-    spec = importlib.util.spec_from_file_location("bench_psm", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-_bench = _load_psm_bench()
+_bench = load_bench("psm")
 
 
 def _reference_phase(t: np.ndarray, pos: np.ndarray, fps: float, start: int, end: int
