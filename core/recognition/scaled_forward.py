@@ -163,16 +163,35 @@ def scaled_rectangle_log_likelihoods(
             f"need 0 <= first = {first} <= last = {last} < end_hi = {end_hi} <= T = "
             f"{log_emis.shape[0]} and end_lo = {end_lo} <= end_hi"
         )
-    span = log_emis[first:end_hi]
+    alpha, log_scale, rows = _span_solves(phmm, log_emis, first, end_hi, last, final_state)
+    ends = np.arange(end_lo, end_hi + 1) - first  # one past the window's last frame, in the span
+    inside = ends[None] > rows[:, None]
+    value = alpha[np.maximum(ends - 1, 0)[None], rows[:, None]]
+    scale = log_scale[np.maximum(ends, 0)][None] - log_scale[rows][:, None]
+    return _read_out(value, scale, inside)
+
+
+def _span_solves(phmm: PHMM, log_emis: NDArray[np.float64], first: int, stop: int, last: int,
+                 final_state: bool
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
+    """The scaled solves over frames [first, stop), one column per start first..last.
+
+    Returns:
+        alpha (stop - first, R) scaled forward values, log_scale (stop - first + 1,) the
+        cumulative log of the per-frame scales, rows (R,) the starts' offsets in the span.
+    """
+    span = log_emis[first:stop]
     _check_scaled(phmm, span)
     best = span.max(axis=1)
     log_scale = np.concatenate([[0.0], np.cumsum(best)])
     rows = np.arange(last - first + 1)
     alpha = _scaled_alphas(phmm, np.exp(span - best[:, None]), rows, final_state)
-    ends = np.arange(end_lo, end_hi + 1) - first  # one past the window's last frame, in the span
-    inside = ends[None] > rows[:, None]
-    value = alpha[np.maximum(ends - 1, 0)[None], rows[:, None]]
-    scale = log_scale[np.maximum(ends, 0)][None] - log_scale[rows][:, None]
+    return alpha, log_scale, rows
+
+
+def _read_out(value: NDArray[np.float64], scale: NDArray[np.float64],
+              inside: NDArray[np.bool_]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Log-likelihoods (NaN below :data:`TINY`, -inf outside) and their upper bounds."""
     ok = inside & (value >= TINY)
     out = np.full(value.shape, np.nan)
     out[ok] = np.log(value[ok]) + scale[ok]
@@ -246,21 +265,10 @@ def _prefix_block(
     """:func:`scaled_prefix_log_likelihoods` for one block of starts, in one set of solves."""
     n = log_emis.shape[0]
     stop = min(n, last + max_length)
-    span = log_emis[first:stop]
-    _check_scaled(phmm, span)
-    best = span.max(axis=1)
-    log_scale = np.concatenate([[0.0], np.cumsum(best)])
-    rows = np.arange(last - first + 1)
-    alpha = _scaled_alphas(phmm, np.exp(span - best[:, None]), rows, final_state)
+    alpha, log_scale, rows = _span_solves(phmm, log_emis, first, stop, last, final_state)
     t = rows[:, None] + np.arange(max_length)[None]  # the window's last frame, in the span
     inside = t < stop - first
     t = np.minimum(t, stop - first - 1)
     value = alpha[t, rows[:, None]]
     scale = log_scale[t + 1] - log_scale[rows][:, None]
-    ok = inside & (value >= TINY)
-    out = np.full(value.shape, np.nan)
-    out[ok] = np.log(value[ok]) + scale[ok]
-    out[~inside] = -np.inf
-    bound = np.where(ok, out, np.log(2.0 * TINY) + scale)
-    bound[~inside] = -np.inf
-    return out, bound
+    return _read_out(value, scale, inside)
