@@ -42,6 +42,7 @@ the MJCF's viscous joint damping (0.5 N m s/rad), the true reflected rotor inert
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import mujoco
@@ -302,18 +303,32 @@ class CupArm:
         return out
 
     def _arm_run(self, state: np.ndarray, sensors: np.ndarray) -> ArmRun:
+        q = state[..., self._layout["q"]]
+        return ArmRun(q, *self._readings(state, sensors))
+
+    def _readings(self, state: np.ndarray, sensors: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """q', torque and the cup's specific force, position and axis, as in :class:`ArmRun`.
+
+        Read from ``mujoco.rollout``'s output: q' and the torques are fresh arrays, the cup's
+        figures views into ``sensors``.
+        """
+        at = self._layout
+        return (state[..., at["qd"]], sensors[..., at["torque"]], sensors[..., at["cup_accel"]],
+                sensors[..., at["cup_pos"]], sensors[..., at["cup_axis"]])
+
+    @cached_property
+    def _layout(self) -> dict[str, np.ndarray | slice]:
+        """Columns of q, q' and the torques (:data:`CUP_ARM_JOINTS` order) and the cup's sensors.
+
+        q and q' in a FULLPHYSICS state, the torques and the cup's sensors in the sensor data.
+        """
         m = self.model
-        nq = m.nq
-        q = state[..., 1: 1 + nq][..., self._mj_qpos]
-        qd = state[..., 1 + nq: 1 + nq + m.nv][..., self._mj_qpos]
-
-        def sensor(name: str) -> np.ndarray:
-            s = m.sensor(name)
-            return sensors[..., s.adr[0]: s.adr[0] + s.dim[0]]
-
-        torque = np.concatenate([sensor(f"tau{j + 1}") for j in range(7)], -1)
-        return ArmRun(q, qd, torque[..., self._actuator_of_joint], sensor("cup_accel"),
-                      sensor("cup_pos"), sensor("cup_axis"))
+        taus = [m.sensor(f"tau{j + 1}").adr[0] for j in range(7)]  # actuator m1 .. m7
+        span = {n: slice(int(m.sensor(n).adr[0]), int(m.sensor(n).adr[0] + m.sensor(n).dim[0]))
+                for n in ("cup_accel", "cup_pos", "cup_axis")}
+        return {"q": 1 + self._mj_qpos, "qd": 1 + m.nq + self._mj_qpos,
+                "torque": np.array(taus)[self._actuator_of_joint], **span}
 
     @property
     def _pin_frame(self) -> int:

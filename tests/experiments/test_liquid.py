@@ -266,3 +266,49 @@ def test_the_chunked_arm_equals_one_rollout_of_the_whole_reference(task):
         trace = simulate_slosh(force[None], c.dt, task.config.cup.slosh())
         assert trials.max_wall[k] == trace.wall[0, 1:].max() > 0.0
         assert trials.max_voltage[k] == trace.voltage[0, 1:].max()
+
+
+def _plain_reference(plant, t_sigma, rate):
+    """The commanded motion from the formulas, one rollout and one column at a time: sigma(tau)
+    by inverting t(sigma), s' = sigma_dot there while moving, s'' its backward difference,
+    q(sigma), dq/dsigma, A, B, D, G and the path interpolated in sigma by np.interp."""
+    c = plant.config.plant
+    h = c.dt / c.arm_substeps
+    n = int(np.ceil((t_sigma[:, -1].max() + c.settle) / c.dt)) + 1
+    tau = (np.arange(n * c.arm_substeps) + 1) * h - c.dt
+    d = plant.dynamics
+    out = {k: [] for k in ("q", "qd", "tau_ff", "cup", "gravity")}
+    for ts, r in zip(t_sigma, rate, strict=True):
+        sig = np.interp(tau, ts, plant.sigma)
+        sd = np.where((tau >= 0) & (tau <= ts[-1]), np.interp(sig, plant.sigma, r), 0.0)
+        sdd = np.diff(sd, prepend=0.0) / h
+
+        def col(a, sig=sig):
+            return np.stack([np.interp(sig, plant.sigma, a[:, i]) for i in range(a.shape[1])], -1)
+
+        g = col(d.g)
+        out["q"].append(col(plant.joints))
+        out["qd"].append(col(plant.joints_ds) * sd[:, None])
+        out["tau_ff"].append(col(d.a) * sdd[:, None] + col(d.b) * sd[:, None] ** 2
+                             + col(d.d) * sd[:, None] + g)
+        out["cup"].append(col(plant.path))
+        out["gravity"].append(g)
+    return {k: np.array(v) for k, v in out.items()}
+
+
+def test_the_reference_spans_equal_the_reference_written_plainly(task):
+    # CupPlant.reference_span interpolates all columns on shared weights, span by span; the
+    # plain formulas above (np.interp per rollout and column, the whole motion at once) must
+    # give the same commanded motion to rounding, on every span the chunks may cut
+    t_sigma, rate = (np.concatenate(a) for a in zip(*(
+        task.timing(th, scale) for th, scale in ((task.theta0[None], 2.5),
+                                                 (_random_thetas(task, 2, 11), 1.7))),
+        strict=True))
+    plain = _plain_reference(task.plant, t_sigma, rate)
+    total = plain["q"].shape[1]
+    for a, b in ((0, total), (0, 7), (1, 1000), (997, 2503), (total - 5, total)):
+        span = task.plant.reference_span(t_sigma, rate, a, b)
+        for k, v in plain.items():
+            scale = np.abs(v).max()
+            np.testing.assert_allclose(span[k], v[:, a:b], rtol=0, atol=1e-12 * scale,
+                                       err_msg=f"{k} over steps {a}-{b}")

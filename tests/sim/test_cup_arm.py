@@ -163,3 +163,32 @@ def test_servo_gains_scale_with_the_joint_inertia(arm):
 def test_the_mjcf_torque_limits_are_the_iiwa14s(arm):
     np.testing.assert_array_equal(arm.model.actuator_forcerange[:, 1], IIWA14_TORQUE_LIMIT)
     assert np.all(IIWA14_VELOCITY_LIMIT < np.deg2rad(136))
+
+
+def test_an_executed_run_reads_each_joint_and_sensor_where_mujoco_keeps_it(arm):
+    # the same controls stepped by hand on one MjData, each figure read by its name (qvel of
+    # the joint, the joint's actuator force, the cup's sensors), against execute's arrays
+    # (mujoco.rollout's state and sensor data sliced by the arm's precomputed layout)
+    rng = np.random.default_rng(4)
+    steps = 60
+    q_ref = REST_POSTURE + 0.05 * np.cumsum(rng.standard_normal((1, steps, 7)), axis=1) / steps
+    qd_ref = 0.3 * rng.standard_normal((1, steps, 7))
+    tau_ff = 5.0 * rng.standard_normal((1, steps, 7))
+    run = arm.execute(q_ref, qd_ref, tau_ff, REST_POSTURE)
+    kp, kd = arm.servo_gains
+    m = arm.model
+    data = mujoco.MjData(m)
+    for j, name in enumerate(CUP_ARM_JOINTS):
+        data.qpos[m.joint(name).qposadr[0]] = REST_POSTURE[j]
+    actuator = [int(np.flatnonzero(m.actuator_trnid[:, 0] == m.joint(n).id)[0])
+                for n in CUP_ARM_JOINTS]
+    for t in range(steps):
+        data.ctrl[actuator] = tau_ff[0, t] + kp * q_ref[0, t] + kd * qd_ref[0, t]
+        mujoco.mj_step(m, data)
+        for j, name in enumerate(CUP_ARM_JOINTS):
+            assert run.q[0, t, j] == data.qpos[m.joint(name).qposadr[0]]
+            assert run.qd[0, t, j] == data.qvel[m.joint(name).dofadr[0]]
+            assert run.torque[0, t, j] == data.actuator_force[actuator[j]]
+        np.testing.assert_array_equal(run.specific_force[0, t], data.sensor("cup_accel").data)
+        np.testing.assert_array_equal(run.cup_position[0, t], data.sensor("cup_pos").data)
+        np.testing.assert_array_equal(run.cup_axis[0, t], data.sensor("cup_axis").data)

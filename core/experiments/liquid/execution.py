@@ -27,7 +27,7 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
-from core.sim.cup_arm import IIWA14_TORQUE_LIMIT, IIWA14_VELOCITY_LIMIT, ArmRun, CupArm
+from core.sim.cup_arm import IIWA14_TORQUE_LIMIT, IIWA14_VELOCITY_LIMIT, CupArm
 
 __all__ = ["CHUNK_STEPS", "ArmSummary", "Reference", "execute_chunked"]
 
@@ -105,6 +105,7 @@ class _Chunks:
         self.datas = [mujoco.MjData(arm.model) for _ in range(max(1, min(threads, k)))]
         self.kp, self.kd = arm.servo_gains
         self.actuator = arm._actuator_of_joint
+        self.in_order = arm.model.nu == 7 and bool(np.all(self.actuator == np.arange(7)))
         self.force = np.zeros((k, total // substeps, 3))
         self.force[..., 2] = 9.81
         self.stop = arm_steps.copy()
@@ -115,20 +116,25 @@ class _Chunks:
 
     def ctrl(self, q: np.ndarray, qd: np.ndarray, tau_ff: np.ndarray) -> np.ndarray:
         """Servo set points ctrl = tau_ff + kp q_ref + kd q'_ref (:meth:`CupArm.execute`)."""
+        ctrl = tau_ff + self.kp * q + self.kd * qd
+        if self.in_order:  # actuator j drives joint j: the set points are the ctrl array
+            return ctrl
         out = np.zeros(q.shape[:-1] + (self.arm.model.nu,))
-        out[..., self.actuator] = tau_ff + self.kp * q + self.kd * qd
+        out[..., self.actuator] = ctrl
         return out
 
-    def rollout(self, state: np.ndarray, ctrl: np.ndarray) -> tuple[ArmRun, np.ndarray]:
+    def rollout(self, state: np.ndarray, ctrl: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
         """L rollouts from ``state`` (L, nstate) under ``ctrl`` (L, n, nu).
 
         Returns:
-            What the arm did, and the state after each step (L, n, nstate).
+            What the arm did, (L, n, .) each: q', torque, specific force, cup position and
+            axis (:class:`~core.sim.cup_arm.ArmRun`; arrays of this call's own, free to
+            change), and the state after each step (L, n, nstate).
         """
         datas = self.datas[: min(len(self.datas), len(state))]
         st, se = mujoco.rollout.rollout(self.arm.model, datas, state, ctrl,
                                         persistent_pool=len(datas) > 1)
-        return self.arm._arm_run(st, se), st
+        return list(self.arm._readings(st, se)), st
 
     def chunk(self, live: np.ndarray, state: np.ndarray, a: int, b: int) -> np.ndarray:
         """Run the live rollouts over steps a .. b - 1; their states after step b - 1."""
@@ -136,9 +142,8 @@ class _Chunks:
         ctrl = self.ctrl(ref["q"], ref["qd"], ref["tau_ff"])
         held = self.stop[live] < self.arm_steps[live]
         ctrl[held] = self.hold[live[held], None]
-        run, states = self.rollout(state, ctrl)
-        qd, torque, force, cup, axis = (getattr(run, n).copy() for n in (
-            "qd", "torque", "specific_force", "cup_position", "cup_axis"))
+        readings, states = self.rollout(state, ctrl)
+        qd, torque, force, cup, axis = readings
         over = np.any(np.abs(qd) > IIWA14_VELOCITY_LIMIT, axis=2)
         over[held] = False
         end = states[:, -1].copy()
@@ -151,9 +156,7 @@ class _Chunks:
             if a + i + 1 < b:  # the rest of the chunk again, holding from the stop
                 again, again_states = self.rollout(states[j, i][None], np.repeat(
                     self.hold[row][None, None], b - a - i - 1, axis=1))
-                for arr, new in ((qd, again.qd), (torque, again.torque),
-                                 (force, again.specific_force), (cup, again.cup_position),
-                                 (axis, again.cup_axis)):
+                for arr, new in zip(readings, again, strict=True):
                     arr[j, i + 1:] = new[0]
                 end[j] = again_states[0, -1]
         self._read(live, a, b, ref["cup"], qd, torque, force, cup, axis)
@@ -174,7 +177,8 @@ class _Chunks:
         ratio = lambda x, lim: np.max(np.abs(x) / lim, axis=2).max(axis=1)  # noqa: E731
         self.velocity[live] = np.maximum(self.velocity[live], ratio(qd, IIWA14_VELOCITY_LIMIT))
         self.torque[live] = np.maximum(self.torque[live], ratio(torque, IIWA14_TORQUE_LIMIT))
-        tilt = np.arccos(np.clip(axis[..., 2], -1.0, 1.0)).max(axis=1)
+        # arccos falls monotonically: the largest tilt is the arccos of the lowest axis z
+        tilt = np.arccos(np.clip(axis[..., 2].min(axis=1), -1.0, 1.0))
         self.tilt[live] = np.maximum(self.tilt[live], tilt)
         # the cup after step t (the sensor at step t + 1) against the command of step t
         if a == 0:

@@ -211,12 +211,13 @@ class CupPlant:
         sdd = (np.diff(sd, axis=1, prepend=0.0) if start == 0 else np.diff(sd, axis=1)) / h
         sig, sd = sig[:, start - lo:], sd[:, start - lo:]
         j, w = self._grid_weights(sig)
-        at = lambda a: a[j] * (1.0 - w) + a[j + 1] * w  # noqa: E731 (linear in sigma)
+        j1, w1 = j + 1, 1.0 - w
+        at = lambda a: a[j] * w1 + a[j1] * w  # noqa: E731 (linear in sigma)
         d = self.dynamics
-        tau_ff = at(d.a) * sdd[..., None] + at(d.b) * sd[..., None] ** 2 \
-            + at(d.d) * sd[..., None] + at(d.g)
-        return {"q": at(self.joints), "qd": at(self.joints_ds) * sd[..., None], "tau_ff": tau_ff,
-                "cup": at(self.path), "gravity": at(d.g)}
+        sd_, sdd_, g = sd[..., None], sdd[..., None], at(d.g)
+        tau_ff = at(d.a) * sdd_ + at(d.b) * sd_ ** 2 + at(d.d) * sd_ + g
+        return {"q": at(self.joints), "qd": at(self.joints_ds) * sd_, "tau_ff": tau_ff,
+                "cup": at(self.path), "gravity": g}
 
     def _grid_weights(self, sig: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Left sample index and weight of sigma values on the uniform sigma grid."""
