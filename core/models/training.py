@@ -156,7 +156,7 @@ def _train_psm(examples: list[Example], p: dict[str, Any]) -> TrainedModel:
     psm = train_psm(events, p["n_states"], p["eps"], phase=phase, paths=paths)
     lengths = [len(e) for e in events]
     summary = {"n_examples": psm.n_examples, "p_event": psm.p_event.tolist(),
-               "segment_lengths": [min(lengths), max(lengths)], "phase": phase,
+               "segment_lengths": [min(lengths), max(lengths)],
                "phase_chosen": chosen, "n_states_chosen": states_chosen}
     body = {"psm": psm.to_dict(), "lengths": lengths}
     return TrainedModel("psm", body, summary, p)

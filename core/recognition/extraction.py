@@ -37,15 +37,19 @@ from numpy.typing import ArrayLike, NDArray
 
 from core.errors import InvalidData, InvalidParameter, ShapeMismatch
 from core.recognition.action_models import ActionModel
-from core.recognition.hypotheses import N_HYPOTHESES, check_hypotheses, psm_hypotheses
+from core.recognition.hypotheses import (
+    N_HYPOTHESES,
+    check_hypotheses,
+    psm_hypotheses,
+    window_scores,
+)
 from core.recognition.own_theta import score_at_own_theta, window_log_likelihood
 from core.recognition.refinement import refine as refine_window
 from core.recognition.scoring import Band, Scorer
 from core.recognition.window_likelihoods import all_window_log_likelihoods
 from core.semantic.events import check_events
-from core.semantic.path_windows import score_path_windows
 from core.semantic.psm import log_likelihood
-from core.semantic.subsequence import SubsequenceScores, score_subsequences
+from core.semantic.subsequence import SubsequenceScores
 from core.trajectory.phmm import PHMM
 from core.trajectory.phmm.model import check_theta
 
@@ -264,14 +268,8 @@ def extract_psm_only(model: ActionModel, events: ArrayLike,
     ``positions`` (T, D) [m] is the hand path an arc-length PSM phases its windows by.
     """
     e = check_events(events)
-    if model.psm.phase == "uniform":
-        every = score_subsequences(model.psm, e, model.min_length, model.max_length)
-    elif positions is None:
-        raise InvalidData("an arc-length PSM scores windows by the hand path: give positions")
-    else:
-        every = score_path_windows(model.psm, e, np.asarray(positions, dtype=np.float64),
-                                   model.min_length, model.max_length)
-    top = every.top(1)
+    x = None if positions is None else np.asarray(positions, dtype=np.float64)
+    top = window_scores(model.psm, e, x, model.min_length, model.max_length).top(1)
     return Extraction(model.name, int(top.starts[0]), int(top.ends[0]), float(top.scores[0]),
                       top, np.full(1, np.nan))
 

@@ -33,7 +33,7 @@ from core.semantic.psm import PSM
 from core.semantic.subsequence import SubsequenceScores, score_subsequences
 
 __all__ = ["MAX_CELLS", "MAX_OVERLAP", "N_HYPOTHESES", "SELECTIONS", "check_hypotheses",
-           "psm_hypotheses", "select_hypotheses"]
+           "psm_hypotheses", "select_hypotheses", "window_scores"]
 
 N_HYPOTHESES = 30
 SELECTIONS = ("distinct", "top")
@@ -131,12 +131,22 @@ def check_hypotheses(n_hypotheses: int) -> None:
         raise InvalidParameter(f"n_hypotheses must be an integer >= 1, got {n_hypotheses!r}")
 
 
-def _scores(psm: PSM, events: NDArray[np.uint8], path: NDArray[np.float64] | None,
-            min_length: int, max_length: int) -> SubsequenceScores:
-    """Every window's L* under the PSM's own phase mapping (module docstring)."""
+_NO_PATH = ("this PSM's phase is the arc length of the hand's path: its windows need the "
+            "path, none was given")
+
+
+def window_scores(psm: PSM, events: NDArray[np.uint8], path: NDArray[np.float64] | None,
+                  min_length: int, max_length: int) -> SubsequenceScores:
+    """Every window's L* under the PSM's own phase mapping (module docstring).
+
+    Raises:
+        InvalidData: an arc-length PSM without a path; as :func:`score_subsequences` /
+            :func:`score_path_windows` otherwise.
+    """
     if psm.phase == "uniform":
         return score_subsequences(psm, events, min_length, max_length)
-    assert path is not None  # psm_hypotheses checked
+    if path is None:
+        raise InvalidData(_NO_PATH)
     return score_path_windows(psm, events, path, min_length, max_length)
 
 
@@ -183,19 +193,18 @@ def psm_hypotheses(
         that never moves.
     """
     if psm.phase == "arc_length" and path is None:
-        raise InvalidData("this PSM's phase is the arc length of the hand's path: its windows "
-                          "need the path, none was given")
+        raise InvalidData(_NO_PATH)
     n = events.shape[0]
     lengths = max(1, min(max_length, n) - min_length + 1)
     if n * lengths <= max_cells:
-        return select_hypotheses(_some(_scores(psm, events, path, min_length, max_length)), k,
+        return select_hypotheses(_some(window_scores(psm, events, path, min_length, max_length)), k,
                                  selection)
     step = max(1, max_cells // lengths)
     kept = []
     for first in range(0, n - min_length + 1, step):
         stop = first + step + max_length - 1
         part = events[first:stop]
-        every = _scores(psm, part, None if path is None else path[first:stop], min_length,
+        every = window_scores(psm, part, None if path is None else path[first:stop], min_length,
                         max_length)
         own = every.take(np.flatnonzero(every.starts < step))
         if len(own) == 0:  # an arc-length PSM: the hand rests through this chunk
