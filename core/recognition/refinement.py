@@ -12,30 +12,17 @@ by one scaled pass over those starts (:meth:`core.recognition.scoring.Scorer.rec
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 
 from core.recognition.scoring import Scorer, band_table
 
-__all__ = ["neighbours", "refine", "refine_reference"]
-
-
-def neighbours(
-    scorer: Scorer, start: int, end: int
-) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Every allowed window whose start and end lie within one PSM bin of [start, end)."""
-    m, n = scorer.model, len(scorer.log_emis)
-    w = -(-(end - start) // m.psm.n_states)
-    ss, ee = np.meshgrid(np.arange(max(0, start - w), min(n - m.min_length, start + w) + 1),
-                         np.arange(end - w, end + w + 1), indexing="ij")
-    length = ee - ss
-    ok = (length >= m.min_length) & (length <= m.max_length) & (ee <= n)
-    return ss[ok], ee[ok]
+__all__ = ["refine", "refine_reference"]
 
 
 def refine(scorer: Scorer, start: int, end: int, value: float) -> tuple[int, int, float]:
     """Hill-climb over one-PSM-bin neighbourhoods (module docstring).
 
-    Each step scores the neighbours, the (2w + 1)^2 windows of :func:`neighbours`, as one table
+    Each step scores the neighbours, the (2w + 1)^2 windows whose start and end lie within one
+    PSM bin w of the current ones (those of allowed length), as one table
     from one scaled pass over their 2w + 1 starts (:meth:`Scorer.rectangle`, exact for every
     neighbour that could be the best one and beat the current value; one left NaN is never
     chosen) and moves to the best (ties: the earlier start, then the earlier end).

@@ -226,10 +226,6 @@ class Band:
         self.fair[:, : m.min_length - 1] = -np.inf
         self.upper[:, : m.min_length - 1] = -np.inf
 
-    def covers(self, first: int, last: int) -> bool:
-        """Whether every start in [first, last] is in the band."""
-        return self.first <= first and last <= self.last
-
     def resolve_above(self, floor: float) -> None:
         """Score exactly every unresolved window whose upper bound exceeds ``floor``.
 
@@ -239,10 +235,6 @@ class Band:
         if r.size:
             starts = r + self.first
             self.fair[r, c] = self.scorer.windows(starts, starts + c + 1)
-
-    def scores(self, starts: NDArray, ends: NDArray) -> NDArray[np.float64]:
-        """Length-fair scores of windows in the band (NaN: at most the last resolve floor)."""
-        return self.fair[starts - self.first, ends - starts - 1]
 
     def best(self) -> tuple[int, int, float]:
         """The best window of the band (ties: the earlier start, then the earlier end)."""
