@@ -184,9 +184,7 @@ def mujoco_rollout_rate(task: LiquidTask, thetas: np.ndarray) -> float:
     """mujoco.rollout's own arm steps per second on the same model, controls and threads."""
     arm = task.arm
     ref = task.arm_reference(thetas)
-    kp, kd = arm.servo_gains
-    ctrl = np.zeros(ref["q"].shape[:2] + (arm.model.nu,))
-    ctrl[..., arm._actuator_of_joint] = ref["tau_ff"] + kp * ref["q"] + kd * ref["qd"]
+    ctrl = arm.servo_ctrl(ref["q"], ref["qd"], ref["tau_ff"])
     init = arm._initial_states(np.broadcast_to(task.joints[0], (len(thetas), 7)))
     datas = [mujoco.MjData(arm.model) for _ in range(min(ROLLOUT_THREADS, len(thetas)))]
     mujoco.rollout.rollout(arm.model, datas, init, ctrl, persistent_pool=len(datas) > 1)

@@ -277,14 +277,39 @@ class CupArm:
             raise InvalidParameter(f"threads must be >= 1, got {threads}")
         k = len(q_ref)
         q0 = np.broadcast_to(np.asarray(q0, float), (k, 7))
-        kp, kd = self.servo_gains
-        ctrl = np.zeros(q_ref.shape[:2] + (self.model.nu,))
-        ctrl[..., self._actuator_of_joint] = tau_ff + kp * q_ref + kd * qd_ref
+        ctrl = self.servo_ctrl(q_ref, qd_ref, tau_ff)
         threads = min(threads, k)
         state, sensors = mujoco.rollout.rollout(
             self.model, [mujoco.MjData(self.model) for _ in range(threads)],
             self._initial_states(q0), ctrl, persistent_pool=threads > 1)
         return self._arm_run(state, sensors)
+
+    def servo_ctrl(self, q_ref: np.ndarray, qd_ref: np.ndarray, tau_ff: np.ndarray
+                   ) -> np.ndarray:
+        """The servos' set points ctrl = tau_ff + kp q_ref + kd q'_ref on the actuators.
+
+        Args:
+            q_ref: (..., 7) joint reference [rad].
+            qd_ref: (..., 7) its velocity [rad/s].
+            tau_ff: (..., 7) feed-forward torques [N m].
+
+        Returns:
+            (..., nu) the actuators' controls (actuator of joint j gets joint j's set point).
+        """
+        kp, kd, actuator, in_order = self._servo
+        ctrl = tau_ff + kp * q_ref + kd * qd_ref
+        if in_order:  # actuator j drives joint j: the set points are the ctrl array
+            return ctrl
+        out = np.zeros(ctrl.shape[:-1] + (self.model.nu,))
+        out[..., actuator] = ctrl
+        return out
+
+    @cached_property
+    def _servo(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+        """kp, kd (:attr:`servo_gains`), the actuator of each joint, whether actuator j is j's."""
+        kp, kd = self.servo_gains
+        actuator = self._actuator_of_joint
+        return kp, kd, actuator, self.model.nu == 7 and bool(np.all(actuator == np.arange(7)))
 
     @property
     def _actuator_of_joint(self) -> np.ndarray:

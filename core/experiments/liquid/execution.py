@@ -103,9 +103,6 @@ class _Chunks:
         self.arm, self.reference = arm, reference
         self.arm_steps, self.substeps = arm_steps, substeps
         self.datas = [mujoco.MjData(arm.model) for _ in range(max(1, min(threads, k)))]
-        self.kp, self.kd = arm.servo_gains
-        self.actuator = arm._actuator_of_joint
-        self.in_order = arm.model.nu == 7 and bool(np.all(self.actuator == np.arange(7)))
         self.force = np.zeros((k, total // substeps, 3))
         self.force[..., 2] = 9.81
         self.stop = arm_steps.copy()
@@ -113,15 +110,6 @@ class _Chunks:
         self.hold = np.zeros((k, arm.model.nu))
         self.velocity, self.torque, self.track, self.tilt = (np.zeros(k) for _ in range(4))
         self.last_cup = np.zeros((k, 3))  # the commanded cup at the last step of the chunk
-
-    def ctrl(self, q: np.ndarray, qd: np.ndarray, tau_ff: np.ndarray) -> np.ndarray:
-        """Servo set points ctrl = tau_ff + kp q_ref + kd q'_ref (:meth:`CupArm.execute`)."""
-        ctrl = tau_ff + self.kp * q + self.kd * qd
-        if self.in_order:  # actuator j drives joint j: the set points are the ctrl array
-            return ctrl
-        out = np.zeros(q.shape[:-1] + (self.arm.model.nu,))
-        out[..., self.actuator] = ctrl
-        return out
 
     def rollout(self, state: np.ndarray, ctrl: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
         """L rollouts from ``state`` (L, nstate) under ``ctrl`` (L, n, nu).
@@ -139,7 +127,7 @@ class _Chunks:
     def chunk(self, live: np.ndarray, state: np.ndarray, a: int, b: int) -> np.ndarray:
         """Run the live rollouts over steps a .. b - 1; their states after step b - 1."""
         ref = self.reference(live, a, b)
-        ctrl = self.ctrl(ref["q"], ref["qd"], ref["tau_ff"])
+        ctrl = self.arm.servo_ctrl(ref["q"], ref["qd"], ref["tau_ff"])
         held = self.stop[live] < self.arm_steps[live]
         ctrl[held] = self.hold[live[held], None]
         readings, states = self.rollout(state, ctrl)
@@ -165,7 +153,7 @@ class _Chunks:
     def _safety_stop(self, row: int, step: int) -> None:
         """Rollout ``row`` holds the commanded pose of ``step`` from then on."""
         r = self.reference(np.array([row]), step, step + 1)
-        self.hold[row] = self.ctrl(r["q"][0, 0], np.zeros(7), r["gravity"][0, 0])
+        self.hold[row] = self.arm.servo_ctrl(r["q"][0, 0], np.zeros(7), r["gravity"][0, 0])
         self.stop[row] = step
 
     def _read(self, live: np.ndarray, a: int, b: int, ref_cup: np.ndarray, qd: np.ndarray,
