@@ -65,13 +65,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.protocol import Protocol, add_seed_arguments, headline  # noqa: E402
 from core.figures import save_png  # noqa: E402
-from core.io import Recording, list_recordings, load_recording  # noqa: E402
+from core.io import list_recordings, load_recording  # noqa: E402
 from core.models.frames import frame_positions  # noqa: E402
 from core.semantic import (  # noqa: E402
     PSM,
     SECClassifier,
     SemanticEventChain,
-    arc_length_phase,
     classify,
     confusion_figure,
     cross_task_likelihoods,
@@ -263,23 +262,8 @@ def _segment_chain(relations: np.ndarray, pairs: np.ndarray) -> SemanticEventCha
     return event_chain(r, p) if r.shape[1] > 0 else event_chain(relations, pairs)
 
 
-Segment = tuple[np.ndarray, np.ndarray, SemanticEventChain]  # (events (T,), phase (T,), SEC)
-
-
-def segment_phase(rec: Recording, start: int, end: int) -> np.ndarray:
-    """The phase of frames start..end-1: the normalised arc length of the hand path over them.
-
-    The path is the trajectory interpolated at the frame times k / fps
-    (:func:`core.models.frames.frame_positions`), its phase :func:`arc_length_phase` (2.2.1.2,
-    the phase mapping 2.1.2.1.1 offers where a trajectory is recorded).
-
-    Returns:
-        (end - start,) phase, non-decreasing from 0 to 1.
-
-    Raises:
-        InvalidData: the recording has no trajectory, or the hand never moves in the segment.
-    """
-    return arc_length_phase(frame_positions(rec, start, end))
+Segment = tuple[np.ndarray, np.ndarray, SemanticEventChain]
+"""(events (T,), the hand path (T, D) at the frame times, its SEC) of one labelled segment."""
 
 
 def _kitchen_segments(root: Path, quick: bool) -> tuple[dict[str, list[Segment]], int]:
@@ -299,7 +283,7 @@ def _kitchen_segments(root: Path, quick: bool) -> tuple[dict[str, list[Segment]]
         for seg in rec.labels:
             rel = rec.relations[seg.start : seg.end]
             data.setdefault(f"{rec.task}/{seg.action}", []).append(
-                (rec.events[seg.start : seg.end], segment_phase(rec, seg.start, seg.end),
+                (rec.events[seg.start : seg.end], frame_positions(rec, seg.start, seg.end),
                  _segment_chain(rel, rec.pairs)))
     return data, sum(per_task.values())
 
@@ -331,12 +315,12 @@ _NO_DATA = {"psm_accuracy_mean": None, "sec_accuracy_mean": None, "n_test": None
 def _psm_right(train: dict[str, list[Segment]], test: list[tuple[str, Segment]],
                n_states: int, phased: bool) -> np.ndarray:
     """Whether the PSMs (N_s = n_states; arc-length phase if ``phased``, else uniform) label
-    each test segment right."""
-    psms = {a: train_psm([e for e, _, _ in items], n_states, EPS,
-                         [ph for _, ph, _ in items] if phased else None)
+    each test segment right (the product's phase mapping: :func:`train_psm`'s ``phase``)."""
+    phase = "arc_length" if phased else "uniform"
+    psms = {a: train_psm([e for e, _, _ in items], n_states, EPS, phase=phase,
+                         paths=[y for _, y, _ in items])
             for a, items in train.items()}
-    return np.array([classify(psms, e, phase=ph if phased else None).label == a
-                     for a, (e, ph, _) in test])
+    return np.array([classify(psms, e, path=y).label == a for a, (e, y, _) in test])
 
 
 SplitResult = tuple[np.ndarray, np.ndarray, np.ndarray, float, float, np.ndarray]

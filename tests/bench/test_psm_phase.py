@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from core.io import Recording
+from core.models.frames import frame_positions
+from core.semantic import sequence_phase
 from tests.bench.loading import load_bench
 
 _bench = load_bench("psm")
@@ -28,7 +30,8 @@ def _reference_phase(t: np.ndarray, pos: np.ndarray, fps: float, start: int, end
     return np.array(s) / s[-1]
 
 
-def test_segment_phase_is_the_arc_length_of_the_path_at_the_frame_times() -> None:
+def test_a_segment_is_phased_by_the_arc_length_of_the_path_at_the_frame_times() -> None:
+    """The bench's segment path (frame_positions) under the arc-length mapping the PSMs take."""
     rng = np.random.default_rng(3)
     t = np.cumsum(rng.uniform(0.005, 0.015, 400))  # an irregular trajectory clock [s]
     t -= t[0]
@@ -39,7 +42,7 @@ def test_segment_phase_is_the_arc_length_of_the_path_at_the_frame_times() -> Non
     rec = Recording(id="phase-0", task="reach", source="generated", fps=fps,
                     frame_count=n_frames, t=t, position=pos)
     for start, end in [(0, n_frames), (10, 70), (40, 61)]:
-        got = _bench.segment_phase(rec, start, end)
+        got = sequence_phase("arc_length", end - start, frame_positions(rec, start, end))
         want = _reference_phase(t, pos, fps, start, end)
         assert got.shape == (end - start,)
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
@@ -53,9 +56,9 @@ def test_arc_length_phase_separates_actions_that_differ_only_in_hand_speed() -> 
     events = np.zeros(n, dtype=np.uint8)
     events[[20, 40]] = 1
     u = np.arange(n) / (n - 1)
-    phases = {"slow_first": u**2, "fast_first": np.sqrt(u)}
-    train = {a: [(events, ph, None)] * 5 for a, ph in phases.items()}
-    test = [(a, (events, ph, None)) for a, ph in phases.items() for _ in range(3)]
+    paths = {"slow_first": (u**2)[:, None], "fast_first": np.sqrt(u)[:, None]}  # 1-D hands
+    train = {a: [(events, y, None)] * 5 for a, y in paths.items()}
+    test = [(a, (events, y, None)) for a, y in paths.items() for _ in range(3)]
     phased = _bench._psm_right(train, test, 10, True)
     uniform = _bench._psm_right(train, test, 10, False)
     assert phased.all()
