@@ -112,8 +112,8 @@ from core.recognition import (  # noqa: E402
     recording_accuracy,
     select_hypotheses,
     window_log_likelihoods,
+    window_scores,
 )
-from core.semantic.subsequence import score_subsequences  # noqa: E402
 from core.trajectory.phmm import (  # noqa: E402
     PHMM,
     random_phmm,
@@ -170,8 +170,8 @@ def score30(config: KitchenConfig, root: Path, result) -> dict[str, float]:
         for rec in test:
             x, theta = frame_positions(rec), rec.object_position
             for model in models.values():
-                every = score_subsequences(model.psm, rec.events, model.min_length,
-                                           model.max_length)
+                every = window_scores(model.psm, rec.events, x, model.min_length,
+                                      model.max_length)
                 top = select_hypotheses(every, config.extraction.n_hypotheses,
                                         config.extraction.selection)
 

@@ -8,13 +8,13 @@ from typing import Any
 
 from core.config import check_config, config_to_dict, make_config, param
 from core.errors import InvalidParameter
+from core.semantic.psm import DEFAULT_STATES
 
 __all__ = ["PSM_STATES", "PsmParams", "PathParams", "PhmmParams", "PARAMS", "KINDS", "check_params"]
 
 
-PSM_STATES = {"uniform": 10, "arc_length": 25}
-"""Default N_s per phase mapping: 25 bins for the arc-length phase, 10 for the uniform one (the
-figures tuned on the kitchen data, docs/experiments/psm.md)."""
+PSM_STATES = DEFAULT_STATES
+"""Default N_s per phase mapping (:data:`core.semantic.psm.DEFAULT_STATES`)."""
 
 
 @dataclass(frozen=True)

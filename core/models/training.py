@@ -12,9 +12,10 @@ from numpy.typing import NDArray
 from core.errors import InvalidData, InvalidParameter
 from core.io import Recording, Segment, segment_samples
 from core.models.frames import CLOCK, frame_positions, object_theta
-from core.models.params import PSM_STATES, check_params
+from core.models.params import check_params
 from core.recognition import Background
 from core.semantic import train_psm
+from core.semantic.psm import STATES_RULE, default_n_states
 from core.trajectory import ALDMP, DMP
 from core.trajectory.phmm import train_phmm
 
@@ -124,19 +125,12 @@ def _psm_phase(examples: list[Example], p: dict[str, Any]) -> tuple[str, str]:
     return p["phase"], "given"
 
 
-STATES_RULE = ("n_states unset: 10 under uniform phase; 25 under arc-length phase, lowered to "
-               "the shortest training segment's frames but not below 10")
-"""The stated default of a PSM's N_s (:data:`core.models.params.PSM_STATES`)."""
-
-
 def _psm_states(examples: list[Example], given: int | None, phase: str) -> tuple[int, str]:
-    """N_s and why: given, or by :data:`STATES_RULE` (a PSM needs T >= N_s samples)."""
+    """N_s and why: given, or by :data:`core.semantic.psm.STATES_RULE`."""
     if given is not None:
         return given, "given"
-    if phase == "uniform":
-        return PSM_STATES[phase], STATES_RULE
     shortest = min(ex.segment.end - ex.segment.start for ex in examples)
-    return min(PSM_STATES[phase], max(PSM_STATES["uniform"], shortest)), STATES_RULE
+    return default_n_states(phase, shortest), STATES_RULE
 
 
 def _train_psm(examples: list[Example], p: dict[str, Any]) -> TrainedModel:

@@ -18,7 +18,13 @@ from core.recognition.extraction import (
     extract_phmm_only,
     extract_psm_only,
 )
-from core.recognition.hypotheses import MAX_OVERLAP, N_HYPOTHESES, SELECTIONS, select_hypotheses
+from core.recognition.hypotheses import (
+    MAX_OVERLAP,
+    N_HYPOTHESES,
+    SELECTIONS,
+    select_hypotheses,
+    window_scores,
+)
 from core.recognition.metrics import (
     F1_THRESHOLDS,
     Segment,
@@ -59,6 +65,7 @@ __all__ = [
     "fast_window_log_likelihoods",
     "prefix_log_likelihoods",
     "select_hypotheses",
+    "window_scores",
     "train_action_model",
     "window_log_likelihoods",
     # metrics

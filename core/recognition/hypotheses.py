@@ -1,17 +1,21 @@
 """The windows the PSM passes to the PHMM (``selection``).
 
-``"top"`` passes the 30 best windows by PSM score, as the thesis does; they come in tied runs
-(a PSM cannot tell windows apart whose events fall into the same bins, Fig. 19), so the 30 often
-sit on one spot. ``"distinct"`` (default, an addition) passes the 30 best that overlap no better
-window by more than IoU ``max_overlap`` = 0.5 (greedy non-maximum suppression, as in object
-detection), so they cover 30 different places.
+``"top"`` passes the 30 best windows by PSM score, as the thesis does. They come in tied runs (a
+PSM cannot tell windows apart whose events fall into the same bins, Fig. 19), and the tied set
+at the cut-off is often larger than what is left of the 30: every window scoring better than
+the 30th is passed, and the rest are spread evenly over the windows tied with the 30th, in the
+order of start, then end (:func:`spread_picks`), since the semantic level cannot rank them
+(taking the first of them would pass only the earliest starts). ``"distinct"`` (default, an
+addition) passes the 30 best that overlap no better window by more than IoU ``max_overlap`` =
+0.5 (greedy non-maximum suppression, as in object detection), so they cover 30 places.
 
 Long recordings. :func:`psm_hypotheses` scores the windows in chunks of consecutive starts,
-at most :data:`MAX_CELLS` (start, length) cells at a time, and keeps the k best of each chunk
-for the final selection, so memory stays bounded by the chunk whatever T. For ``"top"`` this
-is the one-pass selection exactly (a window among the k best overall is among the k best of
-its chunk; N_s <= 10 scores every bit code from one table, so equal windows score equally in
-every chunk). For ``"distinct"`` each chunk is suppressed on its own first, then the survivors
+at most :data:`MAX_CELLS` (start, length) cells at a time, so memory stays bounded by the chunk
+whatever T. For ``"top"`` it makes three passes and selects exactly as one pass would: the k-th
+best score from each chunk's k best, then the windows better than it and the number tied with
+it, then the spread picks of the tied from the chunks holding them (N_s <= 10 scores every bit
+code from one table, so equal windows score equally in every chunk). For ``"distinct"`` it
+keeps the k best of each chunk, suppressed on its own first, then suppresses the survivors
 together: a window can survive that one pass would have suppressed by a better window of a
 neighbouring chunk that was itself suppressed there, so with more than one chunk the result
 can differ from one pass; it always starts with the best window and keeps the overlap bound.
@@ -30,10 +34,10 @@ from numpy.typing import NDArray
 from core.errors import InvalidData, InvalidParameter
 from core.semantic.path_windows import score_path_windows
 from core.semantic.psm import PSM
-from core.semantic.subsequence import SubsequenceScores, score_subsequences
+from core.semantic.subsequence import TIE, SubsequenceScores, score_subsequences
 
 __all__ = ["MAX_CELLS", "MAX_OVERLAP", "N_HYPOTHESES", "SELECTIONS", "check_hypotheses",
-           "psm_hypotheses", "select_hypotheses", "window_scores"]
+           "psm_hypotheses", "select_hypotheses", "spread_picks", "window_scores"]
 
 N_HYPOTHESES = 30
 SELECTIONS = ("distinct", "top")
@@ -68,10 +72,49 @@ def select_hypotheses(
     key = _order_key(scores)
     if selection == "top":
         if k < len(key):
-            pick = np.argpartition(key, k - 1)[:k]
-            return scores.take(pick[np.argsort(key[pick])])
+            return scores.take(_top(scores, key, k))
         return scores.take(np.argsort(key))
     return scores.take(_suppress(scores, key, k, max_overlap))
+
+
+def spread_picks(n_tied: int, need: int) -> NDArray[np.int64]:
+    """Positions of ``need`` of ``n_tied`` tied windows, evenly spaced in their order.
+
+    Pick j is j (n_tied - 1) / (need - 1) rounded half up, in integers: the first and the
+    last tied window and the rest between at equal steps; one pick is the first. Distinct and
+    increasing for need <= n_tied (the steps are >= 1).
+
+    Raises:
+        InvalidParameter: unless 1 <= need <= n_tied.
+    """
+    if not 1 <= need <= n_tied:
+        raise InvalidParameter(f"need {need} picks of {n_tied} tied windows; allowed 1..{n_tied}")
+    if need == 1:
+        return np.zeros(1, dtype=np.int64)
+    j = np.arange(need, dtype=np.int64)
+    return (2 * j * (n_tied - 1) + (need - 1)) // (2 * (need - 1))
+
+
+def _dense_rank(scores: SubsequenceScores) -> NDArray[np.int64]:
+    if scores.rank is not None:
+        return scores.rank
+    return np.unique(-scores.scores, return_inverse=True)[1].reshape(-1).astype(np.int64)
+
+
+def _top(scores: SubsequenceScores, key: NDArray[np.int64], k: int) -> NDArray[np.int64]:
+    """The k best windows, best first, the cut-off's ties spread (module docstring), k < W.
+
+    Every window scoring better than the k-th best is kept; the rest of the k are spread
+    over the windows tied with the k-th best (:func:`spread_picks`, in the order of ``key``).
+    """
+    kth = np.argpartition(key, k - 1)[:k]
+    rank = _dense_rank(scores)
+    cut = int(rank[kth].max())
+    better = np.flatnonzero(rank < cut)
+    tied = np.flatnonzero(rank == cut)
+    tied = tied[np.argsort(key[tied])]
+    pick = tied[spread_picks(tied.size, k - better.size)]
+    return np.concatenate([better[np.argsort(key[better])], pick])
 
 
 def _order_key(scores: SubsequenceScores) -> NDArray[np.int64]:
@@ -200,13 +243,12 @@ def psm_hypotheses(
         return select_hypotheses(_some(window_scores(psm, events, path, min_length, max_length)), k,
                                  selection)
     step = max(1, max_cells // lengths)
+    chunks = _Chunks(psm, events, path, min_length, max_length, step)
+    if selection == "top":
+        return _chunked_top(chunks, k)
     kept = []
-    for first in range(0, n - min_length + 1, step):
-        stop = first + step + max_length - 1
-        part = events[first:stop]
-        every = window_scores(psm, part, None if path is None else path[first:stop], min_length,
-                        max_length)
-        own = every.take(np.flatnonzero(every.starts < step))
+    for first in chunks.firsts:
+        own = chunks.scores(first)
         if len(own) == 0:  # an arc-length PSM: the hand rests through this chunk
             continue
         best = select_hypotheses(own, k, selection)
@@ -215,3 +257,71 @@ def psm_hypotheses(
         raise InvalidData(_STILL)
     merged = _concat(kept)
     return select_hypotheses(merged, k, selection)
+
+
+class _Chunks:
+    """The windows of a long recording by chunks of ``step`` consecutive starts."""
+
+    def __init__(self, psm: PSM, events: NDArray[np.uint8], path: NDArray[np.float64] | None,
+                 min_length: int, max_length: int, step: int) -> None:
+        self.psm, self.events, self.path = psm, events, path
+        self.min_length, self.max_length, self.step = min_length, max_length, step
+        self.firsts = range(0, events.shape[0] - min_length + 1, step)
+
+    def scores(self, first: int) -> SubsequenceScores:
+        """The windows starting in [first, first + step), starts relative to ``first``."""
+        stop = first + self.step + self.max_length - 1
+        path = None if self.path is None else self.path[first:stop]
+        every = window_scores(self.psm, self.events[first:stop], path, self.min_length,
+                              self.max_length)
+        return every.take(np.flatnonzero(every.starts < self.step))
+
+
+def _chunked_top(chunks: _Chunks, k: int) -> SubsequenceScores:
+    """``"top"`` over chunks, exactly as one pass would select (tested).
+
+    Three passes, each in bounded memory: the k-th best score v over all windows (from each
+    chunk's k best); per chunk the windows better than v (fewer than k in all) and the count
+    tied with v (within :data:`core.semantic.subsequence.TIE`); then the spread picks of the
+    tied, read from the chunks that hold them, in chunk order (the windows' start order).
+    """
+    best: list[NDArray[np.float64]] = []
+    for first in chunks.firsts:
+        own = chunks.scores(first)
+        if len(own):
+            best.append(select_hypotheses(own, k, "top").scores)
+    if not best:
+        raise InvalidData(_STILL)
+    values = np.sort(np.concatenate(best))[::-1]
+    if values.size <= k:
+        return _gather(chunks, k, -np.inf)
+    return _gather(chunks, k, float(values[k - 1]))
+
+
+def _gather(chunks: _Chunks, k: int, cut: float) -> SubsequenceScores:
+    """The windows better than ``cut`` and the spread picks of those tied with it."""
+    better: list[SubsequenceScores] = []
+    tied_counts: list[int] = []
+    for first in chunks.firsts:
+        own = chunks.scores(first)
+        up = own.take(np.flatnonzero(own.scores > cut + TIE))
+        better.append(SubsequenceScores(up.starts + first, up.ends + first, up.scores))
+        tied_counts.append(int(np.count_nonzero(np.abs(own.scores - cut) <= TIE)))
+    top = _concat(better)
+    top = top.take(np.lexsort((top.ends, top.starts, -top.scores)))
+    need = min(k - len(top), sum(tied_counts))
+    if need <= 0:
+        return top
+    picks = spread_picks(sum(tied_counts), need)
+    offsets = np.concatenate([[0], np.cumsum(tied_counts)])
+    parts = [top]
+    for c, first in enumerate(chunks.firsts):
+        mine = picks[(picks >= offsets[c]) & (picks < offsets[c + 1])] - offsets[c]
+        if mine.size == 0:
+            continue
+        own = chunks.scores(first)
+        tied = np.flatnonzero(np.abs(own.scores - cut) <= TIE)
+        tied = tied[np.lexsort((own.ends[tied], own.starts[tied]))][mine]
+        parts.append(SubsequenceScores(own.starts[tied] + first, own.ends[tied] + first,
+                                       own.scores[tied]))
+    return _concat(parts)

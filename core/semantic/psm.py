@@ -36,9 +36,12 @@ from core.semantic.events import (
 
 __all__ = [
     "DEFAULT_EPS",
+    "DEFAULT_STATES",
     "PSM",
+    "STATES_RULE",
     "check_eps",
     "check_observation_matrix",
+    "default_n_states",
     "log_likelihood",
     "log_likelihood_observations",
     "sample_events",
@@ -49,7 +52,32 @@ __all__ = [
 DEFAULT_EPS = 0.01
 """Default clamp for B. The thesis sets "some threshold eps" without a value; 0.01 is ours."""
 
+DEFAULT_STATES = {"uniform": 10, "arc_length": 25}
+"""Default N_s per phase mapping: 25 bins for the arc-length phase, 10 for the uniform one (the
+figures tuned on the kitchen data, docs/experiments/psm.md)."""
+
+STATES_RULE = ("n_states unset: 10 under uniform phase; 25 under arc-length phase, lowered to "
+               "the shortest training segment's frames but not below 10")
+"""The stated default of a PSM's N_s (:func:`default_n_states`)."""
+
 _SCHEMA = "psm/1"
+
+
+def default_n_states(phase: str, shortest: int) -> int:
+    """N_s by :data:`STATES_RULE` for segments of at least ``shortest`` samples.
+
+    A uniform PSM gets :data:`DEFAULT_STATES` ``["uniform"]``; an arc-length one
+    ``["arc_length"]``, lowered to ``shortest`` (a PSM needs T >= N_s samples to phase a
+    sequence) but not below the uniform default.
+
+    Raises:
+        InvalidParameter: a phase not in :data:`core.semantic.events.PHASES`.
+    """
+    if phase not in PHASES:
+        raise InvalidParameter(f"phase={phase!r} is unknown; allowed: {PHASES}")
+    if phase == "uniform":
+        return DEFAULT_STATES["uniform"]
+    return min(DEFAULT_STATES["arc_length"], max(DEFAULT_STATES["uniform"], int(shortest)))
 
 
 def check_eps(eps: float) -> float:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from core.config import config_to_dict, make_config, unbounded_fields
-from core.errors import ExperimentError, InvalidParameter
+from core.errors import ExperimentError, InvalidData, InvalidParameter
 from core.experiments.kitchen import (
     METHODS,
     CvConfig,
@@ -189,7 +189,8 @@ def test_nested_and_dotted_configs_round_trip() -> None:
     config = make_config(KitchenConfig, nested)
     assert make_config(KitchenConfig, dotted) == config
     assert make_config(KitchenConfig, config_to_dict(config)) == config
-    assert config.cv.covar_reg == (1e-5, 1e-4) and config.psm.n_states == 10  # defaults kept
+    assert config.cv.covar_reg == (1e-5, 1e-4) and config.psm.n_states is None  # defaults kept
+    assert config.psm.phase == "uniform"
     assert make_config(KitchenConfig, config_to_dict(KitchenConfig())) == KitchenConfig()
 
 
@@ -214,3 +215,33 @@ def test_out_of_bounds_values_name_the_path_and_the_bound(values: dict, words: l
         make_config(KitchenConfig, values)
     for word in words:
         assert word in str(info.value)
+
+
+def test_the_psm_phase_and_its_states_follow_the_config_and_the_rule(recordings: Path) -> None:
+    """Unset N_s is the product's rule: 10 under uniform phase, 25 under arc length lowered to
+    the shortest training segment; a given N_s is kept; an arc-length PSM scores a segment only
+    with its path."""
+    from core.experiments.kitchen import load_task_recordings, train_task_models
+    from core.semantic.psm import log_likelihood
+
+    recs = load_task_recordings(recordings, "milk")
+    actions = ("reach", "main", "withdraw")
+    shortest = {a: min(s.end - s.start for r in recs for s in r.labels if s.action == a)
+                for a in actions}
+    base = KitchenConfig(phmm=PhmmConfig(n_states=4, em_iterations=2), cv=CvConfig(folds=0))
+    uniform = train_task_models(recs, actions, base)
+    arc = train_task_models(recs, actions, make_config(KitchenConfig, {
+        **config_to_dict(base), "psm": {"phase": "arc_length"}}))
+    given = train_task_models(recs, actions, make_config(KitchenConfig, {
+        **config_to_dict(base), "psm": {"phase": "arc_length", "n_states": 12}}))
+    seg = recs[0].labels[1]
+    x = frame_positions(recs[0])[seg.start:seg.end]
+    for a in actions:
+        assert uniform[a].psm.phase == "uniform" and uniform[a].psm.n_states == 10
+        assert arc[a].psm.phase == "arc_length"
+        assert arc[a].psm.n_states == min(25, max(10, shortest[a]))
+        assert given[a].psm.n_states == 12
+    events = recs[0].events[seg.start:seg.end]
+    with pytest.raises(InvalidData, match="path"):
+        log_likelihood(arc["main"].psm, events)
+    assert np.isfinite(log_likelihood(arc["main"].psm, events, path=x))

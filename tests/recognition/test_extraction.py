@@ -150,7 +150,29 @@ def test_distinct_hypotheses_overlap_little_and_start_with_the_best(reach: Actio
             union = max(chosen.ends[i], chosen.ends[j]) - min(chosen.starts[i], chosen.starts[j])
             assert inter / union <= 0.5
     top = select_hypotheses(every, 30, "top")
-    assert (top.starts == every.top(30).starts).all()
+    ranked = every.top(len(every))
+    idx = _plain_top(ranked, 30)
+    assert np.array_equal(top.starts, ranked.starts[idx])
+    assert np.array_equal(top.ends, ranked.ends[idx])
+
+
+def _plain_top(ranked, k: int) -> np.ndarray:
+    """The thesis's k best, written out: every window better than the k-th best score, then
+    k - (that many) of those tied with it, picks j (m - 1) / (need - 1) rounded half up of
+    the m tied (in start, end order; one pick: the first). ``ranked``: every window, best
+    first (ties: the earlier start, then end)."""
+    from fractions import Fraction
+
+    if k >= len(ranked):
+        return np.arange(len(ranked))
+    cut = ranked.scores[k - 1]
+    better = [i for i in range(len(ranked)) if ranked.scores[i] > cut]
+    tied = [i for i in range(len(ranked)) if ranked.scores[i] == cut]
+    need = k - len(better)
+    if need == 1:
+        return np.array(better + tied[:1])
+    picks = [int(Fraction(j * (len(tied) - 1), need - 1) + Fraction(1, 2)) for j in range(need)]
+    return np.array(better + [tied[p] for p in picks])
 
 
 def test_psm_only_takes_the_best_semantic_window(reach: ActionModel) -> None:
@@ -368,7 +390,7 @@ def _plain_extraction(model: ActionModel, events: np.ndarray, x: np.ndarray, the
     ranked = score_subsequences(model.psm, events, model.min_length, model.max_length)
     ranked = ranked.top(len(ranked))
     pick = (_greedy_suppression(ranked, 30, 0.5) if selection == "distinct"
-            else np.arange(min(30, len(ranked))))
+            else _plain_top(ranked, 30))
     hyps = [(int(ranked.starts[i]), int(ranked.ends[i])) for i in pick]
     scores = [_plain_score(model, x, theta, s, e)[0] for s, e in hyps]
     k = int(np.argmax(scores))
@@ -431,8 +453,8 @@ def test_selections_equal_the_full_ranking_with_or_without_a_rank(reach: ActionM
     for k in (1, 7, 30, len(every) + 5):
         for scores in (every, plain):
             top = select_hypotheses(scores, k, "top")
-            assert np.array_equal(top.starts, ranked.starts[:k])
-            assert np.array_equal(top.ends, ranked.ends[:k])
+            assert np.array_equal(top.starts, ranked.starts[_plain_top(ranked, k)])
+            assert np.array_equal(top.ends, ranked.ends[_plain_top(ranked, k)])
             for overlap in (0.5, 0.3):  # the integer test, the division
                 distinct = select_hypotheses(scores, k, "distinct", overlap)
                 idx = _greedy_suppression(ranked, k, overlap)
@@ -508,3 +530,30 @@ def test_rectangle_is_the_step_scoring_of_its_windows(reach: ActionModel) -> Non
             np.testing.assert_array_equal(table[allowed],
                                           scorer.above(ss[allowed], ee[allowed], floor))
     assert hard >= 2  # not vacuous: some rectangles had to be resolved in log space
+
+
+def test_top_spreads_the_cut_off_ties_in_one_pass_and_in_chunks(reach: ActionModel) -> None:
+    """Sparse events tie thousands of windows at the 30th score: every window better than it
+    is passed and the rest spread over the tied ones from the first to the last (not the 30
+    earliest starts); chunks of starts select exactly the same windows."""
+    from core.recognition.hypotheses import psm_hypotheses
+    from core.semantic.subsequence import score_subsequences
+
+    rng = np.random.default_rng(31)
+    lengths = reach.max_length - reach.min_length + 1
+    for density in (0.0, 0.01, 0.05):
+        events = (rng.random(900) < density).astype(np.uint8)
+        every = score_subsequences(reach.psm, events, reach.min_length, reach.max_length)
+        ranked = every.top(len(every))
+        want = _plain_top(ranked, 30)
+        tied = np.flatnonzero(ranked.scores == ranked.scores[29])
+        assert tied.size > 30  # the case the rule is for
+        for cells in (10**8, 97 * lengths, 250 * lengths):  # one pass; chunks of 97, 250 starts
+            got = psm_hypotheses(reach.psm, events, reach.min_length, reach.max_length, 30,
+                                 "top", max_cells=cells)
+            assert np.array_equal(got.starts, ranked.starts[want])
+            assert np.array_equal(got.ends, ranked.ends[want])
+            np.testing.assert_array_equal(got.scores, ranked.scores[want])
+        if density == 0.0:  # every window ties: the first and the last window are both passed
+            assert (got.starts[0], got.ends[0]) == (ranked.starts[0], ranked.ends[0])
+            assert (got.starts[-1], got.ends[-1]) == (ranked.starts[-1], ranked.ends[-1])

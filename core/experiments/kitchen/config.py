@@ -12,6 +12,7 @@ from core.config import check_config, nested, param
 from core.errors import InvalidParameter
 from core.io import KITCHEN_TASKS
 from core.recognition import N_HYPOTHESES, SCORES, SELECTIONS
+from core.semantic.events import PHASES
 
 __all__ = ["KitchenConfig", "PsmConfig", "PhmmConfig", "ExtractionConfig", "CvConfig",
            "RECORDINGS_DIR_PATTERN", "MAX_DATA_WAIT_S"]
@@ -29,10 +30,15 @@ class PsmConfig:
     """The PSM of every action (its events on the labelled segments).
 
     Attributes:
-        n_states: N_s, the PSM's phase bins.
+        n_states: N_s, the PSM's phase bins; unset: by the product's rule
+            (:data:`core.semantic.psm.STATES_RULE`: 25 under arc length, 10 under uniform).
+        phase: the phase mapping (:data:`core.semantic.events.PHASES`): ``"uniform"``
+            (Eq. (3), the thesis's) or ``"arc_length"`` (the arc length of the hand's path
+            over the segment, 2.1.2.1.1; the product's default for recordings with a path).
     """
 
-    n_states: int = param(10, ge=1, le=100)
+    n_states: int | None = param(None, ge=1, le=100)
+    phase: str = param("uniform", choices=PHASES)
 
     def __post_init__(self) -> None:
         check_config(self)

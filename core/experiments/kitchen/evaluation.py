@@ -60,7 +60,7 @@ def _extract_all(
     calls: dict[str, Callable[[ActionModel], Extraction]] = {
         "hierarchical": lambda m: extract_action(m, events, x, theta, ex.n_hypotheses, ex.score,
                                                  ex.selection, ex.refine),
-        "psm_only": lambda m: extract_psm_only(m, events),
+        "psm_only": lambda m: extract_psm_only(m, events, x),
         "phmm_only": lambda m: extract_phmm_only(m, events, x, theta, ex.score),
     }
     for action, model in models.items():

@@ -22,6 +22,7 @@ from core.experiments.kitchen.data import (
 from core.experiments.kitchen.evaluation import evaluate
 from core.io import Recording
 from core.recognition import ActionModel, Background, train_action_model
+from core.semantic.psm import default_n_states
 
 __all__ = ["train_task_models", "cross_validate", "with_phmm"]
 
@@ -29,19 +30,26 @@ __all__ = ["train_task_models", "cross_validate", "with_phmm"]
 def train_task_models(
     train: list[Recording], actions: tuple[str, ...], config: KitchenConfig
 ) -> dict[str, ActionModel]:
-    """Each action's PSM and PHMM from its labelled segments in the training recordings."""
+    """Each action's PSM and PHMM from its labelled segments in the training recordings.
+
+    The PSM has the config's phase; its N_s is the config's, or unset by
+    :func:`core.semantic.psm.default_n_states` over the action's shortest training segment.
+    """
     positions = {r.id: frame_positions(r) for r in train}
     background = Background.fit(np.concatenate(list(positions.values())), config.phmm.covar_reg)
     models = {}
     for action in actions:
         segs = [(r, true_segments(r)[action]) for r in train]
+        n_psm = config.psm.n_states or default_n_states(config.psm.phase,
+                                                        min(e - s for _, (s, e) in segs))
         models[action] = train_action_model(
             action,
             [recording_events(r)[s:e] for r, (s, e) in segs],
             [positions[r.id][s:e] for r, (s, e) in segs],
             np.stack([object_position(r) for r, _ in segs]),
             background,
-            n_psm_states=config.psm.n_states,
+            n_psm_states=n_psm,
+            psm_phase=config.psm.phase,
             n_phmm_states=config.phmm.n_states,
             length_margin=config.extraction.length_margin,
             n_iter=config.phmm.em_iterations,
