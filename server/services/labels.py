@@ -19,7 +19,7 @@ __all__ = ["get_labels", "set_labels", "actions", "labelled_ids", "export_labels
 
 MIN_MODEL_FRAMES = max(min_sequence_length(PSM_STATES["uniform"]), MIN_PATH_SAMPLES)
 """The fewest frames a segment needs to train a PSM (its default states, never below the
-uniform default, :data:`core.models.training.STATES_RULE`) and a PHMM."""
+uniform default, :data:`core.semantic.psm.STATES_RULE`) and a PHMM."""
 
 
 def get_labels(ctx: Context, recording_id: str) -> list[Segment]:
