@@ -8,12 +8,12 @@ driven by the cup's accelerometer), batched: every trial of every evaluation see
 lockstep (:func:`core.experiments.liquid.run_liquid_seeds`), and the limit search's restarts
 too, so the plant takes each step's rollouts as one batch on several MuJoCo threads.
 
-Protocol (bench/protocol.py). The settings are the defaults of ``LiquidConfig`` (8 trials of 58
+Protocol (bench/protocol.py). The settings are the defaults of ``LiquidConfig`` (8 trials of 150
 iterations per seed) and the limit search's constants below, frozen before the evaluation seeds
 ran. Tuning seeds 0, 100, 200, 300 and 1000 (1000 was run again after settings changed, so it
-counts as a tuning seed); evaluation seeds 3010-3015 (``--quick``: the first two, the same
-experiment, the same limit search). Seeds 2000-2004 and 3000-3005 are spent (evaluated under
-earlier limit searches) and refused. Trial s of seed r draws from SeedSequence([r, s]); the
+counts as a tuning seed); evaluation seeds 3020-3025 (``--quick``: the first two, the same
+experiment, the same limit search). Seeds 2000-2004, 3000-3005 and 3010-3015 are spent
+(evaluated under earlier limit searches or learner settings) and refused. Trial s of seed r draws from SeedSequence([r, s]); the
 limit search's CMA-ES restarts draw from Generators of seeds 1, 2, ... (its settings were chosen
 on restarts with seeds 901-910).
 
@@ -73,9 +73,11 @@ from core.experiments.liquid.plant import ROLLOUT_THREADS  # noqa: E402
 from core.sim.slosh import SloshParams  # noqa: E402
 
 PROTOCOL = protocol.Protocol("liquid", tuning_seeds=(0, 100, 200, 300, 1000),
-                             eval_seeds=(3010, 3011, 3012, 3013, 3014, 3015), quick=2)
-SPENT_SEEDS = (2000, 2001, 2002, 2003, 2004, 3000, 3001, 3002, 3003, 3004, 3005)
-"""Evaluation seeds of the earlier limit search (docs/experiments/liquid.md): never again."""
+                             eval_seeds=(3020, 3021, 3022, 3023, 3024, 3025), quick=2)
+SPENT_SEEDS = (2000, 2001, 2002, 2003, 2004, 3000, 3001, 3002, 3003, 3004, 3005,
+               3010, 3011, 3012, 3013, 3014, 3015)
+"""Evaluation seeds of earlier limit searches and learner settings (docs/experiments/liquid.md):
+never again."""
 
 LIMIT_EVALUATIONS = 4000
 """CMA-ES rollouts per restart of the limit search (``--quick`` too)."""

@@ -16,7 +16,7 @@ DEFAULTS = {
     "demonstration.recording": "", "demonstration.start": 0, "demonstration.end": 0,
     "demonstration.path": "", "hand_path.start": (0.72, -0.30, 0.16), "hand_path.scale": 0.0,
     "hand_path.smoothing_hz": 4.0, "hand_path.rest_radius": 0.005,
-    "learner.iterations": 58, "learner.n_best": 5, "learner.exploration_std": 0.02,
+    "learner.iterations": 150, "learner.n_best": 5, "learner.exploration_std": 0.02,
     "learner.std_decay": 0.97, "learner.h": 10.0, "learner.shape_rate": 0.4,
     "learner.shape_bound": 3.0, "learner.use_knowledge_base": True, "learner.use_ilc": True,
     "policy.demo_duration": 10.0, "policy.n_basis": 30, "policy.n_speed_basis": 20,

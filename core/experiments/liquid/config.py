@@ -95,7 +95,7 @@ class LiquidLearnerConfig:
         use_ilc: use the ILC phase of Algorithm 1.
     """
 
-    iterations: int = param(58, ge=1, le=MAX_ITERATIONS)
+    iterations: int = param(150, ge=1, le=MAX_ITERATIONS)
     n_best: int = param(5, ge=1, le=MAX_ITERATIONS)
     exploration_std: float = param(0.02, ge=0.0, le=10.0)
     std_decay: float = param(0.97, gt=0.0, le=1.0)
