@@ -13,9 +13,9 @@ iterations per seed) and the limit search's constants below, frozen before the e
 ran. Tuning seeds 0, 100, 200, 300 and 1000 (1000 was run again after settings changed, so it
 counts as a tuning seed); evaluation seeds 3020-3025 (``--quick``: the first two, the same
 experiment, the same limit search). Seeds 2000-2004, 3000-3005 and 3010-3015 are spent
-(evaluated under earlier limit searches or learner settings) and refused. Trial s of seed r draws from SeedSequence([r, s]); the
-limit search's CMA-ES restarts draw from Generators of seeds 1, 2, ... (its settings were chosen
-on restarts with seeds 901-910).
+(evaluated under earlier limit searches or learner settings) and refused. Trial s of seed r
+draws from SeedSequence([r, s]); the limit search's CMA-ES restarts draw from Generators of
+seeds 1, 2, ... (its settings were chosen on restarts with seeds 901-910).
 
 Headline: Algorithm 1's final PI2 policy theta_{I+1} of every trial, a policy no learning
 rollout ran, evaluated once: ``policy_ratio_to_limit`` (per seed: the mean duration of its
