@@ -54,7 +54,8 @@ def select_hypotheses(
     Args:
         scores: every window with its PSM score.
         k: how many.
-        selection: ``"top"`` (the k best) or ``"distinct"`` (greedy non-maximum suppression).
+        selection: ``"top"`` (the k best, the cut-off's ties spread) or ``"distinct"`` (greedy
+            non-maximum suppression).
         max_overlap: the largest IoU a ``"distinct"`` window may have with a better one.
 
     Raises:
