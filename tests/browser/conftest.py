@@ -64,14 +64,23 @@ def open_tab(page, name: str) -> None:
 
     viser's dock tabs take pointer events; Playwright's ``click()`` on them can wait for ever
     for the element to settle while the 3-D canvas redraws, so the click goes by coordinates.
+    A click while the panel is still laid out can land beside the tab it was aimed at (seen
+    once in a full suite), so it is aimed again from the tab's current box,
+    three times at most, before the wait fails.
     """
     tab = page.get_by_role("tab", name=name)
     tab.wait_for(timeout=60_000)  # a loaded machine draws the panel slowly
-    box = tab.bounding_box(timeout=60_000)
-    assert box is not None, f"the {name} tab is not on the page"
-    page.mouse.click(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
-    wait_until(lambda: tab.get_attribute("aria-selected") == "true", timeout=10,
-               what=f"the {name} tab to open")
+    for attempt in range(3):
+        box = tab.bounding_box(timeout=60_000)
+        assert box is not None, f"the {name} tab is not on the page"
+        page.mouse.click(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+        try:
+            wait_until(lambda: tab.get_attribute("aria-selected") == "true", timeout=10,
+                       what=f"the {name} tab to open")
+            return
+        except AssertionError:
+            if attempt == 2:
+                raise
 
 
 def focus_scene(page, x: float = 400, y: float = 450) -> None:
