@@ -47,12 +47,13 @@ def _mark_phases(ax: Any, result: LiquidResult) -> None:
         ax.axvline(n_kb + 0.5, ls="--", color="k", lw=1)
     if np.any(result.phase == PHASE_ILC):
         ax.axvline(switch - 0.5, ls="--", color="k", lw=1)
-    top = ax.get_ylim()[1]
     labels = [(max(n_kb, 1) / 2 + 0.5, "KB"), ((n_kb + switch) / 2, "ILC")]
     if mean is not None:
         labels.append(((switch + iterations) / 2, "RL"))
-    for x, label in labels:
-        ax.text(x, top, label, ha="center", va="top", fontsize=9)
+    for k, (x, label) in enumerate(labels):  # alternate heights: short phases sit side by side
+        ax.text(x, 0.99 - 0.06 * (k % 2), label, ha="center", va="top", fontsize=9,
+                transform=ax.get_xaxis_transform(),
+                bbox={"facecolor": "white", "edgecolor": "none", "pad": 0.5})
 
 
 def _plot_cost(result: LiquidResult, path: Path, plt: Any) -> None:
