@@ -8,13 +8,8 @@ from typing import Any
 
 from core.config import check_config, config_to_dict, make_config, param
 from core.errors import InvalidParameter
-from core.semantic.psm import DEFAULT_STATES
 
-__all__ = ["PSM_STATES", "PsmParams", "PathParams", "PhmmParams", "PARAMS", "KINDS", "check_params"]
-
-
-PSM_STATES = DEFAULT_STATES
-"""Default N_s per phase mapping (:data:`core.semantic.psm.DEFAULT_STATES`)."""
+__all__ = ["PsmParams", "PathParams", "PhmmParams", "PARAMS", "KINDS", "check_params"]
 
 
 @dataclass(frozen=True)
@@ -22,8 +17,8 @@ class PsmParams:
     """Training a PSM (Eq. (6)-(14)).
 
     Attributes:
-        n_states: N_s, phase bins; unset: :data:`PSM_STATES` of the phase (25 for arc length,
-            10 for uniform).
+        n_states: N_s, phase bins; unset: by the phase (:func:`core.semantic.psm.default_n_states`:
+            25 for arc length, at most the shortest segment, 10 for uniform).
         eps: clamp of B to [eps, 1 - eps].
         phase: the phase mapping, ``"uniform"`` (Eq. (3)) or ``"arc_length"`` (the normalised
             arc length of the hand's path over the segment, 2.2.1.2); unset: ``"arc_length"``

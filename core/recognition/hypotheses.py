@@ -11,10 +11,11 @@ addition) passes the 30 best that overlap no better window by more than IoU ``ma
 
 Long recordings. :func:`psm_hypotheses` scores the windows in chunks of consecutive starts,
 at most :data:`MAX_CELLS` (start, length) cells at a time, so memory stays bounded by the chunk
-whatever T. For ``"top"`` it makes three passes and selects exactly as one pass would: the k-th
-best score from each chunk's k best, then the windows better than it and the number tied with
-it, then the spread picks of the tied from the chunks holding them (N_s <= 10 scores every bit
-code from one table, so equal windows score equally in every chunk). For ``"distinct"`` it
+whatever T. For ``"top"`` it selects exactly as one pass would, in two passes: each chunk's
+windows better than its own k-th best and the counts of its best scores, from which the k-th
+best score overall, the windows better than it and the number tied with it follow; then the
+spread picks of the tied from the chunks holding them (N_s <= 10 scores every bit code from one
+table, so equal windows score equally in every chunk). For ``"distinct"`` it
 keeps the k best of each chunk, suppressed on its own first, then suppresses the survivors
 together: a window can survive that one pass would have suppressed by a better window of a
 neighbouring chunk that was itself suppressed there, so with more than one chunk the result
@@ -96,12 +97,6 @@ def spread_picks(n_tied: int, need: int) -> NDArray[np.int64]:
     return (2 * j * (n_tied - 1) + (need - 1)) // (2 * (need - 1))
 
 
-def _dense_rank(scores: SubsequenceScores) -> NDArray[np.int64]:
-    if scores.rank is not None:
-        return scores.rank
-    return np.unique(-scores.scores, return_inverse=True)[1].reshape(-1).astype(np.int64)
-
-
 def _top(scores: SubsequenceScores, key: NDArray[np.int64], k: int) -> NDArray[np.int64]:
     """The k best windows, best first, the cut-off's ties spread (module docstring), k < W.
 
@@ -109,7 +104,7 @@ def _top(scores: SubsequenceScores, key: NDArray[np.int64], k: int) -> NDArray[n
     over the windows tied with the k-th best (:func:`spread_picks`, in the order of ``key``).
     """
     kth = np.argpartition(key, k - 1)[:k]
-    rank = _dense_rank(scores)
+    rank = scores.dense_rank()
     cut = int(rank[kth].max())
     better = np.flatnonzero(rank < cut)
     tied = np.flatnonzero(rank == cut)
@@ -281,35 +276,36 @@ class _Chunks:
 def _chunked_top(chunks: _Chunks, k: int) -> SubsequenceScores:
     """``"top"`` over chunks, exactly as one pass would select (tested).
 
-    Three passes, each in bounded memory: the k-th best score v over all windows (from each
-    chunk's k best); per chunk the windows better than v (fewer than k in all) and the count
-    tied with v (within :data:`core.semantic.subsequence.TIE`); then the spread picks of the
-    tied, read from the chunks that hold them, in chunk order (the windows' start order).
+    One pass keeps, per chunk, its windows better than its own k-th best score (all of them
+    when it has at most k) and the count of each score from that k-th best up (at most k
+    distinct scores). The k-th best score v over all windows is at least every chunk's own
+    k-th best, so the windows better than v are among those kept and the windows tied with v
+    (within :data:`core.semantic.subsequence.TIE`) among those counted. A second pass reads the
+    spread picks of the tied from the chunks that hold them, in chunk order (start order).
     """
-    best: list[NDArray[np.float64]] = []
+    kept: list[SubsequenceScores] = []
+    counts: list[tuple[NDArray[np.float64], NDArray[np.int64]]] = []
     for first in chunks.firsts:
         own = chunks.scores(first)
-        if len(own):
-            best.append(select_hypotheses(own, k, "top").scores)
-    if not best:
+        if len(own) == 0:  # an arc-length PSM: the hand rests through this chunk
+            counts.append((np.zeros(0), np.zeros(0, np.int64)))
+            continue
+        kth = float(select_hypotheses(own, k, "top").scores.min())
+        up = own if len(own) <= k else own.take(np.flatnonzero(own.scores > kth + TIE))
+        kept.append(SubsequenceScores(up.starts + first, up.ends + first, up.scores))
+        values, n = np.unique(own.scores[own.scores >= kth - TIE], return_counts=True)
+        counts.append((values, n))
+    if not kept:
         raise InvalidData(_STILL)
-    values = np.sort(np.concatenate(best))[::-1]
-    if values.size <= k:
-        return _gather(chunks, k, -np.inf)
-    return _gather(chunks, k, float(values[k - 1]))
-
-
-def _gather(chunks: _Chunks, k: int, cut: float) -> SubsequenceScores:
-    """The windows better than ``cut`` and the spread picks of those tied with it."""
-    better: list[SubsequenceScores] = []
-    tied_counts: list[int] = []
-    for first in chunks.firsts:
-        own = chunks.scores(first)
-        up = own.take(np.flatnonzero(own.scores > cut + TIE))
-        better.append(SubsequenceScores(up.starts + first, up.ends + first, up.scores))
-        tied_counts.append(int(np.count_nonzero(np.abs(own.scores - cut) <= TIE)))
-    top = _concat(better)
+    values = np.concatenate([v for v, _ in counts])
+    n = np.concatenate([c for _, c in counts])
+    order = np.argsort(-values, kind="stable")
+    reached = np.cumsum(n[order])
+    cut = float(values[order][min(int(np.searchsorted(reached, k)), len(order) - 1)])
+    top = _concat(kept)
+    top = top.take(np.flatnonzero(top.scores > cut + TIE))
     top = top.take(np.lexsort((top.ends, top.starts, -top.scores)))
+    tied_counts = [int(c[np.abs(v - cut) <= TIE].sum()) for v, c in counts]
     need = min(k - len(top), sum(tied_counts))
     if need <= 0:
         return top

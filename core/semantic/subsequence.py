@@ -88,11 +88,15 @@ class SubsequenceScores:
         """W, the number of windows."""
         return int(self.starts.shape[0])
 
+    def dense_rank(self) -> NDArray[np.int64]:
+        """(W,) :attr:`rank`, or when None the dense rank of ``scores`` (equal scores, one rank)."""
+        if self.rank is not None:
+            return self.rank
+        return np.unique(-self.scores, return_inverse=True)[1].reshape(-1).astype(np.int64)
+
     def order(self) -> NDArray[np.int64]:
         """(W,) indices of every window, best first; ties: the earlier start, then end."""
-        key = self.rank
-        if key is None:
-            key = np.unique(-self.scores, return_inverse=True)[1].reshape(-1)
+        key = self.dense_rank()
         return np.lexsort((_small(self.ends), _small(self.starts), _small(key)))
 
     def take(self, index: ArrayLike) -> SubsequenceScores:

@@ -9,15 +9,15 @@ from collections.abc import Sequence
 
 from core.io import Segment, check_segments
 from core.io.label_files import read_labels, write_labels
-from core.models.params import PSM_STATES
 from core.models.training import MIN_PATH_SAMPLES
 from core.semantic.events import min_sequence_length
+from core.semantic.psm import DEFAULT_STATES
 from server.services.context import Context
 
 __all__ = ["get_labels", "set_labels", "actions", "labelled_ids", "export_labels",
            "import_labels", "MIN_MODEL_FRAMES", "too_short"]
 
-MIN_MODEL_FRAMES = max(min_sequence_length(PSM_STATES["uniform"]), MIN_PATH_SAMPLES)
+MIN_MODEL_FRAMES = max(min_sequence_length(DEFAULT_STATES["uniform"]), MIN_PATH_SAMPLES)
 """The fewest frames a segment needs to train a PSM (its default states, never below the
 uniform default, :data:`core.semantic.psm.STATES_RULE`) and a PHMM."""
 

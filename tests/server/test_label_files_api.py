@@ -46,11 +46,11 @@ def test_a_bad_import_is_a_422_naming_the_row_and_changes_nothing(client) -> Non
 
 def test_segments_shorter_than_a_model_needs_are_named() -> None:
     from core.io import Segment
-    from core.models.params import PSM_STATES
     from core.semantic.events import min_sequence_length
+    from core.semantic.psm import DEFAULT_STATES
 
     # a PSM needs max(2, N_s) event samples (Eq. (1)); the default N_s is never below 10
-    need = max(2, PSM_STATES["uniform"])
-    assert labels.MIN_MODEL_FRAMES == need == min_sequence_length(PSM_STATES["uniform"])
+    need = max(2, DEFAULT_STATES["uniform"])
+    assert labels.MIN_MODEL_FRAMES == need == min_sequence_length(DEFAULT_STATES["uniform"])
     segs = [Segment("pour", 0, need - 1), Segment("pour", 20, 20 + need)]
     assert labels.too_short(segs) == segs[:1]
