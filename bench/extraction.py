@@ -15,7 +15,11 @@ Run: python bench/extraction.py [--quick] [--speed] [--recordings DIR] [--plots 
    competitors in the background (all of them: the API's default search); and the thesis
    configuration with the theta known, for reference. None of these settings was chosen on
    the kitchen data: the additions were developed on synthetic recordings (tests/server/tea.py,
-   seeds 0-9; tests/recognition's reach, seed 0).
+   seeds 0-9; tests/recognition's reach, seed 0). Last, not a result of the product: the
+   thesis configuration again on the simulator's true contact changes instead of the vision's
+   events (training and test recordings alike; ``gt_contacts.npz`` filtered as the vision's
+   evaluation filters it, :func:`core.semantic.vision.ground_truth_events`), which says how much
+   of the headline's distance to the thesis is the events' and how much the search's.
 1. The kitchen experiment (core.experiments.kitchen) with its defaults, theta known: per task a
    seeded 3/4 - 1/4 split, PSMs and PHMMs trained on the training recordings only (S and c by
    3-fold cross-validation inside the training split), every action of every held-out
@@ -94,6 +98,7 @@ import numpy as np  # noqa: E402
 import protocol as _protocol  # noqa: E402  (bench/protocol.py, beside this script)
 from hmmlearn.hmm import GaussianHMM  # noqa: E402
 
+from core.errors import InvalidData  # noqa: E402
 from core.experiments.kitchen import (  # noqa: E402
     DEFAULT_RECORDINGS,
     CvConfig,
@@ -105,7 +110,7 @@ from core.experiments.kitchen import (  # noqa: E402
     split_recordings,
     train_task_models,
 )
-from core.io import KITCHEN_TASKS  # noqa: E402
+from core.io import KITCHEN_TASKS, Recording  # noqa: E402
 from core.recognition import (  # noqa: E402
     extract_action,
     extract_phmm_only,
@@ -114,6 +119,7 @@ from core.recognition import (  # noqa: E402
     window_log_likelihoods,
     window_scores,
 )
+from core.semantic.vision import ground_truth_events  # noqa: E402
 from core.trajectory.phmm import (  # noqa: E402
     PHMM,
     random_phmm,
@@ -253,29 +259,51 @@ THESIS_ROWS = (  # name, theta known, selection, refine, competitors
     ("+ competitors", False, "distinct", "each", True),
     ("thesis, theta known", True, "top", "none", False),
 )
+TRUE_EVENTS_ROW = "thesis, true events"
+"""The thesis configuration on the simulator's contact changes (not the product's figure)."""
 THESIS_ACCURACY = {"milk": 0.90, "cereal": 0.92, "box": 0.92, "bottle": 0.89, "peg": 0.89}
 
 
+def with_true_events(rec: Recording) -> Recording:
+    """``rec`` with its events replaced by the true contact changes of its simulation.
+
+    Raises:
+        InvalidData: the recording has no ground-truth contacts (not a simulated one).
+    """
+    if rec.gt_contacts is None:
+        raise InvalidData(f"recording {rec.id!r} has no gt_contacts.npz: not a simulated one")
+    frames = ground_truth_events(rec.gt_contacts, None)
+    events = np.zeros(rec.frame_count, np.uint8)
+    events[frames[frames < rec.frame_count]] = 1
+    return replace(rec, events=events)
+
+
 def thesis_table(config: KitchenConfig, root: Path) -> dict[str, dict[str, float]]:
-    """Accuracy (76) per task of every row of THESIS_ROWS, on models with fixed defaults."""
+    """Accuracy (76) per task of every row of THESIS_ROWS and of TRUE_EVENTS_ROW."""
     fixed = replace(config, cv=replace(config.cv, folds=0),
                     extraction=replace(config.extraction, competitors=True))
-    acc: dict[str, dict[str, list[float]]] = {name: {} for name, *_ in THESIS_ROWS}
-    ms: dict[str, list[float]] = {name: [] for name, *_ in THESIS_ROWS}
+    rows = THESIS_ROWS + ((TRUE_EVENTS_ROW, False, "top", "none", False),)
+    acc: dict[str, dict[str, list[float]]] = {name: {} for name, *_ in rows}
+    ms: dict[str, list[float]] = {name: [] for name, *_ in rows}
     for task in config.tasks:
         recs = load_task_recordings(root, task)
         seq = np.random.SeedSequence([config.seed, KITCHEN_TASKS.index(task)])
         train, test = split_recordings(recs, config.train_fraction, np.random.default_rng(seq))
-        with_comp = train_task_models(train, tuple(s.action for s in train[0].labels), fixed)
+        actions = tuple(s.action for s in train[0].labels)
+        with_comp = train_task_models(train, actions, fixed)
         alone = {a: replace(m, competitors=()) for a, m in with_comp.items()}
+        true_models = {a: replace(m, competitors=()) for a, m in train_task_models(
+            [with_true_events(r) for r in train], actions, fixed).items()}
         for rec in test:
             x = frame_positions(rec)
             truth = {s.action: (s.start, s.end) for s in rec.labels}
-            for name, known, selection, refine, competitors in THESIS_ROWS:
-                models = with_comp if competitors else alone
+            for name, known, selection, refine, competitors in rows:
+                models = true_models if name == TRUE_EVENTS_ROW else (
+                    with_comp if competitors else alone)
+                events = with_true_events(rec).events if name == TRUE_EVENTS_ROW else rec.events
                 theta = rec.object_position if known else None
                 t0 = time.perf_counter()
-                found = {a: extract_action(m, rec.events, x, theta, 30, "background",
+                found = {a: extract_action(m, events, x, theta, 30, "background",
                                            selection, refine) for a, m in models.items()}
                 ms[name].append(1e3 * (time.perf_counter() - t0) / len(models))
                 bounds = {a: (f.start, f.end) for a, f in found.items()}
@@ -557,7 +585,10 @@ def main() -> None:
                              "gain": round(row["mean"] - thesis["mean"], 4),
                              **{t: round(row[t], 4) for t in config.tasks},
                              "ms": round(row["ms"], 1)}
-                      for name, row in table.items() if name != "thesis"},
+                      for name, row in table.items() if name not in ("thesis", TRUE_EVENTS_ROW)},
+        "thesis_config_true_events": {**{t: round(table[TRUE_EVENTS_ROW][t], 4)
+                                         for t in config.tasks},
+                                      "mean": round(table[TRUE_EVENTS_ROW]["mean"], 4)},
         "w_recovery": round(float(recovery["default"]), 3),
         "w_recovery_ci95": recovery["w_recovered_ci95"],
         **PROTOCOL.fields(seeds, args.quick),
