@@ -48,6 +48,22 @@ def _samples(read, clock, n: int = 12, pause: float = 0.25) -> list[tuple[float,
     return out
 
 
+def _current_points(scene, name: str) -> np.ndarray:
+    """The points of the scene node ``name`` as it is now.
+
+    A picked segment may be drawn more than once (the recording's first segment, then the one
+    picked); each draw makes a new node of the same name, so a handle kept from before a
+    redraw would show a skeleton that no longer moves. A redraw removes the node for an
+    instant: look again then.
+    """
+    for _ in range(20):
+        handle = scene.get_handle_by_name(name)
+        if handle is not None:
+            return np.array(handle.points, dtype=float)
+        time.sleep(0.05)
+    raise AssertionError(f"no scene node {name}")
+
+
 def _spread(samples: list[tuple[float, np.ndarray]]) -> tuple[float, float]:
     """How far the clock went (max - min) and how far the poses moved from the first one."""
     times = [t for t, _ in samples]
@@ -74,9 +90,10 @@ def test_a_demonstration_picked_in_the_learn_tab_drives_a_humanoid_run_and_both_
         # before any run the skeleton stands in its bay and plays the segment by itself
         skeleton = learn.skeleton
         wait_until(lambda: skeleton.stream is not None, 60, "the skeleton")
-        bones = studio.server.scene.get_handle_by_name("/demonstration/bones")
-        assert bones is not None
-        duration, moved = _spread(_samples(lambda: bones.points, lambda: skeleton.time))
+        def bones() -> np.ndarray:
+            return _current_points(studio.server.scene, "/demonstration/bones")
+
+        duration, moved = _spread(_samples(bones, lambda: skeleton.time))
         assert duration > 0.3 and moved > 0.05, (duration, moved)
         page.screenshot(path=str(tmp_path / "teach_skeleton.png"))
 
@@ -101,7 +118,7 @@ def test_a_demonstration_picked_in_the_learn_tab_drives_a_humanoid_run_and_both_
         pairs = []
         for _ in range(16):
             pairs.append((replay.time, skeleton.time, np.array(hand.position, dtype=float),
-                          np.array(bones.points, dtype=float)))
+                          bones()))
             time.sleep(0.25)
         robot_t = [p[0] for p in pairs]
         assert max(robot_t) - min(robot_t) > 0.5, robot_t  # the replay plays
