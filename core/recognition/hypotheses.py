@@ -290,7 +290,8 @@ def _chunked_top(chunks: _Chunks, k: int) -> SubsequenceScores:
         if len(own) == 0:  # an arc-length PSM: the hand rests through this chunk
             counts.append((np.zeros(0), np.zeros(0, np.int64)))
             continue
-        kth = float(select_hypotheses(own, k, "top").scores.min())
+        m = min(k, len(own))
+        kth = float(-np.partition(-own.scores, m - 1)[m - 1])  # the chunk's own k-th best
         up = own if len(own) <= k else own.take(np.flatnonzero(own.scores > kth + TIE))
         kept.append(SubsequenceScores(up.starts + first, up.ends + first, up.scores))
         values, n = np.unique(own.scores[own.scores >= kth - TIE], return_counts=True)

@@ -535,19 +535,23 @@ def test_rectangle_is_the_step_scoring_of_its_windows(reach: ActionModel) -> Non
 def test_top_spreads_the_cut_off_ties_in_one_pass_and_in_chunks(reach: ActionModel) -> None:
     """Sparse events tie thousands of windows at the 30th score: every window better than it
     is passed and the rest spread over the tied ones from the first to the last (not the 30
-    earliest starts); chunks of starts select exactly the same windows."""
+    earliest starts); chunks of starts select exactly the same windows, also where dense
+    events spread the 30 best over many scores and chunks."""
     from core.recognition.hypotheses import psm_hypotheses
     from core.semantic.subsequence import score_subsequences
 
     rng = np.random.default_rng(31)
     lengths = reach.max_length - reach.min_length + 1
-    for density in (0.0, 0.01, 0.05):
+    for density in (0.0, 0.01, 0.05, 0.4):
         events = (rng.random(900) < density).astype(np.uint8)
         every = score_subsequences(reach.psm, events, reach.min_length, reach.max_length)
         ranked = every.top(len(every))
         want = _plain_top(ranked, 30)
         tied = np.flatnonzero(ranked.scores == ranked.scores[29])
-        assert tied.size > 30  # the case the rule is for
+        if density < 0.1:
+            assert tied.size > 30  # the case the rule is for
+        else:  # the 30 best at several scores
+            assert np.unique(ranked.scores[:30]).size > 1
         for cells in (10**8, 97 * lengths, 250 * lengths):  # one pass; chunks of 97, 250 starts
             got = psm_hypotheses(reach.psm, events, reach.min_length, reach.max_length, 30,
                                  "top", max_cells=cells)
