@@ -19,7 +19,11 @@ Run: python bench/extraction.py [--quick] [--speed] [--recordings DIR] [--plots 
    thesis configuration again on the simulator's true contact changes instead of the vision's
    events (training and test recordings alike; ``gt_contacts.npz`` filtered as the vision's
    evaluation filters it, :func:`core.semantic.vision.ground_truth_events`), which says how much
-   of the headline's distance to the thesis is the events' and how much the search's.
+   of the headline's distance to the thesis is the events' and how much the search's; and, to
+   tell the events' two faults apart, on the vision's events less every one no true change is
+   near (within the vision's +-3 frames: precision 1 at the vision's recall), and on the
+   vision's events with every true change none of them is near added (recall 1 at about the
+   vision's precision).
 1. The kitchen experiment (core.experiments.kitchen) with its defaults, theta known: per task a
    seeded 3/4 - 1/4 split, PSMs and PHMMs trained on the training recordings only (S and c by
    3-fold cross-validation inside the training split), every action of every held-out
@@ -97,6 +101,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import numpy as np  # noqa: E402
 import protocol as _protocol  # noqa: E402  (bench/protocol.py, beside this script)
 from hmmlearn.hmm import GaussianHMM  # noqa: E402
+from numpy.typing import NDArray  # noqa: E402
 
 from core.errors import InvalidData  # noqa: E402
 from core.experiments.kitchen import (  # noqa: E402
@@ -261,6 +266,11 @@ THESIS_ROWS = (  # name, theta known, selection, refine, competitors
 )
 TRUE_EVENTS_ROW = "thesis, true events"
 """The thesis configuration on the simulator's contact changes (not the product's figure)."""
+NO_FALSE_ROW = "thesis, no false events"
+NO_MISS_ROW = "thesis, no missed events"
+"""The thesis configuration on the vision's events corrected by the truth (not the product's)."""
+TOLERANCE = 3
+"""[frames] a detected event this near a true one is right (bench/vision.py's tolerance)."""
 THESIS_ACCURACY = {"milk": 0.90, "cereal": 0.92, "box": 0.92, "bottle": 0.89, "peg": 0.89}
 
 
@@ -270,19 +280,54 @@ def with_true_events(rec: Recording) -> Recording:
     Raises:
         InvalidData: the recording has no ground-truth contacts (not a simulated one).
     """
-    if rec.gt_contacts is None:
-        raise InvalidData(f"recording {rec.id!r} has no gt_contacts.npz: not a simulated one")
-    frames = ground_truth_events(rec.gt_contacts, None)
     events = np.zeros(rec.frame_count, np.uint8)
-    events[frames[frames < rec.frame_count]] = 1
+    events[_true_frames(rec)] = 1
     return replace(rec, events=events)
 
 
+def with_corrected_events(rec: Recording, drop_false: bool, add_missed: bool) -> Recording:
+    """``rec`` with its (the vision's) events corrected by its simulation's contact changes.
+
+    Args:
+        rec: a simulated recording with events.
+        drop_false: remove every event more than ``TOLERANCE`` frames from every true change.
+        add_missed: add every true change more than ``TOLERANCE`` frames from every event.
+
+    Raises:
+        InvalidData: the recording has no ground-truth contacts or no events.
+    """
+    if rec.events is None:
+        raise InvalidData(f"recording {rec.id!r} has no events to correct")
+    truth, found = _true_frames(rec), np.flatnonzero(rec.events)
+    gap = np.abs(found[:, None] - truth[None, :])
+    near = gap <= TOLERANCE if gap.size else np.zeros(gap.shape, bool)
+    events = np.array(rec.events, np.uint8)
+    if drop_false:
+        events[found[~near.any(axis=1)]] = 0
+    if add_missed:
+        events[truth[~near.any(axis=0)]] = 1
+    return replace(rec, events=events)
+
+
+def _true_frames(rec: Recording) -> NDArray[np.int64]:
+    """Frames (< T) of the recording's true contact changes (ground_truth_events, contacts)."""
+    if rec.gt_contacts is None:
+        raise InvalidData(f"recording {rec.id!r} has no gt_contacts.npz: not a simulated one")
+    frames = ground_truth_events(rec.gt_contacts, None)
+    return frames[frames < rec.frame_count]
+
+
+EVENT_ROWS = {TRUE_EVENTS_ROW: with_true_events,
+              NO_FALSE_ROW: lambda rec: with_corrected_events(rec, True, False),
+              NO_MISS_ROW: lambda rec: with_corrected_events(rec, False, True)}
+"""The rows on other events than the vision's, each with how a recording's are made."""
+
+
 def thesis_table(config: KitchenConfig, root: Path) -> dict[str, dict[str, float]]:
-    """Accuracy (76) per task of every row of THESIS_ROWS and of TRUE_EVENTS_ROW."""
+    """Accuracy (76) per task of every row of THESIS_ROWS and of EVENT_ROWS."""
     fixed = replace(config, cv=replace(config.cv, folds=0),
                     extraction=replace(config.extraction, competitors=True))
-    rows = THESIS_ROWS + ((TRUE_EVENTS_ROW, False, "top", "none", False),)
+    rows = THESIS_ROWS + tuple((name, False, "top", "none", False) for name in EVENT_ROWS)
     acc: dict[str, dict[str, list[float]]] = {name: {} for name, *_ in rows}
     ms: dict[str, list[float]] = {name: [] for name, *_ in rows}
     for task in config.tasks:
@@ -292,15 +337,15 @@ def thesis_table(config: KitchenConfig, root: Path) -> dict[str, dict[str, float
         actions = tuple(s.action for s in train[0].labels)
         with_comp = train_task_models(train, actions, fixed)
         alone = {a: replace(m, competitors=()) for a, m in with_comp.items()}
-        true_models = {a: replace(m, competitors=()) for a, m in train_task_models(
-            [with_true_events(r) for r in train], actions, fixed).items()}
+        other = {name: {a: replace(m, competitors=()) for a, m in train_task_models(
+            [make(r) for r in train], actions, fixed).items()} for name, make in EVENT_ROWS.items()}
         for rec in test:
             x = frame_positions(rec)
             truth = {s.action: (s.start, s.end) for s in rec.labels}
             for name, known, selection, refine, competitors in rows:
-                models = true_models if name == TRUE_EVENTS_ROW else (
+                models = other[name] if name in EVENT_ROWS else (
                     with_comp if competitors else alone)
-                events = with_true_events(rec).events if name == TRUE_EVENTS_ROW else rec.events
+                events = EVENT_ROWS[name](rec).events if name in EVENT_ROWS else rec.events
                 theta = rec.object_position if known else None
                 t0 = time.perf_counter()
                 found = {a: extract_action(m, events, x, theta, 30, "background",
@@ -432,13 +477,13 @@ def extract_api(config: KitchenConfig, root: Path, task: str = "milk",
 def _print_thesis(table: dict[str, dict[str, float]], tasks: tuple[str, ...]) -> None:
     print("thesis configuration (30 best PSM windows, no refinement, no competitors), theta "
           "estimated; each addition beside it")
-    print(f"{'configuration':22s} " + " ".join(f"{t:>7s}" for t in tasks)
+    print(f"{'configuration':25s} " + " ".join(f"{t:>7s}" for t in tasks)
           + f" {'mean':>7s} {'gain':>7s} {'ms':>7s}")
     head = table["thesis"]["mean"]
     for name, row in table.items():
-        print(f"{name:22s} " + " ".join(f"{row[t]:7.3f}" for t in tasks)
+        print(f"{name:25s} " + " ".join(f"{row[t]:7.3f}" for t in tasks)
               + f" {row['mean']:7.3f} {row['mean'] - head:+7.3f} {row['ms']:7.1f}")
-    print(f"{'thesis (reported)':22s} " + " ".join(f"{THESIS_ACCURACY[t]:7.2f}" for t in tasks))
+    print(f"{'thesis (reported)':25s} " + " ".join(f"{THESIS_ACCURACY[t]:7.2f}" for t in tasks))
 
 
 def _print_kitchen(result, wall: float, timing: dict[str, float]) -> None:
@@ -585,10 +630,13 @@ def main() -> None:
                              "gain": round(row["mean"] - thesis["mean"], 4),
                              **{t: round(row[t], 4) for t in config.tasks},
                              "ms": round(row["ms"], 1)}
-                      for name, row in table.items() if name not in ("thesis", TRUE_EVENTS_ROW)},
-        "thesis_config_true_events": {**{t: round(table[TRUE_EVENTS_ROW][t], 4)
-                                         for t in config.tasks},
-                                      "mean": round(table[TRUE_EVENTS_ROW]["mean"], 4)},
+                      for name, row in table.items()
+                      if name != "thesis" and name not in EVENT_ROWS},
+        **{key: {**{t: round(table[name][t], 4) for t in config.tasks},
+                 "mean": round(table[name]["mean"], 4)}
+           for key, name in (("thesis_config_true_events", TRUE_EVENTS_ROW),
+                             ("thesis_config_no_false_events", NO_FALSE_ROW),
+                             ("thesis_config_no_missed_events", NO_MISS_ROW))},
         "w_recovery": round(float(recovery["default"]), 3),
         "w_recovery_ci95": recovery["w_recovered_ci95"],
         **PROTOCOL.fields(seeds, args.quick),
