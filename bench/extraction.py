@@ -299,8 +299,7 @@ def with_corrected_events(rec: Recording, drop_false: bool, add_missed: bool) ->
     if rec.events is None:
         raise InvalidData(f"recording {rec.id!r} has no events to correct")
     truth, found = _true_frames(rec), np.flatnonzero(rec.events)
-    gap = np.abs(found[:, None] - truth[None, :])
-    near = gap <= TOLERANCE if gap.size else np.zeros(gap.shape, bool)
+    near = np.abs(found[:, None] - truth[None, :]) <= TOLERANCE
     events = np.array(rec.events, np.uint8)
     if drop_false:
         events[found[~near.any(axis=1)]] = 0

@@ -1,6 +1,8 @@
-"""bench/extraction.py's true-events row: a recording's events from its simulation's contacts."""
+"""bench/extraction.py's event rows: events from, or corrected by, the simulated contacts."""
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -57,6 +59,15 @@ def test_adding_missed_events_adds_only_the_true_changes_no_event_is_near() -> N
     assert np.flatnonzero(both).tolist() == [10, 30]
     near = _bench.with_corrected_events(_vision_recording([13, 27]), False, True).events
     assert np.flatnonzero(near).tolist() == [13, 27]  # both within 3 frames: nothing added
+
+
+def test_correcting_a_recording_without_events_or_without_true_changes() -> None:
+    silent = _bench.with_corrected_events(_vision_recording([]), True, True).events
+    assert np.flatnonzero(silent).tolist() == [10, 30]
+    still = replace(_vision_recording([5, 40]), gt_contacts=np.zeros((T, 1), np.uint8))
+    assert not _bench.with_corrected_events(still, True, False).events.any()
+    assert np.flatnonzero(_bench.with_corrected_events(still, False, True).events).tolist() == [
+        5, 40]
 
 
 def test_correcting_needs_events_and_simulated_contacts() -> None:
